@@ -1,0 +1,36 @@
+# dancebench: `make test` and `make bench` set everything up on a fresh machine.
+VENV    := .venv
+BIN     := $(VENV)/bin
+STAMP   := $(VENV)/.installed
+SEED    ?= 0
+export PYOPENGL_PLATFORM ?= egl
+export NUMBA_CACHE_DIR ?= $(CURDIR)/.cache/numba
+export MPLBACKEND ?= Agg
+
+.PHONY: setup test lint bench bench-smoke bench-paper benchmarks clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml scripts/setup.sh
+	bash scripts/setup.sh
+
+lint: $(STAMP)
+	$(BIN)/ruff check dancebench synth_data tests
+
+test: lint
+	$(BIN)/pytest -q
+
+bench: $(STAMP)
+	$(BIN)/dancebench bench --preset default --seed $(SEED) --out reports/default
+
+bench-smoke: $(STAMP)
+	$(BIN)/dancebench bench --preset smoke --seed $(SEED) --out reports/smoke
+
+bench-paper: $(STAMP)
+	$(BIN)/dancebench bench --preset paper --seed $(SEED) --out reports/paper
+
+benchmarks: $(STAMP)
+	$(BIN)/pytest -q tests/benchmarks --benchmark-enable --benchmark-only
+
+clean:
+	rm -rf $(VENV) .cache .pytest_cache

@@ -1,0 +1,1 @@
+"""Capture: marker detection, camera geometry and pose tracking from the videos alone."""

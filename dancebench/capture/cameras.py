@@ -1,0 +1,216 @@
+"""Calibrated pinhole cameras: ``cameras.toml`` as data, projection and geometry.
+
+Conventions follow OpenCV and aniposelib's ``CameraGroup.dump/load``: a camera maps a
+world point ``X`` (metres, world frame z-up) to the camera frame by
+``x_cam = R @ X + t`` with ``R = Rodrigues(rotation)`` and ``t = translation``; the
+camera looks along +z, x to the right of the image, y down. Pixels are
+``K @ x_cam / z`` followed by OpenCV's distortion model with ``distortions``
+``(k1, k2, p1, p2, k3)``.
+
+``cameras.toml`` holds one table per camera, ``[cam_0]``, ``[cam_1]``, ...::
+
+    [cam_0]
+    name = "cam00"
+    size = [640, 480]                 # width, height in pixels
+    matrix = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]
+    distortions = [k1, k2, p1, p2, k3]
+    rotation = [rx, ry, rz]           # Rodrigues vector, world -> camera
+    translation = [tx, ty, tz]        # metres
+
+This module offers :class:`Camera` and :class:`CameraGroup` (``load``/``dump``,
+vectorised ``project``).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import tomli_w
+
+from dancebench.body import expmap_to_matrix
+from dancebench.errors import InputError
+
+_FIELDS = ("name", "size", "matrix", "distortions", "rotation", "translation")
+
+
+@dataclass
+class Camera:
+    """One calibrated pinhole camera (OpenCV convention).
+
+    Parameters
+    ----------
+    name : str
+    size : tuple of int
+        Image width and height in pixels.
+    matrix : np.ndarray [shape=(3, 3)]
+        Intrinsic matrix K.
+    rotation : np.ndarray [shape=(3,)]
+        Rodrigues vector of the world-to-camera rotation.
+    translation : np.ndarray [shape=(3,)]
+        World-to-camera translation in metres.
+    distortions : np.ndarray [shape=(5,)]
+        OpenCV ``(k1, k2, p1, p2, k3)``.
+    """
+
+    name: str
+    size: tuple[int, int]
+    matrix: np.ndarray
+    rotation: np.ndarray
+    translation: np.ndarray
+    distortions: np.ndarray = field(default_factory=lambda: np.zeros(5))
+
+    def __post_init__(self):
+        self.size = (int(self.size[0]), int(self.size[1]))
+        self.matrix = np.asarray(self.matrix, dtype=float).reshape(3, 3)
+        self.rotation = np.asarray(self.rotation, dtype=float).reshape(3)
+        self.translation = np.asarray(self.translation, dtype=float).reshape(3)
+        self.distortions = np.asarray(self.distortions, dtype=float).reshape(-1)
+
+    @property
+    def R(self):
+        """World-to-camera rotation matrix, shape (3, 3)."""
+        return expmap_to_matrix(self.rotation)
+
+    @property
+    def center(self):
+        """Camera centre in world coordinates (m), shape (3,)."""
+        return -self.R.T @ self.translation
+
+    @property
+    def projection_matrix(self):
+        """The 3x4 matrix ``K [R | t]`` (ignores distortion)."""
+        return self.matrix @ np.hstack([self.R, self.translation[:, None]])
+
+    def to_camera(self, points):
+        """World points (..., 3) to camera-frame points (..., 3)."""
+        return np.asarray(points, dtype=float) @ self.R.T + self.translation
+
+    def project(self, points):
+        """Project world points to pixels.
+
+        Parameters
+        ----------
+        points : np.ndarray [shape=(..., 3)]
+            World points in metres.
+
+        Returns
+        -------
+        uv : np.ndarray [shape=(..., 2)]
+            Pixel coordinates; points behind the camera give NaN.
+        """
+        xc = self.to_camera(points)
+        z = xc[..., 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x, y = xc[..., 0] / z, xc[..., 1] / z
+        d = np.zeros(5)
+        d[:min(5, self.distortions.size)] = self.distortions[:5]
+        if np.any(d):
+            k1, k2, p1, p2, k3 = d
+            r2 = x * x + y * y
+            radial = 1 + k1 * r2 + k2 * r2**2 + k3 * r2**3
+            x, y = (x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x),
+                    y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y)
+        K = self.matrix
+        uv = np.stack([K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2]], axis=-1)
+        uv[z <= 0] = np.nan
+        return uv
+
+    def to_dict(self):
+        """The camera as a TOML-ready dict (anipose field names)."""
+        return {"name": self.name, "size": list(self.size), "matrix": self.matrix.tolist(),
+                "distortions": self.distortions.tolist(), "rotation": self.rotation.tolist(),
+                "translation": self.translation.tolist()}
+
+
+class CameraGroup:
+    """A calibrated rig: an ordered list of :class:`Camera`.
+
+    Parameters
+    ----------
+    cameras : list of Camera
+    """
+
+    def __init__(self, cameras):
+        self.cameras = list(cameras)
+        names = [c.name for c in self.cameras]
+        if len(set(names)) != len(names):
+            raise InputError(f"camera names are not unique: {names}")
+
+    def __len__(self):
+        return len(self.cameras)
+
+    def __iter__(self):
+        return iter(self.cameras)
+
+    def __getitem__(self, i):
+        return self.cameras[i]
+
+    @property
+    def names(self):
+        """Camera names in rig order."""
+        return [c.name for c in self.cameras]
+
+    def subset(self, names):
+        """A group with only the named cameras, in the given order."""
+        by_name = {c.name: c for c in self.cameras}
+        missing = [n for n in names if n not in by_name]
+        if missing:
+            raise InputError(f"cameras {missing} not in the rig; known: {self.names}")
+        return CameraGroup([by_name[n] for n in names])
+
+    def project(self, points):
+        """Project world points into every camera.
+
+        Parameters
+        ----------
+        points : np.ndarray [shape=(..., 3)]
+
+        Returns
+        -------
+        uv : np.ndarray [shape=(C, ..., 2)]
+        """
+        return np.stack([c.project(points) for c in self.cameras])
+
+    def dump(self, path):
+        """Write ``cameras.toml``."""
+        data = {f"cam_{i}": c.to_dict() for i, c in enumerate(self.cameras)}
+        Path(path).write_text(tomli_w.dumps(data))
+
+    @classmethod
+    def load(cls, path):
+        """Read and validate ``cameras.toml``.
+
+        Raises
+        ------
+        InputError
+            The file is missing, is not TOML, or a camera lacks a field or has one of
+            the wrong shape.
+        """
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text())
+        except FileNotFoundError:
+            raise InputError(f"{path}: camera file not found") from None
+        except tomllib.TOMLDecodeError as err:
+            raise InputError(f"{path}: not valid TOML ({err})") from None
+        cams = []
+        keys = sorted((k for k in data if k.startswith("cam_")), key=lambda k: int(k[4:]))
+        if not keys:
+            raise InputError(f"{path}: no [cam_N] tables found")
+        shapes = {"size": (2,), "matrix": (3, 3), "rotation": (3,), "translation": (3,)}
+        for key in keys:
+            table = data[key]
+            missing = [f for f in _FIELDS if f not in table]
+            if missing:
+                raise InputError(f"{path}: [{key}] lacks {missing}; expected fields {_FIELDS}")
+            for f, shape in shapes.items():
+                got = np.shape(table[f])
+                if got != shape:
+                    raise InputError(f"{path}: [{key}] {f} has shape {got}, expected {shape}")
+            cams.append(Camera(name=table["name"], size=table["size"], matrix=table["matrix"],
+                               rotation=table["rotation"], translation=table["translation"],
+                               distortions=table["distortions"]))
+        return cls(cams)
