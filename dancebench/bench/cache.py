@@ -1,0 +1,138 @@
+"""A content-addressed cache of stage outputs, verified on every reuse.
+
+Each stage output is a directory ``ROOT/STAGE/KEY/`` whose ``KEY`` is the sha256 of
+the stage name, the code version and a canonical JSON of the stage's inputs and
+settings (upstream entries enter by their own keys, so a change anywhere upstream
+changes every key below it). An entry is built in a hidden sibling directory and
+renamed into place only when the build returned, with ``manifest.json`` recording the
+sha256 of every file. On reuse every file is hashed again: an entry with a missing or
+modified file is reported, deleted and rebuilt, so a report is
+never built from stale or partial results.
+
+- :func:`stage_key` -- the key of a stage run.
+- :class:`StageCache` -- ``run(stage, key, build)`` returns the entry directory.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import sys
+import uuid
+from pathlib import Path
+
+import dancebench
+
+MANIFEST = "manifest.json"
+
+
+def sha256_file(path, *, chunk=1 << 20):
+    """Hex sha256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        while block := f.read(chunk):
+            h.update(block)
+    return h.hexdigest()
+
+
+def stage_key(stage, **parts):
+    """The cache key of one stage run.
+
+    Parameters
+    ----------
+    stage : str
+        Stage name (``generate``, ``capture``, ...).
+    **parts
+        JSON-serialisable inputs and settings; upstream entries by their keys.
+
+    Returns
+    -------
+    key : str
+        24 hex digits of the sha256 of the canonical JSON of stage, version and parts.
+    """
+    blob = json.dumps({"stage": stage, "version": dancebench.__version__, **parts},
+                      sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:24]
+
+
+class StageCache:
+    """Stage outputs under ``root``.
+
+    Parameters
+    ----------
+    root : path-like
+        Cache directory (created on demand).
+    fresh : bool
+        Rebuild every entry this run touches, ignoring what is cached.
+    log : callable
+        Where to report rebuilt corrupt entries (default: stderr).
+    """
+
+    def __init__(self, root, *, fresh=False, log=None):
+        self.root = Path(root)
+        self.fresh = fresh
+        self.log = log or (lambda msg: print(msg, file=sys.stderr))
+        self.hits, self.builds = [], []
+
+    def path(self, stage, key):
+        """Where the entry of ``stage``/``key`` lives."""
+        return self.root / stage / key
+
+    def verify(self, entry):
+        """Whether an entry directory matches its manifest; the reason if not.
+
+        Returns
+        -------
+        ok : bool
+        reason : str
+        """
+        manifest = entry / MANIFEST
+        try:
+            files = json.loads(manifest.read_text())["files"]
+        except (OSError, ValueError, KeyError):
+            return False, "manifest missing or unreadable"
+        for rel, digest in files.items():
+            f = entry / rel
+            if not f.is_file():
+                return False, f"{rel} is missing"
+            if sha256_file(f) != digest:
+                return False, f"{rel} does not match its recorded sha256"
+        return True, ""
+
+    def run(self, stage, key, build):
+        """The entry of ``stage``/``key``, built by ``build(directory)`` when needed.
+
+        Parameters
+        ----------
+        stage, key : str
+        build : callable
+            Called with an empty directory to fill; its return value is ignored.
+
+        Returns
+        -------
+        entry : pathlib.Path
+        """
+        entry = self.path(stage, key)
+        if entry.exists() and not self.fresh:
+            ok, reason = self.verify(entry)
+            if ok:
+                self.hits.append((stage, key))
+                return entry
+            self.log(f"cache: {stage}/{key} is corrupt ({reason}); rebuilding")
+        tmp = entry.parent / f".{key}.{uuid.uuid4().hex[:8]}.tmp"
+        tmp.mkdir(parents=True)
+        try:
+            build(tmp)
+            files = {str(p.relative_to(tmp)): sha256_file(p)
+                     for p in sorted(tmp.rglob("*")) if p.is_file()}
+            (tmp / MANIFEST).write_text(json.dumps({"stage": stage, "key": key,
+                                                    "files": files}, indent=1))
+            if entry.exists():
+                shutil.rmtree(entry)
+            tmp.rename(entry)
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
+        self.builds.append((stage, key))
+        return entry

@@ -1,0 +1,123 @@
+"""Executors for independent units of work: a local process pool or Dask distributed.
+
+Both run ``fn(item)`` for every item and return the results in item order, so a
+benchmark gives identical numbers whichever executor runs it (each unit carries its
+own seed; nothing depends on scheduling order).
+
+- :func:`make_executor` -- ``"local"`` (a :class:`concurrent.futures.ProcessPoolExecutor`,
+  the embedded default), ``"serial"`` (in-process, for debugging and tiny runs) or a
+  Dask scheduler address such as ``"tcp://10.0.0.5:8786"``.
+- :class:`Executor` -- the interface: ``map(fn, items, *, desc=None) -> list`` with a
+  progress bar, and ``close()``; usable as a context manager.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+
+from tqdm import tqdm
+
+from dancebench.errors import InputError
+
+
+class Executor:
+    """Runs ``fn`` over items and returns results in order.
+
+    Parameters
+    ----------
+    kind : str
+        ``"serial"``, ``"local"`` or ``"dask"``.
+    workers : int or None
+        Worker processes of the local pool (default: the CPU count).
+    address : str or None
+        Dask scheduler address (``kind="dask"``).
+    progress : bool
+        Show a progress bar per ``map``.
+    timeout_s : float
+        How long to wait for the Dask scheduler to answer.
+    """
+
+    def __init__(self, kind="local", *, workers=None, address=None, progress=True,
+                 timeout_s=20.0):
+        self.kind, self.workers, self.address, self.progress = kind, workers, address, progress
+        self._pool = None
+        self._client = None
+        if kind == "local":
+            ctx = multiprocessing.get_context("spawn")
+            self._pool = cf.ProcessPoolExecutor(max_workers=workers or os.cpu_count(),
+                                                mp_context=ctx)
+        elif kind == "dask":
+            from distributed import Client
+
+            try:
+                self._client = Client(address, timeout=f"{timeout_s}s")
+            except OSError as err:
+                raise InputError(f"cannot reach the Dask scheduler at {address!r} ({err}); "
+                                 "start one with `dask scheduler` or drop --scheduler") from None
+        elif kind != "serial":
+            raise InputError(f"executor kind {kind!r} not one of 'serial', 'local', 'dask'")
+
+    def map(self, fn, items, *, desc=None):
+        """Apply ``fn`` to every item; results in item order.
+
+        The first failure is re-raised after the other units have finished or been
+        cancelled, so nothing is left running.
+        """
+        items = list(items)
+        bar = tqdm(total=len(items), desc=desc, disable=not self.progress or not items,
+                   leave=False)
+        try:
+            if self.kind == "serial":
+                out = []
+                for item in items:
+                    out.append(fn(item))
+                    bar.update()
+                return out
+            if self.kind == "local":
+                futures = [self._pool.submit(fn, item) for item in items]
+                for _ in cf.as_completed(futures):
+                    bar.update()
+                return [f.result() for f in futures]
+            from distributed import as_completed
+
+            futures = self._client.map(fn, items, pure=False)
+            for _ in as_completed(futures):
+                bar.update()
+            return self._client.gather(futures)
+        finally:
+            bar.close()
+
+    def close(self):
+        """Release the pool or the client connection."""
+        if self._pool is not None:
+            self._pool.shutdown(cancel_futures=True)
+        if self._client is not None:
+            self._client.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def make_executor(scheduler=None, *, workers=None, progress=True):
+    """An executor from a command-line ``--scheduler`` value.
+
+    Parameters
+    ----------
+    scheduler : str or None
+        ``None`` or ``"local"``: a local process pool; ``"serial"``: in-process; anything
+        else: the address of a Dask distributed scheduler.
+    workers : int or None
+        Size of the local pool.
+    progress : bool
+        Show progress bars.
+    """
+    if scheduler in (None, "local"):
+        return Executor("local", workers=workers, progress=progress)
+    if scheduler == "serial":
+        return Executor("serial", progress=progress)
+    return Executor("dask", address=scheduler, progress=progress)

@@ -1,0 +1,46 @@
+import pytest
+
+from dancebench.bench.cache import StageCache, stage_key
+
+
+def _writer(text, calls):
+    def build(d):
+        calls.append(text)
+        (d / "out.txt").write_text(text)
+        (d / "sub").mkdir()
+        (d / "sub" / "a.bin").write_bytes(b"\x00\x01")
+    return build
+
+
+def test_key_depends_on_every_part():
+    base = stage_key("capture", take="abc", config={"particles": 200})
+    assert base == stage_key("capture", config={"particles": 200}, take="abc")
+    assert base != stage_key("capture", take="abc", config={"particles": 201})
+    assert base != stage_key("audio", take="abc", config={"particles": 200})
+
+
+def test_hit_miss_corrupt_and_fresh(tmp_path):
+    calls, logs = [], []
+    cache = StageCache(tmp_path, log=logs.append)
+    entry = cache.run("gen", "k1", _writer("hello", calls))
+    assert (entry / "out.txt").read_text() == "hello" and calls == ["hello"]
+    assert cache.run("gen", "k1", _writer("hello", calls)) == entry and calls == ["hello"]
+    (entry / "sub" / "a.bin").write_bytes(b"tampered")
+    cache.run("gen", "k1", _writer("hello", calls))
+    assert calls == ["hello", "hello"] and "does not match its recorded sha256" in logs[0]
+    assert (entry / "sub" / "a.bin").read_bytes() == b"\x00\x01"
+    StageCache(tmp_path, fresh=True).run("gen", "k1", _writer("again", calls))
+    assert (entry / "out.txt").read_text() == "again"
+
+
+def test_failed_build_leaves_nothing(tmp_path):
+    cache = StageCache(tmp_path)
+
+    def broken(d):
+        (d / "half.txt").write_text("partial")
+        raise RuntimeError("boom")
+
+    with pytest.raises(RuntimeError):
+        cache.run("gen", "k2", broken)
+    assert not cache.path("gen", "k2").exists()
+    assert list((tmp_path / "gen").iterdir()) == []

@@ -1,0 +1,39 @@
+import json
+
+import pytest
+
+from dancebench.bench import gate
+from dancebench.errors import InputError
+
+METRICS = {"tracking.salsa-test.apf.mpjpe_mm": 8.0, "audio.mixed.beat_f": 0.96,
+           "genre.mixed.window_accuracy": 1.0, "ungated.thing": 3.0}
+
+
+def test_baseline_thresholds_are_measured_plus_margin():
+    base = gate.make_baseline(METRICS, preset="smoke", seed=0)
+    g = base["gates"]
+    assert "ungated.thing" not in g
+    assert g["tracking.salsa-test.apf.mpjpe_mm"]["threshold"] == pytest.approx(10.0)
+    assert g["audio.mixed.beat_f"]["threshold"] == pytest.approx(0.96 - 0.048)
+    assert all(r["ok"] for r in gate.check(METRICS, base))
+
+
+def test_regression_and_missing_metric_fail():
+    base = gate.make_baseline(METRICS, preset="smoke", seed=0)
+    worse = dict(METRICS, **{"tracking.salsa-test.apf.mpjpe_mm": 10.5})
+    del worse["audio.mixed.beat_f"]
+    rows = {r["name"]: r for r in gate.check(worse, base)}
+    assert not rows["tracking.salsa-test.apf.mpjpe_mm"]["ok"]
+    assert rows["tracking.salsa-test.apf.mpjpe_mm"]["margin"] == pytest.approx(-0.5)
+    assert not rows["audio.mixed.beat_f"]["ok"]
+    table = gate.format_table(list(rows.values()))
+    assert "REGRESSION" in table and "missing" in table
+
+
+def test_old_schema_is_refused(tmp_path):
+    p = tmp_path / "baseline.json"
+    p.write_text(json.dumps({"schema": 0, "gates": {}}))
+    with pytest.raises(InputError, match="baseline schema 0, this version reads schema 1"):
+        gate.load_baseline(p)
+    with pytest.raises(InputError, match="metrics file not found"):
+        gate.load_metrics(tmp_path / "nope.json")
