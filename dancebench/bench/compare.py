@@ -1,0 +1,91 @@
+"""Compare settings over seeds: means with 95 % intervals and paired differences.
+
+Each configuration is run on the same K seeds, so configuration B is compared with the
+reference A (the first one) seed by seed: the paired difference ``B - A`` has a mean,
+a Student-t 95 % interval and a two-sided paired t-test p-value; the difference is
+called significant when the interval excludes zero (equivalently p < 0.05). With one
+seed no interval exists and none is printed. Identical values on every seed give a
+zero-width interval and are reported as not significant.
+
+- :func:`summarise` -- mean and interval of one metric over seeds.
+- :func:`paired` -- paired difference of two configurations on one metric.
+- :func:`compare_table` -- the side-by-side text table of every metric.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import stats
+
+CONFIDENCE = 0.95
+
+
+def summarise(values):
+    """Mean and half-width of the 95 % t-interval of ``values`` (NaN half-width for n < 2)."""
+    v = np.asarray([x for x in values if x is not None], dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return math.nan, math.nan
+    if v.size < 2:
+        return float(v.mean()), math.nan
+    half = stats.t.ppf(0.5 + CONFIDENCE / 2, v.size - 1) * v.std(ddof=1) / math.sqrt(v.size)
+    return float(v.mean()), float(half)
+
+
+def paired(reference, other):
+    """Paired difference ``other - reference`` over seeds.
+
+    Returns
+    -------
+    result : dict
+        ``mean``, ``half_width`` (95 %), ``p`` (paired t-test) and ``significant``.
+    """
+    a, b = np.asarray(reference, dtype=float), np.asarray(other, dtype=float)
+    ok = np.isfinite(a) & np.isfinite(b)
+    d = b[ok] - a[ok]
+    mean, half = summarise(d)
+    if d.size < 2:
+        return {"mean": mean, "half_width": half, "p": math.nan, "significant": False}
+    if np.allclose(d, d[0]):
+        p = 0.0 if d[0] != 0 else 1.0
+        return {"mean": mean, "half_width": 0.0, "p": p, "significant": bool(d[0] != 0)}
+    p = float(stats.ttest_rel(b[ok], a[ok]).pvalue)
+    return {"mean": mean, "half_width": half, "p": p, "significant": p < 1 - CONFIDENCE}
+
+
+def _cell(mean, half):
+    if not math.isfinite(mean):
+        return "n/a"
+    return f"{mean:.4g}" if not math.isfinite(half) else f"{mean:.4g} ± {half:.2g}"
+
+
+def compare_table(names, runs):
+    """Side-by-side table of every metric.
+
+    Parameters
+    ----------
+    names : list of str
+        Configuration names; the first is the reference.
+    runs : list of list of dict
+        ``runs[i][k]`` is the flat metrics of configuration ``i`` on seed ``k``.
+
+    Returns
+    -------
+    table : str
+        Markdown table: per metric the mean ± 95 % half-width of every configuration and,
+        for each other configuration, the paired difference with ``*`` when significant.
+    """
+    metrics = sorted({m for cfg in runs for seed in cfg for m, v in seed.items()
+                      if isinstance(v, int | float)})
+    head = ["metric"] + list(names) + [f"{n} - {names[0]}" for n in names[1:]]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for m in metrics:
+        series = [[seed.get(m, math.nan) for seed in cfg] for cfg in runs]
+        cells = [_cell(*summarise(s)) for s in series]
+        for s in series[1:]:
+            d = paired(series[0], s)
+            cells.append(_cell(d["mean"], d["half_width"]) + (" *" if d["significant"] else ""))
+        lines.append("| " + " | ".join([m] + cells) + " |")
+    return "\n".join(lines)
