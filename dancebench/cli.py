@@ -12,13 +12,38 @@ import sys
 from dancebench.errors import DancebenchError
 
 
+def _cmd_gate(args):
+    from dancebench.bench import gate
+
+    if args.update:
+        base = gate.update_baseline(args.metrics, args.baseline)
+        print(f"wrote {args.baseline} with {len(base['gates'])} gates")
+        return 0
+    rows = gate.check(gate.load_metrics(args.metrics), gate.load_baseline(args.baseline))
+    print(gate.format_table(rows))
+    failed = [r["name"] for r in rows if not r["ok"]]
+    print(f"{len(rows) - len(failed)} of {len(rows)} gates pass"
+          + (f"; regressions: {', '.join(failed)}" if failed else ""))
+    return 1 if failed else 0
+
+
 def _build_parser():
     parser = argparse.ArgumentParser(
         prog="dancebench",
         description="Audio-driven dance motion analysis and synthesis, benchmarked "
                     "against a simulated world (Ofli et al., ICASSP 2008).")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    del sub  # subcommands are added below by each stage
+    # `score` holds one sub-subcommand per stage: score capture, score audio, ...
+    score = sub.add_parser("score", help="score a stage's output against the world's truth")
+    score_sub = score.add_subparsers(dest="what", required=True, metavar="STAGE")
+
+    p = sub.add_parser("gate", help="compare metrics.json with the committed baseline thresholds")
+    p.add_argument("metrics", help="metrics.json of a bench run")
+    p.add_argument("--baseline", default="reports/baseline.json")
+    p.add_argument("--update", action="store_true",
+                   help="write the baseline from these metrics (measured values + margins)")
+    p.set_defaults(func=_cmd_gate)
+    del score_sub  # stage scorers add themselves to score_sub above
     return parser
 
 

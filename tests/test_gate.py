@@ -37,3 +37,18 @@ def test_old_schema_is_refused(tmp_path):
         gate.load_baseline(p)
     with pytest.raises(InputError, match="metrics file not found"):
         gate.load_metrics(tmp_path / "nope.json")
+
+
+def test_cli_gate_exit_codes(tmp_path, capsys):
+    from dancebench.cli import main
+
+    run = tmp_path / "metrics.json"
+    run.write_text(json.dumps({"schema": 1, "preset": "smoke", "seed": 0, "metrics": METRICS}))
+    base = tmp_path / "baseline.json"
+    assert main(["gate", str(run), "--baseline", str(base), "--update"]) == 0
+    assert main(["gate", str(run), "--baseline", str(base)]) == 0
+    worse = dict(METRICS, **{"genre.mixed.window_accuracy": 0.5})
+    run.write_text(json.dumps({"schema": 1, "preset": "smoke", "seed": 0, "metrics": worse}))
+    assert main(["gate", str(run), "--baseline", str(base)]) == 1
+    out = capsys.readouterr().out
+    assert "genre.mixed.window_accuracy" in out and "regressions: genre.mixed" in out

@@ -13,7 +13,7 @@ threshold; ``"min"`` the opposite. Margins (:data:`GATE_RULES`) are relative wit
 absolute floor, so a threshold is never looser than needed to absorb honest noise and
 never so tight that a bit-identical re-run could fail.
 
-- :func:`make_baseline` -- thresholds from a metrics mapping and the rules.
+- :func:`make_baseline`, :func:`update_baseline` -- thresholds from measured metrics.
 - :func:`check` -- the rows of the comparison (metric, value, threshold, margin, ok).
 - :func:`format_table` -- a fixed-width table of those rows.
 """
@@ -44,8 +44,7 @@ GATE_RULES = (
 )
 
 
-def load_metrics(path):
-    """A flat ``{name: number}`` mapping from a ``metrics.json``."""
+def _read_metrics_file(path):
     path = Path(path)
     try:
         data = json.loads(path.read_text())
@@ -53,10 +52,26 @@ def load_metrics(path):
         raise InputError(f"{path}: metrics file not found (run `dancebench bench` first)") from None
     except json.JSONDecodeError as err:
         raise InputError(f"{path}: not valid JSON ({err})") from None
-    metrics = data.get("metrics", data) if isinstance(data, dict) else None
-    if not isinstance(metrics, dict):
-        raise InputError(f"{path}: expected a JSON object of metric names to numbers")
-    return metrics
+    if not isinstance(data, dict) or not isinstance(data.get("metrics"), dict):
+        raise InputError(f"{path}: expected {{'schema', 'preset', 'seed', 'metrics': {{name: "
+                         "number}}}} as written by `dancebench bench`")
+    return data
+
+
+def load_metrics(path):
+    """The flat ``{name: number}`` mapping of a bench run's ``metrics.json``."""
+    return _read_metrics_file(path)["metrics"]
+
+
+def update_baseline(metrics_path, baseline_path):
+    """Write a baseline made from a run's ``metrics.json``; returns it."""
+    data = _read_metrics_file(metrics_path)
+    base = make_baseline(data["metrics"], preset=data.get("preset"), seed=data.get("seed"),
+                         made_from=str(metrics_path))
+    tmp = Path(baseline_path).with_suffix(".tmp")
+    tmp.write_text(json.dumps(base, indent=1) + "\n")
+    tmp.replace(baseline_path)
+    return base
 
 
 def load_baseline(path):
