@@ -1,0 +1,342 @@
+"""The studio's renderer: pyrender offscreen (headless EGL), one video per camera.
+
+Each camera of the rig films the humanoid's geoms (:meth:`synth_data.humanoid.Humanoid.geoms`
+and their per-frame world poses) against a plain background over a grey floor. The body
+is lit and shaded (one key and one fill directional light, ambient light); markers are
+emissive on a black, fully metallic, fully rough base with ``emissiveFactor =
+(rgb / 255) ** 1.1``, which pyrender's shader turns into exactly the requested RGB
+(SETUP-NOTES), antialiased only at their edges.
+
+Frames stream to one video per camera (``mp4v`` ``.mp4``, or lossless FFV1 ``.mkv``);
+no more than one frame per camera is held in memory. Cameras are rendered in parallel
+worker processes, one EGL context each (``spawn`` start method, ``LP_NUM_THREADS=1`` per
+worker unless set), with a tqdm progress bar in the parent.
+
+Degradations, drawn by the caller: ``dropped`` (C, T, M) marks marker drawings painted as
+body instead; ``noise_sigma`` adds Gaussian pixel noise (0-255 scale) from a per-camera
+seed. Visibility is read from the rendered depth: a marker is ``visible`` in a frame
+when its centre projects inside the image, the depth buffer at that pixel is no nearer
+than the marker's front surface (minus ``DEPTH_TOLERANCE_M``) and its drawing was not
+dropped -- so self-occlusion by other limbs is real.
+
+This module offers :func:`video_name`, :func:`render_views` and :class:`CameraRenderer`.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing as mp
+import os
+import queue
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from dancebench.errors import DancebenchError, InputError
+from synth_data.rig import gl_intrinsics, gl_pose
+
+BACKGROUND_RGB = (0.80, 0.82, 0.86)
+DEPTH_TOLERANCE_M = 0.01
+Z_NEAR_M, Z_FAR_M = 0.05, 30.0
+FLOOR_SIZE_M = 12.0
+_PROGRESS_EVERY = 10
+
+
+def video_name(camera_name, *, lossless=False):
+    """File name of a camera's video: ``camNN.mp4`` (mp4v) or ``camNN.mkv`` (FFV1)."""
+    return f"{camera_name}.mkv" if lossless else f"{camera_name}.mp4"
+
+
+def _import_pyrender():
+    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+    if not hasattr(np, "infty"):  # numpy 2 removed the alias pyrender 0.1.45 still uses
+        setattr(np, "infty", np.inf)  # noqa: B010 (an attribute ruff would rewrite)
+    try:
+        import pyrender
+        import trimesh
+    except ImportError as err:
+        raise DancebenchError(f"cannot import pyrender ({err}); set PYOPENGL_PLATFORM=egl "
+                              "and install the Debian packages libegl1 libegl-mesa0 libgl1 "
+                              "libgl1-mesa-dri libopengl0 (make setup does)") from None
+    return pyrender, trimesh
+
+
+class CameraRenderer:
+    """One offscreen GL context with the humanoid's scene.
+
+    Parameters
+    ----------
+    geoms : list of dict
+        From :meth:`synth_data.humanoid.Humanoid.geoms`.
+    width, height : int
+        Image size in pixels.
+    marker_geoms : list of int
+        Geom index of each marker, in marker order.
+    """
+
+    def __init__(self, geoms, *, width, height, marker_geoms):
+        pyrender, trimesh = _import_pyrender()
+        self._pyrender = pyrender
+        self.scene = pyrender.Scene(bg_color=(*BACKGROUND_RGB, 1.0),
+                                    ambient_light=(0.35, 0.35, 0.35))
+        self.nodes, self.hidden = [], {}
+        skin = None
+        for g, geom in enumerate(geoms):
+            mesh = self._trimesh(trimesh, geom)
+            if g in marker_geoms:
+                rgb = np.asarray(geom["rgba"][:3])
+                material = pyrender.MetallicRoughnessMaterial(
+                    baseColorFactor=(0.0, 0.0, 0.0, 1.0), metallicFactor=1.0,
+                    roughnessFactor=1.0, emissiveFactor=tuple(rgb ** 1.1))
+            else:
+                material = pyrender.MetallicRoughnessMaterial(
+                    baseColorFactor=tuple(geom["rgba"]), metallicFactor=0.0,
+                    roughnessFactor=0.8)
+                if geom["type"] == "capsule":
+                    skin = material
+            self.nodes.append(self.scene.add(pyrender.Mesh.from_trimesh(mesh, material=material,
+                                                                        smooth=True)))
+        # a body-coloured twin of every marker, shown when its drawing is dropped
+        for g in marker_geoms:
+            twin = pyrender.Mesh.from_trimesh(self._trimesh(trimesh, geoms[g]),
+                                              material=skin, smooth=True)
+            twin.is_visible = False
+            self.hidden[g] = (self.scene.add(twin), twin)
+        key = pyrender.DirectionalLight(color=np.ones(3), intensity=2.5)
+        fill = pyrender.DirectionalLight(color=np.ones(3), intensity=1.0)
+        self.scene.add(key, pose=_light_pose(elevation_deg=55, azimuth_deg=30))
+        self.scene.add(fill, pose=_light_pose(elevation_deg=25, azimuth_deg=210))
+        self.camera_node = self.scene.add(pyrender.IntrinsicsCamera(
+            1.0, 1.0, 0.0, 0.0, znear=Z_NEAR_M, zfar=Z_FAR_M))
+        self.marker_geoms = list(marker_geoms)
+        self.renderer = pyrender.OffscreenRenderer(width, height)
+        self.size = (width, height)
+
+    @staticmethod
+    def _trimesh(trimesh, geom):
+        size = geom["size"]
+        if geom["type"] == "plane":
+            mesh = trimesh.creation.box(extents=(FLOOR_SIZE_M, FLOOR_SIZE_M, 0.02))
+            mesh.apply_translation((0.0, 0.0, -0.01))  # top face at z = 0
+            return mesh
+        if geom["type"] == "sphere":
+            return trimesh.creation.icosphere(subdivisions=3, radius=size[0])
+        if geom["type"] == "capsule":
+            return trimesh.creation.capsule(height=2 * size[1], radius=size[0], count=(16, 16))
+        raise InputError(f"geom {geom['name']!r}: type {geom['type']!r} cannot be rendered")
+
+    def set_camera(self, camera):
+        """Aim the renderer's camera like a :class:`~dancebench.capture.cameras.Camera`."""
+        if tuple(camera.size) != self.size:
+            raise InputError(f"camera {camera.name}: size {camera.size} differs from the "
+                             f"renderer's {self.size}")
+        cam = self.camera_node.camera
+        cam.fx, cam.fy, cam.cx, cam.cy = gl_intrinsics(camera)
+        self.scene.set_pose(self.camera_node, gl_pose(camera))
+
+    def render(self, poses, *, dropped=None):
+        """Render one frame.
+
+        Parameters
+        ----------
+        poses : np.ndarray [shape=(G, 4, 4)]
+            World pose of every geom.
+        dropped : np.ndarray [shape=(M,)], optional
+            Markers drawn as body in this frame.
+
+        Returns
+        -------
+        rgb : np.ndarray [shape=(H, W, 3), dtype=uint8]
+        depth : np.ndarray [shape=(H, W)]
+            Distance along the optical axis (m); 0 where nothing was drawn.
+        """
+        for node, pose in zip(self.nodes, poses, strict=True):
+            self.scene.set_pose(node, pose)
+        for m, g in enumerate(self.marker_geoms):
+            node, twin = self.hidden[g]
+            hide = dropped is not None and bool(dropped[m])
+            self.nodes[g].mesh.is_visible = not hide
+            twin.is_visible = hide
+            self.scene.set_pose(node, poses[g])
+        return self.renderer.render(self.scene)
+
+    def close(self):
+        """Release the GL context."""
+        self.renderer.delete()
+
+
+def _light_pose(*, elevation_deg, azimuth_deg):
+    el, az = np.deg2rad(elevation_deg), np.deg2rad(azimuth_deg)
+    direction = -np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+    z = -direction  # a pyrender light shines along its -z axis
+    x = np.cross((0.0, 0.0, 1.0), z)
+    x /= np.linalg.norm(x)
+    pose = np.eye(4)
+    pose[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    return pose
+
+
+def marker_visibility(depth, camera, markers, radius_m):
+    """Which markers the depth buffer shows unoccluded.
+
+    Parameters
+    ----------
+    depth : np.ndarray [shape=(H, W)]
+    camera : Camera
+    markers : np.ndarray [shape=(M, 3)]
+        Marker centres (m, world frame).
+    radius_m : float
+
+    Returns
+    -------
+    visible : np.ndarray [shape=(M,), dtype=bool]
+    """
+    z = markers @ camera.R[2] + camera.translation[2]
+    uv = camera.project(markers)
+    h, w = depth.shape
+    inside = np.all(np.isfinite(uv), axis=1) & (z > 0)
+    px = np.where(inside[:, None], np.round(np.nan_to_num(uv)).astype(int), 0)
+    inside &= (px[:, 0] >= 0) & (px[:, 0] < w) & (px[:, 1] >= 0) & (px[:, 1] < h)
+    d = depth[np.clip(px[:, 1], 0, h - 1), np.clip(px[:, 0], 0, w - 1)]
+    return inside & (d > 0) & (d >= z - radius_m - DEPTH_TOLERANCE_M)
+
+
+# ---------------------------------------------------------------------- workers
+_STATE = {}
+
+
+def _init_worker(progress_queue):
+    os.environ.setdefault("LP_NUM_THREADS", "1")
+    _STATE["queue"] = progress_queue
+
+
+def _render_camera(job):
+    """Render one camera's video; returns its visibility (T, M)."""
+    renderer = _STATE.get("renderer")
+    if renderer is None or renderer.size != tuple(job["camera"].size):
+        if renderer is not None:
+            renderer.close()
+        renderer = CameraRenderer(job["geoms"], width=job["camera"].size[0],
+                                  height=job["camera"].size[1], marker_geoms=job["marker_geoms"])
+        _STATE["renderer"] = renderer
+    camera, poses, dropped = job["camera"], job["poses"], job["dropped"]
+    rng = np.random.default_rng(job["noise_seed"])
+    fourcc = cv2.VideoWriter_fourcc(*("FFV1" if job["lossless"] else "mp4v"))
+    writer = cv2.VideoWriter(str(job["path"]), fourcc, float(job["fps"]), tuple(camera.size))
+    if not writer.isOpened():
+        raise DancebenchError(f"{job['path']}: OpenCV cannot open a video writer "
+                              f"({'FFV1' if job['lossless'] else 'mp4v'})")
+    renderer.set_camera(camera)
+    visible = np.zeros(dropped.shape, dtype=bool)
+    q = _STATE.get("queue")
+    try:
+        for t in range(len(poses)):
+            rgb, depth = renderer.render(poses[t], dropped=dropped[t])
+            visible[t] = marker_visibility(depth, camera, job["markers"][t], job["radius_m"])
+            visible[t] &= ~dropped[t]
+            frame = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
+            if job["noise_sigma"] > 0:
+                noisy = frame + rng.normal(0.0, job["noise_sigma"], frame.shape)
+                frame = np.clip(np.round(noisy), 0, 255).astype(np.uint8)
+            writer.write(frame)
+            if q is not None and (t + 1) % _PROGRESS_EVERY == 0:
+                q.put(_PROGRESS_EVERY)
+    finally:
+        writer.release()
+    if q is not None:
+        q.put(len(poses) % _PROGRESS_EVERY)
+    return visible
+
+
+def render_views(geoms, poses, markers, cameras, out_dir, *, fps, marker_geoms, radius_m,
+                 lossless=False, noise_sigma=0.0, dropped=None, seed=0, workers=None,
+                 progress=True):
+    """Render every camera's video of a performance.
+
+    Parameters
+    ----------
+    geoms : list of dict
+        From :meth:`synth_data.humanoid.Humanoid.geoms`.
+    poses : np.ndarray [shape=(T, G, 4, 4)]
+        Geom world poses per frame.
+    markers : np.ndarray [shape=(T, M, 3)]
+        Marker centres per frame (m), for visibility.
+    cameras : CameraGroup
+    out_dir : Path
+        Folder the videos are written to (:func:`video_name`).
+    fps : float
+    marker_geoms : list of int
+        Geom index of each marker.
+    radius_m : float
+        Marker radius.
+    lossless : bool
+    noise_sigma : float
+    dropped : np.ndarray [shape=(C, T, M), dtype=bool], optional
+    seed : int or np.random.SeedSequence
+        Root of the per-camera noise streams.
+    workers : int, optional
+        Worker processes; default ``min(2, os.cpu_count(), C)``. With 1 the cameras are
+        rendered in this process.
+    progress : bool
+
+    Returns
+    -------
+    visible : np.ndarray [shape=(C, T, M), dtype=bool]
+    """
+    T, M = markers.shape[:2]
+    C = len(cameras)
+    if dropped is None:
+        dropped = np.zeros((C, T, M), dtype=bool)
+    seeds = np.random.SeedSequence(seed).spawn(C) if not isinstance(
+        seed, np.random.SeedSequence) else seed.spawn(C)
+    jobs = [{"geoms": geoms, "poses": poses, "markers": markers, "camera": cam,
+             "path": out_dir / video_name(cam.name, lossless=lossless), "fps": fps,
+             "marker_geoms": list(marker_geoms), "radius_m": radius_m, "lossless": lossless,
+             "noise_sigma": float(noise_sigma), "dropped": dropped[c], "noise_seed": seeds[c]}
+            for c, cam in enumerate(cameras)]
+    workers = min(C, workers or min(2, os.cpu_count() or 1))
+    bar = tqdm(total=C * T, unit="view", desc="render", disable=not progress, leave=False)
+    try:
+        if workers <= 1:
+            return _render_here(jobs, bar)
+        return _render_pool(jobs, bar, workers)
+    finally:
+        bar.close()
+
+
+def _render_here(jobs, bar):
+    results = []
+    try:
+        for job in jobs:
+            results.append(_render_camera(job))
+            bar.update(len(job["poses"]))
+    finally:
+        if "renderer" in _STATE:
+            _STATE.pop("renderer").close()
+    return np.stack(results)
+
+
+def _render_pool(jobs, bar, workers):
+    ctx = mp.get_context("spawn")
+    progress_queue = ctx.Queue()
+    pool = cf.ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
+                                  initargs=(progress_queue,))
+    try:
+        futures = [pool.submit(_render_camera, job) for job in jobs]
+        pending = set(futures)
+        while pending:
+            _, pending = cf.wait(pending, timeout=0.2)
+            _drain(progress_queue, bar)
+        _drain(progress_queue, bar)
+        return np.stack([f.result() for f in futures])
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _drain(progress_queue, bar):
+    while True:
+        try:
+            bar.update(progress_queue.get_nowait())
+        except queue.Empty:
+            return

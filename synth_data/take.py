@@ -1,0 +1,239 @@
+"""The take writer: a performance or a track on disk, atomically, with its ground truth.
+
+Layout (DESIGN.md; the contract between the world, the system and the metrics)::
+
+    TAKE/  take.json body.json cameras.toml video/camNN.{mp4,mkv} audio.wav segments.csv
+           truth/ angles.npy joints3d.npy markers3d.npy markers2d.npz beats.csv
+                  tempo.csv genre.csv keyposes.json
+    TRACK/ track.json audio.wav truth/ beats.csv tempo.csv genre.csv
+
+``take.json`` (``track.json``) holds ``schema``, ``generator`` (package and version),
+``scenario``, ``preset`` (all fields), ``seed``, ``config`` (the scenario's options),
+``fps``, ``sample_rate``, ``n_frames`` (takes), ``n_samples``, ``cameras`` (names),
+``videos`` (camera name -> relative path), ``size`` ([w, h]) and ``files`` (relative
+path -> sha256 of every other file). Audio is 16-bit PCM mono WAV. ``markers2d.npz``
+holds ``uv`` (C, T, M, 2) pixel projections of the marker centres (NaN behind a camera),
+``visible`` (C, T, M) from the rendered depth and the drawing (see
+:mod:`synth_data.render`) and ``dropped`` (C, T, M), the drawings painted as body.
+
+Atomicity: everything is written into a hidden sibling folder ``.NAME.partial-*`` of
+the target and renamed into place only when complete; on any error, a full disk or
+Ctrl-C the partial folder is removed and the target is untouched. An existing target
+is replaced only with ``force=True`` (renamed aside first, deleted after the swap).
+
+This module offers :func:`write_take` and :func:`write_track`.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+import zipfile
+from contextlib import contextmanager
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+import soundfile as sf
+
+import synth_data
+from dancebench.body import Body
+from dancebench.errors import DancebenchError, InputError
+from synth_data.bodies import default_body_spec
+from synth_data.humanoid import Humanoid
+from synth_data.render import render_views, video_name
+from synth_data.rig import make_rig
+
+TAKE_SCHEMA = 1
+_ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
+
+
+@contextmanager
+def _atomic_dir(out, *, force):
+    """Yield a fresh partial folder beside ``out``; rename it to ``out`` on success."""
+    out = Path(out)
+    if out.exists() and not force:
+        raise InputError(f"{out} already exists; pass force=True (--force) to replace it")
+    parent = out.parent if str(out.parent) else Path(".")
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        partial = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=parent))
+        partial.chmod(0o755)  # mkdtemp makes it private
+    except OSError as err:
+        raise InputError(f"cannot write under {parent}: {err.strerror}; "
+                         "is the output folder writable?") from None
+    try:
+        yield partial
+        if out.exists():
+            trash = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=parent))
+            os.replace(out, trash / out.name)
+            os.replace(partial, out)
+            shutil.rmtree(trash, ignore_errors=True)
+        else:
+            os.replace(partial, out)
+    except OSError as err:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise DancebenchError(f"writing {out} failed ({err}); nothing was kept "
+                              "(is the disk full?)") from err
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+
+
+def _sha256(path):
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _write_csv(path, header, rows):
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f, lineterminator="\n")
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+def _float_rows(array, columns):
+    array = np.asarray(array, dtype=float).reshape(-1, columns)
+    return [[repr(float(x)) for x in row] for row in array]
+
+
+def _save_npz(path, **arrays):
+    """``np.savez`` with fixed zip timestamps, so equal arrays give equal bytes."""
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_STORED) as archive:
+        for name, array in arrays.items():
+            with archive.open(zipfile.ZipInfo(f"{name}.npy", date_time=_ZIP_EPOCH), "w",
+                              force_zip64=True) as f:
+                np.lib.format.write_array(f, np.asanyarray(array), allow_pickle=False)
+
+
+def _write_audio(path, track):
+    audio = np.asarray(track.audio, dtype=float)
+    if audio.ndim != 1 or not np.all(np.isfinite(audio)):
+        raise InputError(f"scenario {track.scenario!r}: audio of shape {audio.shape} must be "
+                         "1-D finite samples (mono)")
+    sf.write(path, np.clip(audio, -1.0, 1.0), int(track.sample_rate), subtype="PCM_16")
+
+
+def _write_music_truth(truth, track):
+    _write_csv(truth / "beats.csv", ["time_s", "bar_position"], _float_rows(track.beats, 2))
+    _write_csv(truth / "tempo.csv", ["time_s", "bpm"], _float_rows(track.tempo, 2))
+    _write_csv(truth / "genre.csv", ["start_s", "end_s", "genre"],
+               [[repr(float(a)), repr(float(b)), g] for a, b, g in track.genres])
+
+
+def _finish(folder, meta_name, meta):
+    files = sorted(p for p in folder.rglob("*") if p.is_file())
+    meta["files"] = {p.relative_to(folder).as_posix(): _sha256(p) for p in files}
+    (folder / meta_name).write_text(json.dumps(meta, indent=2) + "\n")
+
+
+def _meta(made, preset, seed, *, kind):
+    return {"schema": TAKE_SCHEMA, "kind": kind,
+            "generator": {"package": "synth_data", "version": synth_data.__version__},
+            "scenario": made.scenario, "preset": asdict(preset), "seed": int(seed),
+            "config": made.config, "sample_rate": int(made.sample_rate),
+            "n_samples": int(np.asarray(made.audio).shape[0])}
+
+
+def write_track(track, out, *, preset, seed, force=False):
+    """Write a music track (``track.json``, ``audio.wav``, ``truth/``).
+
+    Parameters
+    ----------
+    track : synth_data.performance.Track
+    out : str or Path
+    preset : Preset
+    seed : int
+    force : bool
+        Replace an existing folder.
+
+    Returns
+    -------
+    Path
+    """
+    with _atomic_dir(out, force=force) as folder:
+        _write_audio(folder / "audio.wav", track)
+        (folder / "truth").mkdir()
+        _write_music_truth(folder / "truth", track)
+        _finish(folder, "track.json", _meta(track, preset, seed, kind="track"))
+    return Path(out)
+
+
+def write_take(performance, out, *, preset, seed, rng, force=False, workers=None,
+               progress=True, body_spec=None):
+    """Render and write a complete take with its ground truth.
+
+    Parameters
+    ----------
+    performance : synth_data.performance.Performance
+        ``angles`` (T, 22) at ``preset.fps``, audio at ``preset.sample_rate``.
+    out : str or Path
+    preset : Preset
+        Resolution, camera count, codec and degradations.
+    seed : int
+        Recorded in ``take.json``.
+    rng : np.random.Generator
+        The studio's stream: marker dropout and per-camera noise seeds.
+    force : bool
+        Replace an existing take.
+    workers : int, optional
+        Render processes (see :func:`synth_data.render.render_views`).
+    progress : bool
+    body_spec : dict, optional
+        The subject's ``body.json``; the default body when omitted.
+
+    Returns
+    -------
+    Path
+    """
+    body = Body(body_spec or default_body_spec(), source="body spec")
+    angles = np.asarray(performance.angles, dtype=float)
+    if angles.ndim != 2 or angles.shape[1] != body.n_dof or not np.all(np.isfinite(angles)):
+        raise InputError(f"scenario {performance.scenario!r}: angles of shape {angles.shape} "
+                         f"must be finite (T, {body.n_dof})")
+    if float(performance.fps) != float(preset.fps) or performance.sample_rate != preset.sample_rate:
+        raise InputError(f"scenario {performance.scenario!r}: fps {performance.fps} and sample "
+                         f"rate {performance.sample_rate} differ from the preset's {preset.fps} "
+                         f"and {preset.sample_rate}")
+    humanoid = Humanoid(body)
+    joints, markers, poses = humanoid.kinematics(angles)
+    rig = make_rig(n_cameras=preset.n_cameras, width=preset.width, height=preset.height)
+    T, M, C = len(angles), len(body.markers), len(rig)
+    dropped = rng.random((C, T, M)) < preset.marker_dropout
+    noise_seed = np.random.SeedSequence(int(rng.integers(2**63)))
+    with _atomic_dir(out, force=force) as folder:
+        (folder / "body.json").write_text(json.dumps(body.to_dict(), indent=2) + "\n")
+        rig.dump(folder / "cameras.toml")
+        (folder / "video").mkdir()
+        visible = render_views(
+            humanoid.geoms(), poses, markers, rig, folder / "video", fps=preset.fps,
+            marker_geoms=[humanoid.geom_names.index(f"marker_{m.name}") for m in body.markers],
+            radius_m=float(body.spec.get("marker_radius_m", 0.035)), lossless=preset.lossless,
+            noise_sigma=preset.noise_sigma, dropped=dropped, seed=noise_seed, workers=workers,
+            progress=progress)
+        _write_audio(folder / "audio.wav", performance)
+        _write_csv(folder / "segments.csv", ["figure", "genre", "start_frame", "end_frame"],
+                   [[f, g, int(a), int(b)] for f, g, a, b in performance.segments])
+        truth = folder / "truth"
+        truth.mkdir()
+        np.save(truth / "angles.npy", angles)
+        np.save(truth / "joints3d.npy", joints)
+        np.save(truth / "markers3d.npy", markers)
+        _save_npz(truth / "markers2d.npz", uv=rig.project(markers), visible=visible,
+                  dropped=dropped)
+        _write_music_truth(truth, performance)
+        (truth / "keyposes.json").write_text(json.dumps(performance.keyposes, indent=2) + "\n")
+        meta = _meta(performance, preset, seed, kind="take")
+        meta.update({"fps": float(preset.fps), "n_frames": T, "size": [preset.width,
+                     preset.height], "cameras": rig.names,
+                     "videos": {n: f"video/{video_name(n, lossless=preset.lossless)}"
+                                for n in rig.names}})
+        _finish(folder, "take.json", meta)
+    return Path(out)
