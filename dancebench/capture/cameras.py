@@ -17,8 +17,17 @@ camera looks along +z, x to the right of the image, y down. Pixels are
     rotation = [rx, ry, rz]           # Rodrigues vector, world -> camera
     translation = [tx, ty, tz]        # metres
 
+Geometry between views: the fundamental matrix ``F[a, b]`` of cameras ``a`` and ``b``
+maps a pixel ``x_a`` (homogeneous) of camera ``a`` to its epipolar line ``l = F[a, b] @ x_a``
+in camera ``b``, so that ``x_b @ F[a, b] @ x_a = 0`` (Hartley & Zisserman, eq. 9.1);
+``F[b, a] = F[a, b].T``. Triangulation is the linear DLT (Hartley & Zisserman 12.2): each
+view contributes the rows ``u P_3 - P_1`` and ``v P_3 - P_2`` of its 3x4 matrix, the point
+is the right singular vector of the smallest singular value. Distortion, when a camera
+has any, is removed first (``cv2.undistortPoints``).
+
 This module offers :class:`Camera` and :class:`CameraGroup` (``load``/``dump``,
-vectorised ``project``).
+vectorised ``project``, ``project_batch`` over particles x points x cameras,
+``fundamental_matrices``, ``epipolar_lines``, ``triangulate``).
 """
 
 from __future__ import annotations
@@ -27,6 +36,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import cv2
 import numpy as np
 import tomli_w
 
@@ -118,6 +128,15 @@ class Camera:
         uv[z <= 0] = np.nan
         return uv
 
+    def undistort(self, uv):
+        """Remove lens distortion from pixels (..., 2); a no-op without distortion."""
+        uv = np.asarray(uv, dtype=float)
+        if not np.any(self.distortions) or uv.size == 0:
+            return uv
+        flat = uv.reshape(-1, 1, 2)
+        out = cv2.undistortPoints(flat, self.matrix, self.distortions, P=self.matrix)
+        return out.reshape(uv.shape)
+
     def to_dict(self):
         """The camera as a TOML-ready dict (anipose field names)."""
         return {"name": self.name, "size": list(self.size), "matrix": self.matrix.tolist(),
@@ -173,6 +192,126 @@ class CameraGroup:
         uv : np.ndarray [shape=(C, ..., 2)]
         """
         return np.stack([c.project(points) for c in self.cameras])
+
+    @property
+    def projection_matrices(self):
+        """The 3x4 matrices ``K [R | t]`` of all cameras, shape (C, 3, 4)."""
+        return np.stack([c.projection_matrix for c in self.cameras])
+
+    @property
+    def has_distortion(self):
+        """Whether any camera has non-zero distortion coefficients."""
+        return any(np.any(c.distortions) for c in self.cameras)
+
+    def project_batch(self, points):
+        """Project many point sets into every camera at once.
+
+        Parameters
+        ----------
+        points : np.ndarray [shape=(..., M, 3)]
+            World points in metres, e.g. particles x joints.
+
+        Returns
+        -------
+        uv : np.ndarray [shape=(..., C, M, 2)]
+            Pixels; points behind a camera give NaN. Equal to :meth:`project` with the
+            camera axis moved next to the point axis.
+        """
+        points = np.asarray(points, dtype=float)
+        if self.has_distortion:
+            return np.moveaxis(self.project(points), 0, -3)
+        P = self.projection_matrices
+        xc = np.einsum("cij,...mj->...cmi", P[:, :, :3], points) + P[:, :, 3][:, None, :]
+        z = xc[..., 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            uv = xc[..., :2] / z[..., None]
+        uv[z <= 0] = np.nan
+        return uv
+
+    def fundamental_matrices(self):
+        """Fundamental matrices between every ordered pair of cameras.
+
+        Returns
+        -------
+        F : np.ndarray [shape=(C, C, 3, 3)]
+            ``F[a, b]`` maps a homogeneous pixel of camera ``a`` to its epipolar line in
+            camera ``b``; ``x_b @ F[a, b] @ x_a = 0``. The diagonal is zero. Each matrix
+            is scaled to unit Frobenius norm.
+        """
+        C = len(self.cameras)
+        F = np.zeros((C, C, 3, 3))
+        for a, ca in enumerate(self.cameras):
+            for b, cb in enumerate(self.cameras):
+                if a == b:
+                    continue
+                R = cb.R @ ca.R.T                     # camera a frame -> camera b frame
+                t = cb.translation - R @ ca.translation
+                tx = np.array([[0.0, -t[2], t[1]], [t[2], 0.0, -t[0]], [-t[1], t[0], 0.0]])
+                E = tx @ R
+                Fab = np.linalg.inv(cb.matrix).T @ E @ np.linalg.inv(ca.matrix)
+                F[a, b] = Fab / np.linalg.norm(Fab)
+        return F
+
+    def epipolar_lines(self, uv):
+        """Epipolar lines in every camera of pixels seen in every camera.
+
+        Parameters
+        ----------
+        uv : np.ndarray [shape=(C, N, 2)]
+            Undistorted pixels per camera (NaN where missing).
+
+        Returns
+        -------
+        lines : np.ndarray [shape=(C, C, N, 3)]
+            ``lines[a, b, n]`` is the line ``(l0, l1, l2)`` in camera ``b`` of pixel ``n``
+            of camera ``a``, scaled so that ``l0**2 + l1**2 = 1``: the point-line
+            distance of a pixel ``(u, v)`` is ``|l0 u + l1 v + l2|`` in pixels.
+        """
+        uv = np.asarray(uv, dtype=float)
+        xh = np.concatenate([uv, np.ones(uv.shape[:-1] + (1,))], axis=-1)
+        lines = np.einsum("abij,anj->abni", self.fundamental_matrices(), xh)
+        norm = np.linalg.norm(lines[..., :2], axis=-1, keepdims=True)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return lines / norm
+
+    def triangulate(self, uv, *, weights=None):
+        """Triangulate points by the linear DLT over the cameras that see them.
+
+        Parameters
+        ----------
+        uv : np.ndarray [shape=(C, N, 2)]
+            Pixels per camera; NaN where a camera does not see the point.
+        weights : np.ndarray [shape=(C, N)], optional
+            Per-view weights (0 excludes a view); default 1 for every finite pixel.
+
+        Returns
+        -------
+        points : np.ndarray [shape=(N, 3)]
+            World points in metres; NaN for points seen (with non-zero weight) by fewer
+            than two cameras.
+        """
+        uv = np.asarray(uv, dtype=float)
+        C = len(self.cameras)
+        if uv.ndim != 3 or uv.shape[0] != C or uv.shape[2] != 2:
+            raise InputError(f"triangulate expects pixels of shape ({C}, N, 2), got {uv.shape}")
+        uv = np.stack([c.undistort(x) for c, x in zip(self.cameras, uv, strict=True)])
+        seen = np.all(np.isfinite(uv), axis=-1)
+        w = seen.astype(float) if weights is None else np.where(seen, weights, 0.0)
+        P = self.projection_matrices
+        u = np.where(seen, uv[..., 0], 0.0)[..., None]
+        v = np.where(seen, uv[..., 1], 0.0)[..., None]
+        rows_u = (u * P[:, None, 2] - P[:, None, 0]) * w[..., None]      # (C, N, 4)
+        rows_v = (v * P[:, None, 2] - P[:, None, 1]) * w[..., None]
+        A = np.concatenate([rows_u, rows_v], axis=0).transpose(1, 0, 2)  # (N, 2C, 4)
+        n_views = np.count_nonzero(w > 0, axis=0)
+        points = np.full((uv.shape[1], 3), np.nan)
+        ok = n_views >= 2
+        if np.any(ok):
+            _, _, vt = np.linalg.svd(A[ok])
+            X = vt[:, -1]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                points[ok] = X[:, :3] / X[:, 3:]
+        return points
 
     def dump(self, path):
         """Write ``cameras.toml``."""

@@ -1,0 +1,318 @@
+"""The annealed particle filter (Deutscher & Reid, IJCV 2005), partitioned by body part.
+
+Each frame the pose is searched by ``n_layers`` annealing layers of ``n_particles``
+particles, the way Ofli et al. (2008) track their 22 DoF:
+
+1. **Prediction.** ``x_pred = x_{t-1} + velocity * (x_{t-1} - x_{t-2})`` (constant
+   velocity, ``velocity = 0`` for a pure drift model), projected into the joint limits.
+2. **Layers** ``m = 0 .. M-1``. Particles start as ``x_pred`` plus Gaussian diffusion of
+   standard deviation ``sigma`` (per DoF: translation, torso, upper- and lower-body
+   rotations). In layer ``m`` the weights are ``w_i = p(z | x_i)^beta_m`` (normalised), where
+   ``beta_m`` is found by bisection on ``log beta`` so that the survival rate
+   ``alpha(beta) = (sum w)^2 / (N sum w^2)`` equals ``survival`` (0.5 by default; the
+   likelihood is :mod:`dancebench.capture.likelihood`). Particles are resampled
+   (systematic resampling) and diffused with covariance ``alpha^(m+1) sigma^2``: the
+   covariance shrinks by the survival rate per layer. Samples outside the joint limits
+   are projected back onto them (box projection).
+3. **Estimate** after the last layer's weighting: the weighted mean (``estimate =
+   "mean"``) or the heaviest particle (``"map"``).
+
+**Partitioned sampling** (``partitioned = true``, after MacCormick & Isard 2000 and
+Deutscher & Reid's hierarchical search): the likelihood factorises over body parts once
+the root is known, since a limb's markers depend only on the root and that limb. So the
+root's DoF are annealed first, scored by the markers that depend on the root alone
+(head, neck, pelvis, shoulders, hips); then all limbs are annealed *together* from the
+root estimate, each limb with its own weights, beta, resampling and markers (a limb =
+the subtree of a joint with DoF hanging from the root). The root costs one annealing
+run, the four limbs a second one, and every particle evaluation scores only the
+markers its part moves. ``partitioned = false`` anneals all DoF jointly, as in the
+original APF.
+
+A frame in which no camera sees any marker keeps the predicted pose (its velocity then
+drops to zero) and is flagged ``held``. Conventions: metres, radians, DoF order of
+``body.json``; randomness only through ``rng``.
+
+This module offers :class:`APFSettings`, :func:`body_partitions` and
+:class:`AnnealedParticleFilter` (``reset``, ``step``, ``track``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dancebench.capture.likelihood import FrameLikelihood, LikelihoodSettings
+from dancebench.errors import InputError
+
+ESTIMATES = ("mean", "map")
+
+
+@dataclass(frozen=True)
+class APFSettings:
+    """Settings of the annealed particle filter (see the module docstring)."""
+
+    n_particles: int = 200
+    n_layers: int = 6
+    survival: float = 0.5
+    velocity: float = 0.8
+    estimate: str = "mean"
+    partitioned: bool = True
+    sigma_translation_m: float = 0.02
+    sigma_torso_rad: float = 0.05
+    sigma_upper_rad: float = 0.15
+    sigma_lower_rad: float = 0.1
+
+    def __post_init__(self):
+        if self.estimate not in ESTIMATES:
+            raise InputError(f"estimate {self.estimate!r} not one of {ESTIMATES}")
+        if not 0.0 < self.survival < 1.0:
+            raise InputError(f"survival rate {self.survival} must lie in (0, 1)")
+        if self.n_particles < 2 or self.n_layers < 1:
+            raise InputError(f"need n_particles >= 2 and n_layers >= 1, got "
+                             f"{self.n_particles} and {self.n_layers}")
+
+    def sigmas(self, body):
+        """Base diffusion standard deviation of every DoF, shape (n_dof,)."""
+        by_group = {"torso": self.sigma_torso_rad, "upper": self.sigma_upper_rad,
+                    "lower": self.sigma_lower_rad}
+        return np.array([self.sigma_translation_m if d.role == "translation"
+                         else by_group[d.group] for d in body.dofs])
+
+
+def body_partitions(body):
+    """The root partition and the limb partitions of a body.
+
+    Returns
+    -------
+    root : tuple of (np.ndarray, np.ndarray)
+        DoF indices of the root joint and the markers that depend on them alone.
+    limbs : list of tuple of (np.ndarray, np.ndarray)
+        For each subtree hanging from the root by a joint with DoF: its DoF indices
+        and the markers it moves.
+    """
+    n = body.n_joints
+    children = [[c for c in range(n) if body.parents[c] == j] for j in range(n)]
+
+    def subtree(j):
+        out = [j]
+        for c in children[j]:
+            out += subtree(c)
+        return out
+
+    def ndof(j):
+        sl = body.dof_slices[j]
+        return sl.stop - sl.start
+
+    # joints whose own DoF are the first below the root on their branch
+    heads, stack = [], list(children[0])
+    while stack:
+        j = stack.pop()
+        if ndof(j):
+            heads.append(j)
+        else:
+            stack += children[j]
+    heads.sort()
+    owner = np.full(n, -1)                      # limb of each joint, -1 = moves with root
+    for k, h in enumerate(heads):
+        owner[subtree(h)] = k
+    moving = np.array([np.any(np.asarray(m.offset) != 0) for m in body.markers])
+    limbs = []
+    for k, h in enumerate(heads):
+        dofs = np.concatenate([np.arange(body.dof_slices[j].start, body.dof_slices[j].stop)
+                               for j in subtree(h)]).astype(int)
+        mk = [i for i, j in enumerate(body.marker_joints)
+              if owner[j] == k and (j != h or moving[i])]
+        limbs.append((dofs, np.array(mk, dtype=int)))
+    limb_markers = np.concatenate([mk for _, mk in limbs]) if limbs else np.array([], int)
+    root_markers = np.setdiff1d(np.arange(len(body.markers)), limb_markers)
+    sl = body.dof_slices[0]
+    return (np.arange(sl.start, sl.stop), root_markers), limbs
+
+
+def _systematic(weights, rng):
+    """Systematic resampling per column: weights (N, P) -> indices (N, P)."""
+    N, P = weights.shape
+    cdf = np.cumsum(weights, axis=0)
+    cdf /= cdf[-1]
+    u = (rng.random(P) + np.arange(N)[:, None]) / N
+    idx = np.empty((N, P), dtype=int)
+    for p in range(P):
+        idx[:, p] = np.searchsorted(cdf[:, p], u[:, p])
+    return np.minimum(idx, N - 1)
+
+
+def _anneal_weights(log_l, survival, *, n_iter=24):
+    """Weights ``exp(beta (log_l - max))`` with beta set so the survival rate is ``survival``.
+
+    Bisection on ``log beta`` per column, all columns at once.
+
+    Parameters
+    ----------
+    log_l : np.ndarray [shape=(N, P)]
+    survival : float
+
+    Returns
+    -------
+    weights : np.ndarray [shape=(N, P)]
+        Normalised per column.
+    """
+    N = log_l.shape[0]
+    d = log_l - log_l.max(axis=0)
+    spread = np.maximum(-np.median(d, axis=0), 1e-12)
+    d = d / spread                              # scale-free: median particle at -1
+    lo = np.full(d.shape[1], -8.0)
+    hi = np.full(d.shape[1], 8.0)
+    for _ in range(n_iter):
+        mid = 0.5 * (lo + hi)
+        w = np.exp(np.exp(mid) * d)
+        alpha = w.sum(0) ** 2 / (N * (w * w).sum(0))
+        too_sharp = alpha < survival
+        hi = np.where(too_sharp, mid, hi)
+        lo = np.where(too_sharp, lo, mid)
+    w = np.exp(np.exp(0.5 * (lo + hi)) * d)
+    return w / w.sum(axis=0)
+
+
+class AnnealedParticleFilter:
+    """Track a body pose over frames of marker detections (see the module docstring).
+
+    Parameters
+    ----------
+    body : dancebench.body.Body
+    cameras : dancebench.capture.cameras.CameraGroup
+        In the order of the detections' cameras.
+    candidates : np.ndarray [shape=(M, K), dtype=int]
+        :meth:`MarkerDetections.candidates`.
+    settings : APFSettings, optional
+    likelihood : LikelihoodSettings, optional
+    rng : None, int or np.random.Generator
+    """
+
+    def __init__(self, body, cameras, candidates, settings=None, likelihood=None, *,
+                 rng=None):
+        self.body = body
+        self.cameras = cameras
+        self.candidates = np.asarray(candidates, dtype=int)
+        self.settings = settings or APFSettings()
+        self.likelihood = likelihood or LikelihoodSettings()
+        self.rng = np.random.default_rng(rng)
+        self.sigma = self.settings.sigmas(body)
+        self.fundamental = cameras.fundamental_matrices()
+        root, limbs = body_partitions(body)
+        if self.settings.partitioned:
+            self.stages = [[root], limbs] if limbs else [[root]]
+        else:
+            self.stages = [[(np.arange(body.n_dof), np.arange(len(body.markers)))]]
+        self.reset(None)
+
+    def reset(self, pose):
+        """Start a new track at ``pose`` (shape (n_dof,)), or forget the history with None."""
+        self.pose = None if pose is None else self.body.clip(np.asarray(pose, dtype=float))
+        self.previous = self.pose
+
+    def predict(self):
+        """The constant-velocity prediction of the next pose, shape (n_dof,)."""
+        if self.pose is None:
+            raise InputError("the particle filter has no pose yet: call reset(pose) first")
+        pred = self.pose + self.settings.velocity * (self.pose - self.previous)
+        return self.body.clip(pred)
+
+    def step(self, uv):
+        """Advance one frame.
+
+        Parameters
+        ----------
+        uv : np.ndarray [shape=(C, S, 2)]
+            This frame's (undistorted) detections per camera and slot.
+
+        Returns
+        -------
+        pose : np.ndarray [shape=(n_dof,)]
+        log_l : float
+            Log-likelihood of the estimate (NaN when the frame was held).
+        held : bool
+            True when no camera saw any marker and the prediction was kept.
+        """
+        lik = FrameLikelihood(self.cameras, uv, self.candidates, self.likelihood,
+                              fundamental=self.fundamental)
+        pred = self.predict()
+        if lik.n_seen == 0:
+            self.previous, self.pose = pred, pred
+            return pred.copy(), float("nan"), True
+        pose = pred
+        for parts in self.stages:
+            pose = self._anneal(lik, pose, parts)
+        self.previous, self.pose = self.pose, pose
+        return pose.copy(), float(lik.log_likelihood(self.body, pose[None])[0]), False
+
+    def _anneal(self, lik, base, parts):
+        """Anneal the DoF of independent partitions from ``base``; returns the new pose."""
+        s, body, rng = self.settings, self.body, self.rng
+        N, P = s.n_particles, len(parts)
+        active = np.concatenate([d for d, _ in parts])
+        column = np.arange(body.n_dof)[None, :].repeat(N, 0)  # resampling gather per DoF
+        part_of = np.full(body.n_dof, -1)
+        for p, (d, _) in enumerate(parts):
+            part_of[d] = p
+        markers = np.concatenate([m for _, m in parts])
+        owner = np.concatenate([np.full(len(m), p) for p, (_, m) in enumerate(parts)])
+        sigma = self.sigma[active]
+        lo, hi = body.lower[active], body.upper[active]
+        x = np.repeat(base[None], N, axis=0)
+        x[:, active] = np.clip(x[:, active] + rng.normal(size=(N, len(active))) * sigma, lo, hi)
+        for m in range(s.n_layers):
+            cost = lik.pose_costs(body, x, markers)                     # (N, M')
+            log_l = -0.5 * np.stack([cost[:, owner == p].sum(1) for p in range(P)], axis=1)
+            w = _anneal_weights(log_l, s.survival)                     # (N, P)
+            if m == s.n_layers - 1:
+                break
+            idx = _systematic(w, rng)                                   # (N, P)
+            rows = column.copy()
+            rows[:, active] = idx[:, part_of[active]]
+            x = x[rows, column]
+            scale = s.survival ** (0.5 * (m + 1))
+            x[:, active] = np.clip(x[:, active] + rng.normal(size=(N, len(active)))
+                                   * (sigma * scale), lo, hi)
+        pose = base.copy()
+        for p, (d, _) in enumerate(parts):
+            if s.estimate == "mean":
+                pose[d] = w[:, p] @ x[:, d]
+            else:
+                pose[d] = x[np.argmax(w[:, p]), d]
+        return body.clip(pose)
+
+    def track(self, detections, init_pose, *, progress=None, on_frame=None):
+        """Track every frame of a take from an initial pose.
+
+        Parameters
+        ----------
+        detections : dancebench.capture.markers.MarkerDetections
+        init_pose : np.ndarray [shape=(n_dof,)]
+            The pose at frame 0 (e.g. from :mod:`dancebench.capture.triangulate`).
+        progress : callable, optional
+            Called with the number of frames done.
+        on_frame : callable, optional
+            Called as ``on_frame(t, pose, log_l, held)`` after each frame, so a caller
+            can keep partial results.
+
+        Returns
+        -------
+        angles : np.ndarray [shape=(T, n_dof)]
+        log_l : np.ndarray [shape=(T,)]
+        held : np.ndarray [shape=(T,), dtype=bool]
+        """
+        T = detections.n_frames
+        uv = np.stack([c.undistort(u) for c, u in zip(self.cameras, detections.uv,
+                                                      strict=True)])
+        angles = np.empty((T, self.body.n_dof))
+        log_l = np.full(T, np.nan)
+        held = np.zeros(T, dtype=bool)
+        self.reset(init_pose)
+        for t in range(T):
+            angles[t], log_l[t], held[t] = self.step(uv[:, t])
+            if on_frame is not None:
+                on_frame(t, angles[t], log_l[t], held[t])
+            if progress is not None:
+                progress(t + 1)
+        return angles, log_l, held

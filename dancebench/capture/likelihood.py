@@ -1,0 +1,323 @@
+r"""The observation likelihood of a body pose given one frame of marker detections.
+
+After Canton-Ferrer et al. (as used by Ofli et al. 2008): the pose's markers (forward
+kinematics of :mod:`dancebench.body`) are projected into every camera and scored
+against the detected markers by a reprojection distance and by a symmetric epipolar
+distance over camera pairs, each with a truncated (robust) quadratic penalty so that a
+missing, occluded or wrong marker costs at most a constant.
+
+Notation: camera ``c``, marker ``m``, ``y_cm(x)`` the pixel of marker ``m`` of pose ``x``
+in camera ``c``; ``D_cm`` the detections of ``m``'s colour in camera ``c`` (up to ``K``
+blobs, the side of a shared colour unknown); ``l_{a->b,k}`` the epipolar line in camera
+``b`` of detection ``k`` of camera ``a`` (unit normal, so ``|l . (y, 1)|`` is a distance in
+pixels). With the truncated square ``rho_tau(d) = min(d^2, tau^2)``:
+
+.. math::
+
+    r_{cm}(x) &= \min_{k \in D_{cm}} \lVert y_{cm}(x) - d_k \rVert
+    \qquad (\text{reprojection; } r = \infty \text{ if } D_{cm} = \emptyset)
+
+    e_{abm}(x) &= \min_{k \in D_{am}} \lvert l_{a \to b, k} \cdot (y_{bm}(x), 1) \rvert
+    \qquad (a \ne b)
+
+    \mathrm{cost}_m(x) &= \frac{1}{\sigma_r^2} \sum_c \rho_{\tau_r}(r_{cm}(x))
+      + \frac{\lambda}{\sigma_e^2} \sum_{a \ne b} \rho_{\tau_e}(e_{abm}(x))
+
+    \log p(z \mid x) &= -\tfrac{1}{2} \sum_m \mathrm{cost}_m(x) + \text{const}
+
+Summing ``e_abm`` over *ordered* pairs makes the epipolar term symmetric: for the pair
+``{a, b}`` it holds the distance of the model in ``b`` to the lines of ``a``'s blobs and of
+the model in ``a`` to the lines of ``b``'s blobs. The epipolar term checks the model
+against the *other* cameras' rays, so one camera's wrong blob is out-voted. ``variant``
+``"reprojection"`` sets ``lambda = 0``; ``"epipolar"`` drops the reprojection sum;
+``"combined"`` (default) keeps both. Costs are returned per marker so that a
+partitioned tracker can score a body part by its own markers.
+
+Conventions: pixels as in :mod:`dancebench.capture.markers` (undistorted when the
+cameras have distortion); poses are DoF vectors in the order of ``body.json``.
+
+Speed: :meth:`FrameLikelihood.pose_costs` runs forward kinematics, projection and the
+costs of a batch of poses in one compiled loop (numba, ``cache=True``; set
+``NUMBA_CACHE_DIR`` to a writable folder) for pinhole cameras without distortion, and
+falls back to the NumPy path (:meth:`Body.marker_positions`,
+:meth:`CameraGroup.project_batch`, :meth:`FrameLikelihood.marker_costs`) otherwise; both
+give the same numbers.
+
+This module offers :class:`LikelihoodSettings` and :class:`FrameLikelihood`
+(per-frame precomputation; ``marker_costs`` of projected markers; ``pose_costs`` and
+``log_likelihood`` of poses).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from dancebench.errors import InputError
+
+VARIANTS = ("combined", "reprojection", "epipolar")
+_FAR = 1e6  # pixel distance standing in for "no detection"; always truncated
+_KIND_CODES = {"free": 0, "ball": 1, "hinge": 2, "fixed": 3}
+
+
+@dataclass(frozen=True)
+class LikelihoodSettings:
+    """Parameters of the likelihood (pixels); see the module docstring."""
+
+    variant: str = "combined"
+    sigma_reprojection_px: float = 2.0
+    truncation_reprojection_px: float = 12.0
+    sigma_epipolar_px: float = 2.0
+    truncation_epipolar_px: float = 12.0
+    epipolar_weight: float = 0.2
+
+    def __post_init__(self):
+        if self.variant not in VARIANTS:
+            raise InputError(f"likelihood variant {self.variant!r} not one of {VARIANTS}")
+
+
+class FrameLikelihood:
+    """The likelihood of poses given one frame of detections.
+
+    Parameters
+    ----------
+    cameras : dancebench.capture.cameras.CameraGroup
+    uv : np.ndarray [shape=(C, S, 2)]
+        Detections of this frame per camera and slot (NaN where none), undistorted.
+    candidates : np.ndarray [shape=(M, K), dtype=int]
+        Slots each marker may match (:meth:`MarkerDetections.candidates`).
+    settings : LikelihoodSettings
+    fundamental : np.ndarray [shape=(C, C, 3, 3)], optional
+        Precomputed :meth:`CameraGroup.fundamental_matrices`.
+    """
+
+    def __init__(self, cameras, uv, candidates, settings, *, fundamental=None):
+        self.cameras = cameras
+        self.settings = settings
+        uv = np.asarray(uv, dtype=float)
+        C = len(cameras)
+        if uv.ndim != 3 or uv.shape[0] != C or uv.shape[2] != 2:
+            raise InputError(f"frame detections of shape {uv.shape}, expected ({C}, S, 2)")
+        cand = uv[:, candidates]                                  # (C, M, K, 2)
+        self.projection = cameras.projection_matrices
+        self.n_seen = int(np.count_nonzero(np.isfinite(uv[..., 0])))
+        self.candidates_uv = np.where(np.isfinite(cand), cand, _FAR)
+        s = settings
+        self._wr = 0.0 if s.variant == "epipolar" else 1.0 / s.sigma_reprojection_px**2
+        self._we = 0.0 if s.variant == "reprojection" else (
+            (1.0 if s.variant == "epipolar" else s.epipolar_weight) / s.sigma_epipolar_px**2)
+        self._tr2 = s.truncation_reprojection_px**2
+        self._te2 = s.truncation_epipolar_px**2
+        self.lines = np.zeros((C, candidates.shape[0], C, candidates.shape[1], 3))
+        if self._we > 0:
+            if fundamental is None:
+                fundamental = cameras.fundamental_matrices()
+            xh = np.concatenate([uv, np.ones(uv.shape[:-1] + (1,))], axis=-1)
+            lines = np.einsum("abij,asj->absi", fundamental, xh)    # (C, C, S, 3)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                lines = lines / np.linalg.norm(lines[..., :2], axis=-1, keepdims=True)
+            lines = lines[:, :, candidates]                       # (Ca, Cb, M, K, 3)
+            # a missing blob, or a camera paired with itself, gives a line far away
+            bad = ~np.all(np.isfinite(lines), axis=-1)
+            bad |= np.eye(C, dtype=bool)[:, :, None, None]
+            lines = np.where(bad[..., None], np.array([0.0, 0.0, _FAR]), lines)
+            self.lines = np.ascontiguousarray(lines.transpose(1, 2, 0, 3, 4))  # (Cb, M, Ca, K, 3)
+
+    def marker_costs(self, uv, markers=None):
+        """Robust cost of every marker of projected poses.
+
+        Parameters
+        ----------
+        uv : np.ndarray [shape=(N, C, M', 2)]
+            Projected model markers (NaN behind a camera).
+        markers : np.ndarray [shape=(M',), dtype=int], optional
+            Which markers the columns of ``uv`` are; default all M.
+
+        Returns
+        -------
+        cost : np.ndarray [shape=(N, M')]
+            ``cost_m`` of the module docstring.
+        """
+        uv = np.where(np.isfinite(uv), uv, _FAR)
+        cand = self.candidates_uv if markers is None else self.candidates_uv[:, markers]
+        cost = 0.0
+        if self._wr > 0:
+            d2 = np.sum((uv[..., None, :] - cand) ** 2, axis=-1).min(axis=-1)  # (N, C, M')
+            cost = self._wr * np.minimum(d2, self._tr2).sum(axis=1)
+        if self._we > 0:
+            lines = self.lines if markers is None else self.lines[:, markers]
+            e = (np.einsum("ncmi,cmaki->ncmak", uv, lines[..., :2]) + lines[..., 2])
+            e2 = np.minimum(np.min(e * e, axis=-1), self._te2)  # (N, Cb, M', Ca)
+            cost = cost + self._we * e2.sum(axis=(1, 3))
+        return cost
+
+    def pose_costs(self, body, poses, markers=None):
+        """Robust cost of every marker of a batch of poses (FK, projection and costs).
+
+        Parameters
+        ----------
+        body : dancebench.body.Body
+        poses : np.ndarray [shape=(N, n_dof)]
+        markers : np.ndarray [shape=(M',), dtype=int], optional
+            Markers to score; default all.
+
+        Returns
+        -------
+        cost : np.ndarray [shape=(N, M')]
+            As :meth:`marker_costs` of the projected markers of ``poses``.
+        """
+        poses = np.ascontiguousarray(poses, dtype=float)
+        if markers is None:
+            markers = np.arange(self.candidates_uv.shape[1])
+        markers = np.asarray(markers, dtype=np.int64)
+        if self.cameras.has_distortion:
+            uv = self.cameras.project_batch(body.marker_positions(poses)[:, markers])
+            return self.marker_costs(uv, markers)
+        kin = _kinematics(body)
+        out = np.empty((poses.shape[0], len(markers)))
+        _pose_costs(poses, *kin, markers, self.projection,
+                    self.candidates_uv, self.lines, self._wr, self._we, self._tr2,
+                    self._te2, out)
+        return out
+
+    def log_likelihood(self, body, poses):
+        """Log-likelihood (up to a constant) of poses.
+
+        Parameters
+        ----------
+        body : dancebench.body.Body
+        poses : np.ndarray [shape=(N, n_dof)]
+
+        Returns
+        -------
+        log_l : np.ndarray [shape=(N,)]
+        """
+        return -0.5 * self.pose_costs(body, np.atleast_2d(poses)).sum(axis=-1)
+
+    def reprojection_error(self, body, pose):
+        """Mean distance (px) of a pose's markers to their nearest detection, where found.
+
+        Returns NaN when no marker of the pose has a detection of its colour.
+        """
+        uv = self.cameras.project_batch(body.marker_positions(pose))
+        d = np.sqrt(np.sum((uv[..., None, :] - self.candidates_uv) ** 2, axis=-1).min(-1))
+        d = d[d < _FAR / 2]
+        return float(d.mean()) if d.size else float("nan")
+
+
+def _kinematics(body):
+    """The body as flat arrays for the compiled kernel (cached on the body)."""
+    kin = getattr(body, "_kernel_arrays", None)
+    if kin is None:
+        kin = (body.parents.astype(np.int64),
+               np.array([_KIND_CODES[k] for k in body.kinds], dtype=np.int64),
+               np.array([sl.start for sl in body.dof_slices], dtype=np.int64),
+               np.ascontiguousarray(body.offsets), np.ascontiguousarray(body.axes),
+               body.marker_joints.astype(np.int64), np.ascontiguousarray(body.marker_offsets))
+        body._kernel_arrays = kin
+    return kin
+
+
+@numba.njit(cache=True)
+def _rodrigues(vx, vy, vz, R):
+    """Write the rotation matrix of the exponential map (vx, vy, vz) into R (3, 3)."""
+    t2 = vx * vx + vy * vy + vz * vz
+    if t2 < 1e-12:
+        a = 1.0 - t2 / 6.0
+        b = 0.5 - t2 / 24.0
+    else:
+        t = np.sqrt(t2)
+        a = np.sin(t) / t
+        b = (1.0 - np.cos(t)) / t2
+    R[0, 0] = 1.0 - b * (vy * vy + vz * vz)
+    R[1, 1] = 1.0 - b * (vx * vx + vz * vz)
+    R[2, 2] = 1.0 - b * (vx * vx + vy * vy)
+    R[0, 1] = -a * vz + b * vx * vy
+    R[1, 0] = a * vz + b * vx * vy
+    R[0, 2] = a * vy + b * vx * vz
+    R[2, 0] = -a * vy + b * vx * vz
+    R[1, 2] = -a * vx + b * vy * vz
+    R[2, 1] = a * vx + b * vy * vz
+
+
+@numba.njit(cache=True)
+def _pose_costs(x, parents, kinds, dof_start, offsets, axes, mjoint, moffset, markers, P,
+                cand, lines, wr, we, tr2, te2, out):
+    """Compiled FK + projection + truncated costs; fills out (N, M')."""
+    N, J, C, K = x.shape[0], parents.shape[0], P.shape[0], cand.shape[2]
+    pos = np.empty((J, 3))
+    rot = np.empty((J, 3, 3))
+    loc = np.empty((3, 3))
+    y = np.empty((C, 2))
+    front = np.empty(C, dtype=np.bool_)
+    for n in range(N):
+        for j in range(J):
+            s = dof_start[j]
+            kind = kinds[j]
+            if kind == 0:
+                _rodrigues(x[n, s + 3], x[n, s + 4], x[n, s + 5], loc)
+            elif kind == 1:
+                _rodrigues(x[n, s], x[n, s + 1], x[n, s + 2], loc)
+            elif kind == 2:
+                a = x[n, s]
+                _rodrigues(a * axes[j, 0], a * axes[j, 1], a * axes[j, 2], loc)
+            else:
+                for i in range(3):
+                    for k in range(3):
+                        loc[i, k] = 1.0 if i == k else 0.0
+            if j == 0:
+                for i in range(3):
+                    pos[0, i] = x[n, s + i] + offsets[0, i]
+                    for k in range(3):
+                        rot[0, i, k] = loc[i, k]
+                continue
+            p = parents[j]
+            for i in range(3):
+                pos[j, i] = pos[p, i] + (rot[p, i, 0] * offsets[j, 0] + rot[p, i, 1]
+                                         * offsets[j, 1] + rot[p, i, 2] * offsets[j, 2])
+                for k in range(3):
+                    rot[j, i, k] = (rot[p, i, 0] * loc[0, k] + rot[p, i, 1] * loc[1, k]
+                                    + rot[p, i, 2] * loc[2, k])
+        for q in range(markers.shape[0]):
+            m = markers[q]
+            j = mjoint[m]
+            X0 = pos[j, 0] + rot[j, 0, 0] * moffset[m, 0] + rot[j, 0, 1] * moffset[m, 1] \
+                + rot[j, 0, 2] * moffset[m, 2]
+            X1 = pos[j, 1] + rot[j, 1, 0] * moffset[m, 0] + rot[j, 1, 1] * moffset[m, 1] \
+                + rot[j, 1, 2] * moffset[m, 2]
+            X2 = pos[j, 2] + rot[j, 2, 0] * moffset[m, 0] + rot[j, 2, 1] * moffset[m, 1] \
+                + rot[j, 2, 2] * moffset[m, 2]
+            cost = 0.0
+            for c in range(C):
+                u = P[c, 0, 0] * X0 + P[c, 0, 1] * X1 + P[c, 0, 2] * X2 + P[c, 0, 3]
+                v = P[c, 1, 0] * X0 + P[c, 1, 1] * X1 + P[c, 1, 2] * X2 + P[c, 1, 3]
+                z = P[c, 2, 0] * X0 + P[c, 2, 1] * X1 + P[c, 2, 2] * X2 + P[c, 2, 3]
+                front[c] = z > 0
+                if z > 0:
+                    y[c, 0] = u / z
+                    y[c, 1] = v / z
+                else:
+                    y[c, 0] = _FAR
+                    y[c, 1] = _FAR
+                if wr > 0:
+                    best = tr2
+                    for k in range(K):
+                        du = y[c, 0] - cand[c, m, k, 0]
+                        dv = y[c, 1] - cand[c, m, k, 1]
+                        d2 = du * du + dv * dv
+                        if d2 < best:
+                            best = d2
+                    cost += wr * best
+            if we > 0:
+                for b in range(C):
+                    for a in range(C):
+                        best = te2
+                        for k in range(K):
+                            e = (lines[b, m, a, k, 0] * y[b, 0] + lines[b, m, a, k, 1]
+                                 * y[b, 1] + lines[b, m, a, k, 2])
+                            if e * e < best:
+                                best = e * e
+                        cost += we * best
+            out[n, q] = cost

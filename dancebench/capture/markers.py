@@ -1,0 +1,277 @@
+"""Colour-marker detection in CbCr space, and the detections container.
+
+Method (Ofli et al. 2008, section 2; Canton-Ferrer et al.): every frame of every camera
+is converted to YCrCb (ITU-R BT.601, OpenCV's ``COLOR_BGR2YCrCb``). Luma is discarded so
+that shading changes little; a pixel's chroma ``(Cb - 128, Cr - 128)`` is a vector whose
+*angle* is the hue and whose *length* the saturation. Shading scales the length but
+keeps the angle, so a pixel is assigned to the marker colour whose chroma angle is
+nearest, provided the angular distance is below ``max_angle_deg`` and the chroma length
+above ``min_chroma`` (grey skin, floor and background have little chroma). The
+classification is a 256 x 256 lookup table on ``(Cr, Cb)``, so one indexing operation
+classifies a frame. The colours come from ``body.json`` only.
+
+Pixels of each colour are grouped into 8-connected components
+(``cv2.connectedComponentsWithStats``), kept when their area lies in
+``[min_area_px, max_area_px]``, their bounding box is at most ``max_aspect`` times longer
+than wide and they fill at least ``min_fill`` of it (a disc fills pi/4). The centroid is
+sub-pixel: the mean of pixel centres weighted by the soft membership
+``w = clip(1 - angle_distance / max_angle_deg, 0, 1) * clip(chroma / (2 min_chroma), 0, 1)``,
+which down-weights the blurred, desaturated rim left by chroma subsampling. Confidence is
+the mean membership times ``min(1, area / (4 min_area_px))``.
+
+Several markers may share a colour (left and right sides): a colour shared by ``n``
+markers keeps its ``n`` most confident blobs, in no particular side order; the tracker
+decides which is which. Nothing found is NaN, never a guess.
+
+Conventions: detections are stored per *slot*. Slots are the markers of ``body.json``
+grouped by colour; the slots of a colour shared by markers ``i < j`` are ``i`` and ``j``
+but their contents are unordered. ``uv`` has shape (C, T, S, 2) in pixels (x right,
+y down, origin at the top-left pixel's centre), ``confidence`` (C, T, S) in [0, 1], NaN
+and 0 where empty. On disk this is ``markers2d.npz`` with arrays ``uv``, ``confidence``,
+``colour`` (S,), and the JSON-coded ``cameras`` and ``markers`` name lists.
+
+This module offers :class:`DetectorSettings`, :class:`MarkerDetector`
+(:meth:`MarkerDetector.detect` one image), :class:`MarkerDetections` (``save``/``load``,
+``candidates``) and :func:`marker_colour_groups`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from dancebench.errors import InputError
+
+
+def marker_colour_groups(body):
+    """Colour index of every marker, colours in order of first appearance.
+
+    Parameters
+    ----------
+    body : dancebench.body.Body
+
+    Returns
+    -------
+    colour : np.ndarray [shape=(M,), dtype=int]
+        Colour index per marker.
+    rgb : np.ndarray [shape=(K, 3)]
+        The K distinct marker colours (RGB 0-255).
+    """
+    colours, index = [], []
+    for m in body.markers:
+        if m.rgb not in colours:
+            colours.append(m.rgb)
+        index.append(colours.index(m.rgb))
+    return np.array(index, dtype=int), np.array(colours, dtype=float).reshape(-1, 3)
+
+
+@dataclass(frozen=True)
+class DetectorSettings:
+    """Thresholds of the CbCr marker detector (see the module docstring)."""
+
+    max_angle_deg: float = 16.0
+    min_chroma: float = 40.0
+    min_area_px: int = 6
+    max_area_px: int = 4000
+    max_aspect: float = 3.0
+    min_fill: float = 0.3
+
+
+def _chroma_angle(rgb):
+    bgr = np.asarray(rgb, dtype=np.uint8)[..., ::-1].reshape(-1, 1, 3)
+    ycc = cv2.cvtColor(bgr, cv2.COLOR_BGR2YCrCb).reshape(-1, 3).astype(float)
+    return np.arctan2(ycc[:, 1] - 128.0, ycc[:, 2] - 128.0), np.hypot(ycc[:, 1] - 128,
+                                                                     ycc[:, 2] - 128)
+
+
+class MarkerDetector:
+    """Detect the coloured markers of a body in BGR images.
+
+    Parameters
+    ----------
+    body : dancebench.body.Body
+        Supplies the marker colours (``body.json``), never their positions.
+    settings : DetectorSettings, optional
+    """
+
+    def __init__(self, body, settings=None):
+        self.settings = settings or DetectorSettings()
+        self.colour, self.rgb = marker_colour_groups(body)
+        self.slots = [np.flatnonzero(self.colour == k) for k in range(len(self.rgb))]
+        angle, chroma = _chroma_angle(self.rgb)
+        s = self.settings
+        weak = chroma < 2 * s.min_chroma
+        if np.any(weak):
+            raise InputError(f"marker colours {self.rgb[weak].astype(int).tolist()} have "
+                             f"chroma {chroma[weak].round(1).tolist()} < {2 * s.min_chroma}: "
+                             f"too grey for CbCr detection (is body.json's rgb in 0-255?)")
+        cr, cb = np.meshgrid(np.arange(256) - 128.0, np.arange(256) - 128.0, indexing="ij")
+        pix_angle, pix_chroma = np.arctan2(cr, cb), np.hypot(cr, cb)
+        diff = np.abs(np.angle(np.exp(1j * (pix_angle[..., None] - angle))))  # (256, 256, K)
+        nearest = np.argmin(diff, axis=-1)
+        dist = np.take_along_axis(diff, nearest[..., None], -1)[..., 0]
+        max_angle = np.radians(s.max_angle_deg)
+        ok = (dist < max_angle) & (pix_chroma >= s.min_chroma)
+        #: class lookup on (Cr, Cb): 0 = background, k + 1 = colour k
+        self.lut_class = np.where(ok, nearest + 1, 0).astype(np.uint8)
+        #: soft membership lookup on (Cr, Cb), in [0, 1]
+        self.lut_weight = np.where(ok, np.clip(1 - dist / max_angle, 0, 1)
+                                   * np.clip(pix_chroma / (2 * s.min_chroma), 0, 1),
+                                   0.0).astype(np.float32)
+
+    @property
+    def n_slots(self):
+        """Number of slots S (= number of markers)."""
+        return len(self.colour)
+
+    def detect(self, image):
+        """Detect markers in one BGR image.
+
+        Parameters
+        ----------
+        image : np.ndarray [shape=(H, W, 3), dtype=uint8]
+
+        Returns
+        -------
+        uv : np.ndarray [shape=(S, 2)]
+            Sub-pixel centroids per slot, NaN where nothing was found.
+        confidence : np.ndarray [shape=(S,)]
+            In [0, 1], 0 where nothing was found.
+        """
+        image = np.asarray(image)
+        if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
+            raise InputError(f"expected a BGR uint8 image of shape (H, W, 3), got "
+                             f"{image.dtype} {image.shape}")
+        s = self.settings
+        ycc = cv2.cvtColor(image, cv2.COLOR_BGR2YCrCb)
+        cls = self.lut_class[ycc[..., 1], ycc[..., 2]]
+        uv = np.full((self.n_slots, 2), np.nan)
+        conf = np.zeros(self.n_slots)
+        ys, xs = np.nonzero(cls)
+        if ys.size == 0:
+            return uv, conf
+        for k, slots in enumerate(self.slots):
+            sel = cls[ys, xs] == k + 1
+            if np.count_nonzero(sel) < s.min_area_px:
+                continue
+            y0, y1 = ys[sel].min(), ys[sel].max() + 1
+            x0, x1 = xs[sel].min(), xs[sel].max() + 1
+            mask = (cls[y0:y1, x0:x1] == k + 1).astype(np.uint8)
+            n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+            found = []
+            for lab in range(1, n):
+                x, y, w, h, area = stats[lab]
+                if not s.min_area_px <= area <= s.max_area_px:
+                    continue
+                if max(w, h) > s.max_aspect * min(w, h) or area < s.min_fill * w * h:
+                    continue
+                patch = ycc[y0 + y:y0 + y + h, x0 + x:x0 + x + w]
+                inside = labels[y:y + h, x:x + w] == lab
+                wgt = self.lut_weight[patch[..., 1], patch[..., 2]] * inside
+                total = float(wgt.sum())
+                if total <= 0:
+                    continue
+                gy, gx = np.mgrid[0:h, 0:w]
+                cu = x0 + x + float((wgt * gx).sum()) / total
+                cv = y0 + y + float((wgt * gy).sum()) / total
+                c = total / area * min(1.0, area / (4.0 * s.min_area_px))
+                found.append((c, cu, cv))
+            found.sort(reverse=True)
+            for slot, (c, cu, cv) in zip(slots, found, strict=False):
+                uv[slot] = (cu, cv)
+                conf[slot] = c
+        return uv, conf
+
+
+@dataclass
+class MarkerDetections:
+    """Marker detections of a take: per camera, frame and slot.
+
+    Parameters
+    ----------
+    uv : np.ndarray [shape=(C, T, S, 2)]
+        Pixels, NaN where nothing was found.
+    confidence : np.ndarray [shape=(C, T, S)]
+    colour : np.ndarray [shape=(S,), dtype=int]
+        Colour index of each slot (from :func:`marker_colour_groups`).
+    cameras : list of str
+        Camera names, in the order of the first axis.
+    markers : list of str
+        Marker names of the slots.
+    """
+
+    uv: np.ndarray
+    confidence: np.ndarray
+    colour: np.ndarray
+    cameras: list
+    markers: list
+
+    def __post_init__(self):
+        self.uv = np.asarray(self.uv, dtype=float)
+        self.confidence = np.asarray(self.confidence, dtype=float)
+        self.colour = np.asarray(self.colour, dtype=int)
+        C, S = len(self.cameras), len(self.markers)
+        if self.uv.ndim != 4 or self.uv.shape[0] != C or self.uv.shape[2:] != (S, 2):
+            raise InputError(f"detections uv of shape {self.uv.shape}, expected "
+                             f"({C}, T, {S}, 2) for {C} cameras and {S} markers")
+        if self.confidence.shape != self.uv.shape[:3] or self.colour.shape != (S,):
+            raise InputError(f"detections confidence {self.confidence.shape} / colour "
+                             f"{self.colour.shape} do not match uv {self.uv.shape}")
+
+    @property
+    def n_frames(self):
+        """Number of frames T."""
+        return self.uv.shape[1]
+
+    def candidates(self):
+        """Slots each marker may be matched to: those of its colour.
+
+        Returns
+        -------
+        slots : np.ndarray [shape=(S, K), dtype=int]
+            For marker ``m``, the slots sharing its colour, padded by repeating the
+            first; K is the largest number of markers sharing a colour.
+        """
+        groups = [np.flatnonzero(self.colour == c) for c in self.colour]
+        K = max(len(g) for g in groups)
+        return np.array([np.concatenate([g, np.full(K - len(g), g[0])]) for g in groups])
+
+    def subset(self, cameras):
+        """Detections of the named cameras only, in the given order."""
+        missing = [c for c in cameras if c not in self.cameras]
+        if missing:
+            raise InputError(f"cameras {missing} have no detections; known: {self.cameras}")
+        idx = [self.cameras.index(c) for c in cameras]
+        return MarkerDetections(self.uv[idx], self.confidence[idx], self.colour,
+                                list(cameras), self.markers)
+
+    def frames(self, stop):
+        """Detections of the first ``stop`` frames."""
+        return MarkerDetections(self.uv[:, :stop], self.confidence[:, :stop], self.colour,
+                                self.cameras, self.markers)
+
+    def save(self, path):
+        """Write ``markers2d.npz`` atomically."""
+        path = Path(path)
+        tmp = path.with_name(path.name + ".part.npz")
+        np.savez_compressed(tmp, uv=self.uv, confidence=self.confidence, colour=self.colour,
+                            cameras=json.dumps(self.cameras), markers=json.dumps(self.markers))
+        os.replace(tmp, path)
+
+    @classmethod
+    def load(cls, path):
+        """Read ``markers2d.npz`` written by :meth:`save`."""
+        path = Path(path)
+        try:
+            with np.load(path) as z:
+                return cls(z["uv"], z["confidence"], z["colour"],
+                           json.loads(str(z["cameras"])), json.loads(str(z["markers"])))
+        except FileNotFoundError:
+            raise InputError(f"{path}: detections file not found") from None
+        except (KeyError, ValueError, OSError) as err:
+            raise InputError(f"{path}: not a markers2d.npz written by capture ({err})") from None

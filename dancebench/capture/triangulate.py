@@ -1,0 +1,270 @@
+"""The triangulation baseline: robust multi-view DLT per marker, then per-frame IK.
+
+What a practitioner would do with aniposelib or Pose2Sim, and the initialiser of the
+particle filter:
+
+1. **Triangulation with outlier rejection** (per frame, per marker colour). Every pair
+   of cameras and every pair of their blobs of one colour gives a two-view DLT
+   hypothesis; it is reprojected into all cameras and supported by each camera holding
+   a blob of that colour within ``inlier_px``. The best-supported hypothesis (most
+   cameras, then smallest summed error) is re-triangulated by DLT over its inlier blobs,
+   those blobs are removed, and the search repeats for the next marker sharing the
+   colour (left/right). A point needs at least two supporting cameras; otherwise NaN.
+   The resulting points are unlabelled within a colour.
+2. **Inverse kinematics** by bounded least squares (``scipy.optimize.least_squares``,
+   trust-region reflective, joint limits as bounds) of the model markers against the
+   triangulated points, warm-started from the previous frame. Points of a shared colour
+   are assigned to the model markers by the cheaper of the two assignments at the warm
+   start, re-assigned and re-fitted once if the fit changes the assignment. A small
+   Tikhonov term ``prior_weight * (x - x_start)`` keeps DoF the markers leave
+   unobserved (upper-arm twist with a straight elbow) at their previous value. With no
+   previous frame the fit starts from the rest pose at the triangulated pelvis, turned
+   to ``n_yaw_starts`` headings, and keeps the best.
+
+A frame with fewer than ``min_points`` triangulated markers keeps the previous pose and
+is flagged. Conventions: metres, radians, DoF order of ``body.json``; detections as in
+:mod:`dancebench.capture.markers`.
+
+This module offers :func:`triangulate_frame`, :class:`PoseFitter` (IK) and
+:func:`track_triangulate` (the baseline tracker).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from dancebench.errors import InputError
+
+
+def triangulate_frame(cameras, uv, colour, *, inlier_px=6.0):
+    """Robustly triangulate the markers of one frame, unlabelled within a colour.
+
+    Parameters
+    ----------
+    cameras : dancebench.capture.cameras.CameraGroup
+    uv : np.ndarray [shape=(C, S, 2)]
+        Detections per camera and slot (NaN where none).
+    colour : np.ndarray [shape=(S,), dtype=int]
+        Colour of each slot.
+    inlier_px : float
+        Reprojection distance under which a blob supports a hypothesis.
+
+    Returns
+    -------
+    points : np.ndarray [shape=(S, 3)]
+        One point per slot of each colour (unordered within the colour), NaN where
+        fewer than two cameras agree.
+    n_views : np.ndarray [shape=(S,), dtype=int]
+        Number of cameras each point was triangulated from.
+    """
+    uv = np.asarray(uv, dtype=float)
+    C, S = uv.shape[0], uv.shape[1]
+    points = np.full((S, 3), np.nan)
+    n_views = np.zeros(S, dtype=int)
+    for k in np.unique(colour):
+        slots = np.flatnonzero(colour == k)
+        blobs = uv[:, slots]                                     # (C, n, 2)
+        free = np.isfinite(blobs[..., 0])
+        for slot in slots:
+            hyp = _hypotheses(blobs, free)
+            if hyp.shape[1] == 0:
+                break
+            X = cameras.triangulate(hyp)                         # (H, 3)
+            err = _blob_errors(cameras, X, blobs, free)          # (H, C, n)
+            best = err.min(axis=-1)                              # (H, C)
+            inl = best < inlier_px
+            support = inl.sum(axis=1)
+            score = support * 1e3 - np.where(inl, best, 0).sum(axis=1)
+            score[~np.isfinite(score)] = -np.inf
+            h = int(np.argmax(score))
+            if support[h] < 2:
+                break
+            pick = np.argmin(err[h], axis=-1)                    # (C,)
+            cams = np.flatnonzero(inl[h])
+            sel = np.full((C, 1, 2), np.nan)
+            sel[cams, 0] = blobs[cams, pick[cams]]
+            points[slot] = cameras.triangulate(sel)[0]
+            n_views[slot] = len(cams)
+            free[cams, pick[cams]] = False
+    return points, n_views
+
+
+def _hypotheses(blobs, free):
+    """Two-view pixel sets of every camera pair and blob pair, shape (C, H, 2)."""
+    C, n = free.shape
+    rows = []
+    for a in range(C):
+        for b in range(a + 1, C):
+            for i in np.flatnonzero(free[a]):
+                for j in np.flatnonzero(free[b]):
+                    rows.append((a, i, b, j))
+    hyp = np.full((C, len(rows), 2), np.nan)
+    for h, (a, i, b, j) in enumerate(rows):
+        hyp[a, h], hyp[b, h] = blobs[a, i], blobs[b, j]
+    return hyp
+
+
+def _blob_errors(cameras, X, blobs, free):
+    """Distance (px) of each hypothesis's projection to each free blob, shape (H, C, n)."""
+    proj = cameras.project_batch(X[None])[0]                    # (C, H, 2)
+    d = np.linalg.norm(proj[:, :, None, :] - blobs[:, None, :, :], axis=-1)  # (C, H, n)
+    d = np.where(free[:, None, :] & np.isfinite(d), d, np.inf)
+    return d.transpose(1, 0, 2)
+
+
+class PoseFitter:
+    """Inverse kinematics of the body markers to 3D points (see the module docstring).
+
+    Parameters
+    ----------
+    body : dancebench.body.Body
+    colour : np.ndarray [shape=(M,), dtype=int]
+        Colour of each marker; markers sharing a colour are assigned by the fit.
+    prior_weight : float
+        Weight (m per rad or m per m) of the pull towards the starting pose.
+    n_yaw_starts : int
+        Headings tried when there is no previous pose.
+    max_nfev : int
+        Iteration cap of each least-squares fit.
+    """
+
+    def __init__(self, body, colour, *, prior_weight=0.01, n_yaw_starts=8, max_nfev=30):
+        self.body = body
+        self.colour = np.asarray(colour, dtype=int)
+        self.prior_weight = float(prior_weight)
+        self.n_yaw_starts = int(n_yaw_starts)
+        self.max_nfev = int(max_nfev)
+        self.pairs = [np.flatnonzero(self.colour == k) for k in np.unique(self.colour)
+                      if np.count_nonzero(self.colour == k) == 2]
+        if any(np.count_nonzero(self.colour == k) > 2 for k in np.unique(self.colour)):
+            raise InputError("the IK assigns at most two markers per colour; body.json "
+                             "gives more markers one colour")
+        self._yaw = next((i for i, d in enumerate(body.dofs) if d.name.endswith("rz")
+                          and d.joint == body.joint_names[0]), None)
+
+    def assign(self, pose, points):
+        """Reorder points of shared colours to the nearest model markers of ``pose``."""
+        model = self.body.marker_positions(pose)
+        out = points.copy()
+        for i, j in self.pairs:
+            a, b = points[i], points[j]
+            keep = np.nansum((model[i] - a) ** 2) + np.nansum((model[j] - b) ** 2)
+            swap = np.nansum((model[i] - b) ** 2) + np.nansum((model[j] - a) ** 2)
+            if swap < keep:
+                out[i], out[j] = b, a
+        return out
+
+    def fit(self, points, start=None):
+        """Fit a pose to unlabelled 3D marker points.
+
+        Parameters
+        ----------
+        points : np.ndarray [shape=(M, 3)]
+            Triangulated markers (NaN where missing), unordered within a colour.
+        start : np.ndarray [shape=(n_dof,)], optional
+            Warm start (the previous frame); None tries ``n_yaw_starts`` headings.
+
+        Returns
+        -------
+        pose : np.ndarray [shape=(n_dof,)]
+        rms_m : float
+            Root-mean-square marker residual in metres over the points present.
+        """
+        if start is None:
+            return min((self._fit_assigned(points, s) for s in self._starts(points)),
+                       key=lambda r: r[1])
+        return self._fit_assigned(points, np.asarray(start, dtype=float))
+
+    def _starts(self, points):
+        body = self.body
+        pose = body.rest_pose()
+        root = body.joint_names[0]
+        pelvis = [i for i, m in enumerate(body.markers) if m.joint == root]
+        centre = np.nanmean(points[pelvis] if pelvis and np.all(np.isfinite(points[pelvis]))
+                            else points, axis=0)
+        pose[:3] = centre - body.offsets[0]
+        for yaw in np.linspace(-np.pi, np.pi, self.n_yaw_starts, endpoint=False):
+            p = pose.copy()
+            if self._yaw is not None:
+                p[self._yaw] = yaw
+            yield body.clip(p)
+
+    def _fit_assigned(self, points, start):
+        for _ in range(2):
+            target = self.assign(start, points)
+            pose, rms = self._solve(target, start)
+            if np.array_equal(self.assign(pose, points), target, equal_nan=True):
+                break
+            start = pose
+        return pose, rms
+
+    def _solve(self, target, start):
+        body = self.body
+        seen = np.all(np.isfinite(target), axis=-1)
+        tgt = target[seen]
+        w = self.prior_weight
+        x0 = np.clip(start, body.lower + 1e-9, body.upper - 1e-9)
+
+        def residuals(x):
+            return np.concatenate([(body.marker_positions(x)[seen] - tgt).ravel(),
+                                   w * (x - x0)])
+
+        def jacobian(x):
+            h = 1e-6
+            xs = x + np.vstack([np.zeros(body.n_dof), h * np.eye(body.n_dof)])
+            m = body.marker_positions(xs)[:, seen].reshape(body.n_dof + 1, -1)
+            J = ((m[1:] - m[0]) / h).T
+            return np.vstack([J, w * np.eye(body.n_dof)])
+
+        res = least_squares(residuals, x0, jac=jacobian, bounds=(body.lower, body.upper),
+                            method="trf", max_nfev=self.max_nfev, x_scale=1.0)
+        r = body.marker_positions(res.x)[seen] - tgt
+        rms = float(np.sqrt(np.mean(np.sum(r**2, axis=-1)))) if len(tgt) else float("inf")
+        return res.x, rms
+
+
+def track_triangulate(body, cameras, detections, *, inlier_px=6.0, min_points=4,
+                      prior_weight=0.01, progress=None):
+    """The baseline tracker: robust triangulation plus warm-started IK, frame by frame.
+
+    Parameters
+    ----------
+    body : dancebench.body.Body
+    cameras : dancebench.capture.cameras.CameraGroup
+        In the order of ``detections.cameras``.
+    detections : dancebench.capture.markers.MarkerDetections
+    inlier_px : float
+    min_points : int
+        Frames with fewer triangulated markers hold the previous pose and are flagged.
+    prior_weight : float
+    progress : callable, optional
+        Called with the number of frames done after each frame.
+
+    Returns
+    -------
+    angles : np.ndarray [shape=(T, n_dof)]
+    residual_m : np.ndarray [shape=(T,)]
+        RMS marker residual of the fit per frame (NaN where held).
+    held : np.ndarray [shape=(T,), dtype=bool]
+        Frames that kept the previous pose.
+    """
+    T = detections.n_frames
+    fitter = PoseFitter(body, detections.colour, prior_weight=prior_weight)
+    angles = np.empty((T, body.n_dof))
+    residual = np.full(T, np.nan)
+    held = np.zeros(T, dtype=bool)
+    pose = None
+    uv_all = np.stack([c.undistort(x) for c, x in zip(cameras, detections.uv, strict=True)])
+    for t in range(T):
+        points, _ = triangulate_frame(cameras, uv_all[:, t], detections.colour,
+                                      inlier_px=inlier_px)
+        if np.count_nonzero(np.isfinite(points[:, 0])) < min_points:
+            held[t] = True
+            pose = body.rest_pose() if pose is None else pose
+        else:
+            pose, residual[t] = fitter.fit(points, pose)
+        angles[t] = pose
+        if progress is not None:
+            progress(t + 1)
+    return angles, residual, held
