@@ -9,7 +9,33 @@ from __future__ import annotations
 import argparse
 import sys
 
-from dancebench.errors import DancebenchError
+from dancebench.errors import DancebenchError, InputError
+
+
+def _parse_overrides(pairs):
+    """``key=value`` strings to a dict; values parsed as JSON when they are JSON."""
+    import json
+
+    options = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise InputError(f"--set {pair!r}: expected key=value, e.g. --set noise_sigma=2")
+        try:
+            options[key] = json.loads(value)
+        except json.JSONDecodeError:
+            options[key] = value
+    return options
+
+
+def _cmd_generate(args):
+    from synth_data import scenarios  # the world: only `generate` may import it
+
+    out = scenarios.generate(args.scenario, preset=args.preset, seed=args.seed, out=args.out,
+                             force=args.force, workers=args.workers,
+                             **_parse_overrides(args.set))
+    print(f"wrote {out}")
+    return 0
 
 
 def _cmd_gate(args):
@@ -36,6 +62,18 @@ def _build_parser():
     # `score` holds one sub-subcommand per stage: score capture, score audio, ...
     score = sub.add_parser("score", help="score a stage's output against the world's truth")
     score_sub = score.add_subparsers(dest="what", required=True, metavar="STAGE")
+
+    p = sub.add_parser("generate", help="render a take (or write a track) of a world scenario")
+    p.add_argument("scenario", help="registered scenario, e.g. random")
+    p.add_argument("--preset", default="default", help="smoke, default or paper")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="take or track directory to write")
+    p.add_argument("--force", action="store_true", help="replace an existing directory")
+    p.add_argument("--workers", type=int, default=None, help="render processes (default 2)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="preset override (width, n_cameras, lossless, marker_dropout, "
+                        "noise_sigma, ...) or scenario option; repeatable")
+    p.set_defaults(func=_cmd_generate)
 
     p = sub.add_parser("gate", help="compare metrics.json with the committed baseline thresholds")
     p.add_argument("metrics", help="metrics.json of a bench run")
