@@ -1,0 +1,322 @@
+"""Dance scenarios: beat-locked performances of the figures, and the paper's test tracks.
+
+A performance (Ofli et al. 2008, Sec. 4's training data) repeats one figure
+(:mod:`synth_data.figures`) back to back to music of its genre (:mod:`synth_data.music`).
+Frame ``k`` at ``t = k / fps`` is danced at beat phase ``phi(t)`` of the music's tempo
+curve (:mod:`synth_data.tempo`), so every repetition starts on a beat and follows the
+tempo; repetition ``r`` spans beats ``[r * beats, (r + 1) * beats)`` from the first beat.
+Before the first beat the dancer is already moving (a lead-in repetition); repetitions
+that end after the last frame are danced but not labelled. ``segments`` lists each
+complete repetition as ``(figure, genre, start_frame, end_frame)`` with
+``start_frame = round(t_start * fps)`` and end exclusive, so segment boundaries fall on
+beats to within half a frame and consecutive segments touch.
+
+Feet stay on the floor: :func:`plant_feet` sets the root height so the lower ankle is at
+its rest height (0.07 m for the default body).
+
+Tracks (music only) for the synthesis demonstrations:
+
+- :func:`mixed_track` -- salsa, then belly, then salsa, with the genre intervals;
+- :func:`tempo_ramp_track` -- salsa slowed down, then sped up (``slow-fast`` curve);
+- :func:`unknown_track` -- rock or waltz, neither training genre (genre ``none``).
+
+The ``*_take`` and ``*_track`` functions here are the scenario factories
+``factory(preset, rng, **options)`` registered in :mod:`synth_data.scenarios`; held-out
+``*-test`` takes draw from a stream derived from, and independent of, the training
+stream of the same seed. Options arrive as strings from the command line and are
+converted here.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from dancebench.body import Body
+from dancebench.errors import InputError
+from synth_data import figures, music
+from synth_data.bodies import default_body_spec
+from synth_data.bvh import load_bvh, resample, retarget
+from synth_data.performance import Performance, Track
+from synth_data.tempo import phase_to_time, tempo_curve, time_to_phase
+
+#: Typical tempo (BPM) of each dance genre is the music's; per take it is drawn within
+#: this relative range around it.
+TEMPO_SPREAD = 0.03
+#: The first beat falls within this interval (s) after the start of the audio.
+FIRST_BEAT_S = (0.2, 0.6)
+#: Spawn key of the held-out (``*-test``) streams.
+HELD_OUT_KEY = 7919
+#: Genres of the ``unknown`` track.
+UNKNOWN_GENRES = ("rock", "waltz")
+
+
+def _body():
+    return Body(default_body_spec(), source="default body")
+
+
+def plant_feet(body, angles):
+    """Set the root height so the lower ankle stays at its rest height.
+
+    Parameters
+    ----------
+    body : dancebench.body.Body
+        A body with ``root_tz``, ``l_ankle`` and ``r_ankle``.
+    angles : np.ndarray [shape=(T, n_dof)]
+
+    Returns
+    -------
+    angles : np.ndarray [shape=(T, n_dof)]
+        A copy with ``root_tz`` replaced, clipped to its limits.
+    """
+    angles = np.array(angles, dtype=float)
+    tz = body.dof_names.index("root_tz")
+    ankles = [body.joint_index("l_ankle"), body.joint_index("r_ankle")]
+    rest = body.rest_pose()
+    rest_height = body.fk(rest)[ankles, 2].min()
+    low = body.fk(angles)[:, ankles, 2].min(axis=1)
+    angles[:, tz] += rest_height - low
+    return body.clip(angles)
+
+
+def dance(figure, body, tempo, *, n_frames, fps, first_beat_s, variability=1.0, rng=None):
+    """The figure danced back to back on the beats of a tempo curve.
+
+    Parameters
+    ----------
+    figure : synth_data.figures.Figure
+    body : dancebench.body.Body
+    tempo : np.ndarray [shape=(K, 2)]
+        The music's tempo curve, rows of ``(time_s, bpm)``.
+    n_frames : int
+        Number of frames T.
+    fps : float
+        Frame rate (Hz).
+    first_beat_s : float
+        Time of beat 0 (s); repetition 0 starts there.
+    variability : float
+        Per-repetition variation (see :func:`synth_data.figures.realise`).
+    rng : None, int or np.random.Generator
+
+    Returns
+    -------
+    angles : np.ndarray [shape=(T, n_dof)]
+    segments : list of (str, str, int, int)
+        ``(figure, genre, start_frame, end_frame)`` of every complete repetition.
+
+    Raises
+    ------
+    InputError
+        If a repetition at the fastest tempo spans fewer frames than the figure has key
+        poses in a group.
+    """
+    tempo = np.asarray(tempo, dtype=float)
+    frames_per_rep = figure.beats * 60.0 / tempo[:, 1].max() * fps
+    most = max(figure.n_keys(g) for g in figure.key_poses)
+    if most > frames_per_rep:
+        raise InputError(f"figure {figure.name!r} has {most} key poses per repetition but a "
+                         f"repetition of {figure.beats} beats at {tempo[:, 1].max():g} BPM "
+                         f"spans only {frames_per_rep:.1f} frames at {fps:g} fps; use at most "
+                         f"{int(frames_per_rep)} key poses, a higher fps or a slower tempo")
+    times = np.arange(int(n_frames)) / fps
+    phase = time_to_phase(tempo, times, first_beat_s=first_beat_s)
+    angles = plant_feet(body, figures.motion(figure, body, phase, variability=variability,
+                                             rng=rng))
+    n_reps = int(np.floor(phase[-1] / figure.beats)) if len(phase) else 0
+    bounds = phase_to_time(tempo, np.arange(n_reps + 1) * figure.beats,
+                           first_beat_s=first_beat_s)
+    frames = np.round(bounds * fps).astype(int)
+    segments = [(figure.name, figure.genre, int(a), int(b))
+                for a, b in zip(frames[:-1], frames[1:], strict=True) if b <= n_frames]
+    return angles, segments
+
+
+def _float(options, key, default):
+    value = options.pop(key, default)
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"option {key}={value!r}: expected a number") from None
+
+
+def _no_more(options, scenario):
+    if options:
+        raise InputError(f"scenario {scenario!r}: unknown options {sorted(options)}")
+
+
+def _held_out(rng):
+    """An independent stream derived from ``rng`` (for the held-out test takes)."""
+    return np.random.default_rng(np.random.SeedSequence(int(rng.integers(2**63)),
+                                                        spawn_key=(HELD_OUT_KEY,)))
+
+
+def performance(genre, preset, rng, *, scenario, bpm=None, variability=1.0,
+                tempo_kind="constant"):
+    """A dancer performing the genre's figure to synthesised music.
+
+    Parameters
+    ----------
+    genre : {"salsa", "belly"}
+    preset : synth_data.scenarios.Preset
+        Uses ``n_frames``, ``fps`` and ``sample_rate``.
+    rng : np.random.Generator
+    scenario : str
+        Name recorded in the performance.
+    bpm : float, optional
+        Tempo; drawn within ``TEMPO_SPREAD`` of the genre's typical tempo when omitted.
+    variability : float
+        Per-repetition variation of the dancer.
+    tempo_kind : {"constant", "slow-fast"}
+        Shape of the tempo curve.
+
+    Returns
+    -------
+    Performance
+    """
+    if genre not in figures.FIGURES:
+        raise InputError(f"no dance figure for genre {genre!r}; known: "
+                         f"{', '.join(sorted(figures.FIGURES))}")
+    tempo_rng, music_rng, motion_rng = rng.spawn(3)
+    typical = music.GENRES[genre]["bpm"]
+    bpm = typical * (1 + tempo_rng.uniform(-TEMPO_SPREAD, TEMPO_SPREAD)) if bpm is None else bpm
+    duration = preset.n_frames / preset.fps
+    first_beat = float(tempo_rng.uniform(*FIRST_BEAT_S))
+    tempo = tempo_curve(tempo_kind, bpm, duration)
+    audio, beats = music.render(genre, tempo, duration_s=duration,
+                                sample_rate=preset.sample_rate, first_beat_s=first_beat,
+                                rng=music_rng)
+    body = _body()
+    figure = figures.FIGURES[genre](body)
+    angles, segments = dance(figure, body, tempo, n_frames=preset.n_frames, fps=preset.fps,
+                             first_beat_s=first_beat, variability=variability, rng=motion_rng)
+    return Performance(
+        scenario=scenario, audio=audio, sample_rate=preset.sample_rate, beats=beats,
+        tempo=tempo, genres=[(0.0, duration, genre)], angles=angles, fps=preset.fps,
+        segments=segments, keyposes={figure.name: figure.keypose_truth()},
+        config={"genre": genre, "bpm": float(bpm), "tempo_kind": tempo_kind,
+                "variability": float(variability), "first_beat_s": first_beat,
+                "repetitions": len(segments)})
+
+
+def _dance_factory(genre, split):
+    scenario = f"{genre}-{split}"
+
+    def factory(preset, rng, **options):
+        bpm = options.pop("bpm", None)
+        variability = _float(options, "variability", 1.0)
+        _no_more(options, scenario)
+        stream = _held_out(rng) if split == "test" else rng
+        return performance(genre, preset, stream, scenario=scenario, variability=variability,
+                           bpm=None if bpm is None else _float({"bpm": bpm}, "bpm", None))
+
+    factory.__name__ = f"{genre}_{split}_take"
+    factory.__doc__ = (f"{genre.capitalize()} {split} take: the {genre} figure repeated to "
+                       f"{genre} music (options: bpm, variability).")
+    return factory
+
+
+salsa_train_take = _dance_factory("salsa", "train")
+salsa_test_take = _dance_factory("salsa", "test")
+belly_train_take = _dance_factory("belly", "train")
+belly_test_take = _dance_factory("belly", "test")
+
+
+# ---------------------------------------------------------------- tracks
+def _sections(parts, preset, rng, scenario):
+    """Music sections back to back, each ending on its own next beat.
+
+    ``parts`` lists ``(genre, tempo_kind, bpm, fraction of the duration)``. Returns a Track.
+    """
+    total = preset.n_frames / preset.fps
+    audio, beats, tempo, genres, start = [], [], [], [], 0.0
+    for i, ((genre, kind, bpm, share), part_rng) in enumerate(
+            zip(parts, rng.spawn(len(parts)), strict=True)):
+        first = float(part_rng.uniform(*FIRST_BEAT_S)) if i == 0 else 0.0
+        want = total - start if i == len(parts) - 1 else share * total
+        curve = tempo_curve(kind, bpm, want)
+        if i < len(parts) - 1:  # end on the beat after the wanted length
+            n = np.ceil(time_to_phase(curve, [want], first_beat_s=first)[0])
+            want = float(phase_to_time(curve, [n], first_beat_s=first)[0])
+        samples = int(round((start + want) * preset.sample_rate)) - \
+            int(round(start * preset.sample_rate))
+        a, b = music.render(genre, curve, duration_s=samples / preset.sample_rate,
+                            sample_rate=preset.sample_rate, first_beat_s=first, rng=part_rng)
+        audio.append(a)
+        beats.append(b + [start, 0.0])
+        tempo.append(curve + [start, 0.0])
+        genres.append((start, start + want, genre))
+        start += want
+    return Track(scenario=scenario, audio=np.concatenate(audio)[:int(round(
+        total * preset.sample_rate))], sample_rate=preset.sample_rate,
+        beats=np.concatenate(beats), tempo=np.concatenate(tempo), genres=genres,
+        config={"sections": [list(p) for p in parts]})
+
+
+def _typical(genre, rng):
+    return music.GENRES[genre]["bpm"] * (1 + rng.uniform(-TEMPO_SPREAD, TEMPO_SPREAD))
+
+
+def mixed_track(preset, rng, **options):
+    """Salsa, then belly dance, then salsa (each about a third); genre intervals in truth."""
+    _no_more(options, "mixed")
+    parts = [(g, "constant", _typical(g, rng), 1 / 3) for g in ("salsa", "belly", "salsa")]
+    return _sections(parts, preset, rng, "mixed")
+
+
+def tempo_ramp_track(preset, rng, **options):
+    """Salsa slowed down, then sped up (option ``depth``, default 0.25 of the tempo)."""
+    depth = _float(options, "depth", 0.25)
+    _no_more(options, "tempo-ramp")
+    total = preset.n_frames / preset.fps
+    bpm = _typical("salsa", rng)
+    first = float(rng.uniform(*FIRST_BEAT_S))
+    curve = tempo_curve("slow-fast", bpm, total, depth=depth)
+    audio, beats = music.render("salsa", curve, duration_s=total,
+                                sample_rate=preset.sample_rate, first_beat_s=first, rng=rng)
+    return Track(scenario="tempo-ramp", audio=audio, sample_rate=preset.sample_rate,
+                 beats=beats, tempo=curve, genres=[(0.0, total, "salsa")],
+                 config={"bpm": float(bpm), "depth": depth, "first_beat_s": first})
+
+
+def unknown_track(preset, rng, **options):
+    """Music of neither training genre: rock or waltz (option ``style``); genre ``none``."""
+    style = options.pop("style", None) or UNKNOWN_GENRES[int(rng.integers(len(UNKNOWN_GENRES)))]
+    _no_more(options, "unknown")
+    if style not in UNKNOWN_GENRES:
+        raise InputError(f"unknown: style {style!r} not one of {UNKNOWN_GENRES}")
+    track = _sections([(style, "constant", _typical(style, rng), 1.0)], preset, rng, "unknown")
+    track.genres = [(a, b, "none") for a, b, _ in track.genres]
+    track.config["style"] = style
+    return track
+
+
+# ---------------------------------------------------------------- real motion
+def bvh_take(preset, rng, **options):
+    """A take driven by a motion-capture clip (option ``bvh=FILE``), to salsa music.
+
+    The clip is resampled to the preset's fps, retargeted onto the default body
+    (:func:`synth_data.bvh.retarget`), its feet planted, and cut or held at its last
+    frame to the preset's length. The music is synthesised salsa at the typical tempo;
+    the motion is not locked to it, so there are no figure segments (one ``bvh``
+    segment spans the take) and no key-pose truth.
+    """
+    path = options.pop("bvh", None)
+    _no_more(options, "bvh")
+    if path is None:
+        raise InputError("scenario 'bvh' needs a motion-capture file: --set bvh=FILE.bvh")
+    body = _body()
+    clip = load_bvh(path)
+    angles = plant_feet(body, retarget(resample(clip, preset.fps), body))
+    n = preset.n_frames
+    angles = angles[np.minimum(np.arange(n), len(angles) - 1)]
+    duration = n / preset.fps
+    first = float(rng.uniform(*FIRST_BEAT_S))
+    tempo = tempo_curve("constant", _typical("salsa", rng), duration)
+    audio, beats = music.render("salsa", tempo, duration_s=duration,
+                                sample_rate=preset.sample_rate, first_beat_s=first, rng=rng)
+    return Performance(
+        scenario="bvh", audio=audio, sample_rate=preset.sample_rate, beats=beats, tempo=tempo,
+        genres=[(0.0, duration, "salsa")], angles=angles, fps=preset.fps,
+        segments=[("bvh", "salsa", 0, n)], keyposes={},
+        config={"bvh": Path(path).name, "bvh_frames": clip.n_frames, "bvh_fps": clip.fps})

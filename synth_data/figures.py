@@ -1,0 +1,315 @@
+"""Dance figures: cyclic key-pose sequences per body group, and their varied realisations.
+
+A figure (the paper's "dance figure", Ofli et al. 2008, Sec. 3) spans a fixed number of
+beats. For each body group (``torso``, ``upper``, ``lower``; the DoF groups of
+``body.json``) it holds a cyclic sequence of ``K_g`` key poses at key phases
+``k / K_g`` of the figure, ``k = 0 .. K_g - 1``: key 0 falls on the figure's first beat.
+The defaults mirror the paper's state counts:
+
+====== ===== ===== ===== =====
+figure beats lower upper torso
+====== ===== ===== ===== =====
+salsa  8     13    12    14
+belly  3     6     8     5
+====== ===== ===== ===== =====
+
+Key poses are samples of a designed choreography, a smooth periodic curve per DoF over
+the figure's beats (units: metres and radians, DoF order of the body):
+
+- **salsa** (basic step "on 1"): left forward on 1, replace on 2, close on 3, pause on 4,
+  right back on 5, replace on 6, close on 7, pause on 8; the body follows the weight
+  foot (a few centimetres), the pelvis rolls and twists towards it (Cuban hip motion);
+  arms held in a bent dance frame swing against the steps, the right arm styles a
+  raise on 5-7.
+- **belly** (hip circle with a knee shimmy): one hip circle per figure (pelvis shift,
+  roll and tilt), knees alternating twice per beat, arms raised sideways in waves
+  (shoulder and elbow in opposite phase on the two sides).
+
+A *realisation* repeats the figure back to back over beat phase (beats since the first
+beat) and varies it per repetition like a person does: key times jitter, the excursion
+from the figure's mean pose is scaled, and each key pose gets Gaussian noise, all scaled
+by one ``variability`` setting and drawn from ``rng``. The realised key poses of all
+repetitions are joined by one cubic spline per group over beat phase, so motion is C2
+everywhere, across repetition boundaries too. The root height is left at rest:
+:func:`synth_data.dances.plant_feet` sets it from the legs.
+
+This module offers
+
+- :class:`Figure` -- name, genre, beats, key phases and key poses per group;
+- :func:`salsa_figure`, :func:`belly_figure`, :data:`FIGURES` -- the default figures;
+- :func:`realise` -- the key poses of ``n`` varied repetitions over beat phase;
+- :func:`motion` -- angles ``(T, n_dof)`` at given beat phases.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from dancebench.body import GROUPS
+from dancebench.errors import InputError
+
+#: Per-repetition variation at ``variability = 1``: key-time jitter (fraction of the key
+#: spacing, clipped to +-MAX_JITTER), relative amplitude, pose noise (rad, and m for
+#: translations).
+TIMING_JITTER = 0.08
+MAX_JITTER = 0.3
+AMPLITUDE_JITTER = 0.08
+POSE_NOISE_RAD = 0.03
+POSE_NOISE_M = 0.005
+#: Realised key poses stay this far inside the joint limits (rad or m).
+LIMIT_MARGIN = 0.02
+
+
+@dataclass(frozen=True)
+class Figure:
+    """A dance figure: key poses per body group over a fixed number of beats.
+
+    Attributes
+    ----------
+    name : str
+        Figure name (written to ``segments.csv``).
+    genre : str
+        Music genre the figure is danced to.
+    beats : int
+        Beats per repetition.
+    key_poses : dict of str to np.ndarray [shape=(K_g, n_g)]
+        Per group, the ``K_g`` key poses over the group's DoF (order of
+        ``Body.group_indices(group)``), key ``k`` at figure phase ``k / K_g``.
+    """
+
+    name: str
+    genre: str
+    beats: int
+    key_poses: dict
+
+    def n_keys(self, group):
+        """Number of key poses of one group."""
+        return len(self.key_poses[group])
+
+    def keypose_truth(self):
+        """The JSON-ready ``keyposes.json`` entry: beats and key-pose count per group."""
+        return {"beats": self.beats, **{g: self.n_keys(g) for g in GROUPS}}
+
+
+# ---------------------------------------------------------------- design curves
+def _plateau(b, up, down, beats):
+    """1 from the end of the ``up`` ramp to the start of the ``down`` ramp (beats), else 0.
+
+    The ramps are smoothsteps (C1); ``down`` lies within one period after ``up``.
+    """
+    def smoothstep(u):
+        u = np.clip(u, 0.0, 1.0)
+        return u * u * (3.0 - 2.0 * u)
+    x = (np.asarray(b, dtype=float) - up[0]) % beats + up[0]
+    return (smoothstep((x - up[0]) / (up[1] - up[0]))
+            - smoothstep((x - down[0]) / (down[1] - down[0])))
+
+
+def _bump(b, centre, half_width, beats):
+    """Raised-cosine bump of height 1 at ``centre`` (beats), periodic in ``beats``."""
+    d = (np.asarray(b, dtype=float) - centre + beats / 2) % beats - beats / 2
+    return np.where(np.abs(d) < half_width, 0.5 * (1.0 + np.cos(np.pi * d / half_width)), 0.0)
+
+
+def _periodic(values, b, beats):
+    """Periodic cubic spline through ``values`` at beats ``0 .. len(values) - 1``."""
+    x = np.arange(len(values) + 1, dtype=float) * beats / len(values)
+    return CubicSpline(x, np.append(values, values[0]), bc_type="periodic")(np.asarray(b) % beats)
+
+
+def _salsa_design(b):
+    """Salsa basic step with arm styling: DoF name -> values at beats ``b`` (0 .. 8)."""
+    B = 8
+    fwd_l = 0.22 * _plateau(b, (-0.5, 0.0), (1.5, 2.0), B)     # left foot forward on 1-2
+    fwd_r = -0.20 * _plateau(b, (3.5, 4.0), (5.5, 6.0), B)     # right foot back on 5-6
+    w_l = _periodic([1, 0, 1, 1, 0, 1, 0, 0], b, B)           # weight on the left foot
+    lift_l = _bump(b, -0.25, 0.45, B) + _bump(b, 1.75, 0.45, B)
+    lift_r = _bump(b, 3.75, 0.45, B) + _bump(b, 5.75, 0.45, B)
+    knee_l = 0.12 + 0.22 * (1.0 - w_l) + 0.25 * lift_l
+    knee_r = 0.12 + 0.22 * w_l + 0.25 * lift_r
+    side = 2.0 * w_l - 1.0                                     # +1 weight left, -1 right
+    raise_r = _plateau(b, (3.8, 4.6), (6.2, 7.0), B)           # right-arm styling on 5-7
+    swing = np.sin(2 * np.pi * b / B)
+    return {
+        "root_tx": 0.6 * (w_l * fwd_l + (1.0 - w_l) * fwd_r),
+        "root_ty": 0.03 * side,
+        "root_rx": 0.07 * side, "root_ry": 0.05 + 0.03 * fwd_l / 0.22,
+        "root_rz": 0.10 * side,
+        "l_hip_rx": 0.03 + 0.02 * side, "l_hip_ry": -np.arcsin(fwd_l / 0.85) - 0.5 * knee_l,
+        "l_hip_rz": 0.10 + 0.05 * side, "l_knee": knee_l,
+        "r_hip_rx": -0.03 + 0.02 * side, "r_hip_ry": -np.arcsin(fwd_r / 0.85) - 0.5 * knee_r,
+        "r_hip_rz": -0.10 + 0.05 * side, "r_knee": knee_r,
+        "l_shoulder_rx": 0.30 + 0.10 * swing, "l_shoulder_ry": -0.40 + 0.15 * side,
+        "l_shoulder_rz": 0.20 * np.sin(4 * np.pi * b / B), "l_elbow": 1.40 - 0.15 * side,
+        "r_shoulder_rx": -0.30 + 0.10 * swing - 1.20 * raise_r,
+        "r_shoulder_ry": -0.40 - 0.15 * side - 0.30 * raise_r,
+        "r_shoulder_rz": -0.20 * np.sin(4 * np.pi * b / B) - 0.40 * raise_r,
+        "r_elbow": 1.40 + 0.15 * side - 0.70 * raise_r,
+    }
+
+
+def _belly_design(b):
+    """Belly dance hip circle, knee shimmy and arm waves: DoF name -> values at beats (0 .. 3)."""
+    p = 2 * np.pi * np.asarray(b, dtype=float) / 3.0           # one circle per figure
+    shimmy = np.cos(3 * p)                                    # knees alternate twice a beat
+    wave = 2 * p                                              # two arm waves per figure
+    knee_l, knee_r = 0.28 + 0.14 * shimmy, 0.28 - 0.14 * shimmy
+    return {
+        "root_tx": 0.03 * np.cos(p), "root_ty": 0.05 * np.sin(p),
+        "root_rx": 0.09 * np.sin(p), "root_ry": 0.04 - 0.06 * np.cos(p),
+        "root_rz": 0.06 * np.sin(p + 0.5),
+        "l_hip_rx": 0.04, "l_hip_ry": -0.5 * knee_l, "l_hip_rz": 0.05, "l_knee": knee_l,
+        "r_hip_rx": -0.04, "r_hip_ry": -0.5 * knee_r, "r_hip_rz": -0.05, "r_knee": knee_r,
+        "l_shoulder_rx": 1.25 + 0.25 * np.sin(wave), "l_shoulder_ry": -0.25,
+        "l_shoulder_rz": 0.35 * np.sin(wave - np.pi / 2),
+        "l_elbow": 0.55 + 0.30 * np.sin(wave + np.pi / 2),
+        "r_shoulder_rx": -1.25 - 0.25 * np.sin(wave + np.pi), "r_shoulder_ry": -0.25,
+        "r_shoulder_rz": -0.35 * np.sin(wave + np.pi / 2),
+        "r_elbow": 0.55 + 0.30 * np.sin(wave - np.pi / 2),
+    }
+
+
+def _figure(name, genre, beats, design, counts, body):
+    key_poses = {}
+    for group in GROUPS:
+        k = counts[group]
+        if int(k) != k or k < 2:
+            raise InputError(f"figure {name!r}: group {group!r} needs an integer number of "
+                             f"key poses >= 2, got {k}")
+        values = design(np.arange(k) * beats / k)
+        idx = body.group_indices(group)
+        rest = body.rest_pose()
+        pose = np.empty((k, len(idx)))
+        for j, i in enumerate(idx):
+            pose[:, j] = np.broadcast_to(values.get(body.dof_names[i], rest[i]), (k,))
+        key_poses[group] = pose
+    return Figure(name, genre, beats, key_poses)
+
+
+def salsa_figure(body, *, lower=13, upper=12, torso=14):
+    """The salsa basic-step figure over 8 beats (key-pose counts as in the paper).
+
+    Parameters
+    ----------
+    body : dancebench.body.Body
+        The subject; DoF it does not design stay at the rest pose.
+    lower, upper, torso : int
+        Key poses per group.
+
+    Returns
+    -------
+    figure : Figure
+    """
+    return _figure("salsa", "salsa", 8, _salsa_design,
+                   {"lower": lower, "upper": upper, "torso": torso}, body)
+
+
+def belly_figure(body, *, lower=6, upper=8, torso=5):
+    """The belly-dance hip-circle figure over 3 beats (key-pose counts as in the paper).
+
+    Parameters
+    ----------
+    body : dancebench.body.Body
+        The subject; DoF it does not design stay at the rest pose.
+    lower, upper, torso : int
+        Key poses per group.
+
+    Returns
+    -------
+    figure : Figure
+    """
+    return _figure("belly", "belly", 3, _belly_design,
+                   {"lower": lower, "upper": upper, "torso": torso}, body)
+
+
+#: Default figure of each genre.
+FIGURES = {"salsa": salsa_figure, "belly": belly_figure}
+
+
+# ---------------------------------------------------------------- realisation
+def realise(figure, body, n_repetitions, *, first_repetition=0, variability=1.0, rng=None):
+    """Key poses of ``n_repetitions`` varied repetitions, over beat phase.
+
+    Repetition ``r`` (counted from ``first_repetition``, which may be negative for a
+    lead-in) starts on beat ``r * figure.beats``.
+
+    Parameters
+    ----------
+    figure : Figure
+    body : dancebench.body.Body
+    n_repetitions : int
+        Number of repetitions, >= 1.
+    first_repetition : int
+        Index of the first repetition.
+    variability : float
+        Scale of the per-repetition timing, amplitude and pose variation, >= 0
+        (0 repeats the figure exactly; 1 is a normal dancer).
+    rng : None, int or np.random.Generator
+        Source of the variation.
+
+    Returns
+    -------
+    knots : dict of str to (np.ndarray [shape=(n_repetitions * K_g,)], np.ndarray [shape=(n_repetitions * K_g, n_g)])
+        Per group, increasing key times in beats and the realised key poses.
+    """  # noqa: E501
+    if not variability >= 0:
+        raise InputError(f"variability must be >= 0, got {variability}")
+    if int(n_repetitions) != n_repetitions or n_repetitions < 1:
+        raise InputError(f"n_repetitions must be a positive integer, got {n_repetitions}")
+    rng = np.random.default_rng(rng)
+    reps = np.arange(first_repetition, first_repetition + int(n_repetitions))
+    amplitude = 1.0 + variability * AMPLITUDE_JITTER * rng.standard_normal(len(reps))
+    knots = {}
+    for group in GROUPS:
+        keys = figure.key_poses[group]
+        k, n = keys.shape
+        idx = body.group_indices(group)
+        spacing = figure.beats / k
+        jitter = np.clip(variability * TIMING_JITTER * rng.standard_normal((len(reps), k)),
+                         -MAX_JITTER, MAX_JITTER)
+        jitter[:, 0] = 0.0  # every repetition starts on its beat
+        times = (reps[:, None] * figure.beats + (np.arange(k) + jitter) * spacing).ravel()
+        noise_scale = np.array([POSE_NOISE_M if body.dofs[i].role == "translation"
+                                else POSE_NOISE_RAD for i in idx])
+        mean = keys.mean(axis=0)
+        poses = (mean + amplitude[:, None, None] * (keys - mean)
+                 + variability * noise_scale * rng.standard_normal((len(reps), k, n)))
+        lo, hi = body.lower[idx] + LIMIT_MARGIN, body.upper[idx] - LIMIT_MARGIN
+        knots[group] = (times, np.clip(poses.reshape(-1, n), lo, hi))
+    return knots
+
+
+def motion(figure, body, beat_phase, *, variability=1.0, rng=None):
+    """Joint angles of the figure danced back to back, at the given beat phases.
+
+    Repetition ``r`` spans beats ``[r * beats, (r + 1) * beats)``; phases before 0 are a
+    lead-in (repetition -1 and earlier). Knots extend one repetition beyond both ends
+    so the spline is supported everywhere.
+
+    Parameters
+    ----------
+    figure : Figure
+    body : dancebench.body.Body
+    beat_phase : np.ndarray [shape=(T,)]
+        Beat phase of every frame (see :func:`synth_data.tempo.time_to_phase`).
+    variability : float
+        See :func:`realise`.
+    rng : None, int or np.random.Generator
+
+    Returns
+    -------
+    angles : np.ndarray [shape=(T, n_dof)]
+        DoF values within the joint limits; the root height is the rest height.
+    """
+    beat_phase = np.asarray(beat_phase, dtype=float)
+    first = int(np.floor(beat_phase.min() / figure.beats)) - 1
+    last = int(np.floor(beat_phase.max() / figure.beats)) + 1
+    knots = realise(figure, body, last - first + 1, first_repetition=first,
+                    variability=variability, rng=rng)
+    angles = np.broadcast_to(body.rest_pose(), (len(beat_phase), body.n_dof)).copy()
+    for group, (times, poses) in knots.items():
+        angles[:, body.group_indices(group)] = CubicSpline(times, poses)(beat_phase)
+    return body.clip(angles)
