@@ -32,6 +32,7 @@ import numpy as np
 
 from dancebench.body import Body
 from dancebench.errors import InputError, UnknownNameError
+from synth_data import dances
 from synth_data.bodies import default_body_spec
 from synth_data.motion import random_motion
 from synth_data.performance import Performance
@@ -289,3 +290,16 @@ def random_take(preset, rng, *, tempo_bpm=None, knot_interval_s=1.0):
                        genres=[(0.0, duration, "none")], angles=angles, fps=preset.fps,
                        segments=[("random", "none", 0, preset.n_frames)],
                        keyposes={}, config={"tempo_bpm": bpm, "knot_interval_s": knot_interval_s})
+
+
+# The paper's scenarios (issue 3): factories in synth_data.dances.
+for _name, _kind, _tags, _factory in (
+        ("salsa-train", "take", ("dance", "train", "paper"), dances.salsa_train_take),
+        ("belly-train", "take", ("dance", "train", "paper"), dances.belly_train_take),
+        ("salsa-test", "take", ("dance", "test", "paper"), dances.salsa_test_take),
+        ("belly-test", "take", ("dance", "test", "paper"), dances.belly_test_take),
+        ("bvh", "take", ("dance", "real"), dances.bvh_take),
+        ("mixed", "track", ("music", "demo", "paper"), dances.mixed_track),
+        ("tempo-ramp", "track", ("music", "demo", "paper"), dances.tempo_ramp_track),
+        ("unknown", "track", ("music", "demo", "paper"), dances.unknown_track)):
+    register(_name, kind=_kind, tags=_tags)(_factory)
