@@ -2,10 +2,12 @@
 
 Each camera of the rig films the humanoid's geoms (:meth:`synth_data.humanoid.Humanoid.geoms`
 and their per-frame world poses) against a plain background over a grey floor. The body
-is lit and shaded (one key and one fill directional light, ambient light); markers are
-emissive on a black, fully metallic, fully rough base with ``emissiveFactor =
+is lit and shaded (one key and one fill directional light from above, ambient light);
+markers are emissive on a black, fully metallic, fully rough base with ``emissiveFactor =
 (rgb / 255) ** 1.1``, which pyrender's shader turns into exactly the requested RGB
-(SETUP-NOTES), antialiased only at their edges.
+(SETUP-NOTES), antialiased only at their edges. To keep the lights' Fresnel term off
+them, marker balls are posed without rotation and their vertex normals point straight
+down, away from every light.
 
 Frames stream to one video per camera (``mp4v`` ``.mp4``, or lossless FFV1 ``.mkv``);
 no more than one frame per camera is held in memory. Cameras are rendered in parallel
@@ -41,6 +43,9 @@ DEPTH_TOLERANCE_M = 0.01
 Z_NEAR_M, Z_FAR_M = 0.05, 30.0
 FLOOR_SIZE_M = 12.0
 _PROGRESS_EVERY = 10
+#: Normal of every marker vertex (world frame): away from the lights, which all shine
+#: from above, so no diffuse or Fresnel term reaches the emissive colour.
+_UNLIT_NORMAL = (0.0, 0.0, -1.0)
 
 
 def video_name(camera_name, *, lossless=False):
@@ -85,6 +90,7 @@ class CameraRenderer:
         for g, geom in enumerate(geoms):
             mesh = self._trimesh(trimesh, geom)
             if g in marker_geoms:
+                mesh.vertex_normals = np.tile(_UNLIT_NORMAL, (len(mesh.vertices), 1))
                 rgb = np.asarray(geom["rgba"][:3])
                 material = pyrender.MetallicRoughnessMaterial(
                     baseColorFactor=(0.0, 0.0, 0.0, 1.0), metallicFactor=1.0,
@@ -154,6 +160,9 @@ class CameraRenderer:
         for node, pose in zip(self.nodes, poses, strict=True):
             self.scene.set_pose(node, pose)
         for m, g in enumerate(self.marker_geoms):
+            ball = np.eye(4)  # a sphere needs no rotation; keep its normals pointing down
+            ball[:3, 3] = poses[g][:3, 3]
+            self.scene.set_pose(self.nodes[g], ball)
             node, twin = self.hidden[g]
             hide = dropped is not None and bool(dropped[m])
             self.nodes[g].mesh.is_visible = not hide
