@@ -28,6 +28,11 @@ run, the four limbs a second one, and every particle evaluation scores only the
 markers its part moves. ``partitioned = false`` anneals all DoF jointly, as in the
 original APF.
 
+**Data association** (``associate = true``): before annealing, the blobs of each colour
+shared by two markers (left/right) are assigned to the sides in every camera by the
+prediction (:func:`dancebench.capture.likelihood.associate`); without it a limb whose
+own marker is not seen can claim the other side's, and legs then cross and stay crossed.
+
 A frame in which no camera sees any marker keeps the predicted pose (its velocity then
 drops to zero) and is flagged ``held``. Conventions: metres, radians, DoF order of
 ``body.json``; randomness only through ``rng``.
@@ -58,6 +63,7 @@ class APFSettings:
     velocity: float = 0.8
     estimate: str = "mean"
     partitioned: bool = True
+    associate: bool = True
     sigma_translation_m: float = 0.02
     sigma_torso_rad: float = 0.05
     sigma_upper_rad: float = 0.15
@@ -234,9 +240,12 @@ class AnnealedParticleFilter:
         held : bool
             True when no camera saw any marker and the prediction was kept.
         """
-        lik = FrameLikelihood(self.cameras, uv, self.candidates, self.likelihood,
-                              fundamental=self.fundamental)
         pred = self.predict()
+        reference = None
+        if self.settings.associate:
+            reference = self.cameras.project_batch(self.body.marker_positions(pred))
+        lik = FrameLikelihood(self.cameras, uv, self.candidates, self.likelihood,
+                              fundamental=self.fundamental, reference=reference)
         if lik.n_seen == 0:
             self.previous, self.pose = pred, pred
             return pred.copy(), float("nan"), True

@@ -51,6 +51,7 @@ This module offers :class:`LikelihoodSettings` and :class:`FrameLikelihood`
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import permutations
 
 import numba
 import numpy as np
@@ -72,10 +73,53 @@ class LikelihoodSettings:
     sigma_epipolar_px: float = 2.0
     truncation_epipolar_px: float = 12.0
     epipolar_weight: float = 0.2
+    gate_px: float = 40.0
 
     def __post_init__(self):
         if self.variant not in VARIANTS:
             raise InputError(f"likelihood variant {self.variant!r} not one of {VARIANTS}")
+
+
+def associate(cand, candidates, reference, *, gate_px):
+    """Assign the blobs of each shared colour to its markers by a predicted projection.
+
+    In every camera, the blobs of a colour shared by ``n`` markers are matched to them
+    by the permutation minimising ``sum min(d^2, gate_px^2)`` between predicted marker
+    pixels and blobs (a missing blob costs ``gate_px^2``); each marker keeps its one
+    matched blob (NaN if none). This is data association by prediction: it stops one
+    side's limb from claiming the other side's marker when its own is not seen.
+
+    Parameters
+    ----------
+    cand : np.ndarray [shape=(C, M, K, 2)]
+        Candidate blobs of every marker (``uv[:, candidates]``).
+    candidates : np.ndarray [shape=(M, K), dtype=int]
+    reference : np.ndarray [shape=(C, M, 2)]
+        Predicted pixels (NaN where unknown).
+    gate_px : float
+
+    Returns
+    -------
+    labelled : np.ndarray [shape=(C, M, 1, 2)]
+    """
+    M = cand.shape[1]
+    out = cand[:, :, :1].copy()
+    g2 = gate_px**2
+    done = np.zeros(M, dtype=bool)
+    for m in range(M):
+        group = np.unique(candidates[m])
+        if done[m] or len(group) < 2:
+            continue
+        done[group] = True
+        blobs = cand[:, group[0], :len(group)]                  # (C, n, 2): slot order
+        ref = reference[:, group]                                # (C, n, 2)
+        d2 = np.sum((ref[:, :, None, :] - blobs[:, None, :, :]) ** 2, axis=-1)
+        d2 = np.minimum(np.where(np.isfinite(d2), d2, g2), g2)   # (C, n markers, n blobs)
+        perms = np.array(list(permutations(range(len(group)))))  # (P, n)
+        cost = d2[:, np.arange(len(group)), perms].sum(-1)       # (C, P)
+        best = perms[np.argmin(cost, axis=1)]                     # (C, n)
+        out[:, group, 0] = np.take_along_axis(blobs, best[..., None], axis=1)
+    return out
 
 
 class FrameLikelihood:
@@ -91,9 +135,13 @@ class FrameLikelihood:
     settings : LikelihoodSettings
     fundamental : np.ndarray [shape=(C, C, 3, 3)], optional
         Precomputed :meth:`CameraGroup.fundamental_matrices`.
+    reference : np.ndarray [shape=(C, M, 2)], optional
+        Predicted pixels of every marker; when given, the blobs of a shared colour are
+        assigned to its markers by :func:`associate` and each marker keeps only its own.
     """
 
-    def __init__(self, cameras, uv, candidates, settings, *, fundamental=None):
+    def __init__(self, cameras, uv, candidates, settings, *, fundamental=None,
+                 reference=None):
         self.cameras = cameras
         self.settings = settings
         uv = np.asarray(uv, dtype=float)
@@ -101,6 +149,8 @@ class FrameLikelihood:
         if uv.ndim != 3 or uv.shape[0] != C or uv.shape[2] != 2:
             raise InputError(f"frame detections of shape {uv.shape}, expected ({C}, S, 2)")
         cand = uv[:, candidates]                                  # (C, M, K, 2)
+        if reference is not None:
+            cand = associate(cand, candidates, reference, gate_px=settings.gate_px)
         self.projection = cameras.projection_matrices
         self.n_seen = int(np.count_nonzero(np.isfinite(uv[..., 0])))
         self.candidates_uv = np.where(np.isfinite(cand), cand, _FAR)
@@ -110,15 +160,15 @@ class FrameLikelihood:
             (1.0 if s.variant == "epipolar" else s.epipolar_weight) / s.sigma_epipolar_px**2)
         self._tr2 = s.truncation_reprojection_px**2
         self._te2 = s.truncation_epipolar_px**2
-        self.lines = np.zeros((C, candidates.shape[0], C, candidates.shape[1], 3))
+        M, K = cand.shape[1], cand.shape[2]
+        self.lines = np.zeros((C, M, C, K, 3))
         if self._we > 0:
             if fundamental is None:
                 fundamental = cameras.fundamental_matrices()
-            xh = np.concatenate([uv, np.ones(uv.shape[:-1] + (1,))], axis=-1)
-            lines = np.einsum("abij,asj->absi", fundamental, xh)    # (C, C, S, 3)
+            xh = np.concatenate([cand, np.ones(cand.shape[:-1] + (1,))], axis=-1)
+            lines = np.einsum("abij,amkj->abmki", fundamental, xh)  # (Ca, Cb, M, K, 3)
             with np.errstate(divide="ignore", invalid="ignore"):
                 lines = lines / np.linalg.norm(lines[..., :2], axis=-1, keepdims=True)
-            lines = lines[:, :, candidates]                       # (Ca, Cb, M, K, 3)
             # a missing blob, or a camera paired with itself, gives a line far away
             bad = ~np.all(np.isfinite(lines), axis=-1)
             bad |= np.eye(C, dtype=bool)[:, :, None, None]
