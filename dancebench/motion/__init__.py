@@ -1,0 +1,11 @@
+"""Motion models and synthesis (Ofli et al., ICASSP 2008, Sec. 3-4).
+
+- :mod:`dancebench.motion.figures` -- three left-to-right full-covariance HMMs per dance
+  figure (torso, upper, lower) trained on captured angles; array + JSON storage;
+- :mod:`dancebench.motion.selection` -- number of states by likelihood saturation
+  (the paper's Figure 4);
+- :mod:`dancebench.motion.timing` -- each figure's length in beats and tempo from
+  detected beats;
+- :mod:`dancebench.motion.synthesis` -- figures scheduled on the beats of new music,
+  postures from the coupled HMMs, smooth trajectories.
+"""

@@ -1,0 +1,152 @@
+"""Number of HMM states by likelihood saturation (Ofli et al., ICASSP 2008, Figure 4).
+
+For each figure and body group, a :class:`~dancebench.motion.figures.GroupHMM` is trained
+with every state count in ``2 .. 19`` on the labelled repetitions, and its average
+log-likelihood per frame on those repetitions is recorded. The curve rises and flattens;
+the paper reads the number of states off the point where it saturates.
+
+Saturation rule (this project's choice, documented so it can be compared): with ``L(n)``
+the curve and ``G = max L - L(n_min)`` the total gain of the sweep, the selected count
+is the smallest ``n`` with ``L(n) >= L(n_min) + SATURATION_FRACTION * G``, i.e. the
+first state count that achieves ``SATURATION_FRACTION`` of the attainable gain. A flat
+curve (``G`` below ``1e-9``) selects ``n_min``.
+
+This module offers :func:`sweep` (one curve), :func:`saturation_point` (the rule),
+:func:`select_states` (all figures and groups) and :func:`plot_sweeps` (the six curves).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dancebench.body import GROUPS
+from dancebench.errors import InputError
+from dancebench.motion.figures import GroupHMM, atomic_write, group_features
+
+#: State counts swept, as in the paper's Figure 4.
+STATE_RANGE = tuple(range(2, 20))
+#: Share of the sweep's total likelihood gain the selected count must reach.
+SATURATION_FRACTION = 0.8
+
+
+def sweep(sequences, *, states=STATE_RANGE, **hmm_options):
+    """Average log-likelihood per frame of HMMs with each number of states.
+
+    Parameters
+    ----------
+    sequences : list of np.ndarray [shape=(T_i, D)]
+        Observation sequences of the repetitions of one figure and group.
+    states : sequence of int
+        State counts to try; counts above the shortest repetition are skipped (NaN).
+    **hmm_options
+        Passed to :class:`~dancebench.motion.figures.GroupHMM`.
+
+    Returns
+    -------
+    loglik : np.ndarray [shape=(len(states),)]
+        Nats per frame; NaN where the count was skipped.
+    """
+    shortest = min(len(s) for s in sequences)
+    return np.array([GroupHMM(n, **hmm_options).fit(sequences).score_per_frame(sequences)
+                     if n <= shortest else np.nan for n in states])
+
+
+def saturation_point(states, loglik, *, fraction=SATURATION_FRACTION):
+    """The saturation rule of this module's docstring.
+
+    Parameters
+    ----------
+    states : sequence of int [shape=(S,)]
+    loglik : np.ndarray [shape=(S,)]
+        Curve from :func:`sweep`; NaN entries are ignored.
+    fraction : float
+        In ``(0, 1]``.
+
+    Returns
+    -------
+    n : int
+        The selected number of states.
+    """
+    states = np.asarray(states)
+    loglik = np.asarray(loglik, dtype=float)
+    if not 0 < fraction <= 1:
+        raise InputError(f"saturation fraction {fraction} is not in (0, 1]")
+    ok = np.isfinite(loglik)
+    if not ok.any():
+        raise InputError("the state sweep has no finite log-likelihood; are the "
+                         "repetitions shorter than 2 frames?")
+    states, loglik = states[ok], loglik[ok]
+    gain = loglik.max() - loglik[0]
+    if gain < 1e-9:
+        return int(states[0])
+    return int(states[np.argmax(loglik >= loglik[0] + fraction * gain)])
+
+
+def select_states(reps, body, *, states=STATE_RANGE, fraction=SATURATION_FRACTION,
+                  progress=None, **hmm_options):
+    """Sweep and select the state count of every figure and group.
+
+    Parameters
+    ----------
+    reps : dict
+        ``figure -> (genre, [angles (T_i, n_dof), ...])``.
+    body : dancebench.body.Body
+    states : sequence of int
+    fraction : float
+        See :func:`saturation_point`.
+    progress : callable, optional
+        Called with ``(figure, group)`` before each sweep.
+    **hmm_options
+        Passed to :class:`~dancebench.motion.figures.GroupHMM`.
+
+    Returns
+    -------
+    chosen : dict
+        ``(figure, group) -> int``.
+    curves : dict
+        ``(figure, group) -> np.ndarray [shape=(len(states),)]``.
+    """
+    chosen, curves = {}, {}
+    for figure, (_, seqs) in reps.items():
+        for group in GROUPS:
+            if progress is not None:
+                progress(figure, group)
+            feats = [group_features(s, body, group) for s in seqs]
+            curves[figure, group] = sweep(feats, states=states, **hmm_options)
+            chosen[figure, group] = saturation_point(states, curves[figure, group],
+                                                     fraction=fraction)
+    return chosen, curves
+
+
+def plot_sweeps(states, curves, chosen, path):
+    """Plot every curve (the paper's Figure 4) with its selected count; writes ``path``.
+
+    Parameters
+    ----------
+    states : sequence of int
+    curves, chosen : dict
+        From :func:`select_states`.
+    path : path
+        Image file (PNG or PDF).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figures = sorted({f for f, _ in curves})
+    fig, axes = plt.subplots(1, len(figures), figsize=(5 * len(figures), 3.6), squeeze=False)
+    for ax, name in zip(axes[0], figures, strict=True):
+        for group in GROUPS:
+            line, = ax.plot(states, curves[name, group], marker=".", label=group)
+            n = chosen[name, group]
+            ax.plot([n], [curves[name, group][list(states).index(n)]], "o", ms=9,
+                    mfc="none", color=line.get_color())
+        ax.set_title(f"{name} (circles: selected)")
+        ax.set_xlabel("number of states")
+        ax.set_ylabel("average log-likelihood per frame")
+        ax.legend()
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    atomic_write(path, fig.savefig)
+    plt.close(fig)

@@ -1,0 +1,255 @@
+"""Beat-synchronous dance synthesis from figure HMMs (Ofli et al., ICASSP 2008, Sec. 4).
+
+Given the beats detected in a test track, its genre per window and the trained
+figures, the avatar dances as follows.
+
+Schedule. Figures start on beats. At the current beat the genre of the music there
+(the window whose centre is nearest) picks the figure: the figures of that genre in
+turn. The figure spans its number of beats at the *local* tempo: its ``k``-th beat is
+the ``k``-th detected beat after its start (beyond the last detected beat the last
+inter-beat interval is repeated). With ``switch="boundary"`` (the paper's behaviour) a
+genre change takes effect at the next figure boundary; with ``switch="beat"`` a
+figure is cut at the first beat whose genre differs and the new one starts there
+(the trajectory stays smooth).
+
+Unknown music. When the genre at a beat is ``"unknown"`` or has no figure, the
+avatar holds its last posture (before any figure: the opening posture of the first
+figure) for one beat and asks again at the next beat; the timeline shows figure
+``"idle"``. Fewer than two detected beats make the whole track idle.
+
+Postures. The three group HMMs of a figure share one clock, the figure's beat phase,
+so torso, arms and legs stay in step. State ``i`` of a group occupies the beat-phase
+interval ``beats * phases_[i .. i+1]`` (its share of the figure measured on the
+training repetitions, so state durations scale with the beat period); its mean is a
+key frame at the middle of that interval. One monotone cubic (PCHIP) curve per DoF
+through all key frames of the track gives a C1 trajectory without jumps at state or
+figure boundaries and without overshoot. The torso key frames are mapped from the
+figure's own frame (:func:`~dancebench.motion.figures.torso_absolute`) with the
+origin carried from figure to figure by each figure's closing offset. With
+``variability > 0`` each key frame is drawn from its state's Gaussian, scaled by
+``variability``, from ``rng``; ``variability=0`` plays the state means.
+
+This module offers :class:`Entry`, :class:`Synthesis`, :func:`schedule` and
+:func:`synthesize`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+from dancebench.body import GROUPS
+from dancebench.errors import InputError
+from dancebench.motion.figures import _rz, heading, torso_absolute
+
+IDLE = "idle"
+UNKNOWN = "unknown"
+SWITCH_MODES = ("boundary", "beat")
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One row of ``timeline.csv``: a figure (or idle hold) between two beats."""
+
+    start_s: float
+    end_s: float
+    figure: str
+    genre: str
+    bpm: float
+
+
+@dataclass
+class Synthesis:
+    """Synthesised motion and its timeline.
+
+    Attributes
+    ----------
+    motion : np.ndarray [shape=(T, n_dof)]
+        DoF values per frame at ``fps``.
+    fps : float
+    timeline : list of Entry
+    """
+
+    motion: np.ndarray
+    fps: float
+    timeline: list
+
+
+def _genre_lookup(windows):
+    """Function ``t -> genre`` of the window whose centre is nearest ``t``."""
+    if not windows:
+        return lambda t: UNKNOWN
+    centres = np.array([(w[0] + w[1]) / 2 for w in windows])
+    order = np.argsort(centres)
+    centres, genres = centres[order], [windows[i][2] for i in order]
+
+    def genre_at(t):
+        k = int(np.searchsorted(centres, t))
+        if k == len(centres) or (k > 0 and t - centres[k - 1] <= centres[k] - t):
+            k -= 1
+        return genres[k]
+
+    return genre_at
+
+
+def _beat_times(beats, i, n):
+    """Times of beats ``i .. i + n``, extrapolating with the last interval."""
+    last = len(beats) - 1
+    idx = np.arange(i, i + n + 1)
+    period = beats[-1] - beats[-2]
+    return np.where(idx <= last, beats[np.minimum(idx, last)], beats[-1] + (idx - last) * period)
+
+
+def schedule(figures, beat_times, windows, duration_s, *, switch="boundary"):
+    """Place figures on the beats (see the module docstring).
+
+    Parameters
+    ----------
+    figures : list of FigureModel
+    beat_times : np.ndarray [shape=(B,)]
+        Detected beats in seconds.
+    windows : list of tuple
+        ``(start_s, end_s, genre, ...)`` genre per window.
+    duration_s : float
+        Length of the track.
+    switch : str
+        ``"boundary"`` or ``"beat"``.
+
+    Returns
+    -------
+    plan : list of tuple
+        ``(Entry, figure or None, beat times of the entry (n + 1,))``.
+    """
+    if switch not in SWITCH_MODES:
+        raise InputError(f"switch={switch!r} is not one of {SWITCH_MODES}")
+    beats = np.asarray(beat_times, dtype=float)
+    beats = beats[beats < duration_s]
+    if len(beats) < 2:
+        return [(Entry(0.0, float(duration_s), IDLE, UNKNOWN, 0.0), None,
+                 np.array([0.0, float(duration_s)]))]
+    genre_at = _genre_lookup(windows)
+    by_genre, turn = {}, {}
+    for fig in figures:
+        by_genre.setdefault(fig.genre, []).append(fig)
+    plan, i = [], 0
+    while i < len(beats) and beats[i] < duration_s:
+        genre = genre_at(beats[i])
+        options = by_genre.get(genre)
+        if options:
+            fig = options[turn.get(genre, 0) % len(options)]
+            turn[genre] = turn.get(genre, 0) + 1
+            n = fig.beats
+            if switch == "beat":
+                cut = [k for k in range(1, n) if i + k < len(beats)
+                       and genre_at(beats[i + k]) != genre]
+                n = cut[0] if cut else n
+            name = fig.name
+        else:
+            fig, n, name = None, 1, IDLE
+        times = _beat_times(beats, i, n)
+        plan.append((Entry(float(times[0]), float(times[-1]), name, genre,
+                           float(60.0 * n / (times[-1] - times[0]))), fig, times))
+        i += n
+    return plan
+
+
+def _key_frames(fig, times, origin, rng, variability):
+    """Key-frame times and values per group for one (possibly cut) figure."""
+    n_used = len(times) - 1
+    out = {}
+    for group in GROUPS:
+        hmm = fig.groups[group]
+        centre = fig.beats * (hmm.phases_[:-1] + hmm.phases_[1:]) / 2
+        keep = centre < n_used
+        keep[0] = True
+        values = hmm.means_[keep].copy()
+        if variability > 0:
+            for k, cov in enumerate(hmm.covars_[keep]):
+                values[k] += variability * rng.multivariate_normal(np.zeros(len(cov)), cov)
+        t = np.interp(centre[keep], np.arange(n_used + 1), times)
+        out[group] = (t, values)
+    rel = out["torso"][1]
+    out["torso"] = (out["torso"][0], torso_absolute(rel, origin))
+    end = fig.closing if n_used == fig.beats else rel[-1]
+    x0, y0, psi0 = origin
+    xy = _rz(psi0)[:2, :2] @ end[:2] + (x0, y0)
+    return out, (float(xy[0]), float(xy[1]), float(psi0 + heading(end[3:])))
+
+
+def _continuous_expmaps(v):
+    """Flip each exp map to the equivalent closest to its predecessor (rows of (K, 3))."""
+    v = v.copy()
+    for k in range(1, len(v)):
+        angle = np.linalg.norm(v[k])
+        if angle > 1e-9:
+            alt = v[k] * (1.0 - 2.0 * np.pi / angle)
+            if np.linalg.norm(alt - v[k - 1]) < np.linalg.norm(v[k] - v[k - 1]):
+                v[k] = alt
+    return v
+
+
+def synthesize(figures, body, beat_times, windows, duration_s, *, fps=30.0,
+               switch="boundary", variability=0.0, rng=None):
+    """Dance to a track.
+
+    Parameters
+    ----------
+    figures : list of FigureModel
+    body : dancebench.body.Body
+    beat_times : np.ndarray [shape=(B,)]
+        Detected beats of the track, seconds.
+    windows : list of tuple
+        ``(start_s, end_s, genre, ...)`` from the genre classifier.
+    duration_s : float
+        Track length in seconds.
+    fps : float
+        Frame rate of the motion.
+    switch : str
+        ``"boundary"`` or ``"beat"`` (module docstring).
+    variability : float
+        Scale of the per-key-frame draws from the state Gaussians, >= 0.
+    rng : None, int or np.random.Generator
+
+    Returns
+    -------
+    synthesis : Synthesis
+    """
+    if not figures:
+        raise InputError("no trained figures to dance")
+    if not duration_s > 0 or not fps > 0:
+        raise InputError(f"duration_s={duration_s} and fps={fps} must be positive")
+    if variability < 0:
+        raise InputError(f"variability must be >= 0, got {variability}")
+    rng = np.random.default_rng(rng)
+    plan = schedule(figures, beat_times, windows, duration_s, switch=switch)
+    index = {g: body.group_indices(g) for g in GROUPS}
+    origin = (0.0, 0.0, 0.0)
+    keys = {g: ([], []) for g in GROUPS}
+    first, _ = _key_frames(figures[0], np.arange(figures[0].beats + 1.0), origin, rng, 0.0)
+    hold = {g: first[g][1][0] for g in GROUPS}
+    for entry, fig, times in plan:
+        if fig is None:
+            for g in GROUPS:
+                keys[g][0].extend([entry.start_s, entry.end_s])
+                keys[g][1].extend([hold[g], hold[g]])
+            continue
+        frames, origin = _key_frames(fig, times, origin, rng, variability)
+        for g in GROUPS:
+            keys[g][0].extend(frames[g][0])
+            keys[g][1].extend(frames[g][1])
+            hold[g] = frames[g][1][-1]
+    n_frames = int(round(duration_s * fps))
+    t = np.arange(n_frames) / fps
+    motion = np.empty((n_frames, body.n_dof))
+    for g in GROUPS:
+        kt, kv = np.asarray(keys[g][0]), np.asarray(keys[g][1])
+        kt = np.maximum.accumulate(kt + 1e-6 * np.arange(len(kt)))
+        if g == "torso":
+            kv[:, 3:] = _continuous_expmaps(kv[:, 3:])
+        if len(kt) == 1:
+            motion[:, index[g]] = kv[0]
+        else:
+            motion[:, index[g]] = PchipInterpolator(kt, kv)(np.clip(t, kt[0], kt[-1]))
+    return Synthesis(body.clip(motion), float(fps), [e for e, _, _ in plan])
