@@ -293,7 +293,8 @@ def resample(clip, fps):
     if not fps > 0:
         raise InputError(f"resampling fps must be > 0, got {fps}")
     src = np.arange(clip.n_frames) / clip.fps
-    dst = np.arange(int(np.floor(src[-1] * fps + 1e-9)) + 1) / fps
+    # BVH frame times are rounded (0.008333 s): allow a thousandth of a frame of slack
+    dst = np.minimum(np.arange(int(np.floor(src[-1] * fps + 1e-3)) + 1) / fps, src[-1])
     motion = np.empty((len(dst), clip.motion.shape[1]))
     for names, cols in zip(clip.channels, clip._columns(), strict=True):
         rot = [(n[0], c) for n, c in zip(names, cols, strict=True) if n.endswith("rotation")]

@@ -1,0 +1,169 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dancebench.body import Body
+from dancebench.errors import InputError
+from synth_data.bodies import default_body_spec
+from synth_data.bvh import AXES, load_bvh, parse_bvh, resample, retarget
+
+REALDATA = Path(__file__).resolve().parents[1].parent / "shared" / "realdata"
+REAL_CLIPS = ["cmu_60_01_salsa_lead_scaled.bvh", "cmu_61_01_salsa_follow_scaled.bvh"]
+#: Retargeted limb directions match the clip's to this median angle (degrees); hinge
+#: limbs cannot follow forearm twist and limits clip a few extreme frames.
+DIRECTION_TOL_DEG = 2.0
+ANGLE_TOL = 1e-6
+
+# A tiny CMU-style skeleton (y up, facing +z, left at +x) whose rest pose hangs the arms.
+_JOINTS = [  # name, parent, offset
+    ("hip", None, (0, 0, 0)),
+    ("lShldr", "hip", (0.15, 0.35, 0)), ("lForeArm", "lShldr", (0, -0.21, 0)),
+    ("lHand", "lForeArm", (0, -0.18, 0)),
+    ("rShldr", "hip", (-0.15, 0.35, 0)), ("rForeArm", "rShldr", (0, -0.21, 0)),
+    ("rHand", "rForeArm", (0, -0.18, 0)),
+    ("lThigh", "hip", (0.07, -0.05, 0)), ("lShin", "lThigh", (0, -0.29, 0)),
+    ("lFoot", "lShin", (0, -0.30, 0)),
+    ("rThigh", "hip", (-0.07, -0.05, 0)), ("rShin", "rThigh", (0, -0.29, 0)),
+    ("rFoot", "rShin", (0, -0.30, 0)),
+]
+N_CHANNELS = 6 + 3 * (len(_JOINTS) - 1)
+
+
+def make_bvh(frames, *, fps=120.0, rename=None):
+    """BVH text of the tiny skeleton; ``frames`` rows of N_CHANNELS values."""
+    rename = rename or {}
+
+    def block(name, depth):
+        pad = "  " * depth
+        off = " ".join(f"{v:g}" for v in next(o for n, _, o in _JOINTS if n == name))
+        kind = "ROOT" if depth == 0 else "JOINT"
+        chans = ("6 Xposition Yposition Zposition Zrotation Xrotation Yrotation" if depth == 0
+                 else "3 Zrotation Xrotation Yrotation")
+        out = [f"{pad}{kind} {rename.get(name, name)}", f"{pad}{{", f"{pad}  OFFSET {off}",
+               f"{pad}  CHANNELS {chans}"]
+        children = [n for n, p, _ in _JOINTS if p == name]
+        for c in children:
+            out += block(c, depth + 1)
+        if not children:
+            out += [f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET 0 -0.05 0", f"{pad}  }}"]
+        return out + [f"{pad}}}"]
+
+    lines = ["HIERARCHY", *block("hip", 0), "MOTION", f"Frames: {len(frames)}",
+             f"Frame Time: {1 / fps:.6f}"]
+    lines += [" ".join(f"{v:g}" for v in row) for row in frames]
+    return "\n".join(lines) + "\n"
+
+
+def rest_frames(n):
+    frames = np.zeros((n, N_CHANNELS))
+    frames[:, 1] = 0.65  # hip height
+    return frames
+
+
+def channel(joint, axis):
+    """Column of a joint's rotation channel in the tiny skeleton."""
+    j = [n for n, _, _ in _JOINTS].index(joint)
+    return 6 + 3 * (j - 1) + "ZXY".index(axis)
+
+
+@pytest.fixture(scope="module")
+def body():
+    return Body(default_body_spec())
+
+
+def test_parse_reads_hierarchy_channels_and_motion():
+    clip = parse_bvh(make_bvh(rest_frames(4)), source="tiny.bvh")
+    assert clip.joints[:3] == ["hip", "lShldr", "lForeArm"]
+    assert clip.motion.shape == (4, N_CHANNELS)
+    assert clip.fps == pytest.approx(120.0, rel=1e-4)
+    pos, _ = clip.world()
+    np.testing.assert_allclose(pos[0, clip.index("lHand")], [0.15, 0.65 + 0.35 - 0.39, 0.0])
+
+
+def test_rest_pose_retargets_to_the_rest_body_and_a_bent_elbow_to_its_angle(body):
+    frames = rest_frames(2)
+    frames[1, channel("lForeArm", "X")] = -90.0  # forearm swings forward (+z)
+    angles = retarget(parse_bvh(make_bvh(frames)), body)
+    names = body.dof_names
+    rotations = [i for i, n in enumerate(names) if not n.startswith("root_t")]
+    np.testing.assert_allclose(angles[0, rotations], 0.0, atol=ANGLE_TOL)
+    assert angles[1, names.index("l_elbow")] == pytest.approx(np.pi / 2, abs=ANGLE_TOL)
+    shoulder = [names.index(f"l_shoulder_r{a}") for a in "xyz"]
+    np.testing.assert_allclose(angles[1, shoulder], 0.0, atol=ANGLE_TOL)
+
+
+def test_root_translation_is_scaled_by_leg_length_and_centred(body):
+    frames = rest_frames(3)
+    frames[:, 2] = [0.0, 0.1, 0.2]  # walking forward along +z
+    angles = retarget(parse_bvh(make_bvh(frames)), body)
+    scale = (0.43 + 0.42) / (0.29 + 0.30)
+    np.testing.assert_allclose(angles[:, 0], scale * np.array([-0.1, 0.0, 0.1]), atol=1e-12)
+    np.testing.assert_allclose(angles[:, 2], scale * 0.65, atol=1e-12)
+
+
+def test_resample_slerps_rotations_and_interpolates_positions():
+    frames = rest_frames(5)
+    frames[:, channel("lShldr", "Z")] = np.linspace(0.0, 80.0, 5)
+    frames[:, 0] = np.linspace(0.0, 0.4, 5)
+    clip = resample(parse_bvh(make_bvh(frames, fps=125.0)), 250.0)  # exact frame times
+    assert clip.n_frames == 9 and clip.fps == 250.0
+    np.testing.assert_allclose(clip.motion[:, channel("lShldr", "Z")], np.linspace(0, 80, 9),
+                               atol=1e-6)
+    np.testing.assert_allclose(clip.motion[:, 0], np.linspace(0, 0.4, 9), atol=1e-6)
+
+
+def test_truncated_files_are_rejected():
+    text = make_bvh(rest_frames(3))
+    with pytest.raises(InputError, match=r"x.bvh: file is truncated: the header declares 3 "
+                                         r"frames but only 2"):
+        parse_bvh(text.rsplit("\n", 2)[0], source="x.bvh")
+    with pytest.raises(InputError, match="truncated inside the HIERARCHY"):
+        parse_bvh(text[:200], source="x.bvh")
+
+
+def test_channel_count_mismatch_is_rejected_with_the_line():
+    lines = make_bvh(rest_frames(3)).splitlines()
+    lines[-1] = lines[-1].rsplit(" ", 1)[0]
+    with pytest.raises(InputError, match=rf"channel count mismatch: frame 2 has "
+                                         rf"{N_CHANNELS - 1} values but the HIERARCHY declares "
+                                         rf"{N_CHANNELS} channels \(line {len(lines)}\)"):
+        parse_bvh("\n".join(lines), source="x.bvh")
+
+
+def test_missing_mapped_joint_is_named(body):
+    clip = parse_bvh(make_bvh(rest_frames(2), rename={"lShldr": "lUpperArm"}), source="x.bvh")
+    with pytest.raises(InputError, match="x.bvh: no joint 'lShldr', which the retargeting"):
+        retarget(clip, body)
+
+
+def test_malformed_and_missing_files_are_rejected(tmp_path):
+    with pytest.raises(InputError, match="does not start with HIERARCHY"):
+        parse_bvh("MOTION\n", source="x.bvh")
+    bad = make_bvh(rest_frames(2)).replace("OFFSET 0 -0.21 0", "OFFSET 0 oops 0", 1)
+    with pytest.raises(InputError, match="expected a number, got 'oops'"):
+        parse_bvh(bad, source="x.bvh")
+    with pytest.raises(InputError, match="BVH file not found"):
+        load_bvh(tmp_path / "none.bvh")
+
+
+@pytest.mark.parametrize("name", REAL_CLIPS)
+def test_real_cmu_salsa_clips_retarget_onto_the_body(body, name):
+    path = REALDATA / name
+    if not path.exists():
+        pytest.skip(f"{path} not present")
+    clip = resample(load_bvh(path), 30.0)
+    assert clip.n_frames == 561
+    angles = retarget(clip, body)
+    assert body.within_limits(angles).all()
+    pos, _ = clip.world()
+    pos = pos @ AXES.T
+    fk = body.fk(angles)
+    for a, b, ca, cb in [("l_shoulder", "l_elbow", "lShldr", "lForeArm"),
+                         ("r_elbow", "r_wrist", "rForeArm", "rHand"),
+                         ("l_hip", "l_knee", "lThigh", "lShin"),
+                         ("r_knee", "r_ankle", "rShin", "rFoot")]:
+        d1 = fk[:, body.joint_index(b)] - fk[:, body.joint_index(a)]
+        d2 = pos[:, clip.index(cb)] - pos[:, clip.index(ca)]
+        cos = np.sum(d1 * d2, -1) / np.linalg.norm(d1, axis=-1) / np.linalg.norm(d2, axis=-1)
+        assert np.median(np.degrees(np.arccos(np.clip(cos, -1, 1)))) < DIRECTION_TOL_DEG
