@@ -167,7 +167,8 @@ class GroupHMM:
     tol : float
         Convergence threshold on the log-likelihood gain.
     min_covar : float
-        Variance floor added to every covariance (m^2 or rad^2).
+        Variance floor of the initial covariances and strength of the covariance
+        prior (m^2 or rad^2).
     """
 
     def __init__(self, n_states, *, n_iter=25, tol=1e-3, min_covar=MIN_COVAR):
@@ -176,9 +177,9 @@ class GroupHMM:
         self.tol = tol
         self.min_covar = min_covar
 
-    def _hmm(self):
+    def _hmm(self, covars_prior=0.0):
         return GaussianHMM(self.n_states, covariance_type="full", min_covar=self.min_covar,
-                           covars_prior=self.min_covar, n_iter=self.n_iter, tol=self.tol,
+                           covars_prior=covars_prior, n_iter=self.n_iter, tol=self.tol,
                            params="tmc", init_params="", implementation="scaling")
 
     def fit(self, sequences):
@@ -212,7 +213,9 @@ class GroupHMM:
         stay = float(np.clip(stay, 0.5, 0.99))
         transmat = np.diag(np.full(n, stay)) + np.diag(np.full(n - 1, 1.0 - stay), 1)
         transmat[-1, -1] = 1.0
-        hmm = self._hmm()
+        # Covariance prior: ``min_covar * I`` worth one average state's frames, so a state
+        # that EM starves of frames keeps a well-conditioned covariance.
+        hmm = self._hmm(covars_prior=self.min_covar * np.eye(d) * len(X) / n)
         hmm.startprob_ = np.eye(n)[0]
         hmm.transmat_ = transmat
         hmm.means_ = means

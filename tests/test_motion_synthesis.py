@@ -1,0 +1,105 @@
+import numpy as np
+import pytest
+from motion_fixtures import default_body, make_take
+
+from dancebench.errors import InputError
+from dancebench.motion.figures import fit_figures, merge_repetitions, repetitions
+from dancebench.motion.synthesis import IDLE, schedule, synthesize
+from dancebench.motion.timing import figure_timing
+
+FPS = 30.0
+#: Largest frame-to-frame change of any DoF (rad or m) allowed for "no jumps": the
+#: training motion itself moves up to about this much per frame.
+MAX_STEP = 0.45
+
+
+@pytest.fixture(scope="module")
+def body():
+    return default_body()
+
+
+@pytest.fixture(scope="module")
+def figures(body):
+    angles, segments, beats = make_take(body, n_reps=4)
+    reps = merge_repetitions([(repetitions(angles, segments), "t")])
+    states = {("salsa_basic", "torso"): 14, ("salsa_basic", "upper"): 12,
+              ("salsa_basic", "lower"): 13, ("belly_hips", "torso"): 5,
+              ("belly_hips", "upper"): 8, ("belly_hips", "lower"): 6}
+    return fit_figures(reps, body, states, figure_timing(beats, segments, FPS))
+
+
+def _windows(changes, duration, hop=0.5, length=2.0):
+    """Genre windows from [(time_s, genre), ...] change points."""
+    out = []
+    for s in np.arange(0.0, duration - length + 1e-9, hop):
+        centre = s + length / 2
+        genre = [g for t, g in changes if t <= centre][-1]
+        out.append((s, s + length, genre))
+    return out
+
+
+def test_figures_start_on_beats_and_span_their_beats(figures):
+    beats = np.arange(0.3, 30.0, 0.5)  # 120 BPM
+    plan = schedule(figures, beats, _windows([(0, "salsa")], 30.0), 30.0)
+    for entry, fig, _times in plan:
+        assert entry.figure == "salsa_basic" and fig.beats == 8
+        assert np.isclose(entry.end_s - entry.start_s, 8 * 0.5)
+        assert np.min(np.abs(beats - entry.start_s)) < 1e-9
+        assert np.isclose(entry.bpm, 120.0)
+    starts = [e.start_s for e, _, _ in plan]
+    assert np.allclose(np.diff(starts), 4.0)
+
+
+def test_genre_change_switches_at_the_next_boundary_or_beat(figures):
+    beats = np.arange(0.0, 40.0, 0.5)
+    windows = _windows([(0, "salsa"), (10.2, "belly")], 40.0)
+    boundary = schedule(figures, beats, windows, 40.0)
+    first_belly = next(e for e, _, _ in boundary if e.genre == "belly")
+    assert first_belly.start_s == 12.0  # salsa figures end at 0, 4, 8, 12 s
+    cut = schedule(figures, beats, windows, 40.0, switch="beat")
+    first_belly = next(e for e, _, _ in cut if e.genre == "belly")
+    assert first_belly.start_s == 10.5  # the first beat after the change
+    with pytest.raises(InputError, match="switch='soon' is not one of"):
+        schedule(figures, beats, windows, 40.0, switch="soon")
+
+
+def test_unknown_music_holds_still_one_beat_at_a_time(figures, body):
+    beats = np.arange(0.0, 10.0, 0.5)
+    windows = _windows([(0, "salsa"), (4.0, "unknown")], 10.0)
+    syn = synthesize(figures, body, beats, windows, 10.0, fps=FPS)
+    idle = [e for e in syn.timeline if e.figure == IDLE]
+    assert idle and all(np.isclose(e.end_s - e.start_s, 0.5) for e in idle)
+    late = syn.motion[int(6 * FPS):]
+    assert np.allclose(late, late[0])  # holds its last posture
+    no_beats = synthesize(figures, body, [], windows, 10.0)
+    assert [e.figure for e in no_beats.timeline] == [IDLE]
+
+
+def test_motion_is_smooth_beat_scaled_and_in_limits(figures, body):
+    beats = np.arange(0.2, 30.0, 60 / 160)
+    windows = _windows([(0, "salsa"), (15, "belly")], 30.0)
+    syn = synthesize(figures, body, beats, windows, 30.0, fps=FPS)
+    assert syn.motion.shape == (900, 22)
+    assert np.all(body.within_limits(syn.motion))
+    assert np.abs(np.diff(syn.motion, axis=0)).max() < MAX_STEP
+    # the same figure at double tempo lasts half as long
+    fast = schedule(figures, np.arange(0.2, 30.0, 30 / 160), windows, 30.0)
+    assert np.isclose(fast[0][0].end_s - fast[0][0].start_s, 8 * 30 / 160)
+
+
+def test_same_seed_same_dance(figures, body):
+    beats = np.arange(0.0, 12.0, 0.4)
+    windows = _windows([(0, "belly")], 12.0)
+    a = synthesize(figures, body, beats, windows, 12.0, variability=0.5, rng=3)
+    b = synthesize(figures, body, beats, windows, 12.0, variability=0.5, rng=3)
+    c = synthesize(figures, body, beats, windows, 12.0, variability=0.5, rng=4)
+    assert np.array_equal(a.motion, b.motion) and not np.array_equal(a.motion, c.motion)
+
+
+def test_synthesis_errors(figures, body):
+    with pytest.raises(InputError, match="no trained figures"):
+        synthesize([], body, [0, 1], [], 2.0)
+    with pytest.raises(InputError, match="duration_s=0 and fps=30.0 must be positive"):
+        synthesize(figures, body, [0, 1], [], 0)
+    with pytest.raises(InputError, match="variability must be >= 0"):
+        synthesize(figures, body, [0, 1], [], 2.0, variability=-1)
