@@ -174,9 +174,8 @@ def performance(genre, preset, rng, *, scenario, bpm=None, variability=1.0,
     -------
     Performance
     """
-    if genre not in figures.FIGURES:
-        raise InputError(f"no dance figure for genre {genre!r}; known: "
-                         f"{', '.join(sorted(figures.FIGURES))}")
+    body = _body()
+    figure = figures.default_figure(genre, body)
     tempo_rng, music_rng, motion_rng = rng.spawn(3)
     typical = music.GENRES[genre]["bpm"]
     bpm = typical * (1 + tempo_rng.uniform(-TEMPO_SPREAD, TEMPO_SPREAD)) if bpm is None else bpm
@@ -186,8 +185,6 @@ def performance(genre, preset, rng, *, scenario, bpm=None, variability=1.0,
     audio, beats = music.render(genre, tempo, duration_s=duration,
                                 sample_rate=preset.sample_rate, first_beat_s=first_beat,
                                 rng=music_rng)
-    body = _body()
-    figure = figures.FIGURES[genre](body)
     angles, segments = dance(figure, body, tempo, n_frames=preset.n_frames, fps=preset.fps,
                              first_beat_s=first_beat, variability=variability, rng=motion_rng)
     return Performance(

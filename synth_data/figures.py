@@ -36,7 +36,7 @@ everywhere, across repetition boundaries too. The root height is left at rest:
 This module offers
 
 - :class:`Figure` -- name, genre, beats, key phases and key poses per group;
-- :func:`salsa_figure`, :func:`belly_figure`, :data:`FIGURES` -- the default figures;
+- :func:`default_figure`, :data:`FIGURE_GENRES` -- the figure of each genre;
 - :func:`realise` -- the key poses of ``n`` varied repetitions over beat phase;
 - :func:`motion` -- angles ``(T, n_dof)`` at given beat phases.
 """
@@ -189,44 +189,39 @@ def _figure(name, genre, beats, design, counts, body):
     return Figure(name, genre, beats, key_poses)
 
 
-def salsa_figure(body, *, lower=13, upper=12, torso=14):
-    """The salsa basic-step figure over 8 beats (key-pose counts as in the paper).
+#: Beats, design and default key-pose counts (the paper's) of each genre's figure.
+_FIGURES = {
+    "salsa": (8, _salsa_design, {"lower": 13, "upper": 12, "torso": 14}),
+    "belly": (3, _belly_design, {"lower": 6, "upper": 8, "torso": 5}),
+}
+#: Genres that have a figure.
+FIGURE_GENRES = tuple(_FIGURES)
+
+
+def default_figure(genre, body, **counts):
+    """The figure of a genre: salsa basic step (8 beats) or belly hip circle (3 beats).
 
     Parameters
     ----------
+    genre : {"salsa", "belly"}
     body : dancebench.body.Body
-        The subject; DoF it does not design stay at the rest pose.
-    lower, upper, torso : int
-        Key poses per group.
+        The subject; DoF the design does not move stay at the rest pose.
+    **counts : int
+        Key poses per group (``lower``, ``upper``, ``torso``) overriding the paper's.
 
     Returns
     -------
     figure : Figure
+        Named after its genre.
     """
-    return _figure("salsa", "salsa", 8, _salsa_design,
-                   {"lower": lower, "upper": upper, "torso": torso}, body)
-
-
-def belly_figure(body, *, lower=6, upper=8, torso=5):
-    """The belly-dance hip-circle figure over 3 beats (key-pose counts as in the paper).
-
-    Parameters
-    ----------
-    body : dancebench.body.Body
-        The subject; DoF it does not design stay at the rest pose.
-    lower, upper, torso : int
-        Key poses per group.
-
-    Returns
-    -------
-    figure : Figure
-    """
-    return _figure("belly", "belly", 3, _belly_design,
-                   {"lower": lower, "upper": upper, "torso": torso}, body)
-
-
-#: Default figure of each genre.
-FIGURES = {"salsa": salsa_figure, "belly": belly_figure}
+    if genre not in _FIGURES:
+        raise InputError(f"no dance figure for genre {genre!r}; known: "
+                         f"{', '.join(FIGURE_GENRES)}")
+    beats, design, defaults = _FIGURES[genre]
+    unknown = set(counts) - set(GROUPS)
+    if unknown:
+        raise InputError(f"figure {genre!r}: unknown groups {sorted(unknown)}; known: {GROUPS}")
+    return _figure(genre, genre, beats, design, {**defaults, **counts}, body)
 
 
 # ---------------------------------------------------------------- realisation

@@ -116,13 +116,19 @@ def _knot_phases(tempo, first_beat_s):
     return phases - _phase_unanchored(tempo, phases, np.asarray([first_beat_s]))[0]
 
 
+def _slope(tempo, i, after):
+    """Tempo slope (BPM/s) of the segment starting at knot ``i``; 0 outside the curve."""
+    t, b = tempo[:, 0], tempo[:, 1]
+    nxt = np.minimum(i + 1, len(t) - 1)
+    span = t[nxt] - t[i]
+    return np.where((span > 0) & after, (b[nxt] - b[i]) / np.where(span > 0, span, 1.0), 0.0)
+
+
 def _phase_unanchored(tempo, knot_phases, times):
     t, b = tempo[:, 0], tempo[:, 1]
     i = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 1)
     dt = times - t[i]
-    nxt = np.minimum(i + 1, len(t) - 1)
-    span = t[nxt] - t[i]
-    slope = np.where((span > 0) & (dt >= 0), (b[nxt] - b[i]) / np.where(span > 0, span, 1.0), 0.0)
+    slope = _slope(tempo, i, dt >= 0)
     return knot_phases[i] + (b[i] * dt + 0.5 * slope * dt * dt) / 60.0
 
 
@@ -170,9 +176,7 @@ def phase_to_time(tempo, phases, *, first_beat_s=0.0):
     t, b = tempo[:, 0], tempo[:, 1]
     i = np.clip(np.searchsorted(knots, phases, side="right") - 1, 0, len(t) - 1)
     dp = (phases - knots[i]) * 60.0  # beat-minutes: b * dt + slope * dt^2 / 2
-    nxt = np.minimum(i + 1, len(t) - 1)
-    span = t[nxt] - t[i]
-    slope = np.where((span > 0) & (dp >= 0), (b[nxt] - b[i]) / np.where(span > 0, span, 1.0), 0.0)
+    slope = _slope(tempo, i, dp >= 0)
     # root of slope/2 dt^2 + b dt - dp = 0 in its cancellation-free form
     disc = np.sqrt(np.maximum(b[i] ** 2 + 2.0 * slope * dp, 0.0))
     dt = 2.0 * dp / (b[i] + disc)

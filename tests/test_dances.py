@@ -7,7 +7,7 @@ from dancebench.body import Body
 from dancebench.errors import InputError, UnknownNameError
 from synth_data import dances, scenarios
 from synth_data.bodies import default_body_spec
-from synth_data.figures import salsa_figure
+from synth_data.figures import default_figure
 from synth_data.scenarios import PRESETS, Preset
 from synth_data.tempo import tempo_curve
 
@@ -133,7 +133,7 @@ def test_options_are_converted_and_checked():
 
 
 def test_more_key_poses_than_frames_per_repetition_is_rejected(body):
-    figure = salsa_figure(body, torso=30)
+    figure = default_figure("salsa", body, torso=30)
     with pytest.raises(InputError, match=r"30 key poses per repetition but a repetition of 8 "
                                          r"beats at 300 BPM spans only 16.0 frames at 10 fps"):
         dances.dance(figure, body, tempo_curve("constant", 300.0, 4.0), n_frames=40, fps=10.0,

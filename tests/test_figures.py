@@ -4,7 +4,7 @@ import pytest
 from dancebench.body import Body
 from dancebench.errors import InputError
 from synth_data.bodies import default_body_spec
-from synth_data.figures import belly_figure, motion, realise, salsa_figure
+from synth_data.figures import default_figure, motion, realise
 
 #: Velocity continuity across a repetition boundary, rad (or m) per beat, with h = 1e-4 beat.
 VELOCITY_JUMP_TOL = 1e-2
@@ -18,15 +18,15 @@ def body():
 
 
 def test_default_key_pose_counts_follow_the_paper(body):
-    assert salsa_figure(body).keypose_truth() == {"beats": 8, "lower": 13, "upper": 12,
+    assert default_figure("salsa", body).keypose_truth() == {"beats": 8, "lower": 13, "upper": 12,
                                                   "torso": 14}
-    assert belly_figure(body).keypose_truth() == {"beats": 3, "lower": 6, "upper": 8,
+    assert default_figure("belly", body).keypose_truth() == {"beats": 3, "lower": 6, "upper": 8,
                                                   "torso": 5}
 
 
-@pytest.mark.parametrize("make", [salsa_figure, belly_figure])
-def test_key_poses_and_motion_stay_within_joint_limits(body, make):
-    figure = make(body)
+@pytest.mark.parametrize("genre", ["salsa", "belly"])
+def test_key_poses_and_motion_stay_within_joint_limits(body, genre):
+    figure = default_figure(genre, body)
     for group, poses in figure.key_poses.items():
         idx = body.group_indices(group)
         assert np.all(poses >= body.lower[idx]) and np.all(poses <= body.upper[idx])
@@ -35,9 +35,9 @@ def test_key_poses_and_motion_stay_within_joint_limits(body, make):
     assert body.within_limits(angles).all()
 
 
-@pytest.mark.parametrize("make", [salsa_figure, belly_figure])
-def test_motion_has_no_velocity_jump_at_repetition_boundaries(body, make):
-    figure = make(body)
+@pytest.mark.parametrize("genre", ["salsa", "belly"])
+def test_motion_has_no_velocity_jump_at_repetition_boundaries(body, genre):
+    figure = default_figure(genre, body)
     h = 1e-4
     for boundary in (figure.beats, 2 * figure.beats):
         f = motion(figure, body, np.array([boundary - h, boundary, boundary + h, -1.0,
@@ -47,7 +47,7 @@ def test_motion_has_no_velocity_jump_at_repetition_boundaries(body, make):
 
 
 def test_variability_zero_repeats_exactly_and_one_varies(body):
-    figure = salsa_figure(body)
+    figure = default_figure("salsa", body)
     phase = np.linspace(0, 8, 50, endpoint=False)
     reps = np.concatenate([phase + 8 * r for r in range(6)])
     still = motion(figure, body, reps, variability=0.0, rng=1).reshape(6, 50, -1)
@@ -57,7 +57,7 @@ def test_variability_zero_repeats_exactly_and_one_varies(body):
 
 
 def test_same_seed_same_motion_other_seed_differs(body):
-    figure = belly_figure(body)
+    figure = default_figure("belly", body)
     phase = np.linspace(0, 12, 300)
     a, b = motion(figure, body, phase, rng=5), motion(figure, body, phase, rng=5)
     np.testing.assert_array_equal(a, b)
@@ -65,7 +65,7 @@ def test_same_seed_same_motion_other_seed_differs(body):
 
 
 def test_realised_key_times_increase_and_repetitions_start_on_their_beat(body):
-    figure = salsa_figure(body)
+    figure = default_figure("salsa", body)
     knots = realise(figure, body, 4, first_repetition=-1, variability=3.0, rng=2)
     for group, (times, poses) in knots.items():
         k = figure.n_keys(group)
@@ -75,7 +75,7 @@ def test_realised_key_times_increase_and_repetitions_start_on_their_beat(body):
 
 
 def test_salsa_steps_left_forward_on_one_and_right_back_on_five(body):
-    angles = motion(salsa_figure(body), body, np.array([0.5, 4.5]), variability=0.0)
+    angles = motion(default_figure("salsa", body), body, np.array([0.5, 4.5]), variability=0.0)
     names = body.dof_names
     l_hip, r_hip = names.index("l_hip_ry"), names.index("r_hip_ry")
     assert angles[0, l_hip] < angles[0, r_hip] - 0.2  # left thigh forward (flexed)
@@ -83,7 +83,7 @@ def test_salsa_steps_left_forward_on_one_and_right_back_on_five(body):
 
 
 def test_belly_circles_the_hips_with_raised_arms(body):
-    angles = motion(belly_figure(body), body, np.linspace(0, 3, 61), variability=0.0)
+    angles = motion(default_figure("belly", body), body, np.linspace(0, 3, 61), variability=0.0)
     names = body.dof_names
     ty = angles[:, names.index("root_ty")]
     assert ty.max() > 0.03 and ty.min() < -0.03
@@ -93,8 +93,8 @@ def test_belly_circles_the_hips_with_raised_arms(body):
 
 def test_bad_figure_settings_are_rejected(body):
     with pytest.raises(InputError, match="key poses >= 2"):
-        salsa_figure(body, lower=1)
+        default_figure("salsa", body, lower=1)
     with pytest.raises(InputError, match="variability must be >= 0"):
-        realise(salsa_figure(body), body, 2, variability=-1.0)
+        realise(default_figure("salsa", body), body, 2, variability=-1.0)
     with pytest.raises(InputError, match="n_repetitions"):
-        realise(salsa_figure(body), body, 0)
+        realise(default_figure("salsa", body), body, 0)
