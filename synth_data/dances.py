@@ -240,7 +240,7 @@ def _sections(parts, preset, rng, scenario):
         a, b = music.render(genre, curve, duration_s=samples / preset.sample_rate,
                             sample_rate=preset.sample_rate, first_beat_s=first, rng=part_rng)
         audio.append(a)
-        beats.append(b + [start, 0.0])
+        beats.append(b[b[:, 0] < want - 1e-9] + [start, 0.0])  # the next section's first beat
         tempo.append(curve + [start, 0.0])
         genres.append((start, start + want, genre))
         start += want

@@ -81,8 +81,9 @@ def test_held_out_takes_differ_from_training_takes_of_the_same_seed():
     assert train.config["bpm"] != test.config["bpm"]
 
 
-def test_mixed_track_is_salsa_then_belly_then_salsa():
-    track = dances.mixed_track(SHORT, np.random.default_rng(0))
+@pytest.mark.parametrize("seed", range(4))
+def test_mixed_track_is_salsa_then_belly_then_salsa(seed):
+    track = dances.mixed_track(SHORT, np.random.default_rng(seed))
     assert [g for _, _, g in track.genres] == ["salsa", "belly", "salsa"]
     edges = [track.genres[0][0]] + [e for _, e, _ in track.genres]
     assert edges[0] == 0.0 and edges[-1] == pytest.approx(SHORT.duration_s)
