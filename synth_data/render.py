@@ -3,11 +3,12 @@
 Each camera of the rig films the humanoid's geoms (:meth:`synth_data.humanoid.Humanoid.geoms`
 and their per-frame world poses) against a plain background over a grey floor. The body
 is lit and shaded (one key and one fill directional light from above, ambient light);
-markers are emissive on a black, fully metallic, fully rough base with ``emissiveFactor =
+markers are emissive on a black, fully metallic base with ``emissiveFactor =
 (rgb / 255) ** 1.1``, which pyrender's shader turns into exactly the requested RGB
-(SETUP-NOTES), antialiased only at their edges. To keep the lights' Fresnel term off
-them, marker balls are posed without rotation and their vertex normals point straight
-down, away from every light.
+(SETUP-NOTES), antialiased only at their edges. To keep the lights' specular (Fresnel)
+term off them -- the output gamma would lift a zero channel by a few levels -- marker
+balls are posed without rotation, their vertex normals point straight down, away from
+every light, and their surface is smooth (roughness 0.05), so the specular lobe is nil.
 
 Frames stream to one video per camera (``mp4v`` ``.mp4``, or lossless FFV1 ``.mkv``);
 no more than one frame per camera is held in memory. Cameras are rendered in parallel
@@ -46,6 +47,8 @@ _PROGRESS_EVERY = 10
 #: Normal of every marker vertex (world frame): away from the lights, which all shine
 #: from above, so no diffuse or Fresnel term reaches the emissive colour.
 _UNLIT_NORMAL = (0.0, 0.0, -1.0)
+#: A smooth marker surface makes the specular lobe vanish for normals facing away.
+_MARKER_ROUGHNESS = 0.05
 
 
 def video_name(camera_name, *, lossless=False):
@@ -94,7 +97,7 @@ class CameraRenderer:
                 rgb = np.asarray(geom["rgba"][:3])
                 material = pyrender.MetallicRoughnessMaterial(
                     baseColorFactor=(0.0, 0.0, 0.0, 1.0), metallicFactor=1.0,
-                    roughnessFactor=1.0, emissiveFactor=tuple(rgb ** 1.1))
+                    roughnessFactor=_MARKER_ROUGHNESS, emissiveFactor=tuple(rgb ** 1.1))
             else:
                 material = pyrender.MetallicRoughnessMaterial(
                     baseColorFactor=tuple(geom["rgba"]), metallicFactor=0.0,

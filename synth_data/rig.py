@@ -25,7 +25,7 @@ import numpy as np
 from dancebench.capture.cameras import Camera, CameraGroup
 from dancebench.errors import InputError
 
-DEFAULT_TARGET = (0.0, 0.0, 1.0)
+DEFAULT_TARGET = (0.0, 0.0, 1.05)
 DEFAULT_HEIGHTS_M = (1.3, 2.4, 1.8)
 _FLIP_YZ = np.diag([1.0, -1.0, -1.0, 1.0])
 
@@ -55,7 +55,7 @@ def look_at(position, target, *, up=(0.0, 0.0, 1.0)):
     return np.stack([right, down, forward])
 
 
-def make_rig(*, n_cameras=6, width=640, height=480, radius_m=3.2, heights_m=DEFAULT_HEIGHTS_M,
+def make_rig(*, n_cameras=6, width=640, height=480, radius_m=3.5, heights_m=DEFAULT_HEIGHTS_M,
              fov_deg=65.0, target=DEFAULT_TARGET, positions=None, azimuth0_deg=20.0):
     """A calibrated rig of ideal pinhole cameras aimed at the dancer.
 

@@ -1,0 +1,144 @@
+import cv2
+import numpy as np
+import pytest
+
+from dancebench.capture.cameras import CameraGroup
+from dancebench.errors import InputError
+from dancebench.io import load_take
+from dancebench.metrics.truth import load_truth
+from synth_data.render import DEPTH_TOLERANCE_M, marker_visibility
+from synth_data.rig import gl_intrinsics, gl_pose, look_at, make_rig
+from synth_data.scenarios import generate
+
+#: cv2.projectPoints of cameras.toml vs rendered marker centroids (issue 2 target).
+PROJECTION_MEDIAN_PX = 0.5
+#: Pixels within this distance of a projected centre count towards its centroid.
+CENTROID_WINDOW_PX = 6
+
+
+@pytest.fixture(scope="module")
+def take_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rig") / "take"
+    return generate("random", preset="smoke", seed=3, out=out, workers=1, progress=False,
+                    duration_s=0.3, n_cameras=3, lossless=True)
+
+
+def test_rig_is_configurable_and_sees_the_volume():
+    rig = make_rig(n_cameras=6, width=640, height=480)
+    assert rig.names == [f"cam{i:02d}" for i in range(6)]
+    heights = {round(c.center[2], 2) for c in rig}
+    assert len(heights) == 3  # varied heights
+    # a cylinder of radius 0.9 m up to 2.2 m (the dancer within the root range, arms up)
+    t, z = np.meshgrid(np.linspace(0, 2 * np.pi, 24), np.linspace(0.0, 2.2, 12))
+    pts = np.stack([0.9 * np.cos(t), 0.9 * np.sin(t), z], axis=-1).reshape(-1, 3)
+    uv = rig.project(pts)
+    assert np.all((uv >= 0) & (uv <= [639, 479]))
+    small = make_rig(n_cameras=4, width=160, height=120, positions=[[3, 0, 1], [0, 3, 2],
+                                                                    [-3, 0, 1], [0, -3, 2]])
+    assert len(small) == 4 and small[0].size == (160, 120)
+    assert np.allclose(small[1].center, [0, 3, 2])
+
+
+def test_look_at_is_a_rotation_facing_the_target():
+    R = look_at([3.0, 1.0, 2.0], [0.0, 0.0, 1.0])
+    assert np.allclose(R @ R.T, np.eye(3)) and np.isclose(np.linalg.det(R), 1.0)
+    forward = np.array([-3.0, -1.0, -1.0]) / np.sqrt(11)
+    assert np.allclose(R[2], forward)
+    assert R[1, 2] < 0  # image y points down, away from world up
+
+
+def test_gl_pose_converts_the_opencv_convention():
+    cam = make_rig(n_cameras=1)[0]
+    pose = gl_pose(cam)
+    assert np.allclose(pose[:3, 3], cam.center)
+    assert np.allclose(-pose[:3, 2], cam.R[2])  # OpenGL looks along -z
+    assert np.allclose(pose[:3, 1], -cam.R[1])  # OpenGL y up = -OpenCV y
+    fx, fy, cx, cy = gl_intrinsics(cam)
+    assert (cx, cy) == (cam.matrix[0, 2] + 0.5, cam.matrix[1, 2] + 0.5)
+
+
+def test_rig_rejects_bad_arguments():
+    with pytest.raises(InputError, match=r"positions of shape \(2, 3\), expected \(3, 3\)"):
+        make_rig(n_cameras=3, positions=np.zeros((2, 3)))
+    with pytest.raises(InputError, match="0 < fov_deg < 180"):
+        make_rig(fov_deg=200)
+    with pytest.raises(InputError, match="looks straight along up"):
+        look_at([0, 0, 3], [0, 0, 1])
+
+
+def test_projectpoints_lands_on_rendered_marker_centroids(take_dir):
+    take = load_take(take_dir)
+    truth = load_truth(take_dir)
+    rig = CameraGroup.load(take_dir / "cameras.toml")
+    errors = []
+    for c, cam in enumerate(rig):
+        uv, _ = cv2.projectPoints(truth["markers3d"].reshape(-1, 3), cam.rotation,
+                                  cam.translation, cam.matrix, cam.distortions)
+        uv = uv.reshape(take.n_frames, -1, 2)
+        assert np.allclose(uv, truth["uv"][c], atol=1e-6)
+        for t, frame in enumerate(take.frames(cam.name)):
+            rgb = frame[..., ::-1].astype(int)
+            for k, marker in enumerate(take.body.markers):
+                if not truth["visible"][c, t, k]:
+                    continue
+                close = np.linalg.norm(uv[t] - uv[t, k], axis=1) < 2 * CENTROID_WINDOW_PX
+                if close.sum() > 1:
+                    continue  # another marker nearby would bias the centroid
+                ys, xs = np.nonzero(np.abs(rgb - marker.rgb).max(axis=-1) < 40)
+                near = np.hypot(xs - uv[t, k, 0], ys - uv[t, k, 1]) < CENTROID_WINDOW_PX
+                if near.sum() >= 5:
+                    errors.append(np.hypot(xs[near].mean() - uv[t, k, 0],
+                                           ys[near].mean() - uv[t, k, 1]))
+    assert len(errors) > 50
+    assert np.median(errors) < PROJECTION_MEDIAN_PX
+
+
+def test_lossless_marker_colours_are_exact_where_visible(take_dir):
+    take, truth = load_take(take_dir), load_truth(take_dir)
+    exact, hidden_shows = [], []
+    for c, name in enumerate(take.cameras.names):
+        for t, frame in enumerate(take.frames(name)):
+            for k, marker in enumerate(take.body.markers):
+                u, v = np.round(truth["uv"][c, t, k]).astype(int)
+                if not (0 <= u < frame.shape[1] and 0 <= v < frame.shape[0]):
+                    continue
+                hit = np.array_equal(frame[v, u, ::-1], marker.rgb)
+                (exact if truth["visible"][c, t, k] else hidden_shows).append(hit)
+    # The centre pixel of a visible ball has its exact RGB, unless an occluder's
+    # antialiased edge passes over it (partial occlusion, a few percent of cases).
+    assert np.mean(exact) > 0.85
+    assert len(hidden_shows) > 0  # self-occlusion happens in this take ...
+    assert np.mean(hidden_shows) < 0.2  # ... and an occluded centre shows something else
+
+
+def test_marker_visibility_reads_the_depth_buffer():
+    cam = make_rig(n_cameras=1, width=64, height=48, positions=[[0.0, -3.0, 1.0]],
+                   fov_deg=60)[0]
+    depth = np.full((48, 64), 2.0)  # a wall 2 m in front of the camera
+    r = 0.035
+    markers = np.array([[0.0, 1.0, 1.0],  # 4 m away: behind the wall
+                        [0.0, -1.0 + r + 0.5 * DEPTH_TOLERANCE_M, 1.0],  # its front on it
+                        [0.0, -3.5, 1.0],  # behind the camera
+                        [5.0, -1.0, 1.0]])  # outside the image
+    assert marker_visibility(depth, cam, markers, r).tolist() == [False, True, False, False]
+
+
+def test_dropout_paints_markers_as_body_and_noise_is_seeded(tmp_path):
+    opts = dict(preset="smoke", workers=1, progress=False, duration_s=0.1, width=320,
+                height=240, n_cameras=1, lossless=True)
+    clean = generate("random", seed=5, out=tmp_path / "clean", **opts)
+    gone = generate("random", seed=5, out=tmp_path / "gone", marker_dropout=1.0, **opts)
+    noisy = generate("random", seed=5, out=tmp_path / "noisy", noise_sigma=4.0, **opts)
+    frames = {p.name: np.stack(list(load_take(p).frames("cam00"))).astype(int)
+              for p in (clean, gone, noisy)}
+    truth = load_truth(gone)
+    assert truth["dropped"].all() and not truth["visible"].any()
+    assert load_truth(clean)["visible"].any()
+    colours = {tuple(m.rgb) for m in load_take(clean).body.markers}
+    def n_marker_pixels(f):
+        return sum(np.all(f == c[::-1], axis=-1).sum() for c in colours)
+    assert n_marker_pixels(frames["clean"]) > 50 and n_marker_pixels(frames["gone"]) == 0
+    residual = frames["noisy"] - frames["clean"]
+    assert abs(residual.std() - 4.0) < 0.3  # clipping at 0/255 barely matters here
+    again = generate("random", seed=5, out=tmp_path / "again", noise_sigma=4.0, **opts)
+    assert np.array_equal(np.stack(list(load_take(again).frames("cam00"))), frames["noisy"])
