@@ -33,6 +33,11 @@ shared by two markers (left/right) are assigned to the sides in every camera by 
 prediction (:func:`dancebench.capture.likelihood.associate`); without it a limb whose
 own marker is not seen can claim the other side's, and legs then cross and stay crossed.
 
+**Initialisation** without ground truth: the first frame with at least ``min_points``
+triangulated markers gives the starting pose by robust triangulation and multi-start
+inverse kinematics (:mod:`dancebench.capture.triangulate`); frames before it are held at
+the rest pose and flagged.
+
 A frame in which no camera sees any marker keeps the predicted pose (its velocity then
 drops to zero) and is flagged ``held``. Conventions: metres, radians, DoF order of
 ``body.json``; randomness only through ``rng``.
@@ -48,6 +53,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from dancebench.capture.likelihood import FrameLikelihood, LikelihoodSettings
+from dancebench.capture.triangulate import (
+    PoseFitter,
+    TriangulateSettings,
+    track_frames,
+    triangulate_frame,
+)
 from dancebench.errors import InputError
 
 ESTIMATES = ("mean", "map")
@@ -192,16 +203,19 @@ class AnnealedParticleFilter:
         :meth:`MarkerDetections.candidates`.
     settings : APFSettings, optional
     likelihood : LikelihoodSettings, optional
+    init : TriangulateSettings, optional
+        Settings of the triangulation + IK that initialises the first frame.
     rng : None, int or np.random.Generator
     """
 
     def __init__(self, body, cameras, candidates, settings=None, likelihood=None, *,
-                 rng=None):
+                 init=None, rng=None):
         self.body = body
         self.cameras = cameras
         self.candidates = np.asarray(candidates, dtype=int)
         self.settings = settings or APFSettings()
         self.likelihood = likelihood or LikelihoodSettings()
+        self.init = init or TriangulateSettings()
         self.rng = np.random.default_rng(rng)
         self.sigma = self.settings.sigmas(body)
         self.fundamental = cameras.fundamental_matrices()
@@ -213,16 +227,29 @@ class AnnealedParticleFilter:
         self.reset(None)
 
     def reset(self, pose):
-        """Start a new track at ``pose`` (shape (n_dof,)), or forget the history with None."""
+        """Start a new track at ``pose`` (shape (n_dof,)); None re-initialises from the data."""
         self.pose = None if pose is None else self.body.clip(np.asarray(pose, dtype=float))
         self.previous = self.pose
 
     def predict(self):
         """The constant-velocity prediction of the next pose, shape (n_dof,)."""
-        if self.pose is None:
-            raise InputError("the particle filter has no pose yet: call reset(pose) first")
         pred = self.pose + self.settings.velocity * (self.pose - self.previous)
         return self.body.clip(pred)
+
+    def initialise(self, uv):
+        """Set the pose from one frame by triangulation and IK; False if too few markers.
+
+        Parameters
+        ----------
+        uv : np.ndarray [shape=(C, S, 2)]
+        """
+        colour = self.candidates[:, 0]  # a colour's slots share their first candidate
+        points, _ = triangulate_frame(self.cameras, uv, colour, inlier_px=self.init.inlier_px)
+        if np.count_nonzero(np.isfinite(points[:, 0])) < self.init.min_points:
+            return False
+        pose, _ = PoseFitter(self.body, colour, prior_weight=self.init.prior_weight).fit(points)
+        self.reset(pose)
+        return True
 
     def step(self, uv):
         """Advance one frame.
@@ -240,6 +267,8 @@ class AnnealedParticleFilter:
         held : bool
             True when no camera saw any marker and the prediction was kept.
         """
+        if self.pose is None and not self.initialise(uv):
+            return self.body.rest_pose(), float("nan"), True
         pred = self.predict()
         reference = None
         if self.settings.associate:
@@ -291,19 +320,8 @@ class AnnealedParticleFilter:
                 pose[d] = x[np.argmax(w[:, p]), d]
         return body.clip(pose)
 
-    def track(self, detections, init_pose, *, progress=None, on_frame=None):
-        """Track every frame of a take from an initial pose.
-
-        Parameters
-        ----------
-        detections : dancebench.capture.markers.MarkerDetections
-        init_pose : np.ndarray [shape=(n_dof,)]
-            The pose at frame 0 (e.g. from :mod:`dancebench.capture.triangulate`).
-        progress : callable, optional
-            Called with the number of frames done.
-        on_frame : callable, optional
-            Called as ``on_frame(t, pose, log_l, held)`` after each frame, so a caller
-            can keep partial results.
+    def track(self, detections, *, progress=None):
+        """Track every frame of ``detections``, initialising from the first frames.
 
         Returns
         -------
@@ -311,17 +329,4 @@ class AnnealedParticleFilter:
         log_l : np.ndarray [shape=(T,)]
         held : np.ndarray [shape=(T,), dtype=bool]
         """
-        T = detections.n_frames
-        uv = np.stack([c.undistort(u) for c, u in zip(self.cameras, detections.uv,
-                                                      strict=True)])
-        angles = np.empty((T, self.body.n_dof))
-        log_l = np.full(T, np.nan)
-        held = np.zeros(T, dtype=bool)
-        self.reset(init_pose)
-        for t in range(T):
-            angles[t], log_l[t], held[t] = self.step(uv[:, t])
-            if on_frame is not None:
-                on_frame(t, angles[t], log_l[t], held[t])
-            if progress is not None:
-                progress(t + 1)
-        return angles, log_l, held
+        return track_frames(self, self.cameras, detections, progress)

@@ -25,16 +25,28 @@ A frame with fewer than ``min_points`` triangulated markers keeps the previous p
 is flagged. Conventions: metres, radians, DoF order of ``body.json``; detections as in
 :mod:`dancebench.capture.markers`.
 
-This module offers :func:`triangulate_frame`, :class:`PoseFitter` (IK) and
-:func:`track_triangulate` (the baseline tracker).
+This module offers :class:`TriangulateSettings`, :func:`triangulate_frame`,
+:class:`PoseFitter` (IK), :class:`TriangulationTracker` (the baseline) and
+:func:`track_frames` (any tracker over stored detections).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import least_squares
 
 from dancebench.errors import InputError
+
+
+@dataclass(frozen=True)
+class TriangulateSettings:
+    """Settings of the triangulation baseline (see the module docstring)."""
+
+    inlier_px: float = 6.0
+    min_points: int = 4
+    prior_weight: float = 0.01
 
 
 def triangulate_frame(cameras, uv, colour, *, inlier_px=6.0):
@@ -224,47 +236,90 @@ class PoseFitter:
         return res.x, rms
 
 
-def track_triangulate(body, cameras, detections, *, inlier_px=6.0, min_points=4,
-                      prior_weight=0.01, progress=None):
+class TriangulationTracker:
     """The baseline tracker: robust triangulation plus warm-started IK, frame by frame.
 
     Parameters
     ----------
     body : dancebench.body.Body
     cameras : dancebench.capture.cameras.CameraGroup
-        In the order of ``detections.cameras``.
+        In the order of the detections' cameras.
+    colour : np.ndarray [shape=(S,), dtype=int]
+        Colour of each detection slot (:attr:`MarkerDetections.colour`).
+    settings : TriangulateSettings, optional
+        Frames with fewer than ``min_points`` triangulated markers hold the previous
+        pose (the rest pose before the first fit) and are flagged.
+    """
+
+    def __init__(self, body, cameras, colour, settings=None):
+        self.body = body
+        self.cameras = cameras
+        self.colour = np.asarray(colour, dtype=int)
+        self.settings = settings or TriangulateSettings()
+        self.fitter = PoseFitter(body, self.colour, prior_weight=self.settings.prior_weight)
+        self.pose = None
+
+    def step(self, uv):
+        """Fit one frame.
+
+        Parameters
+        ----------
+        uv : np.ndarray [shape=(C, S, 2)]
+            This frame's undistorted detections.
+
+        Returns
+        -------
+        pose : np.ndarray [shape=(n_dof,)]
+        residual_m : float
+            RMS marker residual of the fit (NaN when held).
+        held : bool
+        """
+        points, _ = triangulate_frame(self.cameras, uv, self.colour,
+                                      inlier_px=self.settings.inlier_px)
+        if np.count_nonzero(np.isfinite(points[:, 0])) < self.settings.min_points:
+            if self.pose is None:
+                return self.body.rest_pose(), float("nan"), True
+            return self.pose.copy(), float("nan"), True
+        self.pose, residual = self.fitter.fit(points, self.pose)
+        return self.pose.copy(), residual, False
+
+    def track(self, detections, *, progress=None):
+        """Fit every frame of ``detections``.
+
+        Returns
+        -------
+        angles : np.ndarray [shape=(T, n_dof)]
+        residual_m : np.ndarray [shape=(T,)]
+        held : np.ndarray [shape=(T,), dtype=bool]
+        """
+        return track_frames(self, self.cameras, detections, progress)
+
+
+def track_frames(tracker, cameras, detections, progress=None):
+    """Run a tracker's ``step`` over every frame of ``detections`` (undistorted first).
+
+    Parameters
+    ----------
+    tracker : TriangulationTracker or dancebench.capture.apf.AnnealedParticleFilter
+    cameras : dancebench.capture.cameras.CameraGroup
     detections : dancebench.capture.markers.MarkerDetections
-    inlier_px : float
-    min_points : int
-        Frames with fewer triangulated markers hold the previous pose and are flagged.
-    prior_weight : float
     progress : callable, optional
-        Called with the number of frames done after each frame.
+        Called with the number of frames done.
 
     Returns
     -------
     angles : np.ndarray [shape=(T, n_dof)]
-    residual_m : np.ndarray [shape=(T,)]
-        RMS marker residual of the fit per frame (NaN where held).
+    score : np.ndarray [shape=(T,)]
+        The tracker's per-frame score (residual or log-likelihood).
     held : np.ndarray [shape=(T,), dtype=bool]
-        Frames that kept the previous pose.
     """
     T = detections.n_frames
-    fitter = PoseFitter(body, detections.colour, prior_weight=prior_weight)
-    angles = np.empty((T, body.n_dof))
-    residual = np.full(T, np.nan)
+    uv = np.stack([c.undistort(u) for c, u in zip(cameras, detections.uv, strict=True)])
+    angles = np.empty((T, tracker.body.n_dof))
+    score = np.full(T, np.nan)
     held = np.zeros(T, dtype=bool)
-    pose = None
-    uv_all = np.stack([c.undistort(x) for c, x in zip(cameras, detections.uv, strict=True)])
     for t in range(T):
-        points, _ = triangulate_frame(cameras, uv_all[:, t], detections.colour,
-                                      inlier_px=inlier_px)
-        if np.count_nonzero(np.isfinite(points[:, 0])) < min_points:
-            held[t] = True
-            pose = body.rest_pose() if pose is None else pose
-        else:
-            pose, residual[t] = fitter.fit(points, pose)
-        angles[t] = pose
+        angles[t], score[t], held[t] = tracker.step(uv[:, t])
         if progress is not None:
             progress(t + 1)
-    return angles, residual, held
+    return angles, score, held
