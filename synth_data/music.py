@@ -52,6 +52,9 @@ GENRES = {
 PEAK = 0.8
 #: Range of the per-seed timing noise of the hits (s, standard deviation).
 TIMING_SD_RANGE_S = (0.002, 0.006)
+#: Log-normal spread of an instrument's level per seed, and of each hit's gain.
+LEVEL_SD = 0.2
+HIT_GAIN_SD = 0.15
 #: Noise floor range (dB below the peak).
 NOISE_FLOOR_DB = (40.0, 50.0)
 
@@ -120,14 +123,19 @@ class _Mix:
         return out
 
     # -- scheduling
-    def play(self, phases, sound, gain, *, accent=None):
-        """Add ``sound`` at the times of ``phases`` with humanised timing and gain."""
+    def play(self, phases, sound, gain, *, accent=None, level=None):
+        """Add ``sound`` at the times of ``phases`` with humanised timing and gain.
+
+        ``level`` is the instrument's level for this seed (drawn when omitted); ``accent``
+        ``(every_beats, factor)`` scales hits on multiples of ``every_beats``.
+        """
         phases = np.atleast_1d(phases)
         if len(phases) == 0:
             return
+        level = self.level() if level is None else level
         times = phase_to_time(self.tempo, phases, first_beat_s=self.first_beat_s)
         times = np.maximum(times + self.timing_sd * self.rng.standard_normal(len(times)), 0.0)
-        gains = gain * np.exp(0.15 * self.rng.standard_normal(len(times)))
+        gains = level * gain * np.exp(HIT_GAIN_SD * self.rng.standard_normal(len(times)))
         if accent is not None:
             gains = gains * np.where(np.isclose(phases % accent[0], 0.0), accent[1], 1.0)
         n = len(self.audio)
@@ -139,8 +147,13 @@ class _Mix:
     def play_notes(self, phases, notes, make_sound, gain):
         """Play pitched hits: ``notes[i]`` (MIDI) at ``phases[i]``, one sound per pitch."""
         phases, notes = np.asarray(phases), np.asarray(notes)
+        level = self.level()
         for note in np.unique(notes):
-            self.play(phases[notes == note], make_sound(note), gain)
+            self.play(phases[notes == note], make_sound(note), gain, level=level)
+
+    def level(self):
+        """A per-seed instrument level, log-normal around 1."""
+        return float(np.exp(LEVEL_SD * self.rng.standard_normal()))
 
 
 # ---------------------------------------------------------------- genres
