@@ -1,0 +1,274 @@
+"""Scores of a synthesised dance against the music track's truth.
+
+Conventions: times in seconds (offsets reported in milliseconds), angles in radians
+(errors reported in degrees), a timeline is a sequence of rows with ``start_s``,
+``end_s``, ``figure``, ``genre`` and ``bpm`` (``timeline.csv``; figure ``"idle"`` means
+the avatar holds still). The functions are pure and validate their input.
+
+- :func:`figure_accuracy` -- share of windows (centres every ``hop_s``) whose danced
+  figure belongs to the true genre; where the true genre has no trained figure the
+  right answer is to idle. Windows outside the timeline are not scored.
+- :func:`boundary_offsets_ms` -- distance of every figure start to the nearest true beat.
+- :func:`motion_beats` -- kinematic beats: local minima of the mean joint speed after
+  Gaussian smoothing (``smooth_s``), as in AIST++/FACT.
+- :func:`beat_align_score` -- ``mean_e exp(-min_t (e - t)^2 / (2 sigma^2))`` over events
+  ``e``, ``sigma = 50 ms``. FACT (Li et al., ICCV 2021) averages over motion beats
+  (motion-to-music); Bailando (Siyao et al., CVPR 2022) over music beats
+  (music-to-motion). :func:`beat_align` reports both and their harmonic mean. No
+  events gives NaN; no targets gives 0.
+- :func:`tempo_following` -- per figure, the synthesised beat period (``60 / bpm``) over
+  the true beat period at the figure's middle (interpolated from the true beats), and
+  the share of the true beats' span covered by figures whose ratio is within
+  ``tolerance`` of 1.
+- :func:`dtw_rms_deg` and :func:`figure_reproduction` -- the paper's Figure 5 as a
+  number: RMS angle error (degrees) along the DTW path (``librosa.sequence.dtw``,
+  Euclidean cost) between a figure's state-mean trajectory and realisations, beside
+  the same error between pairs of realisations (their natural spread).
+- :func:`evaluate` -- all timeline and beat scores as an ordered mapping.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from itertools import combinations
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+from scipy.signal import argrelextrema
+
+from dancebench.errors import InputError
+from dancebench.motion.synthesis import IDLE, UNKNOWN
+
+#: Width of the Beat Align Score kernel (s).
+SIGMA_S = 0.05
+#: Gaussian smoothing of the joint speed before picking minima (s): FACT's 5 frames at 60 fps.
+SMOOTH_S = 5 / 60
+
+
+def _times(x, name):
+    x = np.asarray(x, dtype=float).reshape(-1)
+    if not np.all(np.isfinite(x)):
+        raise InputError(f"{name} contains NaN or infinite times")
+    return np.sort(x)
+
+
+def _check_timeline(timeline):
+    if not timeline:
+        raise InputError("the timeline is empty; did synthesis run on a silent track?")
+    for e in timeline:
+        if not e.end_s > e.start_s:
+            raise InputError(f"timeline row {e} ends before it starts")
+    return sorted(timeline, key=lambda e: e.start_s)
+
+
+def figure_accuracy(reference_genres, timeline, *, known_genres, hop_s=0.5):
+    """Share of windows that dance a figure of the true genre (or idle when unknown).
+
+    Parameters
+    ----------
+    reference_genres : list of tuple
+        True ``(start_s, end_s, genre)`` intervals.
+    timeline : sequence of Entry
+    known_genres : collection of str
+        Genres with trained figures.
+    hop_s : float
+        Spacing of the window centres.
+
+    Returns
+    -------
+    accuracy : float
+        In ``[0, 1]``; NaN if no window centre lies in both the truth and the timeline.
+    """
+    timeline = _check_timeline(timeline)
+    if not hop_s > 0:
+        raise InputError(f"hop_s={hop_s} must be positive")
+    starts = np.array([e.start_s for e in timeline])
+    right = total = 0
+    for start, end, genre in reference_genres:
+        expected = genre if genre in known_genres else UNKNOWN
+        for t in np.arange(start + hop_s / 2, end, hop_s):
+            i = int(np.searchsorted(starts, t, side="right")) - 1
+            if i < 0 or t >= timeline[i].end_s:
+                continue
+            e = timeline[i]
+            danced = UNKNOWN if e.figure == IDLE else e.genre
+            right += danced == expected
+            total += 1
+    return right / total if total else float("nan")
+
+
+def boundary_offsets_ms(boundaries_s, reference_beats):
+    """Absolute offset (ms) of every boundary to its nearest true beat, shape ``(K,)``."""
+    beats = _times(reference_beats, "reference beats")
+    if len(beats) == 0:
+        raise InputError("no reference beats to align figure boundaries with")
+    b = _times(boundaries_s, "figure boundaries")
+    return 1000.0 * np.min(np.abs(b[:, None] - beats[None, :]), axis=1)
+
+
+def motion_beats(positions, fps, *, smooth_s=SMOOTH_S):
+    """Kinematic beats: local minima of the smoothed mean joint speed.
+
+    Parameters
+    ----------
+    positions : np.ndarray [shape=(T, J, 3)]
+        Joint positions (m) per frame.
+    fps : float
+    smooth_s : float
+        Standard deviation of the Gaussian smoothing of the speed (s).
+
+    Returns
+    -------
+    times : np.ndarray [shape=(K,)]
+        Seconds; the speed between frames ``k`` and ``k + 1`` is dated ``(k + 0.5) / fps``.
+    """
+    positions = np.asarray(positions, dtype=float)
+    if positions.ndim != 3 or positions.shape[2] != 3 or len(positions) < 3:
+        raise InputError(f"positions of shape {positions.shape} are not (T >= 3, J, 3)")
+    speed = np.linalg.norm(np.diff(positions, axis=0), axis=2).mean(axis=1) * fps
+    speed = gaussian_filter1d(speed, smooth_s * fps, mode="nearest")
+    return (argrelextrema(speed, np.less)[0] + 0.5) / fps
+
+
+def beat_align_score(events, targets, *, sigma_s=SIGMA_S):
+    """Mean Gaussian closeness of each event to its nearest target (module docstring)."""
+    e, t = _times(events, "events"), _times(targets, "targets")
+    if len(e) == 0:
+        return float("nan")
+    if len(t) == 0:
+        return 0.0
+    d = np.min(np.abs(e[:, None] - t[None, :]), axis=1)
+    return float(np.mean(np.exp(-(d ** 2) / (2 * sigma_s ** 2))))
+
+
+def beat_align(music_beats, kinematic_beats, *, sigma_s=SIGMA_S):
+    """Beat Align Score both ways and their harmonic mean.
+
+    Returns
+    -------
+    scores : OrderedDict
+        ``motion_to_music`` (FACT), ``music_to_motion`` (Bailando), ``harmonic_mean``.
+    """
+    m2m = beat_align_score(kinematic_beats, music_beats, sigma_s=sigma_s)
+    b2m = beat_align_score(music_beats, kinematic_beats, sigma_s=sigma_s)
+    hm = float("nan") if np.isnan(m2m) or np.isnan(b2m) else (
+        0.0 if m2m + b2m == 0 else 2 * m2m * b2m / (m2m + b2m))
+    return OrderedDict(motion_to_music=m2m, music_to_motion=b2m, harmonic_mean=hm)
+
+
+def tempo_following(reference_beats, timeline, *, tolerance=0.05):
+    """How well figure periods follow the true beat period.
+
+    Parameters
+    ----------
+    reference_beats : np.ndarray [shape=(B,)]
+        True beat times (s).
+    timeline : sequence of Entry
+    tolerance : float
+        Accepted relative deviation of the period ratio from 1.
+
+    Returns
+    -------
+    ratios : np.ndarray [shape=(K,)]
+        Synthesised over true beat period for each danced (non-idle) figure.
+    covered : float
+        Share of ``[first, last]`` true beat covered by figures within tolerance.
+    """
+    beats = _times(reference_beats, "reference beats")
+    if len(beats) < 2:
+        raise InputError("need at least 2 reference beats to measure tempo following")
+    mids, periods = (beats[1:] + beats[:-1]) / 2, np.diff(beats)
+    ratios, good = [], 0.0
+    for e in _check_timeline(timeline):
+        if e.figure == IDLE or not e.bpm > 0:
+            continue
+        r = (60.0 / e.bpm) / np.interp((e.start_s + e.end_s) / 2, mids, periods)
+        ratios.append(r)
+        if abs(r - 1) <= tolerance:
+            good += max(0.0, min(e.end_s, beats[-1]) - max(e.start_s, beats[0]))
+    return np.array(ratios), good / (beats[-1] - beats[0])
+
+
+def dtw_rms_deg(reference, estimate):
+    """RMS angle difference (degrees) along the DTW alignment of two trajectories.
+
+    Parameters
+    ----------
+    reference : np.ndarray [shape=(T1, D)]
+    estimate : np.ndarray [shape=(T2, D)]
+        Angles in radians.
+
+    Returns
+    -------
+    rms : float
+    """
+    import librosa
+
+    a, b = np.asarray(reference, dtype=float), np.asarray(estimate, dtype=float)
+    if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1] or not len(a) or not len(b):
+        raise InputError(f"trajectories of shapes {a.shape} and {b.shape} are not (T, D) "
+                         "with the same D")
+    _, path = librosa.sequence.dtw(X=a.T, Y=b.T, metric="euclidean")
+    diff = a[path[:, 0]] - b[path[:, 1]]
+    return float(np.degrees(np.sqrt(np.mean(diff ** 2))))
+
+
+def figure_reproduction(model_trajectory, realisations):
+    """The model's DTW RMS error to each realisation beside the realisations' spread.
+
+    Parameters
+    ----------
+    model_trajectory : np.ndarray [shape=(T, D)]
+        State-mean trajectory of one figure (radians).
+    realisations : list of np.ndarray [shape=(T_i, D)]
+        Held-out repetitions (radians), at least two.
+
+    Returns
+    -------
+    scores : OrderedDict
+        ``model_rms_deg`` (mean over realisations) and ``spread_rms_deg`` (mean over pairs).
+    """
+    if len(realisations) < 2:
+        raise InputError(f"{len(realisations)} realisation(s): the spread needs at least 2")
+    model = np.mean([dtw_rms_deg(model_trajectory, r) for r in realisations])
+    spread = np.mean([dtw_rms_deg(a, b) for a, b in combinations(realisations, 2)])
+    return OrderedDict(model_rms_deg=float(model), spread_rms_deg=float(spread))
+
+
+def evaluate(truth, timeline, *, known_genres, positions=None, fps=30.0, hop_s=0.5,
+             tolerance=0.05):
+    """All timeline and beat scores of one synthesised track.
+
+    Parameters
+    ----------
+    truth : dict
+        From :func:`dancebench.metrics.truth.load_truth`: ``beats`` (B, 2), ``genres``.
+    timeline : sequence of Entry
+    known_genres : collection of str
+    positions : np.ndarray [shape=(T, J, 3)], optional
+        Joint positions of the synthesised motion, for the Beat Align Scores.
+    fps : float
+    hop_s, tolerance : float
+        See :func:`figure_accuracy` and :func:`tempo_following`.
+
+    Returns
+    -------
+    scores : OrderedDict
+    """
+    beats = np.asarray(truth["beats"], dtype=float)[:, 0]
+    timeline = _check_timeline(timeline)
+    starts = [e.start_s for e in timeline if e.figure != IDLE]
+    out = OrderedDict()
+    out["figure_accuracy"] = figure_accuracy(truth["genres"], timeline,
+                                             known_genres=known_genres, hop_s=hop_s)
+    if starts:
+        off = boundary_offsets_ms(starts, beats)
+        out["boundary_offset_median_ms"] = float(np.median(off))
+        out["boundary_offset_p95_ms"] = float(np.percentile(off, 95))
+        ratios, covered = tempo_following(beats, timeline, tolerance=tolerance)
+        out["tempo_ratio_median"] = float(np.median(ratios))
+        out["tempo_following_share"] = float(covered)
+    if positions is not None:
+        for k, v in beat_align(beats, motion_beats(positions, fps)).items():
+            out[f"beat_align_{k}"] = v
+    return out

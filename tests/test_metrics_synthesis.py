@@ -1,0 +1,119 @@
+import numpy as np
+import pytest
+
+from dancebench.errors import InputError
+from dancebench.metrics.synthesis import (
+    beat_align,
+    beat_align_score,
+    boundary_offsets_ms,
+    dtw_rms_deg,
+    evaluate,
+    figure_accuracy,
+    figure_reproduction,
+    motion_beats,
+    tempo_following,
+)
+from dancebench.motion.synthesis import Entry
+
+FPS = 30.0
+#: Kinematic beats of a clean sinusoid are found within one frame.
+BEAT_TOL_S = 1 / FPS
+
+
+def _timeline(spec):
+    """[(start, end, figure, genre, bpm)] -> entries."""
+    return [Entry(*row) for row in spec]
+
+
+def test_figure_accuracy_known_answer():
+    truth = [(0.0, 10.0, "salsa"), (10.0, 20.0, "belly")]
+    timeline = _timeline([(0, 12, "s", "salsa", 120), (12, 20, "b", "belly", 120)])
+    # 40 windows; the 4 centred in [10, 12) dance salsa to belly music
+    assert figure_accuracy(truth, timeline, known_genres={"salsa", "belly"}) == 0.9
+    idle = _timeline([(0, 20, "idle", "unknown", 0)])
+    assert figure_accuracy([(0.0, 20.0, "rock")], idle, known_genres={"salsa"}) == 1.0
+    assert figure_accuracy(truth, idle, known_genres={"salsa", "belly"}) == 0.0
+    assert np.isnan(figure_accuracy([(30.0, 40.0, "salsa")], timeline, known_genres={"salsa"}))
+    with pytest.raises(InputError, match="the timeline is empty"):
+        figure_accuracy(truth, [], known_genres={"salsa"})
+    with pytest.raises(InputError, match="ends before it starts"):
+        figure_accuracy(truth, _timeline([(3, 2, "s", "salsa", 1)]), known_genres={"salsa"})
+
+
+def test_boundary_offsets():
+    off = boundary_offsets_ms([1.01, 2.0, 2.97], np.arange(0, 5, 0.5))
+    assert np.allclose(off, [10.0, 0.0, 30.0])
+    with pytest.raises(InputError, match="no reference beats"):
+        boundary_offsets_ms([1.0], [])
+    with pytest.raises(InputError, match="figure boundaries contains NaN"):
+        boundary_offsets_ms([np.nan], [1.0])
+
+
+def test_beat_align_score_known_answers():
+    beats = np.arange(0, 10, 0.5)
+    assert beat_align_score(beats, beats) == 1.0
+    assert np.isclose(beat_align_score(beats + 0.05, beats), np.exp(-0.5))
+    assert np.isnan(beat_align_score([], beats)) and beat_align_score(beats, []) == 0.0
+    # motion beats on every other music beat: FACT direction 1, Bailando direction ~0.5
+    both = beat_align(beats, beats[::2])
+    assert both["motion_to_music"] == 1.0
+    assert np.isclose(both["music_to_motion"], 0.5, atol=1e-3)
+    assert np.isclose(both["harmonic_mean"], 2 * 0.5 / 1.5, atol=1e-3)
+
+
+def test_motion_beats_of_a_sinusoid():
+    t = np.arange(int(6 * FPS)) / FPS
+    f = 1.0  # Hz: speed minima at the turning points t = 0.25 + k / 2
+    positions = np.zeros((len(t), 2, 3))
+    positions[:, :, 0] = np.sin(2 * np.pi * f * t)[:, None] * [1.0, 0.5]
+    beats = motion_beats(positions, FPS)
+    expected = 0.25 + np.arange(12) / 2
+    expected = expected[(expected > 0.1) & (expected < 5.9)]
+    assert len(beats) == len(expected)
+    assert np.abs(beats - expected).max() <= BEAT_TOL_S
+    with pytest.raises(InputError, match="not \\(T >= 3, J, 3\\)"):
+        motion_beats(np.zeros((10, 3)), FPS)
+
+
+def test_tempo_following():
+    beats = np.arange(0, 20.01, 0.5)  # 120 BPM
+    timeline = _timeline([(0, 4, "s", "salsa", 120), (4, 8, "s", "salsa", 126),
+                          (8, 12, "s", "salsa", 130), (12, 20, "idle", "unknown", 0)])
+    ratios, covered = tempo_following(beats, timeline)
+    assert np.allclose(ratios, [1.0, 120 / 126, 120 / 130])
+    assert np.isclose(covered, 8 / 20)
+    with pytest.raises(InputError, match="at least 2 reference beats"):
+        tempo_following([1.0], timeline)
+
+
+def test_dtw_rms_and_figure_reproduction():
+    t = np.linspace(0, 1, 60)
+    ref = np.column_stack([np.sin(2 * np.pi * t), np.cos(2 * np.pi * t)])
+    warped = np.column_stack([np.sin(2 * np.pi * t ** 1.3), np.cos(2 * np.pi * t ** 1.3)])
+    assert dtw_rms_deg(ref, ref) == 0.0
+    assert dtw_rms_deg(ref, warped) < 2.0  # time warping is forgiven
+    assert np.isclose(dtw_rms_deg(ref, ref + np.radians(1.0)), 1.0)
+    out = figure_reproduction(ref, [ref + np.radians(1.0), ref - np.radians(1.0)])
+    assert np.isclose(out["model_rms_deg"], 1.0) and np.isclose(out["spread_rms_deg"], 2.0)
+    with pytest.raises(InputError, match="the spread needs at least 2"):
+        figure_reproduction(ref, [ref])
+    with pytest.raises(InputError, match="not \\(T, D\\) with the same D"):
+        dtw_rms_deg(ref, ref[:, :1])
+
+
+def test_evaluate_names_every_score():
+    beats = np.arange(0, 10.01, 0.5)
+    truth = {"beats": np.column_stack([beats, np.ones_like(beats)]),
+             "genres": [(0.0, 10.0, "salsa")]}
+    timeline = _timeline([(0, 4, "s", "salsa", 120), (4, 8, "s", "salsa", 120)])
+    t = np.arange(300) / FPS
+    positions = np.zeros((300, 1, 3))
+    positions[:, 0, 0] = np.cos(2 * np.pi * t)  # turning points on the beats
+    scores = evaluate(truth, timeline, known_genres={"salsa"}, positions=positions)
+    assert list(scores) == ["figure_accuracy", "boundary_offset_median_ms",
+                            "boundary_offset_p95_ms", "tempo_ratio_median",
+                            "tempo_following_share", "beat_align_motion_to_music",
+                            "beat_align_music_to_motion", "beat_align_harmonic_mean"]
+    assert scores["figure_accuracy"] == 1.0 and scores["boundary_offset_median_ms"] == 0.0
+    assert scores["tempo_ratio_median"] == 1.0
+    assert scores["beat_align_harmonic_mean"] > 0.9
