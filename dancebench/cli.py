@@ -38,6 +38,47 @@ def _cmd_generate(args):
     return 0
 
 
+def _cmd_capture(args):
+    from dancebench.capture.run import capture_take
+
+    summary = capture_take(args.take, args.out, tracker=args.tracker, config=args.config,
+                           progress=not args.quiet)
+    t = summary["timing"]
+    print(f"wrote {args.out}: {summary['frames_tracked']} frames, {summary['tracker']} "
+          f"tracking {t['track_fps_cpu']:.1f} frames/s (CPU), detection "
+          f"{t['detect_fps_cpu']:.1f} frames/s, {len(summary['held_frames'])} frames held")
+    return 0
+
+
+def _cmd_score_capture(args):
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    from dancebench.body import Body
+    from dancebench.metrics.tracking import evaluate
+    from dancebench.metrics.truth import load_truth
+
+    take, out = Path(args.take), Path(args.capture)
+    angles_path = out / "angles.npy"
+    try:
+        estimated = np.load(angles_path)
+    except FileNotFoundError:
+        raise InputError(f"{angles_path}: not found; run `dancebench capture {take} --out "
+                         f"{out}` first") from None
+    scores = evaluate(load_truth(take)["angles"], estimated, Body.load(take / "body.json"))
+    width = max(len(k) for k in scores)
+    for k, v in scores.items():
+        print(f"{k:<{width}}  {v:.4g}" if isinstance(v, float) else f"{k:<{width}}  {v}")
+    target = out / "metrics.json"
+    tmp = target.with_name(target.name + ".part")
+    tmp.write_text(json.dumps({"capture": scores}, indent=1))
+    tmp.replace(target)
+    print(f"wrote {target}")
+    return 0
+
+
 def _cmd_gate(args):
     from dancebench.bench import gate
 
@@ -74,6 +115,22 @@ def _build_parser():
                    help="preset override (width, n_cameras, lossless, marker_dropout, "
                         "noise_sigma, ...) or scenario option; repeatable")
     p.set_defaults(func=_cmd_generate)
+
+    p = sub.add_parser("capture", help="track the 22 body parameters of a take from its videos")
+    p.add_argument("take", help="take directory")
+    p.add_argument("--out", required=True, help="directory for angles.npy, markers2d.npz, "
+                                                "capture.json")
+    p.add_argument("--tracker", choices=("apf", "triangulate"), default=None,
+                   help="annealed particle filter (default) or the triangulation baseline")
+    p.add_argument("--config", default=None, help="capture settings (TOML), e.g. "
+                                                  "dancebench/configs/capture-default.toml")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_capture)
+
+    p = score_sub.add_parser("capture", help="tracking metrics of a capture against the truth")
+    p.add_argument("take", help="take directory (its truth/ is read)")
+    p.add_argument("capture", help="capture output directory (angles.npy)")
+    p.set_defaults(func=_cmd_score_capture)
 
     p = sub.add_parser("gate", help="compare metrics.json with the committed baseline thresholds")
     p.add_argument("metrics", help="metrics.json of a bench run")

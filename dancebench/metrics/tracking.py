@@ -1,0 +1,191 @@
+"""Tracking accuracy of captured body poses against the world's ground truth.
+
+Metrics after HumanEva (Sigal, Balan & Black, IJCV 2010) and the joint-angle errors of
+the motion-capture literature, in the mir_eval manner: pure functions of a reference
+and an estimate that validate first, plus :func:`evaluate` returning an ordered mapping.
+
+Conventions: poses are DoF vectors (T, n_dof) in the DoF order of ``body.json``
+(metres and radians); reported angles are in degrees and distances in millimetres.
+
+- **Joint angle error** (:func:`joint_angle_errors`): per rotational joint and frame,
+  the geodesic angle between the reference and estimated rotations,
+  ``arccos((trace(R_ref^T R_est) - 1) / 2)``, for exponential-map (ball and root)
+  joints, and ``|theta_ref - theta_est|`` for hinges. A ball joint thus counts as one
+  error, not three exp-map components (whose differences are not angles).
+- **Group means** (:func:`group_angle_errors`): the mean joint-angle error over the joints
+  of each DoF group (torso, upper, lower) and over all joints.
+- **Root translation error** (:func:`root_translation_error`): Euclidean distance of
+  the root positions per frame, mm.
+- **MPJPE** (:func:`mpjpe`): HumanEva's ``D``, the mean over the markers of the Euclidean
+  distance between reference and estimated marker positions per frame, mm.
+- **Share over threshold** (:func:`share_over`): fraction of frames whose MPJPE exceeds
+  ``threshold_mm`` (50 mm by default).
+
+Degenerate input: empty sequences, shape mismatches and non-finite values raise
+:class:`~dancebench.errors.InputError` (a tracker writes finite poses for every frame,
+held frames included).
+
+This module offers :func:`validate`, :func:`joint_angle_errors`,
+:func:`group_angle_errors`, :func:`root_translation_error`, :func:`mpjpe`,
+:func:`share_over` and :func:`evaluate`.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import numpy as np
+
+from dancebench.body import GROUPS, expmap_to_matrix
+from dancebench.errors import InputError
+
+THRESHOLD_MM = 50.0
+
+
+def validate(reference, estimated, *, n_dof=None):
+    """Check that reference and estimated poses are comparable.
+
+    Parameters
+    ----------
+    reference, estimated : np.ndarray [shape=(T, n_dof)]
+    n_dof : int, optional
+        Expected DoF count.
+
+    Returns
+    -------
+    reference, estimated : np.ndarray
+        As float arrays.
+    """
+    reference = np.asarray(reference, dtype=float)
+    estimated = np.asarray(estimated, dtype=float)
+    if reference.ndim != 2 or reference.shape[0] == 0:
+        raise InputError(f"reference poses of shape {reference.shape}, expected (T, n_dof) "
+                         "with T >= 1")
+    if estimated.shape != reference.shape:
+        raise InputError(f"estimated poses of shape {estimated.shape} do not match the "
+                         f"reference {reference.shape} (capture of a different take, or a "
+                         "partial capture?)")
+    if n_dof is not None and reference.shape[1] != n_dof:
+        raise InputError(f"poses have {reference.shape[1]} DoF, the body has {n_dof}")
+    for name, a in (("reference", reference), ("estimated", estimated)):
+        bad = ~np.isfinite(a)
+        if np.any(bad):
+            frame = int(np.argwhere(bad)[0, 0])
+            raise InputError(f"{name} poses hold non-finite values (first at frame {frame})")
+    return reference, estimated
+
+
+def joint_angle_errors(reference, estimated, body):
+    """Angle error of every rotational joint per frame, in degrees.
+
+    Parameters
+    ----------
+    reference, estimated : np.ndarray [shape=(T, n_dof)]
+    body : dancebench.body.Body
+
+    Returns
+    -------
+    errors : OrderedDict of str to np.ndarray [shape=(T,)]
+        Joint name to its error per frame (geodesic angle for exp-map joints, absolute
+        difference for hinges).
+    """
+    reference, estimated = validate(reference, estimated, n_dof=body.n_dof)
+    out = OrderedDict()
+    for name, sl, role in body.rotation_blocks():
+        if role == "expmap":
+            Rr, Re = expmap_to_matrix(reference[:, sl]), expmap_to_matrix(estimated[:, sl])
+            cos = (np.einsum("tij,tij->t", Rr, Re) - 1.0) / 2.0
+            err = np.arccos(np.clip(cos, -1.0, 1.0))
+        else:
+            err = np.abs(reference[:, sl.start] - estimated[:, sl.start])
+        out[name] = np.degrees(err)
+    return out
+
+
+def group_angle_errors(reference, estimated, body):
+    """Mean joint-angle error (degrees) over frames and the joints of each group.
+
+    Returns
+    -------
+    means : OrderedDict
+        ``all`` and one entry per group of :data:`dancebench.body.GROUPS` that has
+        rotational joints.
+    """
+    errors = joint_angle_errors(reference, estimated, body)
+    group_of = {}
+    for name, sl, _ in body.rotation_blocks():
+        group_of[name] = body.dofs[sl.start].group
+    out = OrderedDict(all=float(np.mean([e.mean() for e in errors.values()])))
+    for g in GROUPS:
+        members = [e.mean() for n, e in errors.items() if group_of[n] == g]
+        if members:
+            out[g] = float(np.mean(members))
+    return out
+
+
+def root_translation_error(reference, estimated, body):
+    """Distance between reference and estimated root positions per frame, mm, shape (T,)."""
+    reference, estimated = validate(reference, estimated, n_dof=body.n_dof)
+    idx = [i for i, d in enumerate(body.dofs) if d.role == "translation"]
+    return 1000.0 * np.linalg.norm(reference[:, idx] - estimated[:, idx], axis=-1)
+
+
+def mpjpe(reference_points, estimated_points):
+    """Mean per-joint (marker) position error per frame (HumanEva's D), mm.
+
+    Parameters
+    ----------
+    reference_points, estimated_points : np.ndarray [shape=(T, M, 3)]
+        Metres.
+
+    Returns
+    -------
+    error : np.ndarray [shape=(T,)]
+    """
+    ref = np.asarray(reference_points, dtype=float)
+    est = np.asarray(estimated_points, dtype=float)
+    if ref.ndim != 3 or ref.shape[-1] != 3 or ref.shape != est.shape or ref.shape[0] == 0:
+        raise InputError(f"marker positions of shapes {ref.shape} and {est.shape}, expected "
+                         "two equal (T, M, 3) arrays with T >= 1")
+    return 1000.0 * np.linalg.norm(ref - est, axis=-1).mean(axis=-1)
+
+
+def share_over(errors_mm, *, threshold_mm=THRESHOLD_MM):
+    """Fraction of frames whose error exceeds ``threshold_mm``."""
+    errors_mm = np.asarray(errors_mm, dtype=float)
+    if errors_mm.size == 0:
+        raise InputError("no frames to score")
+    return float(np.mean(errors_mm > threshold_mm))
+
+
+def evaluate(reference, estimated, body, *, threshold_mm=THRESHOLD_MM):
+    """All tracking metrics of an estimated pose sequence.
+
+    Parameters
+    ----------
+    reference, estimated : np.ndarray [shape=(T, n_dof)]
+    body : dancebench.body.Body
+    threshold_mm : float
+
+    Returns
+    -------
+    scores : OrderedDict
+        ``mpjpe_mm`` (mean), ``mpjpe_median_mm``, ``mpjpe_max_mm``,
+        ``frames_over_{threshold}mm`` (share), ``root_translation_mm``, ``angle_error_deg``
+        and ``angle_error_deg_{group}``, then ``angle_error_deg/{joint}`` per joint.
+    """
+    reference, estimated = validate(reference, estimated, n_dof=body.n_dof)
+    d = mpjpe(body.marker_positions(reference), body.marker_positions(estimated))
+    scores = OrderedDict()
+    scores["n_frames"] = int(len(d))
+    scores["mpjpe_mm"] = float(d.mean())
+    scores["mpjpe_median_mm"] = float(np.median(d))
+    scores["mpjpe_max_mm"] = float(d.max())
+    scores[f"frames_over_{threshold_mm:g}mm"] = share_over(d, threshold_mm=threshold_mm)
+    scores["root_translation_mm"] = float(root_translation_error(reference, estimated,
+                                                                 body).mean())
+    for g, v in group_angle_errors(reference, estimated, body).items():
+        scores["angle_error_deg" if g == "all" else f"angle_error_deg_{g}"] = v
+    for name, e in joint_angle_errors(reference, estimated, body).items():
+        scores[f"angle_error_deg/{name}"] = float(e.mean())
+    return scores
