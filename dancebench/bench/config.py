@@ -1,0 +1,132 @@
+"""Benchmark settings: the system-side presets and the TOML files that ``compare`` takes.
+
+A bench preset (:data:`BENCH_PRESETS`) names the world preset and the length of each
+kind of recording; a bench config file overrides the stages' settings::
+
+    name = "apf-400"          # label in comparison tables (default: the file name)
+
+    [world]                   # synth_data preset overrides (n_cameras, marker_dropout,
+    n_cameras = 4             # noise_sigma, width, height, lossless)
+
+    [capture]                 # dancebench.capture.config (tracker, cameras, [apf], ...)
+    [capture.apf]
+    n_particles = 400
+
+    [audio]                   # dancebench.audio settings (see its module docs)
+    [motion]                  # dancebench.motion settings (states, rule, covariance)
+
+Unknown tables and keys are errors naming the file; the stage tables are validated by
+the stages' own parsers, so a key the stage does not know is refused here too.
+
+- :class:`BenchPreset`, :data:`BENCH_PRESETS`, :func:`get_bench_preset`.
+- :class:`BenchConfig`, :func:`load_bench_config`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from dancebench.capture.config import CaptureConfig, config_from_dict
+from dancebench.errors import InputError, UnknownNameError
+
+WORLD_KEYS = {"n_cameras", "marker_dropout", "noise_sigma", "width", "height", "lossless"}
+TAKES = ("salsa-train", "belly-train", "salsa-test", "belly-test")
+TRACKS = ("mixed", "tempo-ramp", "unknown")
+
+
+@dataclass(frozen=True)
+class BenchPreset:
+    """What one bench run records and at what length.
+
+    Attributes
+    ----------
+    name : str
+    world : str
+        The synth_data preset (resolution, fps, cameras, codec).
+    train_s, test_s, track_s : float
+        Length (s) of each training take, test take and music track.
+    """
+
+    name: str
+    world: str
+    train_s: float
+    test_s: float
+    track_s: float
+    takes: tuple = TAKES
+    tracks: tuple = TRACKS
+    trackers: tuple = ("apf", "triangulate")
+
+
+#: The bench presets. ``smoke`` runs in CI; ``paper`` is two 5-minute performances.
+BENCH_PRESETS = {
+    "smoke": BenchPreset("smoke", "smoke", train_s=9.0, test_s=4.0, track_s=20.0),
+    "default": BenchPreset("default", "default", train_s=30.0, test_s=20.0, track_s=60.0),
+    "paper": BenchPreset("paper", "paper", train_s=300.0, test_s=60.0, track_s=120.0),
+}
+
+
+def get_bench_preset(name):
+    """A bench preset by name."""
+    try:
+        return BENCH_PRESETS[name]
+    except KeyError:
+        raise UnknownNameError("bench preset", name, BENCH_PRESETS) from None
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    """Stage settings of one bench run; the defaults when built without arguments."""
+
+    name: str = "default"
+    world: dict = field(default_factory=dict)
+    capture: CaptureConfig = field(default_factory=CaptureConfig)
+    audio: dict = field(default_factory=dict)
+    motion: dict = field(default_factory=dict)
+
+    def to_dict(self):
+        """Plain data of every setting (what the config hash covers)."""
+        return {"world": dict(sorted(self.world.items())), "capture": self.capture.to_dict(),
+                "audio": self.audio, "motion": self.motion}
+
+    @property
+    def hash(self):
+        """12 hex digits identifying these settings."""
+        blob = json.dumps(self.to_dict(), sort_keys=True, default=str).encode()
+        return hashlib.sha256(blob).hexdigest()[:12]
+
+
+def bench_config_from_dict(data, *, source="config", name=None):
+    """Validate parsed TOML into a :class:`BenchConfig`."""
+    known = {"name", "world", "capture", "audio", "motion"}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise InputError(f"{source}: unknown tables or keys {unknown}; known: {sorted(known)}")
+    world = data.get("world", {})
+    bad = sorted(set(world) - WORLD_KEYS)
+    if bad:
+        raise InputError(f"{source} [world]: unknown keys {bad}; known: {sorted(WORLD_KEYS)}")
+    dropout = world.get("marker_dropout", 0.0)
+    if not 0.0 <= dropout < 1.0:
+        raise InputError(f"{source} [world]: marker_dropout = {dropout}, expected 0 <= x < 1")
+    if not 1 <= world.get("n_cameras", 6) <= 12:
+        raise InputError(f"{source} [world]: n_cameras = {world['n_cameras']}, expected 1..12")
+    capture = config_from_dict(data.get("capture", {}), source=f"{source} [capture]")
+    return BenchConfig(name=data.get("name", name or "default"), world=dict(world),
+                       capture=capture, audio=dict(data.get("audio", {})),
+                       motion=dict(data.get("motion", {})))
+
+
+def load_bench_config(path):
+    """Read a bench config TOML file."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{path}: bench config not found") from None
+    except tomllib.TOMLDecodeError as err:
+        raise InputError(f"{path}: not valid TOML ({err})") from None
+    return bench_config_from_dict(data, source=str(path), name=path.stem)
