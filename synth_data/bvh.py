@@ -35,12 +35,13 @@ along the bone and its +x axis towards the side the next segment bends to (forwa
 for the elbow, backward is the shin's side for the knee); when the limb is nearly
 straight the BVH joint's own forward axis takes over smoothly. Root translation is
 scaled by the ratio of the body's leg length to the clip's (CMU's rescaled figures are
-about 70 % of human size) and centred on the clip's mean floor position; the root
-height is left to :func:`synth_data.dances.plant_feet`. Angles outside the joint
-limits are clipped.
+about 70 % of human size) and centred on the clip's mean floor position; the whole clip
+is turned about the vertical so its median heading faces +x (spins still wrap the root's
+exponential map at +-pi); the root height is left to
+:func:`synth_data.dances.plant_feet`. Angles outside the joint limits are clipped.
 
 This module offers :class:`BvhClip`, :func:`load_bvh`, :func:`parse_bvh`,
-:func:`resample`, :func:`retarget` and :data:`BVH_MAPPING`.
+:func:`resample`, :func:`body_frame`, :func:`retarget` and :data:`BVH_MAPPING`.
 """
 
 from __future__ import annotations
@@ -327,6 +328,29 @@ def _limb_frame(bone, child, fallback, bend_sign):
     return np.stack([x, y, z], axis=-1)
 
 
+def body_frame(clip, *, root="hip"):
+    """World joint positions and rotations in body axes, turned to face +x.
+
+    Parameters
+    ----------
+    clip : BvhClip
+    root : str
+        The joint whose median heading is turned to +x.
+
+    Returns
+    -------
+    positions : np.ndarray [shape=(F, J, 3)]
+        File units, x forward, y left, z up.
+    rotations : np.ndarray [shape=(F, J, 3, 3)]
+        Joint rotations re-expressed so the rest pose is the identity in body axes.
+    """
+    pos, rot = clip.world()
+    heading = AXES @ rot[:, clip.index(root)] @ AXES.T[:, 0]  # root's forward, body axes
+    yaw = np.median(np.unwrap(np.arctan2(heading[:, 1], heading[:, 0])))
+    turn = Rotation.from_euler("z", -yaw).as_matrix() @ AXES  # file -> body, facing +x
+    return pos @ turn.T, turn @ rot @ AXES.T
+
+
 def retarget(clip, body, *, mapping=None):
     """Body angles reproducing a clip's root motion and limb directions.
 
@@ -351,17 +375,15 @@ def retarget(clip, body, *, mapping=None):
     """
     mapping = BVH_MAPPING if mapping is None else mapping
     idx = {j: [clip.index(n) for n in chain] for j, chain in mapping.items()}
-    pos, rot = clip.world()
-    pos = pos @ AXES.T
-    rot = AXES @ rot @ AXES.T
+    root = idx["pelvis"][0]
+    pos, rot = body_frame(clip, root=mapping["pelvis"][0])
     forward = rot[..., :, 0]  # each joint's own x axis, the body's forward at rest
-    thigh, shin, foot = idx["l_hip"]
+    _, shin, foot = idx["l_hip"]
     clip_leg = (np.linalg.norm(clip.offsets[shin]) + np.linalg.norm(clip.offsets[foot]))
     body_leg = (np.linalg.norm(body.offsets[body.joint_index("l_knee")])
                 + np.linalg.norm(body.offsets[body.joint_index("l_ankle")]))
     scale = body_leg / clip_leg
     angles = np.broadcast_to(body.rest_pose(), (clip.n_frames, body.n_dof)).copy()
-    root = idx["pelvis"][0]
     root_rot = rot[:, root]
     trans = pos[:, root] * scale
     trans[:, :2] -= trans[:, :2].mean(axis=0)

@@ -6,7 +6,7 @@ import pytest
 from dancebench.body import Body
 from dancebench.errors import InputError
 from synth_data.bodies import default_body_spec
-from synth_data.bvh import AXES, load_bvh, parse_bvh, resample, retarget
+from synth_data.bvh import body_frame, load_bvh, parse_bvh, resample, retarget
 
 REALDATA = Path(__file__).resolve().parents[1].parent / "shared" / "realdata"
 REAL_CLIPS = ["cmu_60_01_salsa_lead_scaled.bvh", "cmu_61_01_salsa_follow_scaled.bvh"]
@@ -156,8 +156,7 @@ def test_real_cmu_salsa_clips_retarget_onto_the_body(body, name):
     assert clip.n_frames == 561
     angles = retarget(clip, body)
     assert body.within_limits(angles).all()
-    pos, _ = clip.world()
-    pos = pos @ AXES.T
+    pos, _ = body_frame(clip)
     fk = body.fk(angles)
     for a, b, ca, cb in [("l_shoulder", "l_elbow", "lShldr", "lForeArm"),
                          ("r_elbow", "r_wrist", "rForeArm", "rHand"),
