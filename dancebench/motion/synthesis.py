@@ -29,24 +29,32 @@ origin carried from figure to figure by each figure's closing offset. With
 ``variability > 0`` each key frame is drawn from its state's Gaussian, scaled by
 ``variability``, from ``rng``; ``variability=0`` plays the state means.
 
-This module offers :class:`Entry`, :class:`Synthesis`, :func:`schedule` and
-:func:`synthesize`.
+``timeline.csv`` has the header ``start_s,end_s,figure,genre,bpm``, one row per
+scheduled figure or idle beat.
+
+This module offers :class:`Entry`, :class:`Synthesis`, :func:`schedule`,
+:func:`synthesize`, :func:`figure_trajectory` (one repetition from the state means, the
+model side of the paper's Figure 5), :func:`write_timeline` and :func:`read_timeline`.
 """
 
 from __future__ import annotations
 
+import csv
+import io
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from dancebench.body import GROUPS
 from dancebench.errors import InputError
-from dancebench.motion.figures import _rz, heading, torso_absolute
+from dancebench.motion.figures import _rz, atomic_write, heading, torso_absolute
 
 IDLE = "idle"
 UNKNOWN = "unknown"
 SWITCH_MODES = ("boundary", "beat")
+TIMELINE_COLUMNS = ["start_s", "end_s", "figure", "genre", "bpm"]
 
 
 @dataclass(frozen=True)
@@ -253,3 +261,53 @@ def synthesize(figures, body, beat_times, windows, duration_s, *, fps=30.0,
         else:
             motion[:, index[g]] = PchipInterpolator(kt, kv)(np.clip(t, kt[0], kt[-1]))
     return Synthesis(body.clip(motion), float(fps), [e for e, _, _ in plan])
+
+
+def figure_trajectory(fig, body, *, fps=30.0, bpm=None):
+    """One repetition of a figure played from its state means at a constant tempo.
+
+    Parameters
+    ----------
+    fig : FigureModel
+    body : dancebench.body.Body
+    fps : float
+    bpm : float, optional
+        Tempo; the figure's training tempo by default.
+
+    Returns
+    -------
+    angles : np.ndarray [shape=(T, n_dof)]
+        ``T = round(beats * 60 / bpm * fps)`` frames from the figure's first beat.
+    """
+    period = 60.0 / (bpm or fig.bpm)
+    duration = fig.beats * period
+    beats = np.arange(fig.beats) * period
+    return synthesize([fig], body, beats, [(0.0, duration, fig.genre)], duration,
+                      fps=fps).motion
+
+
+def write_timeline(path, timeline):
+    """Write ``timeline.csv`` atomically."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(TIMELINE_COLUMNS)
+    for e in timeline:
+        w.writerow([f"{e.start_s:.4f}", f"{e.end_s:.4f}", e.figure, e.genre, f"{e.bpm:.3f}"])
+    atomic_write(path, lambda tmp: Path(tmp).write_text(buf.getvalue()))
+
+
+def read_timeline(path):
+    """Read ``timeline.csv`` into a list of :class:`Entry`."""
+    path = Path(path)
+    try:
+        with open(path, newline="") as fh:
+            rows = list(csv.reader(fh))
+    except FileNotFoundError:
+        raise InputError(f"{path}: timeline not found; run `dancebench synthesize`") from None
+    if not rows or rows[0] != TIMELINE_COLUMNS:
+        raise InputError(f"{path}: header {rows[0] if rows else None}, expected "
+                         f"{TIMELINE_COLUMNS}")
+    try:
+        return [Entry(float(a), float(b), f, g, float(bpm)) for a, b, f, g, bpm in rows[1:]]
+    except ValueError:
+        raise InputError(f"{path}: rows must be start_s, end_s, figure, genre, bpm") from None

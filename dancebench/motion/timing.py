@@ -12,7 +12,10 @@ repetitions of ``segments.csv`` (frames at the take's fps).
 - Tempo: ``60 / mean`` of the inter-beat intervals between consecutive detected beats
   that both lie within the same repetition, pooled over the figure's repetitions.
 
-This module offers :class:`FigureTiming` and :func:`figure_timing`.
+Several takes are pooled by :func:`combine_timings`: the beat counts of all repetitions
+and the tempo weighted by each take's number of repetitions.
+
+This module offers :class:`FigureTiming`, :func:`figure_timing` and :func:`combine_timings`.
 """
 
 from __future__ import annotations
@@ -82,3 +85,27 @@ def figure_timing(beat_times, segments, fps, *, source="segments.csv"):
         timing[figure] = FigureTiming(int(values[np.argmax(freq)]),
                                       float(60.0 / np.mean(intervals[figure])), tuple(c))
     return timing
+
+
+def combine_timings(timings):
+    """Pool :func:`figure_timing` results of several takes (module docstring).
+
+    Parameters
+    ----------
+    timings : list of dict of str to FigureTiming
+
+    Returns
+    -------
+    timing : dict of str to FigureTiming
+    """
+    pooled = {}
+    for timing in timings:
+        for figure, t in timing.items():
+            pooled.setdefault(figure, []).append(t)
+    out = {}
+    for figure, parts in pooled.items():
+        counts = sum((p.beat_counts for p in parts), ())
+        values, freq = np.unique(counts, return_counts=True)
+        bpm = np.average([p.bpm for p in parts], weights=[len(p.beat_counts) for p in parts])
+        out[figure] = FigureTiming(int(values[np.argmax(freq)]), float(bpm), counts)
+    return out

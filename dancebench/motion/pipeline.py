@@ -1,0 +1,263 @@
+"""The ``train`` and ``synthesize`` stages on files.
+
+Takes and captures in, a model out; music and a model in, a dance out.
+
+Training reads, per take, ``segments.csv``, ``body.json`` and the audio through
+:func:`dancebench.io.load_take` (never ``truth/``) and the captured angles
+``CAPTURE/angles.npy`` (T, n_dof). Repetitions whose captured angles are not finite
+are left out (and counted). The audio stage gives the beats for the figure timing; the
+genre classifier learns from the audio of each labelled genre run. The model folder
+(written aside, then renamed into place) holds::
+
+    MODEL/
+      model.json       schema, takes, per figure: genre, beats, bpm, states, repetitions
+      body.json        the subject the model was trained for
+      figures.json     figure metadata, body layout, sha256 of figures.npz
+      figures.npz      HMM arrays (startprob, transmat, means, covars, phases)
+      selection.json   the state sweeps: states, curves, selected counts, rule
+      states.png       the sweeps plotted (the paper's Figure 4)
+      genre/           the genre classifier (dancebench.audio.genre)
+
+Synthesis writes ``motion.npy`` (T, n_dof) at ``fps``, ``timeline.csv``, ``motion.bvh``
+and ``animation.mp4`` (the music muxed in) into the output folder.
+
+This module offers :func:`train_model` and :func:`synthesize_audio`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from dancebench.body import Body
+from dancebench.errors import InputError
+from dancebench.motion.figures import (
+    atomic_write,
+    fit_figures,
+    load_figures,
+    merge_repetitions,
+    repetitions,
+    save_figures,
+)
+from dancebench.motion.selection import (
+    SATURATION_FRACTION,
+    STATE_RANGE,
+    plot_sweeps,
+    select_states,
+)
+from dancebench.motion.synthesis import synthesize, write_timeline
+from dancebench.motion.timing import combine_timings, figure_timing
+
+MODEL_SCHEMA = 1
+SAMPLE_RATE = 16000
+
+
+def _write_json(path, doc):
+    atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(doc, indent=1)))
+
+
+def _replace_dir(tmp, out):
+    """Move the finished folder ``tmp`` onto ``out``, replacing an older one."""
+    out = Path(out)
+    old = None
+    if out.exists():
+        old = out.with_name(f".{out.name}.old-{os.getpid()}")
+        os.replace(out, old)
+    os.replace(tmp, out)
+    if old is not None:
+        shutil.rmtree(old)
+
+
+def load_angles(capture_dir, n_frames, n_dof):
+    """``CAPTURE/angles.npy`` checked against the take, shape ``(n_frames, n_dof)``."""
+    path = Path(capture_dir) / "angles.npy"
+    try:
+        angles = np.load(path, allow_pickle=False)
+    except FileNotFoundError:
+        raise InputError(f"{path}: captured angles not found; run `dancebench capture` "
+                         "first") from None
+    except ValueError as err:
+        raise InputError(f"{path}: not a plain .npy array ({err})") from None
+    if angles.shape != (n_frames, n_dof):
+        raise InputError(f"{path}: shape {angles.shape}, the take needs ({n_frames}, {n_dof}); "
+                         "is this the capture of another take?")
+    return angles
+
+
+def _genre_runs(samples, sr, segments, fps):
+    """Audio of each run of consecutive segments with one genre: (arrays, labels)."""
+    runs = []
+    for _, genre, start, end in sorted(segments, key=lambda s: s[2]):
+        if runs and runs[-1][0] == genre and runs[-1][2] == start:
+            runs[-1][2] = end
+        else:
+            runs.append([genre, start, end])
+    arrays = [samples[int(a / fps * sr):int(b / fps * sr)] for _, a, b in runs]
+    return arrays, [g for g, _, _ in runs]
+
+
+def train_model(pairs, out, *, states=STATE_RANGE, fraction=SATURATION_FRACTION,
+                genre_options=None, progress=None):
+    """Train figure HMMs, state sweeps, figure timing and the genre classifier.
+
+    Parameters
+    ----------
+    pairs : list of (path, path)
+        ``(take directory, capture directory)`` per training take.
+    out : path
+        The model folder to write (replaced if it exists).
+    states : sequence of int
+        State counts swept.
+    fraction : float
+        Saturation rule parameter (:mod:`dancebench.motion.selection`).
+    genre_options : dict, optional
+        Keyword arguments of :class:`dancebench.audio.genre.GenreClassifier`.
+    progress : callable, optional
+        Called with a message string at each step.
+
+    Returns
+    -------
+    summary : dict
+        The contents of ``model.json``.
+    """
+    from dancebench.audio import analyze
+    from dancebench.audio.genre import GenreClassifier
+    from dancebench.io import load_audio, load_take
+
+    say = progress or (lambda msg: None)
+    began = time.perf_counter()
+    if not pairs:
+        raise InputError("no training takes given (use --take T --capture C)")
+    body, per_take, timings, audio, labels, takes = None, [], [], [], [], []
+    for take_path, capture_path in pairs:
+        take = load_take(take_path)
+        if body is None:
+            body = take.body
+        elif take.body.dof_names != body.dof_names or [d.group for d in take.body.dofs] != [
+                d.group for d in body.dofs]:
+            raise InputError(f"{take_path}/body.json: its DoF layout differs from "
+                             f"{pairs[0][0]}; train one model per body")
+        source = f"{take_path}/segments.csv"
+        if not take.segments:
+            raise InputError(f"{source}: no labelled repetitions to learn from")
+        angles = load_angles(capture_path, take.n_frames, body.n_dof)
+        finite = [s for s in take.segments if np.isfinite(angles[s[2]:s[3]]).all()]
+        per_take.append((repetitions(angles, finite, source=source), source))
+        say(f"{take_path}: {len(finite)} of {len(take.segments)} repetitions usable; "
+            "analysing the audio")
+        samples, sr = load_audio(take.audio_path, SAMPLE_RATE)
+        analysis = analyze(samples, sr)
+        if analysis.tempo_bpm is None:
+            raise InputError(f"{take.audio_path}: {analysis.reason}; figure timing needs beats")
+        timings.append(figure_timing(analysis.beats, take.segments, take.fps, source=source))
+        a, g = _genre_runs(samples, sr, take.segments, take.fps)
+        audio += a
+        labels += g
+        takes.append({"take": str(take_path), "capture": str(capture_path),
+                      "repetitions": len(take.segments), "usable": len(finite),
+                      "beats_detected": len(analysis.beats), "tempo_bpm": analysis.tempo_bpm})
+    reps = merge_repetitions(per_take)
+    timing = combine_timings(timings)
+    chosen, curves = select_states(reps, body, states=states, fraction=fraction,
+                                   progress=lambda f, g: say(f"state sweep {f}/{g}"))
+    say("fitting the figure HMMs")
+    figures = fit_figures(reps, body, chosen, timing)
+    say("training the genre classifier")
+    classifier = GenreClassifier(**(genre_options or {})).fit(audio, labels)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.tmp-"))
+    try:
+        save_figures(figures, body, tmp)
+        _write_json(tmp / "body.json", body.to_dict())
+        _write_json(tmp / "selection.json", {
+            "states": list(states), "rule": {"saturation_fraction": fraction},
+            "curves": {f: {g: curves[f, g].tolist() for (ff, g) in curves if ff == f}
+                       for f in reps},
+            "selected": {f: {g: chosen[f, g] for (ff, g) in chosen if ff == f} for f in reps}})
+        plot_sweeps(list(states), curves, chosen, tmp / "states.png")
+        classifier.save(tmp / "genre")
+        summary = {"schema": MODEL_SCHEMA, "takes": takes, "train_seconds": 0.0,
+                   "figures": {f.name: {"genre": f.genre, "beats": f.beats, "bpm": f.bpm,
+                                        "beat_counts": list(timing[f.name].beat_counts),
+                                        "states": f.n_states, "repetitions": f.n_repetitions}
+                               for f in figures}}
+        summary["train_seconds"] = round(time.perf_counter() - began, 2)
+        _write_json(tmp / "model.json", summary)
+        _replace_dir(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return summary
+
+
+def synthesize_audio(audio_path, model_dir, out_dir, *, fps=30.0, switch="boundary",
+                     variability=0.0, seed=0, video=True, progress=None):
+    """Dance to a music file with a trained model; writes the outputs of the module docstring.
+
+    Parameters
+    ----------
+    audio_path : path
+        WAV or FLAC.
+    model_dir : path
+        From :func:`train_model`.
+    out_dir : path
+    fps : float
+        Frame rate of the motion.
+    switch : str
+        ``"boundary"`` or ``"beat"`` (:mod:`dancebench.motion.synthesis`).
+    variability : float
+        Draws around the state means, 0 = the means.
+    seed : int
+        Root seed of those draws.
+    video : bool
+        Also render ``animation.mp4``.
+    progress : callable, optional
+
+    Returns
+    -------
+    synthesis : Synthesis
+    seconds : dict
+        Wall time of ``analysis``, ``synthesis`` and ``writing``.
+    """
+    from dancebench.animate.bvh import write_bvh
+    from dancebench.animate.stick import write_animation
+    from dancebench.audio import analyze
+    from dancebench.audio.genre import GenreClassifier
+    from dancebench.io import load_audio
+
+    say = progress or (lambda msg: None)
+    model_dir, out_dir = Path(model_dir), Path(out_dir)
+    body = Body.load(model_dir / "body.json")
+    figures, _ = load_figures(model_dir, body=body)
+    classifier = GenreClassifier.load(model_dir / "genre")
+    t0 = time.perf_counter()
+    samples, sr = load_audio(audio_path, SAMPLE_RATE)
+    analysis = analyze(samples, sr)
+    windows = classifier.predict_windows(samples, sr)
+    t1 = time.perf_counter()
+    say(f"{len(analysis.beats)} beats, {len(windows)} genre windows")
+    syn = synthesize(figures, body, analysis.beats, windows, len(samples) / sr, fps=fps,
+                     switch=switch, variability=variability, rng=seed)
+    t2 = time.perf_counter()
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    def save_npy(tmp):
+        with open(tmp, "wb") as fh:
+            np.save(fh, syn.motion)
+
+    atomic_write(out_dir / "motion.npy", save_npy)
+    write_timeline(out_dir / "timeline.csv", syn.timeline)
+    write_bvh(out_dir / "motion.bvh", body, syn.motion, fps)
+    if video:
+        say("rendering animation.mp4")
+        write_animation(out_dir / "animation.mp4", body, syn.motion, fps,
+                        audio_path=audio_path, timeline=syn.timeline)
+    t3 = time.perf_counter()
+    return syn, {"analysis": t1 - t0, "synthesis": t2 - t1, "writing": t3 - t2}
