@@ -94,6 +94,33 @@ def _cmd_gate(args):
     return 1 if failed else 0
 
 
+def _cmd_train(args):
+    from dancebench.motion.pipeline import train_model
+
+    if len(args.take) != len(args.capture):
+        raise InputError(f"{len(args.take)} --take but {len(args.capture)} --capture; give "
+                         "one capture directory per take, in the same order")
+    summary = train_model(list(zip(args.take, args.capture, strict=True)), args.out,
+                          states=range(args.min_states, args.max_states + 1),
+                          progress=None if args.quiet else print)
+    for name, f in summary["figures"].items():
+        print(f"{name} ({f['genre']}): {f['beats']} beats at {f['bpm']:.1f} BPM, states "
+              + ", ".join(f"{g} {n}" for g, n in f["states"].items()))
+    print(f"model written to {args.out} in {summary['train_seconds']:.1f} s")
+
+
+def _cmd_synthesize(args):
+    from dancebench.motion.pipeline import synthesize_audio
+
+    syn, seconds = synthesize_audio(args.audio, args.model, args.out, fps=args.fps,
+                                    switch=args.switch, variability=args.variability,
+                                    seed=args.seed, video=not args.no_video,
+                                    progress=None if args.quiet else print)
+    danced = sorted({e.figure for e in syn.timeline})
+    print(f"{len(syn.motion)} frames, {len(syn.timeline)} timeline rows ({', '.join(danced)}); "
+          + ", ".join(f"{k} {v:.2f} s" for k, v in seconds.items()) + f"; written to {args.out}")
+
+
 def _build_parser():
     parser = argparse.ArgumentParser(
         prog="dancebench",
@@ -138,6 +165,33 @@ def _build_parser():
     p.add_argument("--update", action="store_true",
                    help="write the baseline from these metrics (measured values + margins)")
     p.set_defaults(func=_cmd_gate)
+    p = sub.add_parser("train", help="learn figure HMMs, figure timing and genre models "
+                                     "from captured takes")
+    p.add_argument("--take", action="append", required=True, help="take directory; repeatable")
+    p.add_argument("--capture", action="append", required=True,
+                   help="capture directory (angles.npy) of the preceding --take; repeatable")
+    p.add_argument("--out", required=True, help="model directory to write")
+    p.add_argument("--min-states", type=int, default=2, help="state sweep start (default 2)")
+    p.add_argument("--max-states", type=int, default=19, help="state sweep end (default 19)")
+    p.add_argument("--quiet", action="store_true", help="no progress messages")
+    p.set_defaults(func=_cmd_train)
+
+    p = sub.add_parser("synthesize", help="make the avatar dance to a music file")
+    p.add_argument("audio", help="WAV or FLAC")
+    p.add_argument("--model", required=True, help="model directory from `dancebench train`")
+    p.add_argument("--out", required=True, help="directory for motion.npy, motion.bvh, "
+                                                "timeline.csv, animation.mp4")
+    p.add_argument("--fps", type=float, default=30.0)
+    p.add_argument("--switch", choices=("boundary", "beat"), default="boundary",
+                   help="genre changes switch figure at the next figure boundary (default) "
+                        "or at the next beat")
+    p.add_argument("--variability", type=float, default=0.0,
+                   help="draws around the state means (0 = the means)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--no-video", action="store_true", help="skip animation.mp4")
+    p.add_argument("--quiet", action="store_true", help="no progress messages")
+    p.set_defaults(func=_cmd_synthesize)
+
     del score_sub  # stage scorers add themselves to score_sub above
     return parser
 
