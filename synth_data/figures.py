@@ -29,8 +29,9 @@ A *realisation* repeats the figure back to back over beat phase (beats since the
 beat) and varies it per repetition like a person does: key times jitter, the excursion
 from the figure's mean pose is scaled, and each key pose gets Gaussian noise, all scaled
 by one ``variability`` setting and drawn from ``rng``. The realised key poses of all
-repetitions are joined by one cubic spline per group over beat phase, so motion is C2
-everywhere, across repetition boundaries too. The root height is left at rest:
+repetitions are joined by one cubic spline per group over beat phase, evaluated through a
+time warp that slows the dancer near each key pose (``dwell``); motion is C1 everywhere,
+across repetition boundaries too (no velocity jumps). The root height is left at rest:
 :func:`synth_data.dances.plant_feet` sets it from the legs.
 
 This module offers
@@ -59,6 +60,8 @@ MAX_JITTER = 0.3
 AMPLITUDE_JITTER = 0.08
 POSE_NOISE_RAD = 0.03
 POSE_NOISE_M = 0.005
+#: Default lingering at key poses (see :func:`motion`): dancers hit their poses.
+DWELL = 0.5
 #: Realised key poses stay this far inside the joint limits (rad or m).
 LIMIT_MARGIN = 0.02
 
@@ -131,7 +134,7 @@ def _salsa_design(b):
     knee_l = 0.12 + 0.22 * (1.0 - w_l) + 0.25 * lift_l
     knee_r = 0.12 + 0.22 * w_l + 0.25 * lift_r
     side = 2.0 * w_l - 1.0                                     # +1 weight left, -1 right
-    raise_r = _plateau(b, (3.8, 4.6), (6.2, 7.0), B)           # right-arm styling on 5-7
+    raise_r = _plateau(b, (3.4, 4.8), (6.0, 7.4), B)           # right-arm styling on 5-7
     swing = np.sin(2 * np.pi * b / B)
     return {
         "root_tx": 0.6 * (w_l * fwd_l + (1.0 - w_l) * fwd_r),
@@ -144,7 +147,7 @@ def _salsa_design(b):
         "r_hip_rz": -0.10 + 0.05 * side, "r_knee": knee_r,
         "l_shoulder_rx": 0.30 + 0.10 * swing, "l_shoulder_ry": -0.40 + 0.15 * side,
         "l_shoulder_rz": 0.20 * np.sin(4 * np.pi * b / B), "l_elbow": 1.40 - 0.15 * side,
-        "r_shoulder_rx": -0.30 + 0.10 * swing - 1.20 * raise_r,
+        "r_shoulder_rx": -0.30 + 0.10 * swing - 1.00 * raise_r,
         "r_shoulder_ry": -0.40 - 0.15 * side - 0.30 * raise_r,
         "r_shoulder_rz": -0.20 * np.sin(4 * np.pi * b / B) - 0.40 * raise_r,
         "r_elbow": 1.40 + 0.15 * side - 0.70 * raise_r,
@@ -277,7 +280,7 @@ def realise(figure, body, n_repetitions, *, first_repetition=0, variability=1.0,
     return knots
 
 
-def motion(figure, body, beat_phase, *, variability=1.0, rng=None):
+def motion(figure, body, beat_phase, *, variability=1.0, dwell=DWELL, rng=None):
     """Joint angles of the figure danced back to back, at the given beat phases.
 
     Repetition ``r`` spans beats ``[r * beats, (r + 1) * beats)``; phases before 0 are a
@@ -292,6 +295,11 @@ def motion(figure, body, beat_phase, *, variability=1.0, rng=None):
         Beat phase of every frame (see :func:`synth_data.tempo.time_to_phase`).
     variability : float
         See :func:`realise`.
+    dwell : float
+        How much the dancer lingers at key poses, in [0, 1): between key times the
+        spline is evaluated at the warped time ``u - dwell * sin(2 pi u) / (2 pi)``
+        (``u`` in [0, 1] across the interval), which scales the velocity at key poses
+        by ``1 - dwell`` and keeps it continuous. 0 is the plain spline.
     rng : None, int or np.random.Generator
 
     Returns
@@ -299,6 +307,8 @@ def motion(figure, body, beat_phase, *, variability=1.0, rng=None):
     angles : np.ndarray [shape=(T, n_dof)]
         DoF values within the joint limits; the root height is the rest height.
     """
+    if not 0.0 <= dwell < 1.0:
+        raise InputError(f"dwell must be in [0, 1), got {dwell}")
     beat_phase = np.asarray(beat_phase, dtype=float)
     first = int(np.floor(beat_phase.min() / figure.beats)) - 1
     last = int(np.floor(beat_phase.max() / figure.beats)) + 1
@@ -306,5 +316,9 @@ def motion(figure, body, beat_phase, *, variability=1.0, rng=None):
                     variability=variability, rng=rng)
     angles = np.broadcast_to(body.rest_pose(), (len(beat_phase), body.n_dof)).copy()
     for group, (times, poses) in knots.items():
-        angles[:, body.group_indices(group)] = CubicSpline(times, poses)(beat_phase)
+        i = np.clip(np.searchsorted(times, beat_phase, side="right") - 1, 0, len(times) - 2)
+        span = times[i + 1] - times[i]
+        u = (beat_phase - times[i]) / span
+        warped = times[i] + span * (u - dwell * np.sin(2 * np.pi * u) / (2 * np.pi))
+        angles[:, body.group_indices(group)] = CubicSpline(times, poses)(warped)
     return body.clip(angles)
