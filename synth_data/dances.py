@@ -44,6 +44,8 @@ from synth_data.tempo import phase_to_time, tempo_curve, time_to_phase
 #: Typical tempo (BPM) of each dance genre is the music's; per take it is drawn within
 #: this relative range around it.
 TEMPO_SPREAD = 0.03
+#: A ``ramp`` tempo curve of a performance ends this many times faster than it starts.
+RAMP_END = 1.1
 #: The first beat falls within this interval (s) after the start of the audio.
 FIRST_BEAT_S = (0.2, 0.6)
 #: Spawn key of the held-out (``*-test``) streams.
@@ -167,8 +169,8 @@ def performance(genre, preset, rng, *, scenario, bpm=None, variability=1.0,
         Tempo; drawn within ``TEMPO_SPREAD`` of the genre's typical tempo when omitted.
     variability : float
         Per-repetition variation of the dancer.
-    tempo_kind : {"constant", "slow-fast"}
-        Shape of the tempo curve.
+    tempo_kind : {"constant", "ramp", "slow-fast"}
+        Shape of the tempo curve (a ramp ends ``RAMP_END`` times faster).
 
     Returns
     -------
@@ -181,7 +183,7 @@ def performance(genre, preset, rng, *, scenario, bpm=None, variability=1.0,
     bpm = typical * (1 + tempo_rng.uniform(-TEMPO_SPREAD, TEMPO_SPREAD)) if bpm is None else bpm
     duration = preset.n_frames / preset.fps
     first_beat = float(tempo_rng.uniform(*FIRST_BEAT_S))
-    tempo = tempo_curve(tempo_kind, bpm, duration)
+    tempo = tempo_curve(tempo_kind, bpm, duration, end_bpm=RAMP_END * bpm)
     audio, beats = music.render(genre, tempo, duration_s=duration,
                                 sample_rate=preset.sample_rate, first_beat_s=first_beat,
                                 rng=music_rng)
@@ -200,16 +202,17 @@ def _dance_factory(genre, split):
     scenario = f"{genre}-{split}"
 
     def factory(preset, rng, **options):
-        bpm = options.pop("bpm", None)
+        bpm = _float(options, "bpm", None) if "bpm" in options else None
         variability = _float(options, "variability", 1.0)
+        tempo_kind = str(options.pop("tempo_kind", "constant"))
         _no_more(options, scenario)
         stream = _held_out(rng) if split == "test" else rng
         return performance(genre, preset, stream, scenario=scenario, variability=variability,
-                           bpm=None if bpm is None else _float({"bpm": bpm}, "bpm", None))
+                           bpm=bpm, tempo_kind=tempo_kind)
 
     factory.__name__ = f"{genre}_{split}_take"
     factory.__doc__ = (f"{genre.capitalize()} {split} take: the {genre} figure repeated to "
-                       f"{genre} music (options: bpm, variability).")
+                       f"{genre} music (options: bpm, variability, tempo_kind).")
     return factory
 
 

@@ -129,6 +129,11 @@ def test_options_are_converted_and_checked():
         dances.belly_train_take(PRESETS["smoke"], np.random.default_rng(0), variability="lots")
     with pytest.raises(InputError, match="outside the supported 40-300 BPM"):
         dances.salsa_train_take(PRESETS["smoke"], np.random.default_rng(0), bpm=500)
+    ramp = dances.belly_train_take(PRESETS["smoke"], np.random.default_rng(0), bpm=120,
+                                   tempo_kind="ramp")
+    np.testing.assert_allclose(ramp.tempo[:, 1], [120.0, 132.0])
+    with pytest.raises(InputError, match="unknown tempo curve kind 'jumpy'"):
+        dances.belly_train_take(PRESETS["smoke"], np.random.default_rng(0), tempo_kind="jumpy")
     with pytest.raises(InputError, match="style 'jazz' not one of"):
         dances.unknown_track(PRESETS["smoke"], np.random.default_rng(0), style="jazz")
 
