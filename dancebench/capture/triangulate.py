@@ -15,7 +15,7 @@ particle filter:
    trust-region reflective, joint limits as bounds) of the model markers against the
    triangulated points, warm-started from the previous frame. Points of a shared colour
    are assigned to the model markers by the cheaper of the two assignments at the warm
-   start, re-assigned and re-fitted once if the fit changes the assignment. A small
+   start; a pair fitted worse than ``flip_m`` is re-fitted swapped, the better kept. A small
    Tikhonov term ``prior_weight * (x - x_start)`` keeps DoF the markers leave
    unobserved (upper-arm twist with a straight elbow) at their previous value. With no
    previous frame the fit starts from the rest pose at the triangulated pelvis, turned
@@ -139,14 +139,19 @@ class PoseFitter:
         Headings tried when there is no previous pose.
     max_nfev : int
         Iteration cap of each least-squares fit.
+    flip_m : float
+        A shared-colour pair whose fitted residual exceeds this (m) is re-fitted with its
+        two points swapped, and the better fit kept.
     """
 
-    def __init__(self, body, colour, *, prior_weight=0.01, n_yaw_starts=8, max_nfev=30):
+    def __init__(self, body, colour, *, prior_weight=0.01, n_yaw_starts=8, max_nfev=30,
+                 flip_m=0.03):
         self.body = body
         self.colour = np.asarray(colour, dtype=int)
         self.prior_weight = float(prior_weight)
         self.n_yaw_starts = int(n_yaw_starts)
         self.max_nfev = int(max_nfev)
+        self.flip_m = float(flip_m)
         self.pairs = [np.flatnonzero(self.colour == k) for k in np.unique(self.colour)
                       if np.count_nonzero(self.colour == k) == 2]
         if any(np.count_nonzero(self.colour == k) > 2 for k in np.unique(self.colour)):
@@ -203,12 +208,18 @@ class PoseFitter:
             yield body.clip(p)
 
     def _fit_assigned(self, points, start):
-        for _ in range(2):
-            target = self.assign(start, points)
-            pose, rms = self._solve(target, start)
-            if np.array_equal(self.assign(pose, points), target, equal_nan=True):
-                break
-            start = pose
+        target = self.assign(start, points)
+        pose, rms = self._solve(target, start)
+        model = self.body.marker_positions(pose)
+        for i, j in self.pairs:  # a pair fitted badly may have been assigned the wrong way
+            bad = np.linalg.norm(model[[i, j]] - target[[i, j]], axis=-1)
+            if not np.all(np.isfinite(bad)) or bad.max() < self.flip_m:
+                continue
+            flipped = target.copy()
+            flipped[[i, j]] = target[[j, i]]
+            other = self._solve(flipped, start)
+            if other[1] < rms:
+                (pose, rms), target = other, flipped
         return pose, rms
 
     def _solve(self, target, start):

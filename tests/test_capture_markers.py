@@ -1,0 +1,120 @@
+import cv2
+import numpy as np
+import pytest
+from capture_world import default_body
+
+from dancebench.capture.markers import (
+    DetectorSettings,
+    MarkerDetections,
+    MarkerDetector,
+    marker_colour_groups,
+)
+from dancebench.errors import InputError
+
+CENTROID_TOL_PX = 0.15   # antialiased 4 px discs, shaded, no compression
+SHIFT = 4                # cv2 fixed-point bits for sub-pixel drawing
+
+
+@pytest.fixture(scope="module")
+def body():
+    return default_body()
+
+
+@pytest.fixture(scope="module")
+def detector(body):
+    return MarkerDetector(body)
+
+
+def _draw(centres, rgbs, *, shade=1.0, size=(240, 320)):
+    img = np.full(size + (3,), 150, np.uint8)
+    img[size[0] // 2:] = (90, 95, 100)                       # floor
+    for (u, v), rgb in zip(centres, rgbs, strict=True):
+        bgr = tuple(int(c * shade) for c in rgb[::-1])
+        cv2.circle(img, (int(round(u * 2**SHIFT)), int(round(v * 2**SHIFT))), 4 * 2**SHIFT, bgr,
+                   -1, cv2.LINE_AA, SHIFT)
+    return img
+
+
+def test_subpixel_centroids_and_shared_colours(body, detector):
+    rng = np.random.default_rng(0)
+    centres = np.stack([rng.uniform(10, 310, 15), rng.uniform(10, 230, 15)], axis=1)
+    centres[:, 0] = 15 + 20 * np.arange(15) + rng.uniform(0, 0.9, 15)  # keep discs apart
+    rgbs = [m.rgb for m in body.markers]
+    uv, conf = detector.detect(_draw(centres, rgbs, shade=0.6))
+    colour, _ = marker_colour_groups(body)
+    for m in range(15):
+        slots = np.flatnonzero(colour == colour[m])
+        d = np.linalg.norm(uv[slots] - centres[m], axis=1)
+        assert np.nanmin(d) < CENTROID_TOL_PX, body.markers[m].name
+    assert np.all(conf > 0.5)
+
+
+def test_nothing_found_is_nan(detector):
+    uv, conf = detector.detect(_draw([], []))
+    assert np.all(np.isnan(uv)) and np.all(conf == 0)
+
+
+def test_thin_streak_is_rejected_by_shape(body, detector):
+    img = _draw([], [])
+    cv2.line(img, (20, 20), (200, 25), body.markers[0].rgb[::-1], 3)
+    uv, _ = detector.detect(img)
+    assert np.all(np.isnan(uv))
+
+
+def test_detect_survives_lossy_compression(body, detector, tmp_path):
+    centres = np.stack([20 + 20 * np.arange(15), np.full(15, 60.3)], axis=1)
+    img = _draw(centres, [m.rgb for m in body.markers])
+    ok, jpg = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, 75])
+    uv, _ = detector.detect(cv2.imdecode(jpg, cv2.IMREAD_COLOR))
+    assert np.count_nonzero(np.isfinite(uv[:, 0])) == 15
+    colour, _ = marker_colour_groups(body)
+    for m in range(15):
+        slots = np.flatnonzero(colour == colour[m])
+        assert np.nanmin(np.linalg.norm(uv[slots] - centres[m], axis=1)) < 0.5
+
+
+def test_bad_image_is_named(detector):
+    with pytest.raises(InputError, match="expected a BGR uint8 image"):
+        detector.detect(np.zeros((10, 10), np.uint8))
+
+
+def test_grey_marker_colour_is_refused():
+    from dancebench.body import Body
+    from synth_data.bodies import default_body_spec
+
+    spec = default_body_spec()
+    spec["markers"][0]["rgb"] = [120, 120, 130]
+    with pytest.raises(InputError, match="too grey for CbCr detection"):
+        MarkerDetector(Body(spec))
+
+
+def test_detections_round_trip_and_candidates(body, tmp_path):
+    colour, _ = marker_colour_groups(body)
+    uv = np.random.default_rng(1).normal(size=(2, 3, 15, 2))
+    det = MarkerDetections(uv, np.ones((2, 3, 15)), colour, ["a", "b"],
+                           [m.name for m in body.markers])
+    det.save(tmp_path / "markers2d.npz")
+    back = MarkerDetections.load(tmp_path / "markers2d.npz")
+    assert np.array_equal(back.uv, uv) and back.cameras == ["a", "b"]
+    cand = det.candidates()
+    assert cand.shape == (15, 2)
+    names = [m.name for m in body.markers]
+    assert set(cand[names.index("l_wrist")]) == {names.index("l_wrist"), names.index("r_wrist")}
+    assert set(cand[names.index("head")]) == {names.index("head")}
+    assert back.subset(["b"]).uv.shape == (1, 3, 15, 2)
+
+
+def test_detections_bad_shape_and_missing_file(body, tmp_path):
+    colour, _ = marker_colour_groups(body)
+    with pytest.raises(InputError, match="expected \\(2, T, 15, 2\\)"):
+        MarkerDetections(np.zeros((2, 3, 14, 2)), np.zeros((2, 3, 14)), colour, ["a", "b"],
+                         [m.name for m in body.markers])
+    with pytest.raises(InputError, match="detections file not found"):
+        MarkerDetections.load(tmp_path / "nope.npz")
+
+
+def test_settings_are_used(body):
+    strict = MarkerDetector(body, DetectorSettings(min_area_px=500))
+    centres = np.stack([20 + 20 * np.arange(15), np.full(15, 60.0)], axis=1)
+    uv, _ = strict.detect(_draw(centres, [m.rgb for m in body.markers]))
+    assert np.all(np.isnan(uv))   # 4 px discs are far below 500 px
