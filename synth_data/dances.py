@@ -1,6 +1,6 @@
 """Dance scenarios: beat-locked performances of the figures, and the paper's test tracks.
 
-A performance (Ofli et al. 2008, Sec. 4's training data) repeats one figure
+A performance (the training data of Ofli et al., ICASSP 2008) repeats one figure
 (:mod:`synth_data.figures`) back to back to music of its genre (:mod:`synth_data.music`).
 Frame ``k`` at ``t = k / fps`` is danced at beat phase ``phi(t)`` of the music's tempo
 curve (:mod:`synth_data.tempo`), so every repetition starts on a beat and follows the
@@ -20,11 +20,14 @@ Tracks (music only) for the synthesis demonstrations:
 - :func:`tempo_ramp_track` -- salsa slowed down, then sped up (``slow-fast`` curve);
 - :func:`unknown_track` -- rock or waltz, neither training genre (genre ``none``).
 
+And :func:`bvh_take`, a take driven by a motion-capture clip (:mod:`synth_data.bvh`).
+
 The ``*_take`` and ``*_track`` functions here are the scenario factories
 ``factory(preset, rng, **options)`` registered in :mod:`synth_data.scenarios`; held-out
 ``*-test`` takes draw from a stream derived from, and independent of, the training
-stream of the same seed. Options arrive as strings from the command line and are
-converted here.
+stream of the same seed. Options (``--set KEY=VALUE``) arrive as strings or JSON values
+and are converted and checked here: dance takes ``bpm``, ``variability``,
+``tempo_kind``; ``tempo-ramp`` ``depth``; ``unknown`` ``style``; ``bvh`` ``bvh`` (a file).
 """
 
 from __future__ import annotations

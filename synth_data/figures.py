@@ -1,6 +1,6 @@
 """Dance figures: cyclic key-pose sequences per body group, and their varied realisations.
 
-A figure (the paper's "dance figure", Ofli et al. 2008, Sec. 3) spans a fixed number of
+A figure (the paper's "dance figure", Ofli et al., ICASSP 2008) spans a fixed number of
 beats. For each body group (``torso``, ``upper``, ``lower``; the DoF groups of
 ``body.json``) it holds a cyclic sequence of ``K_g`` key poses at key phases
 ``k / K_g`` of the figure, ``k = 0 .. K_g - 1``: key 0 falls on the figure's first beat.
@@ -22,7 +22,7 @@ the figure's beats (units: metres and radians, DoF order of the body):
   arms held in a bent dance frame swing against the steps, the right arm styles a
   raise on 5-7.
 - **belly** (hip circle with a knee shimmy): one hip circle per figure (pelvis shift,
-  roll and tilt), knees alternating twice per beat, arms raised sideways in waves
+  roll and tilt), knees alternating (each bends once per beat), arms raised sideways in waves
   (shoulder and elbow in opposite phase on the two sides).
 
 A *realisation* repeats the figure back to back over beat phase (beats since the first
@@ -36,7 +36,7 @@ across repetition boundaries too (no velocity jumps). The root height is left at
 
 This module offers
 
-- :class:`Figure` -- name, genre, beats, key phases and key poses per group;
+- :class:`Figure` -- name, genre, beats and the key poses of each group;
 - :func:`default_figure`, :data:`FIGURE_GENRES` -- the figure of each genre;
 - :func:`realise` -- the key poses of ``n`` varied repetitions over beat phase;
 - :func:`motion` -- angles ``(T, n_dof)`` at given beat phases.
