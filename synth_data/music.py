@@ -115,11 +115,12 @@ class _Mix:
             self.envelope(duration_s, tau_s)
 
     def pluck(self, note, duration_s, tau_s, n_partials=6, bright=0.6):
+        """A plucked string: harmonics below 0.45 * sample rate, higher ones decaying faster."""
         f = _midi_hz(note)
-        h = np.arange(1, n_partials + 1)
         out = np.zeros(len(self.t(duration_s)))
-        for k in h:
-            out += bright ** (k - 1) * self.tone(k * f, 1.0, duration_s, tau_s / k ** 0.5)
+        for k in range(1, n_partials + 1):
+            if k * f < 0.45 * self.sr:  # no aliasing
+                out += bright ** (k - 1) * self.tone(k * f, 1.0, duration_s, tau_s / k ** 0.5)
         return out
 
     # -- scheduling
