@@ -9,7 +9,8 @@ Conventions: poses are DoF vectors (T, n_dof) in the DoF order of ``body.json``
 
 - **Joint angle error** (:func:`joint_angle_errors`): per rotational joint and frame,
   the geodesic angle between the reference and estimated rotations,
-  ``arccos((trace(R_ref^T R_est) - 1) / 2)``, for exponential-map (ball and root)
+  ``arccos((trace(R_ref^T R_est) - 1) / 2)``, computed in the round-off-stable form
+  ``2 arcsin(||R_ref - R_est||_F / (2 sqrt 2))``, for exponential-map (ball and root)
   joints, and ``|theta_ref - theta_est|`` for hinges. A ball joint thus counts as one
   error, not three exp-map components (whose differences are not angles).
 - **Group means** (:func:`group_angle_errors`): the mean joint-angle error over the joints
@@ -94,8 +95,8 @@ def joint_angle_errors(reference, estimated, body):
     for name, sl, role in body.rotation_blocks():
         if role == "expmap":
             Rr, Re = expmap_to_matrix(reference[:, sl]), expmap_to_matrix(estimated[:, sl])
-            cos = (np.einsum("tij,tij->t", Rr, Re) - 1.0) / 2.0
-            err = np.arccos(np.clip(cos, -1.0, 1.0))
+            chord = np.linalg.norm(Rr - Re, axis=(-2, -1)) / (2.0 * np.sqrt(2.0))
+            err = 2.0 * np.arcsin(np.clip(chord, 0.0, 1.0))
         else:
             err = np.abs(reference[:, sl.start] - estimated[:, sl.start])
         out[name] = np.degrees(err)

@@ -1,0 +1,82 @@
+import numpy as np
+import pytest
+from capture_world import default_body, ring_rig, smooth_motion, synthetic_detections
+
+from dancebench.capture.triangulate import (
+    PoseFitter,
+    TriangulateSettings,
+    TriangulationTracker,
+    triangulate_frame,
+)
+from dancebench.errors import InputError
+
+POINT_TOL_M = 0.006      # 0.3 px noise ~ 1.7 mm per view at 3 m; x2 for two-view geometry
+MPJPE_TOL_MM = 5.0
+
+
+@pytest.fixture(scope="module")
+def world():
+    body = default_body()
+    return body, ring_rig(6), smooth_motion(body, 20, rng=1)
+
+
+def test_triangulate_frame_with_swaps_dropout_and_an_outlier(world):
+    body, rig, ref = world
+    det = synthetic_detections(body, rig, ref[:1], noise_px=0.3, dropout=0.2, rng=0)
+    uv = det.uv[:, 0].copy()
+    uv[0, 0] = uv[0, 0] + 80.0                   # camera 0 sees the pelvis 80 px off
+    points, n_views = triangulate_frame(rig, uv, det.colour)
+    truth = body.marker_positions(ref[0])
+    for m in range(15):
+        same = det.colour == det.colour[m]
+        assert np.min(np.linalg.norm(truth[same] - points[m], axis=1)) < POINT_TOL_M
+    assert n_views[0] <= 5                       # the outlier view was rejected
+
+
+def test_single_view_marker_is_nan(world):
+    body, rig, ref = world
+    det = synthetic_detections(body, rig, ref[:1], noise_px=0.0, rng=0)
+    uv = det.uv[:, 0].copy()
+    uv[1:, 2] = np.nan                           # head seen by one camera only
+    points, n_views = triangulate_frame(rig, uv, det.colour)
+    assert np.all(np.isnan(points[2])) and n_views[2] == 0
+
+
+def test_ik_recovers_pose_without_warm_start(world):
+    body, rig, ref = world
+    truth = body.marker_positions(ref[5])
+    colour = synthetic_detections(body, rig, ref[:1]).colour
+    shuffled = truth.copy()
+    names = [m.name for m in body.markers]
+    i, j = names.index("l_wrist"), names.index("r_wrist")
+    shuffled[[i, j]] = truth[[j, i]]             # sides unknown to the fit
+    pose, rms = PoseFitter(body, colour).fit(shuffled)
+    assert rms < 1e-3
+    assert 1000 * np.abs(body.marker_positions(pose) - truth).max() < MPJPE_TOL_MM
+
+
+def test_baseline_tracks_and_holds_empty_frames(world):
+    body, rig, ref = world
+    det = synthetic_detections(body, rig, ref, noise_px=0.3, rng=1)
+    det.uv[:, 4] = np.nan
+    angles, residual, held = TriangulationTracker(body, rig, det.colour).track(det)
+    assert held.tolist() == [t == 4 for t in range(20)]
+    assert np.isnan(residual[4]) and np.array_equal(angles[4], angles[3])
+    err = 1000 * np.linalg.norm(body.marker_positions(angles) - body.marker_positions(ref),
+                                axis=-1)
+    assert err[~held].mean() < MPJPE_TOL_MM
+
+
+def test_too_few_points_holds_rest_pose(world):
+    body, rig, ref = world
+    det = synthetic_detections(body, rig, ref[:2], rng=1)
+    det.uv[:] = np.nan
+    tracker = TriangulationTracker(body, rig, det.colour, TriangulateSettings(min_points=4))
+    angles, _, held = tracker.track(det)
+    assert held.all() and np.allclose(angles, body.rest_pose())
+
+
+def test_three_markers_per_colour_is_refused(world):
+    body = world[0]
+    with pytest.raises(InputError, match="at most two markers per colour"):
+        PoseFitter(body, np.zeros(15, dtype=int))

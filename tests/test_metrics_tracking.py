@@ -1,0 +1,74 @@
+import numpy as np
+import pytest
+from capture_world import default_body, smooth_motion
+
+from dancebench.body import expmap_to_matrix, matrix_to_expmap
+from dancebench.errors import InputError
+from dancebench.metrics import tracking
+
+TOL = 1e-9
+
+
+@pytest.fixture(scope="module")
+def body():
+    return default_body()
+
+
+@pytest.fixture(scope="module")
+def ref(body):
+    return smooth_motion(body, 10, rng=0)
+
+
+def test_identical_poses_score_zero(body, ref):
+    s = tracking.evaluate(ref, ref, body)
+    assert s["mpjpe_mm"] < TOL and s["angle_error_deg"] < TOL
+    assert s["frames_over_50mm"] == 0.0 and s["n_frames"] == 10
+
+
+def test_translation_offset_known_answer(body, ref):
+    est = ref.copy()
+    est[:, 0] += 0.010                           # 10 mm along x: every marker moves 10 mm
+    s = tracking.evaluate(ref, est, body)
+    assert abs(s["mpjpe_mm"] - 10.0) < 1e-6
+    assert abs(s["root_translation_mm"] - 10.0) < 1e-6
+    assert s["angle_error_deg"] < TOL
+
+
+def test_ball_joint_error_is_geodesic(body, ref):
+    est = ref.copy()
+    sl = next(sl for name, sl, _ in body.rotation_blocks() if name == "l_shoulder")
+    extra = expmap_to_matrix(np.array([0.0, 0.0, np.radians(7.0)]))   # 7 deg about z
+    est[:, sl] = matrix_to_expmap(expmap_to_matrix(ref[:, sl]) @ extra)
+    errors = tracking.joint_angle_errors(ref, est, body)
+    assert np.allclose(errors["l_shoulder"], 7.0, atol=1e-6)
+    assert np.allclose(errors["r_shoulder"], 0.0, atol=TOL)
+    groups = tracking.group_angle_errors(ref, est, body)
+    n_upper = 4                                   # two shoulders, two elbows
+    assert abs(groups["upper"] - 7.0 / n_upper) < 1e-6
+
+
+def test_hinge_error_and_share_over(body, ref):
+    est = ref.copy()
+    knee = body.dof_names.index("l_knee")
+    est[:, knee] += np.radians(3.0)
+    assert np.allclose(tracking.joint_angle_errors(ref, est, body)["l_knee"], 3.0)
+    assert tracking.share_over([10, 60, 70, 20]) == 0.5
+    assert tracking.share_over([10, 60], threshold_mm=5) == 1.0
+
+
+@pytest.mark.parametrize("est, message", [
+    (np.zeros((9, 22)), "do not match the reference"),
+    (np.full((10, 22), np.nan), "non-finite values \\(first at frame 0\\)"),
+])
+def test_bad_input_is_named(body, ref, est, message):
+    with pytest.raises(InputError, match=message):
+        tracking.evaluate(ref, est, body)
+
+
+def test_degenerate_inputs(body):
+    with pytest.raises(InputError, match="with T >= 1"):
+        tracking.validate(np.zeros((0, 22)), np.zeros((0, 22)))
+    with pytest.raises(InputError, match="no frames to score"):
+        tracking.share_over([])
+    with pytest.raises(InputError, match="two equal \\(T, M, 3\\) arrays"):
+        tracking.mpjpe(np.zeros((2, 15, 3)), np.zeros((2, 14, 3)))
