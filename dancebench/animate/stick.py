@@ -126,7 +126,7 @@ def write_animation(path, body, motion, fps, *, audio_path=None, timeline=(), **
         writer = imageio_ffmpeg.write_frames(
             tmp, size, fps=fps, codec="libx264", macro_block_size=8,
             ffmpeg_log_level="error",
-            output_params=["-preset", "veryfast", "-crf", "26", "-shortest"],
+            output_params=["-preset", "ultrafast", "-crf", "26", "-shortest"],
             audio_path=None if audio_path is None else str(audio_path),
             audio_codec=None if audio_path is None else "aac")
         writer.send(None)
