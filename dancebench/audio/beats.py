@@ -1,0 +1,290 @@
+"""Beat locations from a pulse train cross-correlated with the onset envelope.
+
+Method (Alonso, David & Richard, ISMIR 2004, extended to a varying tempo)
+------------------------------------------------------------------------
+1. Phase: an artificial pulse train whose period follows the local tempo curve (the
+   beat phase ``phi(t)`` is the integral of ``bpm(t) / 60``) is cross-correlated with
+   the onset envelope over the first ``phase_window_s`` seconds, for ``n_phases``
+   trial offsets in one period; the best offset places the first beat. A Paper-exact
+   constant-period train is the special case of a flat curve.
+2. Following: from that beat, each next beat is predicted one local period ahead and
+   moved to the strongest onset within ``snap`` (15 %) of a period of the prediction,
+   weighted by a Gaussian of width ``snap / 2`` periods around it; where no onset
+   there is stronger than ``min_onset`` times the envelope's median at the beats so
+   far, the prediction is kept (but predictions past the last supported beat at
+   either end of the track are dropped: music has ended or not yet begun). Beats
+   before the first one are found the same way backwards. This keeps a
+   slowing-then-accelerating track locked, and corrects the drift a slightly wrong
+   period would accumulate. The curve sets the period only up to its metrical level:
+   of its multiples x1/3, x1/2, x1, x2, x3 the one nearest the median of the last four
+   intervals is used, so a stretch where the local tempo estimate slips an octave does
+   not make the beats slip with it.
+3. Level (the octave remedy of :mod:`dancebench.audio.tempo`): :func:`choose_level`
+   tracks beats at each octave multiple of the tempo path and keeps the fastest whose
+   comb score is within ``octave_ratio`` (0.75) of the best and whose beats meet an
+   onset nearly every time (:func:`beat_presence` at least ``min_presence``, 0.18).
+
+Times are in seconds, envelope frame ``k`` at ``k / frame_rate`` (see
+:mod:`dancebench.audio.onsets`); peak positions are refined to a fraction of a frame
+by parabolic interpolation.
+
+Offers :func:`track_beats`, :func:`beat_presence`, :func:`choose_level`,
+:func:`beat_tempo_curve` and :func:`librosa_beats`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import maximum_filter1d
+
+LEVEL_MULTIPLES = (1 / 3, 1 / 2, 1.0, 2.0, 3.0)
+
+
+def _beat_phase(times, curve):
+    """Beat phase phi(t) in beats: the integral of the interpolated tempo curve."""
+    bpm = np.interp(times, curve[:, 0], curve[:, 1])
+    steps = np.diff(times, prepend=times[0]) * bpm / 60.0
+    return np.cumsum(steps)
+
+
+def _first_beat(envelope, frame_rate, curve, *, n_phases, until_s, reach_s=0.03):
+    """First pulse of the best-correlating pulse train over the opening ``until_s``."""
+    times = np.arange(len(envelope)) / frame_rate
+    phase = _beat_phase(times, curve)
+    end = min(max(until_s, 2 * 60.0 / curve[:, 1].min()), times[-1])
+    reach = max(1, int(round(reach_s * frame_rate)))
+    peaks = maximum_filter1d(envelope, 2 * reach + 1)
+    beat_numbers = np.arange(np.interp(end, times, phase) + 1)
+    best, best_score = 0.0, -np.inf
+    for offset in np.arange(n_phases) / n_phases:
+        pulses = np.interp(beat_numbers + offset, phase, times, right=np.inf)
+        pulses = pulses[pulses <= end]
+        score = peaks[np.round(pulses * frame_rate).astype(int)].sum()
+        if score > best_score:
+            best, best_score = pulses[0], score
+    return best
+
+
+def beat_presence(envelope, frame_rate, beats, *, reach_s=0.03):
+    """How reliably beats land on onsets.
+
+    The ratio of the 5th to the 90th percentile of the strongest onset within
+    ``reach_s`` of each beat: near 1 when every beat meets an onset of similar strength,
+    near 0 when some beats (e.g. the off-beats of a train at twice the tempo) meet none.
+
+    Parameters
+    ----------
+    envelope : np.ndarray [shape=(K,)]
+        Onset envelope at ``frame_rate`` Hz.
+    frame_rate : float
+        Envelope frames per second.
+    beats : np.ndarray [shape=(B,)]
+        Beat times in seconds.
+    reach_s : float
+        Half-width of the neighbourhood searched around each beat, in seconds.
+
+    Returns
+    -------
+    presence : float
+        In [0, 1]; 0 for fewer than two beats.
+    """
+    if len(beats) < 2:
+        return 0.0
+    reach = max(1, int(round(reach_s * frame_rate)))
+    peaks = maximum_filter1d(envelope, 2 * reach + 1)
+    values = peaks[np.clip(np.round(np.asarray(beats) * frame_rate).astype(int), 0,
+                           len(envelope) - 1)]
+    top = np.quantile(values, 0.9)
+    return float(np.quantile(values, 0.05) / top) if top > 0 else 0.0
+
+
+def _snap(envelope, frame_rate, predicted, period, snap):
+    """Strongest weighted onset near a prediction: (time_s, onset strength) or None."""
+    centre = predicted * frame_rate
+    reach = snap * period * frame_rate
+    low, high = int(np.ceil(centre - reach)), int(np.floor(centre + reach))
+    low, high = max(low, 0), min(high, len(envelope) - 1)
+    if high < low:
+        return None
+    frames = np.arange(low, high + 1)
+    weight = np.exp(-0.5 * ((frames - centre) / (reach / 2)) ** 2)
+    k = frames[int(np.argmax(envelope[frames] * weight))]
+    shift = 0.0
+    if 0 < k < len(envelope) - 1:
+        left, mid, right = envelope[k - 1:k + 2]
+        denom = left - 2 * mid + right
+        shift = 0.5 * (left - right) / denom if denom < 0 else 0.0
+    return (k + shift) / frame_rate, float(envelope[k])
+
+
+def _follow(envelope, frame_rate, curve, start, direction, *, snap, min_onset):
+    """Beats from ``start`` onwards (direction +1) or backwards (-1), start excluded."""
+    duration = (len(envelope) - 1) / frame_rate
+    beats, strengths = [], [float(np.interp(start * frame_rate, np.arange(len(envelope)),
+                                            envelope))]
+    supported = 0
+    t = start
+    recent = [60.0 / float(np.interp(t, curve[:, 0], curve[:, 1]))]
+    while True:
+        period = 60.0 / float(np.interp(t, curve[:, 0], curve[:, 1]))
+        period *= min(LEVEL_MULTIPLES, key=lambda m: abs(np.log(m * period
+                                                               / np.median(recent[-4:]))))
+        predicted = t + direction * period
+        if not -snap * period <= predicted <= duration + snap * period:
+            break
+        found = _snap(envelope, frame_rate, predicted, period, snap)
+        if found is not None and found[1] >= min_onset * np.median(strengths):
+            t = found[0]
+            strengths.append(found[1])
+            supported = len(beats) + 1
+        else:
+            t = predicted
+        if not 0.0 <= t <= duration:
+            break
+        recent.append(abs(t - (beats[-1] if beats else start)))
+        beats.append(t)
+    return beats[:supported]
+
+
+def track_beats(envelope, frame_rate, curve, *, phase_window_s=8.0, n_phases=64, snap=0.15,
+                min_onset=0.3):
+    """Beat times following a local tempo curve.
+
+    Parameters
+    ----------
+    envelope : np.ndarray [shape=(K,)]
+        Onset envelope at ``frame_rate`` Hz.
+    frame_rate : float
+        Envelope frames per second.
+    curve : np.ndarray [shape=(W, 2)]
+        Local tempo rows ``(time_s, bpm)`` (see :func:`~dancebench.audio.tempo.tempo_curves`);
+        held constant before the first and after the last row.
+    phase_window_s : float
+        Length of the opening stretch over which the pulse-train phase is chosen.
+    n_phases : int
+        Trial offsets per period for the pulse train.
+    snap : float
+        Largest correction of a predicted beat, as a fraction of the period.
+    min_onset : float
+        An onset weaker than this fraction of the median beat onset is not snapped to.
+
+    Returns
+    -------
+    beats : np.ndarray [shape=(B,)]
+        Beat times in seconds, increasing.
+    """
+    first = _first_beat(envelope, frame_rate, curve, n_phases=n_phases,
+                        until_s=phase_window_s)
+    anchor = _snap(envelope, frame_rate, first, 60.0 / curve[0, 1], snap)
+    first = first if anchor is None else anchor[0]
+    options = {"snap": snap, "min_onset": min_onset}
+    before = _follow(envelope, frame_rate, curve, first, -1, **options)
+    after = _follow(envelope, frame_rate, curve, first, +1, **options)
+    return np.array(before[::-1] + [first] + after)
+
+
+def choose_level(envelope, frame_rate, candidates, *, octave_ratio=0.75, min_presence=0.18,
+                 **options):
+    """The metrical level of the beat among octave multiples of a tempo path.
+
+    Parameters
+    ----------
+    envelope : np.ndarray [shape=(K,)]
+        Onset envelope at ``frame_rate`` Hz.
+    frame_rate : float
+        Envelope frames per second.
+    candidates : dict
+        ``{multiple: (curve, comb)}`` from :func:`dancebench.audio.tempo.tempo_curves`.
+    octave_ratio : float
+        A level competes if its comb score reaches this fraction of the best ...
+    min_presence : float
+        ... and its beats have a :func:`beat_presence` of at least this.
+    **options
+        Keyword options of :func:`track_beats`.
+
+    Returns
+    -------
+    multiple : float
+        The chosen key of ``candidates`` (the fastest competing level, else the best
+        scoring one).
+    beats : np.ndarray [shape=(B,)]
+        Beats tracked at that level, in seconds.
+    """
+    best = max(comb for _, comb in candidates.values())
+    chosen = max(candidates, key=lambda m: candidates[m][1])
+    beats = {}
+    for multiple in sorted(candidates, reverse=True):
+        curve, comb = candidates[multiple]
+        if comb < octave_ratio * best:
+            continue
+        beats[multiple] = track_beats(envelope, frame_rate, curve, **options)
+        if beat_presence(envelope, frame_rate, beats[multiple]) >= min_presence:
+            chosen = multiple
+            break
+    if chosen not in beats:
+        beats[chosen] = track_beats(envelope, frame_rate, candidates[chosen][0], **options)
+    return chosen, beats[chosen]
+
+
+def beat_tempo_curve(beats, *, span=3):
+    """Local tempo from the beats themselves: the median inter-beat interval.
+
+    Parameters
+    ----------
+    beats : np.ndarray [shape=(B,)]
+        Beat times in seconds, increasing, ``B >= 2``.
+    span : int
+        Number of consecutive intervals whose median gives each value (odd).
+
+    Returns
+    -------
+    curve : np.ndarray [shape=(B - 1, 2)]
+        Rows ``(time_s, bpm)`` at the midpoints between consecutive beats.
+    """
+    intervals = np.diff(beats)
+    padded = np.pad(intervals, span // 2, mode="edge")
+    median = np.median(np.lib.stride_tricks.sliding_window_view(padded, span), axis=1)
+    return np.column_stack([(beats[1:] + beats[:-1]) / 2, 60.0 / median])
+
+
+def librosa_beats(samples, sr, *, hop_length=128, start_bpm=130.0, tightness=100.0):
+    """Beats and tempo from ``librosa.beat.beat_track``, for the side-by-side table.
+
+    Tuned for the 60-200 BPM range: a 128-sample hop at 16 kHz (the same 8 ms as the
+    spectral flux) and a tempo prior centred at 130 BPM (librosa's default 120 BPM
+    prior with a 512-sample hop halves a 185 BPM track).
+
+    Parameters
+    ----------
+    samples : np.ndarray [shape=(N,)]
+        Mono audio.
+    sr : int
+        Sample rate in Hz.
+    hop_length : int
+        Onset-envelope hop in samples.
+    start_bpm : float
+        Centre of librosa's tempo prior in BPM.
+    tightness : float
+        librosa's penalty on beats that stray from the tempo.
+
+    Returns
+    -------
+    beats : np.ndarray [shape=(B,)]
+        Beat times in seconds.
+    bpm : float or None
+        librosa's tempo estimate, ``None`` when it finds no beat.
+    seconds : float
+        Wall-clock time of the call.
+    """
+    import time
+
+    import librosa
+
+    began = time.perf_counter()
+    tempo, frames = librosa.beat.beat_track(y=np.asarray(samples, dtype=np.float32), sr=sr,
+                                            hop_length=hop_length, start_bpm=start_bpm,
+                                            tightness=tightness, units="frames")
+    seconds = time.perf_counter() - began
+    bpm = float(np.atleast_1d(tempo)[0])
+    times = librosa.frames_to_time(frames, sr=sr, hop_length=hop_length)
+    return times, (bpm if bpm > 0 and len(times) else None), seconds

@@ -1,0 +1,118 @@
+"""Onset strength by spectral energy flux (Alonso, David & Richard, ISMIR 2004).
+
+Method
+------
+Alonso et al. detect note onsets as rises of energy in each frequency bin:
+
+1. short-time Fourier transform magnitude ``|X(f, k)|`` (Hann window);
+2. dynamic compression ``log(1 + mu * |X| / max|X|) / log(1 + mu)``;
+3. a low-pass filter along time in each bin (a Hann kernel of ``smooth_s`` seconds);
+4. a differentiator along time (the central difference);
+5. half-wave rectification (only rises count) and the sum over bins.
+
+Steps 3 and 4 are one convolution with the derivative of the Hann kernel. The kernel is
+centred, so a step onset at time ``t0`` peaks at ``t0`` (no filter delay). Finally the
+envelope is divided by its largest value, so it lies in [0, 1].
+
+Project choices (the paper leaves them open): 16 kHz input, ``n_fft`` 512 (32 ms),
+hop 128 samples (8 ms, a 125 Hz envelope), ``mu`` 100, ``smooth_s`` 0.04 s, bins
+above 30 Hz only (below that is DC drift, not onsets). The envelope peaks about 12 ms
+before a click (energy enters the window before its centre); beat tolerances are
+70 ms, so this latency is documented rather than compensated.
+
+Conventions
+-----------
+Envelope frame ``k`` is centred at ``k * hop_length / sr`` seconds (the STFT is
+centred), so ``frame_rate = sr / hop_length`` Hz.
+
+Offers :func:`spectral_flux` and :func:`validate_samples`.
+"""
+
+from __future__ import annotations
+
+import librosa
+import numpy as np
+from scipy.ndimage import convolve1d
+
+from dancebench.errors import InputError
+
+MIN_FREQ_HZ = 30.0
+
+
+def validate_samples(samples):
+    """Check that audio is a finite mono array.
+
+    Parameters
+    ----------
+    samples : array_like [shape=(N,)]
+        Audio samples.
+
+    Returns
+    -------
+    samples : np.ndarray [shape=(N,), dtype=float32]
+        The same samples as a float32 array.
+
+    Raises
+    ------
+    InputError
+        If the array is not 1-D or holds NaN or infinite values.
+    """
+    samples = np.asarray(samples, dtype=np.float32)
+    if samples.ndim != 1:
+        raise InputError(f"audio analysis expects mono samples of shape (N,), got shape "
+                         f"{samples.shape} (mix stereo down first)")
+    bad = int(np.sum(~np.isfinite(samples)))
+    if bad:
+        raise InputError(f"audio has {bad} NaN or infinite samples of {samples.size} "
+                         "(a corrupt file or a failed resampling?)")
+    return samples
+
+
+def spectral_flux(samples, sr, *, n_fft=512, hop_length=128, mu=100.0, smooth_s=0.04):
+    """Spectral energy flux onset envelope of a mono signal.
+
+    Parameters
+    ----------
+    samples : np.ndarray [shape=(N,)]
+        Mono audio samples, finite floats.
+    sr : int
+        Sample rate in Hz.
+    n_fft : int
+        STFT window length in samples.
+    hop_length : int
+        Samples between envelope frames.
+    mu : float
+        Compression constant of the log law.
+    smooth_s : float
+        Length of the Hann low-pass kernel along time, in seconds.
+
+    Returns
+    -------
+    envelope : np.ndarray [shape=(K,)]
+        Onset strength in [0, 1] per frame (all zeros for a silent signal).
+    frame_rate : float
+        Frames per second of ``envelope`` (``sr / hop_length``).
+
+    Raises
+    ------
+    InputError
+        If ``samples`` is not a finite 1-D array or is shorter than one STFT window.
+    """
+    samples = validate_samples(samples)
+    if samples.size < n_fft:
+        raise InputError(f"audio of {samples.size} samples is shorter than one STFT window "
+                         f"of {n_fft} samples ({n_fft / sr:.3f} s)")
+    mag = np.abs(librosa.stft(samples, n_fft=n_fft, hop_length=hop_length, window="hann"))
+    mag = mag[int(np.ceil(MIN_FREQ_HZ * n_fft / sr)):]
+    frame_rate = sr / hop_length
+    peak = float(mag.max())
+    if peak <= 0.0:
+        return np.zeros(mag.shape[1]), frame_rate
+    compressed = np.log1p(mu * mag / peak) / np.log1p(mu)
+    width = max(3, int(round(smooth_s * frame_rate)) | 1)
+    kernel = np.convolve(np.hanning(width + 2)[1:-1], [0.5, 0.0, -0.5])
+    kernel /= np.hanning(width + 2)[1:-1].sum()
+    flux = convolve1d(compressed, kernel, axis=1, mode="nearest")
+    envelope = np.maximum(flux, 0.0).sum(axis=0)
+    top = envelope.max()
+    return (envelope / top if top > 0 else envelope), frame_rate
