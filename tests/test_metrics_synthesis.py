@@ -11,6 +11,7 @@ from dancebench.metrics.synthesis import (
     figure_accuracy,
     figure_reproduction,
     motion_beats,
+    reproduction_table,
     tempo_following,
 )
 from dancebench.motion.synthesis import Entry
@@ -117,3 +118,15 @@ def test_evaluate_names_every_score():
     assert scores["figure_accuracy"] == 1.0 and scores["boundary_offset_median_ms"] == 0.0
     assert scores["tempo_ratio_median"] == 1.0
     assert scores["beat_align_harmonic_mean"] > 0.8  # the first and last beat have no minimum
+
+
+def test_reproduction_table():
+    summary = {"figures": {"salsa": {"genre": "salsa", "beats": 8, "bpm": 186.0,
+                                     "states": {"torso": 14, "upper": 9, "lower": 12}}}}
+    keyposes = {"salsa": {"beats": 8, "torso": 14, "upper": 12, "lower": 13}}
+    rows = reproduction_table(summary, keyposes, {"salsa": 185.0})
+    table = {r["quantity"]: (r["paper"], r["truth"], r["model"], r["ok"]) for r in rows}
+    assert table == {"lower states": (13, 13, 12, True), "upper states": (12, 12, 9, False),
+                     "torso states": (14, 14, 14, True), "beats": (8, 8, 8, True),
+                     "bpm": (185.0, 185.0, 186.0, True)}
+    assert reproduction_table(summary, {})[0]["ok"] is None

@@ -25,6 +25,8 @@ the avatar holds still). The functions are pure and validate their input.
   Euclidean cost) between a figure's state-mean trajectory and realisations, beside
   the same error between pairs of realisations (their natural spread).
 - :func:`evaluate` -- all timeline and beat scores as an ordered mapping.
+- :func:`reproduction_table` -- the paper's numbers (:data:`PAPER`), the generator's
+  truth and the trained model side by side (issue 6, requirement 7).
 """
 
 from __future__ import annotations
@@ -43,6 +45,9 @@ from dancebench.motion.synthesis import IDLE, UNKNOWN
 SIGMA_S = 0.05
 #: Gaussian smoothing of the joint speed before picking minima (s): FACT's 5 frames at 60 fps.
 SMOOTH_S = 5 / 60
+#: Ofli et al. 2008: states per group (Figure 4), beats per figure and mean tempo (BPM).
+PAPER = {"salsa": {"lower": 13, "upper": 12, "torso": 14, "beats": 8, "bpm": 185.0},
+         "belly": {"lower": 6, "upper": 8, "torso": 5, "beats": 3, "bpm": 134.0}}
 
 
 def _times(x, name):
@@ -272,3 +277,44 @@ def evaluate(truth, timeline, *, known_genres, positions=None, fps=30.0, hop_s=0
         for k, v in beat_align(beats, motion_beats(positions, fps)).items():
             out[f"beat_align_{k}"] = v
     return out
+
+
+def reproduction_table(model_summary, keyposes, true_bpm=None):
+    """Rows comparing the paper, the generator's truth and the trained model.
+
+    Parameters
+    ----------
+    model_summary : dict
+        ``model.json`` of a trained model (``figures`` with ``genre``, ``beats``, ``bpm``,
+        ``states``).
+    keyposes : dict
+        ``figure -> {"beats", "torso", "upper", "lower"}`` from ``truth/keyposes.json``
+        of the training takes.
+    true_bpm : dict, optional
+        ``figure -> bpm`` the generator used.
+
+    Returns
+    -------
+    rows : list of OrderedDict
+        One per figure and quantity: ``figure``, ``quantity``, ``paper``, ``truth``,
+        ``model`` and ``ok`` (states within 2 of the truth, beats exact, tempo within 2 %).
+    """
+    rows = []
+    for name, fig in model_summary["figures"].items():
+        paper = PAPER.get(fig["genre"], {})
+        truth = keyposes.get(name, {})
+        for q in ("lower", "upper", "torso", "beats", "bpm"):
+            model = fig["states"][q] if q in fig["states"] else fig[q]
+            ref = truth.get(q) if q != "bpm" else (true_bpm or {}).get(name)
+            if ref is None:
+                ok = None
+            elif q == "bpm":
+                ok = abs(model / ref - 1) <= 0.02
+            elif q == "beats":
+                ok = model == ref
+            else:
+                ok = abs(model - ref) <= 2
+            rows.append(OrderedDict(figure=name, quantity=q if q in ("beats", "bpm")
+                                    else f"{q} states", paper=paper.get(q), truth=ref,
+                                    model=model, ok=ok))
+    return rows
