@@ -121,6 +121,34 @@ def _cmd_synthesize(args):
           + ", ".join(f"{k} {v:.2f} s" for k, v in seconds.items()) + f"; written to {args.out}")
 
 
+def _cmd_score_synthesis(args):
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    from dancebench.body import Body
+    from dancebench.metrics.synthesis import evaluate
+    from dancebench.metrics.truth import load_truth
+    from dancebench.motion.figures import load_figures
+    from dancebench.motion.synthesis import read_timeline
+
+    model, out = Path(args.model), Path(args.synthesis)
+    body = Body.load(model / "body.json")
+    figures, _ = load_figures(model, body=body)
+    try:
+        motion = np.load(out / "motion.npy", allow_pickle=False)
+    except FileNotFoundError:
+        raise InputError(f"{out / 'motion.npy'}: not found; run `dancebench synthesize`") from None
+    scores = evaluate(load_truth(args.track), read_timeline(out / "timeline.csv"),
+                      known_genres={f.genre for f in figures}, positions=body.fk(motion),
+                      fps=args.fps)
+    text = json.dumps(scores, indent=1)
+    if args.out:
+        Path(args.out).write_text(text + "\n")
+    print(text)
+
+
 def _build_parser():
     parser = argparse.ArgumentParser(
         prog="dancebench",
@@ -165,6 +193,15 @@ def _build_parser():
     p.add_argument("--update", action="store_true",
                    help="write the baseline from these metrics (measured values + margins)")
     p.set_defaults(func=_cmd_gate)
+    p = score_sub.add_parser("synthesis", help="synthesis metrics of a dance against the "
+                                               "track's truth")
+    p.add_argument("track", help="track (or take) directory whose truth/ is read")
+    p.add_argument("synthesis", help="output directory of `dancebench synthesize`")
+    p.add_argument("--model", required=True, help="the model the dance was made with")
+    p.add_argument("--fps", type=float, default=30.0, help="frame rate of motion.npy")
+    p.add_argument("--out", default=None, help="also write the scores to this JSON file")
+    p.set_defaults(func=_cmd_score_synthesis)
+
     p = sub.add_parser("train", help="learn figure HMMs, figure timing and genre models "
                                      "from captured takes")
     p.add_argument("--take", action="append", required=True, help="take directory; repeatable")
