@@ -12,7 +12,7 @@ every light, and their surface is smooth (roughness 0.05), so the specular lobe 
 
 Frames stream to one video per camera (``mp4v`` ``.mp4``, or lossless FFV1 ``.mkv``);
 no more than one frame per camera is held in memory. Cameras are rendered in parallel
-worker processes, one EGL context each (``spawn`` start method, ``LP_NUM_THREADS=1`` per
+worker processes, one EGL context each (``spawn`` start method, ``LP_NUM_THREADS=0`` per
 worker unless set), with a tqdm progress bar in the parent.
 
 Degradations, drawn by the caller: ``dropped`` (C, T, M) marks marker drawings painted as
@@ -130,7 +130,7 @@ class CameraRenderer:
             mesh.apply_translation((0.0, 0.0, -0.01))  # top face at z = 0
             return mesh
         if geom["type"] == "sphere":
-            return trimesh.creation.icosphere(subdivisions=3, radius=size[0])
+            return trimesh.creation.icosphere(subdivisions=2, radius=size[0])
         if geom["type"] == "capsule":
             return trimesh.creation.capsule(height=2 * size[1], radius=size[0], count=(16, 16))
         raise InputError(f"geom {geom['name']!r}: type {geom['type']!r} cannot be rendered")
@@ -219,7 +219,7 @@ _STATE = {}
 
 
 def _init_worker(progress_queue):
-    os.environ.setdefault("LP_NUM_THREADS", "1")
+    os.environ.setdefault("LP_NUM_THREADS", "0")  # llvmpipe rasterises in this thread
     _STATE["queue"] = progress_queue
 
 

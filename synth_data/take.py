@@ -131,7 +131,7 @@ def _write_music_truth(truth, track):
 def _finish(folder, meta_name, meta):
     files = sorted(p for p in folder.rglob("*") if p.is_file())
     meta["files"] = {p.relative_to(folder).as_posix(): _sha256(p) for p in files}
-    (folder / meta_name).write_text(json.dumps(meta, indent=2) + "\n")
+    (folder / meta_name).write_text(json.dumps(meta, indent=2, default=str) + "\n")
 
 
 def _meta(made, preset, seed, *, kind):
