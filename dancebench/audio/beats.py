@@ -18,7 +18,8 @@ Method (Alonso, David & Richard, ISMIR 2004, extended to a varying tempo)
    period would accumulate. The curve sets the period only up to its metrical level:
    of its multiples x1/3, x1/2, x1, x2, x3 the one nearest the median of the last four
    intervals is used, so a stretch where the local tempo estimate slips an octave does
-   not make the beats slip with it.
+   not make the beats slip with it; where even that multiple is more than 10 % from
+   the median interval (the estimate is lagging a fast ramp), the median is used.
 3. Level (the octave remedy of :mod:`dancebench.audio.tempo`): :func:`choose_level`
    tracks beats at each octave multiple of the tempo path and keeps the fastest whose
    comb score is within ``octave_ratio`` (0.75) of the best and whose beats meet an
@@ -37,7 +38,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import maximum_filter1d
 
+from dancebench.audio.tempo import parabolic_offset
+
 LEVEL_MULTIPLES = (1 / 3, 1 / 2, 1.0, 2.0, 3.0)
+MAX_DISAGREEMENT = 0.1
 
 
 def _beat_phase(times, curve):
@@ -109,12 +113,7 @@ def _snap(envelope, frame_rate, predicted, period, snap):
     frames = np.arange(low, high + 1)
     weight = np.exp(-0.5 * ((frames - centre) / (reach / 2)) ** 2)
     k = frames[int(np.argmax(envelope[frames] * weight))]
-    shift = 0.0
-    if 0 < k < len(envelope) - 1:
-        left, mid, right = envelope[k - 1:k + 2]
-        denom = left - 2 * mid + right
-        shift = 0.5 * (left - right) / denom if denom < 0 else 0.0
-    return (k + shift) / frame_rate, float(envelope[k])
+    return (k + parabolic_offset(envelope, k)) / frame_rate, float(envelope[k])
 
 
 def _follow(envelope, frame_rate, curve, start, direction, *, snap, min_onset):
@@ -127,8 +126,10 @@ def _follow(envelope, frame_rate, curve, start, direction, *, snap, min_onset):
     recent = [60.0 / float(np.interp(t, curve[:, 0], curve[:, 1]))]
     while True:
         period = 60.0 / float(np.interp(t, curve[:, 0], curve[:, 1]))
-        period *= min(LEVEL_MULTIPLES, key=lambda m: abs(np.log(m * period
-                                                               / np.median(recent[-4:]))))
+        own = float(np.median(recent[-4:]))
+        period *= min(LEVEL_MULTIPLES, key=lambda m: abs(np.log(m * period / own)))
+        if abs(np.log(period / own)) > np.log1p(MAX_DISAGREEMENT):
+            period = own
         predicted = t + direction * period
         if not -snap * period <= predicted <= duration + snap * period:
             break

@@ -46,8 +46,8 @@ No beat
 path is below 0.1 (white noise scores about 0.01, this project's music above 0.25) or
 the clip holds fewer than two periods of the slowest tempo.
 
-Offers :func:`tempo_grid`, :func:`periodicity`, :func:`global_tempo` and
-:func:`tempo_curves`.
+Offers :func:`tempo_grid`, :func:`periodicity`, :func:`global_tempo`,
+:func:`tempo_curves` and :func:`parabolic_offset`.
 """
 
 from __future__ import annotations
@@ -134,13 +134,35 @@ def _peaks(score):
     return np.flatnonzero((padded[1:-1] >= padded[:-2]) & (padded[1:-1] > padded[2:]))
 
 
+def parabolic_offset(values, index):
+    """Offset in (-0.5, 0.5) of the vertex of the parabola through three samples.
+
+    Parameters
+    ----------
+    values : np.ndarray [shape=(N,)]
+        Sampled function.
+    index : int
+        A sample; the offset is 0 unless it is an interior local maximum.
+
+    Returns
+    -------
+    offset : float
+        Position of the interpolated peak relative to ``index``, in samples.
+    """
+    if not 0 < index < len(values) - 1:
+        return 0.0
+    left, mid, right = values[index - 1:index + 2]
+    denom = left - 2 * mid + right
+    if mid < left or mid < right or denom >= 0:
+        return 0.0
+    return float(np.clip(0.5 * (left - right) / denom, -0.5, 0.5))
+
+
 def _refine(bpm, score, index):
     """Parabolic interpolation of a peak on the log-tempo grid."""
-    if index in (0, len(bpm) - 1):
+    if index == len(bpm) - 1:
         return float(bpm[index])
-    left, mid, right = score[index - 1:index + 2]
-    denom = left - 2 * mid + right
-    shift = 0.0 if denom >= 0 else 0.5 * (left - right) / denom
+    shift = parabolic_offset(score, index)
     log_bpm = np.log(bpm)
     return float(np.exp(log_bpm[index] + shift * (log_bpm[index + 1] - log_bpm[index])))
 
