@@ -219,9 +219,9 @@ def _build_parser():
     p.add_argument("--out", required=True, help="directory for motion.npy, motion.bvh, "
                                                 "timeline.csv, animation.mp4")
     p.add_argument("--fps", type=float, default=30.0)
-    p.add_argument("--switch", choices=("boundary", "beat"), default="boundary",
-                   help="genre changes switch figure at the next figure boundary (default) "
-                        "or at the next beat")
+    p.add_argument("--switch", choices=("boundary", "beat"), default="beat",
+                   help="genre changes switch figure at the next beat (default) or at the "
+                        "next figure boundary (the paper)")
     p.add_argument("--variability", type=float, default=0.0,
                    help="draws around the state means (0 = the means)")
     p.add_argument("--seed", type=int, default=0)

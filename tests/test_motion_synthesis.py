@@ -53,7 +53,7 @@ def test_figures_start_on_beats_and_span_their_beats(figures):
 def test_genre_change_switches_at_the_next_boundary_or_beat(figures):
     beats = np.arange(0.0, 40.0, 0.5)
     windows = _windows([(0, "salsa"), (10.2, "belly")], 40.0)
-    boundary = schedule(figures, beats, windows, 40.0)
+    boundary = schedule(figures, beats, windows, 40.0, switch="boundary")
     first_belly = next(e for e, _, _ in boundary if e.genre == "belly")
     assert first_belly.start_s == 12.0  # salsa figures end at 0, 4, 8, 12 s
     cut = schedule(figures, beats, windows, 40.0, switch="beat")

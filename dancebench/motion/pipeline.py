@@ -197,7 +197,7 @@ def train_model(pairs, out, *, states=STATE_RANGE, fraction=SATURATION_FRACTION,
     return summary
 
 
-def synthesize_audio(audio_path, model_dir, out_dir, *, fps=30.0, switch="boundary",
+def synthesize_audio(audio_path, model_dir, out_dir, *, fps=30.0, switch="beat",
                      variability=0.0, seed=0, video=True, progress=None):
     """Dance to a music file with a trained model; writes the outputs of the module docstring.
 
