@@ -14,8 +14,9 @@ particle filter:
 2. **Inverse kinematics** by bounded least squares (``scipy.optimize.least_squares``,
    trust-region reflective, joint limits as bounds) of the model markers against the
    triangulated points, warm-started from the previous frame. Points of a shared colour
-   are assigned to the model markers by the cheaper of the two assignments at the warm
-   start; a pair fitted worse than ``flip_m`` is re-fitted swapped, the better kept. A small
+   are assigned to the model markers by the cheaper of the two orders (distance to the
+   warm start plus ``BONE_WEIGHT`` times the bone-length mismatch to the parent marker,
+   both squared); a pair fitted worse than ``flip_m`` is re-fitted swapped. A small
    Tikhonov term ``prior_weight * (x - x_start)`` keeps DoF the markers leave
    unobserved (upper-arm twist with a straight elbow) at their previous value. With no
    previous frame the fit starts from the rest pose at the triangulated pelvis, turned
@@ -38,6 +39,11 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from dancebench.errors import InputError
+
+#: Weight of a squared bone-length mismatch against a squared distance to the warm start
+#: when ordering the points of a shared colour: a wrong order shows as centimetres of
+#: bone mismatch but may sit closer to a drifted warm start.
+BONE_WEIGHT = 100.0
 
 
 @dataclass(frozen=True)
@@ -159,18 +165,45 @@ class PoseFitter:
                              "gives more markers one colour")
         self._yaw = next((i for i, d in enumerate(body.dofs) if d.name.endswith("rz")
                           and d.joint == body.joint_names[0]), None)
+        # parent marker of each marker (on the nearest ancestor joint with one) and the
+        # rest-pose distance to it: a bone length when both sit on joint centres
+        joint_marker = {j: m for m, j in enumerate(body.marker_joints)}
+        self.parent_marker = np.full(len(self.colour), -1)
+        for m, j in enumerate(body.marker_joints):
+            p = body.parents[j]
+            while p >= 0 and p not in joint_marker:
+                p = body.parents[p]
+            self.parent_marker[m] = joint_marker.get(p, -1)
+        rest = body.marker_positions(body.rest_pose())
+        self.bone = np.where(self.parent_marker >= 0, np.linalg.norm(
+            rest - rest[self.parent_marker], axis=-1), 0.0)
+        self.pairs.sort(key=lambda pair: body.marker_joints[pair[0]])
 
     def assign(self, pose, points):
-        """Reorder points of shared colours to the nearest model markers of ``pose``."""
+        """Reorder the points of each shared colour to the markers of ``pose``.
+
+        The order of a pair ``(i, j)`` minimises the squared distances to the model
+        markers of ``pose`` plus the squared bone-length mismatches to the (already
+        assigned) parent markers, so a knee point stays with its own hip.
+        """
         model = self.body.marker_positions(pose)
         out = points.copy()
         for i, j in self.pairs:
             a, b = points[i], points[j]
-            keep = np.nansum((model[i] - a) ** 2) + np.nansum((model[j] - b) ** 2)
-            swap = np.nansum((model[i] - b) ** 2) + np.nansum((model[j] - a) ** 2)
-            if swap < keep:
+            if self._order_cost(model, out, (i, j), (b, a)) < \
+                    self._order_cost(model, out, (i, j), (a, b)):
                 out[i], out[j] = b, a
         return out
+
+    def _order_cost(self, model, assigned, markers, points):
+        """Cost of giving ``points`` to ``markers``: warm-start distance + bone mismatch."""
+        c = 0.0
+        for m, q in zip(markers, points, strict=True):
+            c += np.nansum((model[m] - q) ** 2)
+            if self.parent_marker[m] >= 0:
+                d = np.linalg.norm(q - assigned[self.parent_marker[m]]) - self.bone[m]
+                c += BONE_WEIGHT * d * d if np.isfinite(d) else 0.0
+        return c
 
     def fit(self, points, start=None):
         """Fit a pose to unlabelled 3D marker points.
@@ -188,9 +221,10 @@ class PoseFitter:
         rms_m : float
             Root-mean-square marker residual in metres over the points present.
         """
-        if start is None:
-            return min((self._fit_assigned(points, s) for s in self._starts(points)),
-                       key=lambda r: r[1])
+        if start is None:  # a few iterations from every heading, then refine the best
+            coarse = [self._solve(self.assign(s, points), s, max_nfev=6)
+                      for s in self._starts(points)]
+            start = min(coarse, key=lambda r: r[1])[0]
         return self._fit_assigned(points, np.asarray(start, dtype=float))
 
     def _starts(self, points):
@@ -222,7 +256,7 @@ class PoseFitter:
                 (pose, rms), target = other, flipped
         return pose, rms
 
-    def _solve(self, target, start):
+    def _solve(self, target, start, *, max_nfev=None):
         body = self.body
         seen = np.all(np.isfinite(target), axis=-1)
         tgt = target[seen]
@@ -241,7 +275,7 @@ class PoseFitter:
             return np.vstack([J, w * np.eye(body.n_dof)])
 
         res = least_squares(residuals, x0, jac=jacobian, bounds=(body.lower, body.upper),
-                            method="trf", max_nfev=self.max_nfev, x_scale=1.0)
+                            method="trf", max_nfev=max_nfev or self.max_nfev, x_scale=1.0)
         r = body.marker_positions(res.x)[seen] - tgt
         rms = float(np.sqrt(np.mean(np.sum(r**2, axis=-1)))) if len(tgt) else float("inf")
         return res.x, rms

@@ -1,0 +1,145 @@
+"""End-to-end capture on tiny rendered smoke takes (each rendered once per module)."""
+
+import json
+import shutil
+
+import cv2
+import numpy as np
+import pytest
+
+from dancebench.capture.config import CaptureConfig, load_config
+from dancebench.capture.run import capture_take
+from dancebench.cli import main
+from dancebench.errors import InputError, TakeError
+from dancebench.io import load_take
+from dancebench.metrics.tracking import evaluate
+from dancebench.metrics.truth import load_truth
+from synth_data.scenarios import generate
+
+pytestmark = pytest.mark.smoke
+
+# 320x240 smoke renders: markers are 3-5 px wide, so errors are larger than at 640x480.
+CLEAN_MPJPE_MM = 20.0
+DEGRADED_MPJPE_MM = 35.0
+SMOKE = dict(preset="smoke", workers=1, progress=False, duration_s=0.4)
+
+
+@pytest.fixture(scope="module")
+def takes(tmp_path_factory):
+    root = tmp_path_factory.mktemp("takes")
+    return {
+        "clean": generate("random", seed=0, out=root / "clean", **SMOKE),
+        "dropout": generate("random", seed=0, out=root / "dropout", marker_dropout=0.3, **SMOKE),
+        "noise": generate("random", seed=0, out=root / "noise", noise_sigma=6.0, **SMOKE),
+    }
+
+
+def _score(take, out):
+    body = load_take(take).body
+    return evaluate(load_truth(take)["angles"], np.load(out / "angles.npy"), body)
+
+
+def test_cli_capture_and_score(takes, tmp_path, capsys):
+    out = tmp_path / "apf"
+    assert main(["capture", str(takes["clean"]), "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "capture.json").read_text())
+    T = load_take(takes["clean"]).n_frames
+    assert summary["status"] == "complete" and summary["frames_tracked"] == T
+    assert np.load(out / "angles.npy").shape == (T, 22)
+    assert len(summary["per_frame"]["score"]) == T
+    assert summary["timing"]["track_fps_cpu"] > 0
+    with np.load(out / "markers2d.npz") as z:
+        assert z["uv"].shape == (6, T, 15, 2)
+    assert main(["score", "capture", str(takes["clean"]), str(out)]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())["capture"]
+    assert metrics["mpjpe_mm"] < CLEAN_MPJPE_MM
+    assert "mpjpe_mm" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("tracker", ["apf", "triangulate"])
+def test_both_trackers_on_a_clean_take(takes, tmp_path, tracker):
+    capture_take(takes["clean"], tmp_path, tracker=tracker, progress=False)
+    assert _score(takes["clean"], tmp_path)["mpjpe_mm"] < CLEAN_MPJPE_MM
+
+
+@pytest.mark.parametrize("cameras", [["cam00", "cam01", "cam03", "cam04"], ["cam00", "cam02"]])
+def test_fewer_cameras(takes, tmp_path, cameras):
+    config = CaptureConfig(cameras=tuple(cameras))
+    summary = capture_take(takes["clean"], tmp_path, config=config, progress=False)
+    assert summary["cameras"] == cameras
+    assert _score(takes["clean"], tmp_path)["mpjpe_mm"] < DEGRADED_MPJPE_MM
+
+
+@pytest.mark.parametrize("world", ["dropout", "noise"])
+def test_marker_dropout_and_image_noise(takes, tmp_path, world):
+    capture_take(takes[world], tmp_path, progress=False)
+    assert _score(takes[world], tmp_path)["mpjpe_mm"] < DEGRADED_MPJPE_MM
+
+
+def test_same_seed_same_angles(takes, tmp_path):
+    a = capture_take(takes["clean"], tmp_path / "a", progress=False)
+    b = capture_take(takes["clean"], tmp_path / "b", progress=False)
+    assert np.array_equal(np.load(tmp_path / "a" / "angles.npy"),
+                          np.load(tmp_path / "b" / "angles.npy"))
+    assert a["per_frame"]["score"] == b["per_frame"]["score"]
+
+
+def _copy(take, tmp_path):
+    copy = tmp_path / "take"
+    shutil.copytree(take, copy)
+    return copy
+
+
+def test_camera_without_video_is_refused(takes, tmp_path):
+    copy = _copy(takes["clean"], tmp_path)
+    (copy / "video" / "cam01.mp4").unlink()
+    with pytest.raises(TakeError, match="video of camera cam01 missing"):
+        capture_take(copy, tmp_path / "out", progress=False)
+
+
+def test_unequal_video_lengths_are_refused(takes, tmp_path):
+    copy = _copy(takes["clean"], tmp_path)
+    take = load_take(copy)
+    frames = list(take.frames("cam02"))[:5]
+    h, w = frames[0].shape[:2]
+    writer = cv2.VideoWriter(str(copy / "video" / "cam02.mp4"),
+                             cv2.VideoWriter_fourcc(*"mp4v"), take.fps, (w, h))
+    for f in frames:
+        writer.write(f)
+    writer.release()
+    with pytest.raises(TakeError, match="cam02.mp4: 5 frames, take.json says"):
+        capture_take(copy, tmp_path / "out", progress=False)
+
+
+def test_undecodable_video_is_refused(takes, tmp_path):
+    copy = _copy(takes["clean"], tmp_path)
+    (copy / "video" / "cam03.mp4").write_bytes(b"not a video" * 100)
+    with pytest.raises(TakeError, match="cam03.mp4"):
+        capture_take(copy, tmp_path / "out", progress=False)
+
+
+def test_failure_mid_take_keeps_tracked_frames(takes, tmp_path):
+    take = load_take(takes["clean"])
+    frames = take.frames
+
+    def broken(name):
+        for k, f in enumerate(frames(name)):
+            if k == 5:
+                raise TakeError(f"{name}: decoding stopped after 5 frames")
+            yield f
+
+    take.frames = broken
+    with pytest.raises(TakeError, match="decoding stopped after 5 frames"):
+        capture_take(take, tmp_path, progress=False)
+    summary = json.loads((tmp_path / "capture.json").read_text())
+    assert summary["status"] == "partial" and summary["frames_tracked"] == 5
+    assert "decoding stopped" in summary["error"]
+    assert np.load(tmp_path / "angles.npy").shape == (5, 22)
+    assert np.all(np.isfinite(np.load(tmp_path / "angles.npy")))
+
+
+def test_unknown_camera_in_config_is_named(takes, tmp_path):
+    with pytest.raises(InputError, match=r"cameras \[.cam09.\] not in the rig"):
+        capture_take(takes["clean"], tmp_path, config=CaptureConfig(cameras=("cam09",)),
+                     progress=False)
+    assert load_config().cameras == ()
