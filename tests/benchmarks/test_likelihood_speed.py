@@ -1,0 +1,60 @@
+"""Speed of the capture likelihood and of one APF frame (run with `make benchmarks`).
+
+The rate that matters is particle evaluations per second on one core: the default APF
+(200 particles x 6 layers x 2 partition stages = 2,400 evaluations per frame) needs
+72,000 evaluations/s for 30 frames/s. Report particles/s as
+``n_particles / mean time`` from the benchmark table.
+"""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/capture_world.py
+from capture_world import default_body, ring_rig, smooth_motion, synthetic_detections  # noqa: E402
+
+from dancebench.capture.apf import AnnealedParticleFilter, APFSettings  # noqa: E402
+from dancebench.capture.likelihood import FrameLikelihood, LikelihoodSettings  # noqa: E402
+
+N_PARTICLES = 1000
+
+
+@pytest.fixture(scope="module")
+def setup():
+    body, rig = default_body(), ring_rig(6)
+    angles = smooth_motion(body, 20, rng=0)
+    det = synthetic_detections(body, rig, angles, noise_px=0.5, dropout=0.1, rng=1)
+    poses = angles[0] + np.random.default_rng(2).normal(0, 0.05, (N_PARTICLES, body.n_dof))
+    return body, rig, angles, det, poses
+
+
+@pytest.mark.benchmark(group="likelihood")
+@pytest.mark.parametrize("variant", ["combined", "reprojection"])
+def test_likelihood_particles_per_second(benchmark, setup, variant):
+    body, rig, _, det, poses = setup
+    lik = FrameLikelihood(rig, det.uv[:, 0], det.candidates(), LikelihoodSettings(variant))
+    lik.pose_costs(body, poses[:2])                       # compile / load outside the clock
+    cost = benchmark(lik.pose_costs, body, poses)
+    assert cost.shape == (N_PARTICLES, 15)
+    benchmark.extra_info["particles"] = N_PARTICLES
+
+
+@pytest.mark.benchmark(group="likelihood")
+def test_likelihood_numpy_path_particles_per_second(benchmark, setup):
+    body, rig, _, det, poses = setup
+    lik = FrameLikelihood(rig, det.uv[:, 0], det.candidates(), LikelihoodSettings())
+    cost = benchmark(lambda: lik.marker_costs(rig.project_batch(body.marker_positions(poses))))
+    assert cost.shape == (N_PARTICLES, 15)
+    benchmark.extra_info["particles"] = N_PARTICLES
+
+
+@pytest.mark.benchmark(group="apf-frame")
+def test_apf_frame(benchmark, setup):
+    body, rig, angles, det, _ = setup
+    apf = AnnealedParticleFilter(body, rig, det.candidates(), APFSettings(), rng=0)
+    apf.reset(angles[0])
+    uv = det.uv[:, 1]
+    pose, _, held = benchmark(apf.step, uv)
+    assert not held and pose.shape == (22,)
