@@ -140,6 +140,10 @@ def load_take(path, *, n_dof=N_DOF, verify=False):
                         f"(has {rig.names})")
     rig = rig.subset(meta["cameras"])
     n_frames = int(meta["n_frames"])
+    sizes = {tuple(cam.size) for cam in rig}
+    if "size" in meta and sizes != {tuple(meta["size"])}:
+        raise TakeError(f"{path}: take.json says frames of {meta['size']}, cameras.toml has "
+                        f"sizes {sorted(sizes)}")
     videos = {cam.name: _check_video(path, meta, cam, n_frames) for cam in rig}
     audio_path = path / meta.get("audio", "audio.wav")
     if not audio_path.is_file():
