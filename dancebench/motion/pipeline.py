@@ -229,13 +229,14 @@ def synthesize_audio(audio_path, model_dir, out_dir, *, fps=30.0, switch="beat",
     from dancebench.animate.bvh import write_bvh
     from dancebench.animate.stick import write_animation
     from dancebench.audio import analyze
-    from dancebench.audio.genre import GenreClassifier
     from dancebench.io import load_audio
 
     say = progress or (lambda msg: None)
     model_dir, out_dir = Path(model_dir), Path(out_dir)
     body = Body.load(model_dir / "body.json")
     figures, _ = load_figures(model_dir, body=body)
+    from dancebench.audio.genre import GenreClassifier  # after the cheap model checks
+
     classifier = GenreClassifier.load(model_dir / "genre")
     t0 = time.perf_counter()
     samples, sr = load_audio(audio_path, SAMPLE_RATE)

@@ -1,0 +1,67 @@
+import numpy as np
+import pytest
+from motion_fixtures import default_body, make_take
+
+from dancebench.cli import main
+from dancebench.errors import InputError
+from dancebench.motion.figures import fit_figures, merge_repetitions, repetitions, save_figures
+from dancebench.motion.pipeline import _genre_runs, _replace_dir, load_angles
+from dancebench.motion.timing import figure_timing
+
+
+def test_train_needs_one_capture_per_take(capsys):
+    assert main(["train", "--take", "a", "--take", "b", "--capture", "c", "--out", "m"]) == 2
+    assert "2 --take but 1 --capture" in capsys.readouterr().err
+
+
+def test_synthesize_names_a_missing_or_foreign_model(tmp_path, capsys):
+    wav = tmp_path / "music.wav"
+    wav.write_bytes(b"")
+    assert main(["synthesize", str(wav), "--model", str(tmp_path / "nomodel"),
+                 "--out", str(tmp_path / "out")]) == 2
+    assert "nomodel/body.json: body file not found" in capsys.readouterr().err
+    # a model trained for another layout is refused before any audio is read
+    body = default_body()
+    angles, segments, beats = make_take(body, n_reps=2)
+    reps = merge_repetitions([(repetitions(angles, segments), "t")])
+    states = {(f, g): 3 for f in reps for g in ("torso", "upper", "lower")}
+    model = tmp_path / "model"
+    save_figures(fit_figures(reps, body, states, figure_timing(beats, segments, 30)), body, model)
+    spec = body.to_dict()
+    other = dict(spec, dofs=[dict(d, name=d["name"] + "_x") for d in spec["dofs"]])
+    import json
+
+    (model / "body.json").write_text(json.dumps(other))
+    assert main(["synthesize", str(wav), "--model", str(model), "--out", str(tmp_path)]) == 2
+    assert "differs from" in capsys.readouterr().err
+
+
+def test_captured_angles_are_checked(tmp_path):
+    with pytest.raises(InputError, match="angles.npy: captured angles not found; run"):
+        load_angles(tmp_path, 10, 22)
+    np.save(tmp_path / "angles.npy", np.zeros((9, 22)))
+    with pytest.raises(InputError, match="shape \\(9, 22\\), the take needs \\(10, 22\\)"):
+        load_angles(tmp_path, 10, 22)
+    np.save(tmp_path / "angles.npy", np.array([{"a": 1}], dtype=object))
+    with pytest.raises(InputError, match="not a plain .npy array"):
+        load_angles(tmp_path, 10, 22)
+
+
+def test_genre_runs_join_consecutive_segments():
+    samples = np.arange(160.0)
+    segments = [("s", "salsa", 0, 3), ("s", "salsa", 3, 6), ("b", "belly", 6, 9),
+                ("s", "salsa", 12, 15)]
+    arrays, labels = _genre_runs(samples, 10, segments, fps=1.0)
+    assert labels == ["salsa", "belly", "salsa"]
+    assert [len(a) for a in arrays] == [60, 30, 30]
+    assert arrays[2][0] == 120.0
+
+
+def test_replace_dir_swaps_whole_folders(tmp_path):
+    (tmp_path / "new").mkdir()
+    (tmp_path / "new" / "a").write_text("new")
+    (tmp_path / "model").mkdir()
+    (tmp_path / "model" / "stale").write_text("old")
+    _replace_dir(tmp_path / "new", tmp_path / "model")
+    assert [p.name for p in (tmp_path / "model").iterdir()] == ["a"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model"]
