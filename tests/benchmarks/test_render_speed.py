@@ -1,0 +1,134 @@
+"""Speed of the studio (run with `make benchmarks`; issue 2 targets).
+
+- ``render``: views/s of one renderer (one GL context, one core) at 640x480 and 320x240;
+  target at least 25 views/s at 640x480. ``extra_info`` has ``views_per_cpu_s``, the
+  rate per CPU-second, which stays meaningful on a shared, loaded machine.
+- ``render-workers``: six cameras x 30 frames at 640x480 through ``render_views`` with 1
+  and 2 worker processes (spawn and scene set-up included); target near-linear scaling.
+- ``generate``: wall time and peak memory (RSS summed over the process tree, sampled every
+  0.1 s) of ``dancebench generate random`` for smoke and default; ``paper-30s`` is the
+  paper preset cut to 30 s of its 300 s, to be extrapolated (x10 time; memory grows only
+  by the per-frame truth arrays). Target: a paper-scale take under 2 GB.
+These heavy cases are skipped when benchmarks are disabled (normal test runs).
+"""
+
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import psutil
+import pytest
+
+from dancebench.body import Body
+from synth_data.bodies import default_body_spec
+from synth_data.humanoid import Humanoid
+from synth_data.render import CameraRenderer, render_views
+from synth_data.rig import make_rig
+
+N_FRAMES = 30
+DANCEBENCH = Path(sys.executable).with_name("dancebench")
+
+
+@pytest.fixture(scope="module")
+def world():
+    body = Body(default_body_spec(), source="default")
+    humanoid = Humanoid(body)
+    angles = body.random_poses(N_FRAMES, rng=0)
+    angles[:, :3] = body.rest_pose()[:3]
+    joints, markers, poses = humanoid.kinematics(angles)
+    marker_geoms = [humanoid.geom_names.index(f"marker_{m.name}") for m in body.markers]
+    return humanoid, markers, poses, marker_geoms
+
+
+def _skip_if_disabled(benchmark):
+    if benchmark.disabled:
+        pytest.skip("heavy benchmark: run with `make benchmarks`")
+
+
+@pytest.mark.benchmark(group="render")
+@pytest.mark.parametrize("size", [(640, 480), (320, 240)], ids=["640x480", "320x240"])
+def test_views_per_second_one_renderer(benchmark, world, size):
+    humanoid, _, poses, marker_geoms = world
+    renderer = CameraRenderer(humanoid.geoms(), width=size[0], height=size[1],
+                              marker_geoms=marker_geoms)
+    renderer.set_camera(make_rig(width=size[0], height=size[1])[0])
+    renderer.render(poses[0])  # shader compilation outside the clock
+    frame = iter(range(10**9))
+
+    def one_view():
+        return renderer.render(poses[next(frame) % N_FRAMES])
+
+    cpu = time.process_time()
+    rgb, depth = benchmark(one_view)
+    cpu = time.process_time() - cpu
+    views = next(frame)
+    benchmark.extra_info["views_per_cpu_s"] = round(views / cpu, 1)
+    renderer.close()
+    assert rgb.shape == (size[1], size[0], 3) and depth.shape == (size[1], size[0])
+
+
+@pytest.mark.benchmark(group="render-workers")
+@pytest.mark.parametrize("workers", [1, 2])
+def test_render_views_scaling(benchmark, world, workers, tmp_path):
+    _skip_if_disabled(benchmark)
+    humanoid, markers, poses, marker_geoms = world
+    rig = make_rig(n_cameras=6, width=640, height=480)
+
+    def run():
+        return render_views(humanoid.geoms(), poses, markers, rig, tmp_path, fps=30.0,
+                            marker_geoms=marker_geoms, radius_m=0.035, workers=workers,
+                            progress=False)
+
+    visible = benchmark.pedantic(run, rounds=1, iterations=1)
+    benchmark.extra_info["views_per_s"] = round(6 * N_FRAMES / benchmark.stats.stats.mean, 1)
+    assert visible.shape == (6, N_FRAMES, 15)
+
+
+def _tree_rss(proc):
+    total = 0
+    for p in [proc, *proc.children(recursive=True)]:
+        try:
+            total += p.memory_info().rss
+        except psutil.NoSuchProcess:
+            pass
+    return total
+
+
+@pytest.mark.benchmark(group="generate")
+@pytest.mark.parametrize("preset,extra", [("smoke", []), ("default", []),
+                                          ("paper", ["--set", "duration_s=30"])],
+                         ids=["smoke", "default", "paper-30s"])
+def test_generate_wall_time_and_peak_memory(benchmark, preset, extra, tmp_path):
+    _skip_if_disabled(benchmark)
+    peak = [0]
+
+    def run():
+        out = tmp_path / f"take-{time.monotonic_ns()}"
+        proc = subprocess.Popen([str(DANCEBENCH), "generate", "random", "--preset", preset,
+                                 "--seed", "0", "--out", str(out), *extra],
+                                env={**os.environ, "PYOPENGL_PLATFORM": "egl"},
+                                stderr=subprocess.DEVNULL)
+        ps = psutil.Process(proc.pid)
+
+        def sample():
+            while proc.poll() is None:
+                try:
+                    peak[0] = max(peak[0], _tree_rss(ps))
+                except psutil.NoSuchProcess:
+                    return
+                time.sleep(0.1)
+
+        thread = threading.Thread(target=sample)
+        thread.start()
+        rc = proc.wait()
+        thread.join()
+        return rc, out
+
+    rc, out = benchmark.pedantic(run, rounds=1, iterations=1)
+    benchmark.extra_info["peak_rss_mb"] = round(peak[0] / 2**20)
+    assert rc == 0 and (out / "take.json").is_file()
+    assert np.load(out / "truth" / "angles.npy").shape[1] == 22
