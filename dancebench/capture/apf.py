@@ -50,6 +50,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from dancebench.capture.likelihood import FrameLikelihood, LikelihoodSettings
@@ -159,10 +160,12 @@ def _systematic(weights, rng):
     return np.minimum(idx, N - 1)
 
 
-def _anneal_weights(log_l, survival, *, n_iter=24):
+@numba.njit(cache=True)
+def _anneal_weights(log_l, survival, n_iter=24):
     """Weights ``exp(beta (log_l - max))`` with beta set so the survival rate is ``survival``.
 
-    Bisection on ``log beta`` per column, all columns at once.
+    Bisection on ``log beta`` in [-8, 8] per column, after scaling each column so that
+    its median particle sits at -1 (the bracket is then scale-free).
 
     Parameters
     ----------
@@ -174,21 +177,24 @@ def _anneal_weights(log_l, survival, *, n_iter=24):
     weights : np.ndarray [shape=(N, P)]
         Normalised per column.
     """
-    N = log_l.shape[0]
-    d = log_l - log_l.max(axis=0)
-    spread = np.maximum(-np.median(d, axis=0), 1e-12)
-    d = d / spread                              # scale-free: median particle at -1
-    lo = np.full(d.shape[1], -8.0)
-    hi = np.full(d.shape[1], 8.0)
-    for _ in range(n_iter):
-        mid = 0.5 * (lo + hi)
-        w = np.exp(np.exp(mid) * d)
-        alpha = w.sum(0) ** 2 / (N * (w * w).sum(0))
-        too_sharp = alpha < survival
-        hi = np.where(too_sharp, mid, hi)
-        lo = np.where(too_sharp, lo, mid)
-    w = np.exp(np.exp(0.5 * (lo + hi)) * d)
-    return w / w.sum(axis=0)
+    N, P = log_l.shape
+    out = np.empty((N, P))
+    for p in range(P):
+        d = log_l[:, p] - np.max(log_l[:, p])
+        spread = max(-np.median(d), 1e-12)
+        d = d / spread
+        lo, hi = -8.0, 8.0
+        for _ in range(n_iter):
+            mid = 0.5 * (lo + hi)
+            w = np.exp(np.exp(mid) * d)
+            alpha = np.sum(w) ** 2 / (N * np.sum(w * w))
+            if alpha < survival:
+                hi = mid
+            else:
+                lo = mid
+        w = np.exp(np.exp(0.5 * (lo + hi)) * d)
+        out[:, p] = w / np.sum(w)
+    return out
 
 
 class AnnealedParticleFilter:
