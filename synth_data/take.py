@@ -37,6 +37,7 @@ from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
 
+import cv2
 import numpy as np
 import soundfile as sf
 
@@ -142,6 +143,18 @@ def _meta(made, preset, seed, *, kind):
             "n_samples": int(np.asarray(made.audio).shape[0])}
 
 
+def _check_videos(folder, rig, n_frames, *, lossless):
+    """OpenCV's writer fails silently (a full disk, say): count what reached the files."""
+    for name in rig.names:
+        path = folder / video_name(name, lossless=lossless)
+        capture = cv2.VideoCapture(str(path))
+        count = int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) if capture.isOpened() else 0
+        capture.release()
+        if count != n_frames:
+            raise DancebenchError(f"{path}: {count} frames written, expected {n_frames} "
+                                  "(is the disk full?)")
+
+
 def write_track(track, out, *, preset, seed, force=False):
     """Write a music track (``track.json``, ``audio.wav``, ``truth/``).
 
@@ -218,6 +231,7 @@ def write_take(performance, out, *, preset, seed, rng, force=False, workers=None
             radius_m=float(body.spec.get("marker_radius_m", 0.035)), lossless=preset.lossless,
             noise_sigma=preset.noise_sigma, dropped=dropped, seed=noise_seed, workers=workers,
             progress=progress)
+        _check_videos(folder / "video", rig, T, lossless=preset.lossless)
         _write_audio(folder / "audio.wav", performance)
         _write_csv(folder / "segments.csv", ["figure", "genre", "start_frame", "end_frame"],
                    [[f, g, int(a), int(b)] for f, g, a, b in performance.segments])

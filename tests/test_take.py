@@ -3,6 +3,7 @@ import hashlib
 import json
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 import soundfile as sf
@@ -193,3 +194,18 @@ def test_write_take_validates_the_performance(tmp_path):
     with pytest.raises(InputError, match=r"angles of shape \(3, 21\) must be finite \(T, 22\)"):
         take.write_take(perf, tmp_path / "t", preset=get_preset("smoke"), seed=0,
                         rng=np.random.default_rng(0), workers=1, progress=False)
+
+
+def test_a_silently_short_video_is_caught(tmp_path, monkeypatch):
+    def short_render(geoms, poses, markers, cameras, out_dir, **kwargs):
+        for cam in cameras:  # one frame where six were due, as a full disk would leave
+            writer = cv2.VideoWriter(str(out_dir / f"{cam.name}.mp4"),
+                                     cv2.VideoWriter_fourcc(*"mp4v"), 30.0, cam.size)
+            writer.write(np.zeros((cam.size[1], cam.size[0], 3), np.uint8))
+            writer.release()
+        return np.zeros((len(cameras),) + markers.shape[:2], dtype=bool)
+
+    monkeypatch.setattr(take, "render_views", short_render)
+    with pytest.raises(DancebenchError, match="cam00.mp4: 1 frames written, expected 6"):
+        generate("random", seed=1, out=tmp_path / "t", **TINY)
+    assert not (tmp_path / "t").exists() and _leftovers(tmp_path) == []
