@@ -65,3 +65,62 @@ def test_replace_dir_swaps_whole_folders(tmp_path):
     _replace_dir(tmp_path / "new", tmp_path / "model")
     assert [p.name for p in (tmp_path / "model").iterdir()] == ["a"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["model"]
+
+
+@pytest.fixture(scope="module")
+def world_takes(tmp_path_factory):
+    """Two short training takes from the world: audio, segments and noisy angles."""
+    import soundfile as sf
+
+    from synth_data.scenarios import get, get_preset
+
+    root = tmp_path_factory.mktemp("world")
+    preset = get_preset("smoke").replace(duration_s=12.0)  # 8 s of belly: tempo at 3/2
+    takes = {}
+    for genre in ("salsa", "belly"):
+        perf = get(f"{genre}-train").factory(preset, np.random.default_rng(0))
+        sf.write(root / f"{genre}.wav", perf.audio, perf.sample_rate, subtype="PCM_16")
+        (root / f"{genre}-capture").mkdir()
+        noisy = perf.angles + np.random.default_rng(1).normal(0, 0.01, perf.angles.shape)
+        np.save(root / f"{genre}-capture" / "angles.npy", noisy)
+        takes[genre] = (perf, root / f"{genre}.wav")
+    mixed = get("mixed").factory(preset.replace(duration_s=10.0), np.random.default_rng(2))
+    sf.write(root / "mixed.wav", mixed.audio, mixed.sample_rate, subtype="PCM_16")
+    return root, takes
+
+
+@pytest.mark.smoke
+def test_train_and_synthesize_end_to_end(world_takes, monkeypatch, tmp_path):
+    pytest.importorskip("dancebench.audio.genre")  # the audio stage's classifier
+    import json
+    from types import SimpleNamespace
+
+    import dancebench.io
+
+    root, takes = world_takes
+    body = default_body()
+
+    def fake_load_take(path):  # a take as dancebench.io presents it, without the videos
+        perf, wav = takes[path]
+        return SimpleNamespace(body=body, segments=perf.segments, n_frames=len(perf.angles),
+                               fps=perf.fps, audio_path=wav)
+
+    monkeypatch.setattr(dancebench.io, "load_take", fake_load_take)
+    model = tmp_path / "model"
+    assert main(["train", "--take", "salsa", "--capture", str(root / "salsa-capture"),
+                 "--take", "belly", "--capture", str(root / "belly-capture"),
+                 "--out", str(model), "--max-states", "5", "--quiet"]) == 0
+    summary = json.loads((model / "model.json").read_text())
+    assert summary["figures"]["salsa"]["beats"] == 8 and summary["figures"]["belly"]["beats"] == 3
+    assert abs(summary["figures"]["salsa"]["bpm"] / takes["salsa"][0].config["bpm"] - 1) < 0.02
+    assert sorted(p.name for p in model.iterdir()) == [
+        "body.json", "figures.json", "figures.npz", "genre", "model.json", "selection.json",
+        "states.png"]
+    out = tmp_path / "dance"
+    assert main(["synthesize", str(root / "mixed.wav"), "--model", str(model),
+                 "--out", str(out), "--quiet"]) == 0
+    motion = np.load(out / "motion.npy")
+    assert motion.shape == (300, 22)
+    assert (out / "timeline.csv").read_text().startswith("start_s,end_s,figure,genre,bpm\n")
+    assert (out / "motion.bvh").read_text().startswith("HIERARCHY")
+    assert (out / "animation.mp4").stat().st_size > 10_000

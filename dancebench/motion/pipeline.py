@@ -34,6 +34,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from dancebench.body import Body
 from dancebench.errors import InputError
@@ -126,6 +127,14 @@ def train_model(pairs, out, *, states=STATE_RANGE, fraction=SATURATION_FRACTION,
     summary : dict
         The contents of ``model.json``.
     """
+    # One BLAS thread: the many small matrix operations of hmmlearn and librosa run several
+    # times slower when threads contend for the cores (measured: genre fit 103 s -> 13 s).
+    with threadpool_limits(1):
+        return _train_model(pairs, out, states=states, fraction=fraction,
+                            genre_options=genre_options, progress=progress)
+
+
+def _train_model(pairs, out, *, states, fraction, genre_options, progress):
     from dancebench.audio import analyze
     from dancebench.audio.genre import GenreClassifier
     from dancebench.io import load_audio, load_take
@@ -226,6 +235,14 @@ def synthesize_audio(audio_path, model_dir, out_dir, *, fps=30.0, switch="beat",
     seconds : dict
         Wall time of ``analysis``, ``synthesis`` and ``writing``.
     """
+    with threadpool_limits(1):  # see train_model
+        return _synthesize_audio(audio_path, model_dir, out_dir, fps=fps, switch=switch,
+                                 variability=variability, seed=seed, video=video,
+                                 progress=progress)
+
+
+def _synthesize_audio(audio_path, model_dir, out_dir, *, fps, switch, variability, seed, video,
+                      progress):
     from dancebench.animate.bvh import write_bvh
     from dancebench.animate.stick import write_animation
     from dancebench.audio import analyze
