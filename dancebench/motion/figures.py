@@ -28,7 +28,7 @@ loading checks integrity and, when a body is given, that the layout matches.
 This module offers :class:`GroupHMM`, :class:`FigureModel`, :func:`repetitions`
 (validated segments to per-figure repetitions), :func:`group_features`,
 :func:`fit_figures`, :func:`save_figures`, :func:`load_figures`, :func:`torso_features`,
-:func:`torso_absolute` and :func:`heading`.
+:func:`torso_absolute`, :func:`heading`, :func:`yaw_matrix` and :func:`atomic_write`.
 """
 
 from __future__ import annotations
@@ -71,7 +71,8 @@ def heading(rotvec):
     return np.arctan2(R[..., 1, 0], R[..., 0, 0])
 
 
-def _rz(psi):
+def yaw_matrix(psi):
+    """Rotation by ``psi`` (rad) about world z, shape ``(3, 3)``."""
     c, s = np.cos(psi), np.sin(psi)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
@@ -91,7 +92,7 @@ def torso_features(torso):
         absolute height, and the root rotation with the start heading removed.
     """
     torso = np.asarray(torso, dtype=float)
-    back = _rz(-heading(torso[0, 3:]))
+    back = yaw_matrix(-heading(torso[0, 3:]))
     out = np.empty_like(torso)
     out[:, :2] = ((torso[:, :3] - torso[0, :3]) @ back.T)[:, :2]
     out[:, 2] = torso[:, 2]
@@ -115,7 +116,7 @@ def torso_absolute(features, origin):
     """
     features = np.asarray(features, dtype=float)
     x0, y0, psi0 = origin
-    turn = _rz(psi0)
+    turn = yaw_matrix(psi0)
     out = np.empty_like(features)
     out[:, :2] = features[:, :2] @ turn[:2, :2].T + (x0, y0)
     out[:, 2] = features[:, 2]

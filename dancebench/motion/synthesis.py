@@ -51,7 +51,7 @@ from scipy.interpolate import PchipInterpolator
 
 from dancebench.body import GROUPS
 from dancebench.errors import InputError
-from dancebench.motion.figures import _rz, atomic_write, heading, torso_absolute
+from dancebench.motion.figures import atomic_write, heading, torso_absolute, yaw_matrix
 
 IDLE = "idle"
 UNKNOWN = "unknown"
@@ -184,7 +184,7 @@ def _key_frames(fig, times, origin, rng, variability):
     out["torso"] = (out["torso"][0], torso_absolute(rel, origin))
     end = fig.closing if n_used == fig.beats else rel[-1]
     x0, y0, psi0 = origin
-    xy = _rz(psi0)[:2, :2] @ end[:2] + (x0, y0)
+    xy = yaw_matrix(psi0)[:2, :2] @ end[:2] + (x0, y0)
     return out, (float(xy[0]), float(xy[1]), float(psi0 + heading(end[3:])))
 
 
