@@ -1,0 +1,389 @@
+"""Music genre by MFCC features and one HMM per genre (Bagci & Erzin 2007, as in Ofli 2008).
+
+Features
+--------
+:func:`features`: 13 MFCCs (c0 included) from a 25 ms Hamming window every 10 ms at
+16 kHz (``n_fft = win_length = 400``, ``hop_length = 160``, 40 mel bands), plus their
+deltas and delta-deltas (librosa, 9-frame regression): 39 values per 10 ms frame.
+Audio at another rate is resampled to 16 kHz first. The classifier standardises every
+feature with the mean and deviation of its training frames.
+
+Classifier
+----------
+:class:`GenreClassifier` fits one ergodic HMM per genre (hmmlearn ``GaussianHMM``,
+``n_states`` states with diagonal covariances; means initialised by k-means++ from
+``seed`` via scipy, covariances from the global spread, uniform start and transition
+probabilities, then ``n_iter`` Baum-Welch iterations) on the training tracks of that
+genre, cut into windows of ``window_s``. A test track is cut into windows of
+``window_s`` every ``hop_s``; each window scores the mean per-frame log-likelihood
+under every genre model (a forward pass over all windows at once; it equals hmmlearn's
+``score``), optionally averaged over ``smoothing`` neighbouring windows, and takes the
+genre of the highest score.
+
+Rejection ("unknown")
+---------------------
+Beyond the paper, for its third demonstration (music of neither genre). Raw
+likelihoods cannot reject: a plainer signal scores higher under every model. So the
+classifier also fits a *background* HMM on all genres pooled (as speaker verification
+normalises by a universal background model) and a window is reported as
+``"unknown"`` (:data:`UNKNOWN`) when the best genre beats the background by less than
+``reject_llr`` (0.5 nats per frame). On this project's music, salsa and belly windows
+beat the background by 0.7-5 nats per frame, rock and waltz windows by -4.5 to 0.3.
+
+Offers :func:`features`, :class:`GenreClassifier` and :data:`UNKNOWN`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import librosa
+import numpy as np
+from hmmlearn.hmm import GaussianHMM
+from scipy.cluster.vq import kmeans2
+from threadpoolctl import threadpool_limits
+
+from dancebench.audio.onsets import validate_samples
+from dancebench.errors import InputError, ModelError, NotFittedError
+
+SAMPLE_RATE = 16000
+N_MFCC = 13
+N_FEATURES = 3 * N_MFCC
+FRAME_RATE = 100.0
+UNKNOWN = "unknown"
+BACKGROUND = "background"
+FORMAT_VERSION = 1
+_SETTINGS = ("n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr", "seed")
+
+
+def features(samples, sr=SAMPLE_RATE):
+    """MFCC, delta and delta-delta features of a mono clip.
+
+    Parameters
+    ----------
+    samples : np.ndarray [shape=(N,)]
+        Mono audio, finite.
+    sr : int
+        Sample rate in Hz; resampled to 16 kHz when different.
+
+    Returns
+    -------
+    feats : np.ndarray [shape=(T, 39)]
+        One row per 10 ms frame: 13 MFCCs, 13 deltas, 13 delta-deltas.
+
+    Raises
+    ------
+    InputError
+        If the clip is not finite mono audio or is shorter than one 25 ms window.
+    """
+    samples = validate_samples(samples)
+    if sr != SAMPLE_RATE:
+        samples = librosa.resample(samples, orig_sr=int(sr), target_sr=SAMPLE_RATE,
+                                   res_type="soxr_hq")
+    if samples.size < 400:
+        raise InputError(f"audio of {samples.size} samples at 16 kHz is shorter than one "
+                         "25 ms MFCC window (400 samples)")
+    mfcc = librosa.feature.mfcc(y=samples, sr=SAMPLE_RATE, n_mfcc=N_MFCC, n_fft=400,
+                                win_length=400, hop_length=160, window="hamming", n_mels=40)
+    width = min(9, mfcc.shape[1] - (1 - mfcc.shape[1] % 2))
+    if width < 3:
+        deltas = np.zeros((2 * N_MFCC, mfcc.shape[1]))
+    else:
+        deltas = np.vstack([librosa.feature.delta(mfcc, width=width, order=1, mode="nearest"),
+                            librosa.feature.delta(mfcc, width=width, order=2, mode="nearest")])
+    return np.vstack([mfcc, deltas]).T.astype(np.float64)
+
+
+def _windows(n_frames, window, hop):
+    """Start frames of the windows over ``n_frames`` frames (one if the clip is short)."""
+    if n_frames <= window:
+        return np.array([0])
+    return np.arange(0, n_frames - window + 1, hop)
+
+
+def _window_loglik(model, feats, starts, length):
+    """Mean per-frame log-likelihood of ``model`` on each window, by one forward pass.
+
+    Windows ``feats[s:s + length]`` for ``s`` in ``starts``; shape (W,). The scaled
+    forward recursion runs on all windows at once (emissions shifted by their per-frame
+    maximum, so nothing underflows).
+    """
+    var = model.covars_.diagonal(axis1=1, axis2=2) if model.covars_.ndim == 3 else model.covars_
+    precision = 1.0 / var
+    log_b = -0.5 * (np.sum(np.log(2 * np.pi * var) + model.means_ ** 2 * precision, axis=1)
+                    + feats ** 2 @ precision.T - 2.0 * feats @ (model.means_ * precision).T)
+    peak = log_b.max(axis=1)
+    emission = np.exp(log_b - peak[:, None])
+    alpha = model.startprob_ * emission[starts]
+    total = np.zeros(len(starts))
+    for t in range(length):
+        if t:
+            alpha = (alpha @ model.transmat_) * emission[starts + t]
+        norm = alpha.sum(axis=1)
+        alpha /= norm[:, None]
+        total += np.log(norm) + peak[starts + t]
+    return total / length
+
+
+class GenreClassifier:
+    """One HMM per genre over 39-D MFCC features, classifying sliding windows.
+
+    Parameters
+    ----------
+    n_states : int
+        HMM states per genre (one diagonal Gaussian each).
+    n_iter : int
+        Baum-Welch iterations.
+    window_s, hop_s : float
+        Classification window and hop in seconds (training cuts windows of
+        ``window_s`` too).
+    smoothing : int
+        Number of neighbouring windows whose scores are averaged before the decision
+        (1 = none).
+    reject_llr : float
+        Least margin (nats per frame) of the best genre over the background model; a
+        window below it is ``"unknown"`` (``-inf`` disables rejection).
+    seed : int
+        Seed of the k-means initialisation.
+    """
+
+    def __init__(self, *, n_states=6, n_iter=15, window_s=3.0, hop_s=0.5, smoothing=1,
+                 reject_llr=0.5, seed=0):
+        self.n_states = n_states
+        self.n_iter = n_iter
+        self.window_s = window_s
+        self.hop_s = hop_s
+        self.smoothing = smoothing
+        self.reject_llr = reject_llr
+        self.seed = seed
+
+    # ------------------------------------------------------------------ fitting
+    def _check_settings(self):
+        if not (int(self.n_states) >= 1 and int(self.n_iter) >= 1):
+            raise InputError(f"n_states and n_iter must be >= 1, got {self.n_states}, "
+                             f"{self.n_iter}")
+        if not (self.window_s > 0 and self.hop_s > 0 and int(self.smoothing) >= 1):
+            raise InputError(f"window_s and hop_s must be > 0 s and smoothing >= 1, got "
+                             f"{self.window_s}, {self.hop_s}, {self.smoothing}")
+
+    def _new_model(self, seed_offset):
+        return GaussianHMM(n_components=int(self.n_states), covariance_type="diag",
+                           n_iter=int(self.n_iter), min_covar=1e-3, init_params="st",
+                           random_state=int(self.seed) + seed_offset)
+
+    def _fit_model(self, name, chunks, seed_offset):
+        chunks = [c for c in chunks if len(c) >= 2]
+        frames = np.concatenate(chunks) if chunks else np.zeros((0, N_FEATURES))
+        if len(frames) < 10 * int(self.n_states):
+            raise InputError(f"genre {name!r}: {len(frames)} feature frames "
+                             f"({len(frames) / FRAME_RATE:.2f} s) are too few for "
+                             f"{self.n_states} HMM states; give it more training audio")
+        model = self._new_model(seed_offset)
+        rng = np.random.default_rng(int(self.seed) + seed_offset)
+        means, _ = kmeans2(frames, int(self.n_states), minit="++", seed=rng)
+        model.means_ = means
+        model.covars_ = np.tile(np.maximum(frames.var(axis=0), 1e-3), (int(self.n_states), 1))
+        with threadpool_limits(1):
+            model.fit(frames, [len(c) for c in chunks])
+        return model
+
+    def fit(self, tracks, labels, sr=SAMPLE_RATE):
+        """Fit one HMM per genre and the background HMM.
+
+        Parameters
+        ----------
+        tracks : list of np.ndarray [shape=(N_i,)]
+            Mono training clips at ``sr`` Hz.
+        labels : list of str
+            Genre of each clip (``"unknown"`` and ``"background"`` are reserved).
+        sr : int
+            Sample rate of the clips in Hz.
+
+        Returns
+        -------
+        self : GenreClassifier
+        """
+        self._check_settings()
+        tracks, labels = list(tracks), [str(g) for g in labels]
+        if len(tracks) != len(labels) or not tracks:
+            raise InputError(f"fit needs one genre label per track, got {len(tracks)} tracks "
+                             f"and {len(labels)} labels")
+        reserved = {UNKNOWN, BACKGROUND} & set(labels)
+        if reserved:
+            raise InputError(f"{sorted(reserved)} are reserved names and cannot be trained "
+                             "as genres")
+        feats = [features(t, sr) for t in tracks]
+        stacked = np.concatenate(feats)
+        self.mean_ = stacked.mean(axis=0)
+        self.scale_ = np.maximum(stacked.std(axis=0), 1e-6)
+        window = int(round(self.window_s * FRAME_RATE))
+        chunks = {g: [] for g in sorted(set(labels))}
+        for f, g in zip(feats, labels, strict=True):
+            f = (f - self.mean_) / self.scale_
+            chunks[g] += [f[s:s + window] for s in range(0, len(f), window)]
+        self.genres_ = list(chunks)
+        self.models_ = {g: self._fit_model(g, c, i) for i, (g, c) in enumerate(chunks.items())}
+        pooled = [c for g in self.genres_ for c in chunks[g]]
+        self.background_ = self._fit_model(BACKGROUND, pooled, len(self.genres_))
+        return self
+
+    # --------------------------------------------------------------- prediction
+    def _check_fitted(self):
+        if not hasattr(self, "models_"):
+            raise NotFittedError("GenreClassifier is not fitted: call fit() or load() first")
+
+    def score_windows(self, samples, sr=SAMPLE_RATE):
+        """Mean per-frame log-likelihood of every genre model on every window.
+
+        Parameters
+        ----------
+        samples : np.ndarray [shape=(N,)]
+            Mono audio at ``sr`` Hz.
+        sr : int
+            Sample rate in Hz.
+
+        Returns
+        -------
+        spans : np.ndarray [shape=(W, 2)]
+            ``(start_s, end_s)`` of each window.
+        scores : np.ndarray [shape=(W, G + 1)]
+            Log-likelihood per frame (nats), genres in the order of ``genres_`` and the
+            background model last, averaged over ``smoothing`` neighbouring windows.
+        """
+        self._check_fitted()
+        feats = (features(samples, sr) - self.mean_) / self.scale_
+        window = min(int(round(self.window_s * FRAME_RATE)), len(feats))
+        starts = _windows(len(feats), window, max(1, int(round(self.hop_s * FRAME_RATE))))
+        models = [self.models_[g] for g in self.genres_] + [self.background_]
+        scores = np.stack([_window_loglik(m, feats, starts, window) for m in models], axis=1)
+        if self.smoothing > 1 and len(starts) > 1:
+            kernel = np.ones(int(self.smoothing)) / int(self.smoothing)
+            padded = np.pad(scores, ((len(kernel) // 2, (len(kernel) - 1) // 2), (0, 0)),
+                            mode="edge")
+            scores = np.stack([np.convolve(padded[:, j], kernel, mode="valid")
+                               for j in range(scores.shape[1])], axis=1)
+        duration = len(samples) / sr
+        spans = np.column_stack([starts / FRAME_RATE,
+                                 np.minimum((starts + window) / FRAME_RATE, duration)])
+        return spans, scores
+
+    def predict_windows(self, samples, sr=SAMPLE_RATE):
+        """Genre of every sliding window.
+
+        Parameters
+        ----------
+        samples : np.ndarray [shape=(N,)]
+            Mono audio at ``sr`` Hz.
+        sr : int
+            Sample rate in Hz.
+
+        Returns
+        -------
+        windows : list of tuple
+            ``(start_s, end_s, genre, {genre: loglik})`` per window in time order;
+            ``genre`` is :data:`UNKNOWN` when the rejection rule fires; log-likelihoods
+            are per frame, in nats (the background model is not listed).
+        """
+        spans, scores = self.score_windows(samples, sr)
+        out = []
+        for (start, end), row in zip(spans, scores, strict=True):
+            best = int(np.argmax(row[:-1]))
+            genre = self.genres_[best]
+            if row[best] - row[-1] < self.reject_llr:
+                genre = UNKNOWN
+            out.append((float(start), float(end), genre,
+                        {g: float(v) for g, v in zip(self.genres_, row[:-1], strict=True)}))
+        return out
+
+    # ------------------------------------------------------------------ storage
+    def save(self, directory):
+        """Write the fitted classifier to ``directory`` (created or replaced atomically).
+
+        Parameters
+        ----------
+        directory : str or Path
+            Target folder; receives ``genre.json`` and ``genre.npz``.
+        """
+        self._check_fitted()
+        directory = Path(directory)
+        directory.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {"mean": self.mean_, "scale": self.scale_}
+        for g, m in {**self.models_, BACKGROUND: self.background_}.items():
+            arrays.update({f"{g}.startprob": m.startprob_, f"{g}.transmat": m.transmat_,
+                           f"{g}.means": m.means_,
+                           f"{g}.covars": m.covars_.diagonal(axis1=1, axis2=2)})
+        meta = {"format_version": FORMAT_VERSION, "kind": "dancebench.audio.genre",
+                "genres": self.genres_, "settings": {k: getattr(self, k) for k in _SETTINGS}}
+        tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
+        try:
+            np.savez(tmp / "genre.npz", **arrays)
+            (tmp / "genre.json").write_text(json.dumps(meta, indent=2))
+            if directory.exists():
+                old = directory.with_name(f".{directory.name}.old")
+                shutil.rmtree(old, ignore_errors=True)
+                os.replace(directory, old)
+                os.replace(tmp, directory)
+                shutil.rmtree(old)
+            else:
+                os.replace(tmp, directory)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+    @classmethod
+    def load(cls, directory):
+        """Read a classifier written by :meth:`save`.
+
+        Parameters
+        ----------
+        directory : str or Path
+            Folder holding ``genre.json`` and ``genre.npz``.
+
+        Returns
+        -------
+        GenreClassifier
+            Fitted, ready for :meth:`predict_windows`.
+
+        Raises
+        ------
+        ModelError
+            If a file is missing, from another format version, or inconsistent.
+        """
+        directory = Path(directory)
+        try:
+            meta = json.loads((directory / "genre.json").read_text())
+            with np.load(directory / "genre.npz", allow_pickle=False) as data:
+                arrays = {k: data[k] for k in data.files}
+        except (OSError, ValueError) as err:
+            raise ModelError(f"{directory}: cannot read a genre model ({err}); expected "
+                             "genre.json and genre.npz written by GenreClassifier.save"
+                             ) from None
+        if meta.get("format_version") != FORMAT_VERSION:
+            raise ModelError(f"{directory / 'genre.json'}: format version "
+                             f"{meta.get('format_version')!r}, expected {FORMAT_VERSION}")
+        try:
+            self = cls(**meta["settings"])
+            self.genres_ = list(meta["genres"])
+            self.mean_, self.scale_ = arrays["mean"], arrays["scale"]
+            models = {}
+            for index, g in enumerate([*self.genres_, BACKGROUND]):
+                m = self._new_model(index)
+                m.n_features = N_FEATURES
+                m.startprob_ = arrays[f"{g}.startprob"]
+                m.transmat_ = arrays[f"{g}.transmat"]
+                m.means_ = arrays[f"{g}.means"]
+                m.covars_ = arrays[f"{g}.covars"]
+                m._check()
+                models[g] = m
+            self.background_ = models.pop(BACKGROUND)
+            self.models_ = models
+        except (KeyError, TypeError, ValueError) as err:
+            raise ModelError(f"{directory}: genre model is incomplete or inconsistent "
+                             f"({err!r}); was it written by GenreClassifier.save?") from None
+        if self.mean_.shape != (N_FEATURES,) or self.scale_.shape != (N_FEATURES,):
+            raise ModelError(f"{directory / 'genre.npz'}: feature statistics of shape "
+                             f"{self.mean_.shape}, expected ({N_FEATURES},)")
+        return self
