@@ -116,6 +116,8 @@ def dance(figure, body, tempo, *, n_frames, fps, first_beat_s, variability=1.0, 
         If a repetition at the fastest tempo spans fewer frames than the figure has key
         poses in a group.
     """
+    if int(n_frames) < 1 or not fps > 0:
+        raise InputError(f"a dance needs n_frames >= 1 and fps > 0, got {n_frames} at {fps}")
     tempo = np.asarray(tempo, dtype=float)
     frames_per_rep = figure.beats * 60.0 / tempo[:, 1].max() * fps
     most = max(figure.n_keys(g) for g in figure.key_poses)
@@ -128,7 +130,7 @@ def dance(figure, body, tempo, *, n_frames, fps, first_beat_s, variability=1.0, 
     phase = time_to_phase(tempo, times, first_beat_s=first_beat_s)
     angles = plant_feet(body, figures.motion(figure, body, phase, variability=variability,
                                              rng=rng))
-    n_reps = int(np.floor(phase[-1] / figure.beats)) if len(phase) else 0
+    n_reps = int(np.floor(phase[-1] / figure.beats))
     bounds = phase_to_time(tempo, np.arange(n_reps + 1) * figure.beats,
                            first_beat_s=first_beat_s)
     frames = np.round(bounds * fps).astype(int)
