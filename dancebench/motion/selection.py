@@ -143,6 +143,7 @@ def plot_sweeps(states, curves, chosen, path):
             ax.plot([n], [curves[name, group][list(states).index(n)]], "o", ms=9,
                     mfc="none", color=line.get_color())
         ax.set_title(f"{name} (circles: selected)")
+        ax.set_xticks(list(states)[::2])
         ax.set_xlabel("number of states")
         ax.set_ylabel("average log-likelihood per frame")
         ax.legend()
