@@ -149,6 +149,19 @@ def _cmd_score_synthesis(args):
     print(text)
 
 
+def _cmd_analyze_audio(args):
+    from dancebench.audio.outputs import analyze_file
+
+    result = analyze_file(args.audio, args.out, model=args.model, figure=args.figure)
+    if result.tempo_bpm is None:
+        print(f"{args.audio}: {result.reason}")
+    else:
+        print(f"{args.audio}: {result.tempo_bpm:.1f} BPM, {len(result.beats)} beats "
+              f"({result.duration_s:.1f} s analysed in {result.seconds:.2f} s)")
+    print(f"wrote {args.out}")
+    return 0
+
+
 def _build_parser():
     parser = argparse.ArgumentParser(
         prog="dancebench",
@@ -170,6 +183,14 @@ def _build_parser():
                    help="preset override (width, n_cameras, lossless, marker_dropout, "
                         "noise_sigma, ...) or scenario option; repeatable")
     p.set_defaults(func=_cmd_generate)
+
+    p = sub.add_parser("analyze-audio", help="tempo, beats, onsets (and genre) of a WAV/FLAC")
+    p.add_argument("audio", help="WAV or FLAC file, any rate, mono or stereo")
+    p.add_argument("--out", required=True, help="folder for beats.csv, tempo.csv, onsets.npy")
+    p.add_argument("--model", default=None,
+                   help="genre model folder (MODEL/genre of a trained model) for genre.csv")
+    p.add_argument("--figure", action="store_true", help="also write figure3.png")
+    p.set_defaults(func=_cmd_analyze_audio)
 
     p = sub.add_parser("capture", help="track the 22 body parameters of a take from its videos")
     p.add_argument("take", help="take directory")

@@ -29,7 +29,8 @@ from dancebench.audio.tempo import global_tempo, tempo_curves
 from dancebench.errors import InputError
 
 SAMPLE_RATE = 16000
-MIN_SCORE = 0.1
+MIN_SCORE = 0.3
+MIN_ONSET_RATE = 1.0
 
 
 @dataclass
@@ -120,6 +121,9 @@ def analyze(samples, sr, *, bpm_min=60.0, bpm_max=200.0, compare=False, onset_op
                   f"{bpm_min:g} BPM ({shortest:.2f} s)")
     elif not envelope.any():
         reason = "no beat found: the signal is silent"
+    elif np.count_nonzero(envelope >= 0.2) < MIN_ONSET_RATE * duration:
+        reason = ("no beat found: almost no onsets (fewer than one strong onset frame every "
+                  f"{1 / MIN_ONSET_RATE:g} s: a steady tone, or silence after one click?)")
     else:
         candidates = tempo_curves(envelope, frame_rate, **limits, **(tempo_options or {}))
         if max(comb for _, comb in candidates.values()) < MIN_SCORE:

@@ -18,8 +18,9 @@ Method (Alonso, David & Richard, ISMIR 2004, extended to a varying tempo)
    period would accumulate. The curve sets the period only up to its metrical level:
    of its multiples x1/3, x1/2, x1, x2, x3 the one nearest the median of the last four
    intervals is used, so a stretch where the local tempo estimate slips an octave does
-   not make the beats slip with it; where even that multiple is more than 10 % from
-   the median interval (the estimate is lagging a fast ramp), the median is used.
+   not make the beats slip with it. Where even that multiple is more than 10 % from
+   the median interval (the estimate lags a fast ramp, or the music has just changed
+   tempo), both periods are tried and the one meeting the stronger onset is kept.
 3. Level (the octave remedy of :mod:`dancebench.audio.tempo`): :func:`choose_level`
    tracks beats at each octave multiple of the tempo path and keeps the fastest whose
    comb score is within ``octave_ratio`` (0.75) of the best and whose beats meet an
@@ -128,12 +129,14 @@ def _follow(envelope, frame_rate, curve, start, direction, *, snap, min_onset):
         period = 60.0 / float(np.interp(t, curve[:, 0], curve[:, 1]))
         own = float(np.median(recent[-4:]))
         period *= min(LEVEL_MULTIPLES, key=lambda m: abs(np.log(m * period / own)))
-        if abs(np.log(period / own)) > np.log1p(MAX_DISAGREEMENT):
-            period = own
-        predicted = t + direction * period
-        if not -snap * period <= predicted <= duration + snap * period:
+        if not -snap * period <= t + direction * period <= duration + snap * period:
             break
-        found = _snap(envelope, frame_rate, predicted, period, snap)
+        found = _snap(envelope, frame_rate, t + direction * period, period, snap)
+        if abs(np.log(period / own)) > np.log1p(MAX_DISAGREEMENT):
+            alternative = _snap(envelope, frame_rate, t + direction * own, own, snap)
+            if alternative is not None and (found is None or alternative[1] > found[1]):
+                period, found = own, alternative
+        predicted = t + direction * period
         if found is not None and found[1] >= min_onset * np.median(strengths):
             t = found[0]
             strengths.append(found[1])

@@ -68,7 +68,8 @@ def validate_samples(samples):
     return samples
 
 
-def spectral_flux(samples, sr, *, n_fft=512, hop_length=128, mu=100.0, smooth_s=0.04):
+def spectral_flux(samples, sr, *, n_fft=512, hop_length=128, mu=100.0, smooth_s=0.04,
+                  n_bands=40):
     """Spectral energy flux onset envelope of a mono signal.
 
     Parameters
@@ -103,7 +104,12 @@ def spectral_flux(samples, sr, *, n_fft=512, hop_length=128, mu=100.0, smooth_s=
         raise InputError(f"audio of {samples.size} samples is shorter than one STFT window "
                          f"of {n_fft} samples ({n_fft / sr:.3f} s)")
     mag = np.abs(librosa.stft(samples, n_fft=n_fft, hop_length=hop_length, window="hann"))
-    mag = mag[int(np.ceil(MIN_FREQ_HZ * n_fft / sr)):]
+    if n_bands:
+        bank = librosa.filters.mel(sr=sr, n_fft=n_fft, n_mels=n_bands, fmin=MIN_FREQ_HZ,
+                                   norm=None)
+        mag = np.sqrt(bank @ mag ** 2)
+    else:
+        mag = mag[int(np.ceil(MIN_FREQ_HZ * n_fft / sr)):]
     frame_rate = sr / hop_length
     peak = float(mag.max())
     if peak <= 0.0:

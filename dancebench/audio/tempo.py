@@ -18,8 +18,9 @@ An autocorrelation peaks at every multiple of the beat period, so a pulse at ``b
 scores high at ``b/2`` and ``b/3`` (the comb makes those scores nearly equal), and
 ``2b`` scores high too when the off-beats are played (eighth-note hi-hats, a maqsum's
 teks). Periodicity alone cannot settle the metrical level. This module therefore
-returns the best tempo path *with its octave multiples* (x1/4, x1/3, x1/2, x1, x2, x3,
-x4, those in range) and their comb scores; the level is settled by
+returns the best tempo path *with its multiples* (x1/4, x1/3, x1/2, x2/3, x1, x3/2, x2,
+x3, x4, those in range; x3/2 because a maqsum's dotted rhythm can lock the path to
+1.5 beats) and their comb scores; the level is settled by
 :func:`dancebench.audio.beats.choose_level` with a second test, that the beat is
 *sounded*: beats tracked at the true level meet an onset nearly every time, beats at
 twice the tempo find silence on some off-beats. The fastest level passing both tests
@@ -33,18 +34,19 @@ Sliding windows of ``window_s`` (3 s: short enough not to smear a tempo ramp of 
 per second, long enough for three beats at 60 BPM) every ``hop_s`` (0.25 s) are scored
 the same way (the comb keeps only harmonics inside half the window). The tempo path
 through the windows maximises the summed score minus ``smoothness`` (50) times the
-squared jump in octaves between neighbours, with jumps faster than ``max_change``
-(20 % per second) forbidden (dynamic programming over the 60-200 BPM grid widened by
-``margin``, 1.25, as a track sped up by 25 % from 185 BPM reaches 231 BPM): a ramp
-costs little, an octave jump is impossible. The curve is reported at the window
+squared jump in octaves between neighbours; a change faster than ``max_change``
+(20 % per second) costs a flat ``switch_cost`` (3, the score of several windows), so a
+cut from one piece to another is followed but an octave slip is not worth it (dynamic
+programming over the 60-200 BPM grid widened by ``margin``, 1.25, as a track sped up
+by 25 % from 185 BPM reaches 231 BPM). The curve is reported at the window
 centres. :func:`global_tempo` gives the whole-track comb peak nearest a tempo (the
 median of the final local tempo).
 
 No beat
 -------
 :func:`dancebench.audio.analyze` reports no beat when the best comb score along the
-path is below 0.1 (white noise scores about 0.01, this project's music above 0.25) or
-the clip holds fewer than two periods of the slowest tempo.
+path is below 0.3 (white and pink noise score 0.1-0.18, this project's music 0.4-0.95),
+among other tests listed there.
 
 Offers :func:`tempo_grid`, :func:`periodicity`, :func:`global_tempo`,
 :func:`tempo_curves` and :func:`parabolic_offset`.
@@ -57,7 +59,7 @@ import numpy as np
 from dancebench.errors import InputError
 
 N_HARMONICS = 4
-OCTAVE_MULTIPLES = (1 / 4, 1 / 3, 1 / 2, 1.0, 2.0, 3.0, 4.0)
+OCTAVE_MULTIPLES = (1 / 4, 1 / 3, 1 / 2, 2 / 3, 1.0, 3 / 2, 2.0, 3.0, 4.0)
 
 
 def tempo_grid(bpm_min=60.0, bpm_max=200.0, *, step=0.005):
@@ -193,10 +195,10 @@ def global_tempo(envelope, frame_rate, near_bpm, *, bpm_min=60.0, bpm_max=200.0)
     return _refine(bpm, score, chosen)
 
 
-def _viterbi(score, octaves, smoothness, max_step):
-    """Grid index per window of the best path (score minus squared-jump penalty)."""
+def _viterbi(score, octaves, smoothness, max_step, switch_cost):
+    """Grid index per window of the best path (score minus the change penalty)."""
     step = np.abs(octaves[:, None] - octaves[None, :])
-    jump = np.where(step <= max_step, smoothness * step ** 2, np.inf)
+    jump = np.where(step <= max_step, smoothness * step ** 2, switch_cost)
     total = score[0].copy()
     back = np.zeros(score.shape, dtype=int)
     for w in range(1, len(score)):
@@ -217,7 +219,7 @@ def _climb(score, index, reach=3):
 
 
 def tempo_curves(envelope, frame_rate, *, window_s=3.0, hop_s=0.25, smoothness=50.0,
-                 max_change=0.2, margin=1.25, bpm_min=60.0, bpm_max=200.0):
+                 max_change=0.2, switch_cost=3.0, margin=1.25, bpm_min=60.0, bpm_max=200.0):
     """Local tempo over sliding windows and its octave alternatives.
 
     Parameters
@@ -233,7 +235,9 @@ def tempo_curves(envelope, frame_rate, *, window_s=3.0, hop_s=0.25, smoothness=5
     smoothness : float
         Penalty per squared octave of tempo change between neighbouring windows.
     max_change : float
-        Largest relative tempo change per second the path may follow (20 %/s).
+        Largest relative tempo change per second the path follows smoothly (20 %/s).
+    switch_cost : float
+        Cost of a faster change (a cut between pieces), in comb-score units.
     margin : float
         The local tempo may leave the range by this factor (a track sped up from 185 BPM
         by 25 % reaches 231 BPM), as long as its median stays inside.
@@ -256,7 +260,8 @@ def tempo_curves(envelope, frame_rate, *, window_s=3.0, hop_s=0.25, smoothness=5
     bpm = tempo_grid(bpm_min / margin, bpm_max * margin)
     score = np.maximum(periodicity(frames, frame_rate, bpm, max_lag_s=width / frame_rate / 2),
                        0.0)
-    path = _viterbi(score, np.log2(bpm), smoothness, np.log2(1 + max_change) * hop_s)
+    path = _viterbi(score, np.log2(bpm), smoothness, np.log2(1 + max_change) * hop_s,
+                    switch_cost)
     windows = np.arange(len(starts))
     times = (starts + width / 2) / frame_rate
     candidates = {}

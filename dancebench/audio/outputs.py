@@ -1,0 +1,121 @@
+"""The files of ``dancebench analyze-audio``: one audio file in, a folder of tables out.
+
+Layout of ``OUT/`` (times in seconds, tempi in BPM):
+
+- ``beats.csv`` -- column ``time_s``, one row per detected beat;
+- ``tempo.csv`` -- columns ``time_s, bpm``, the local tempo curve (from the beats);
+- ``onsets.npy`` -- the spectral-flux onset envelope, float64 (K,), frame ``k`` at
+  ``k / frame_rate`` seconds;
+- ``analysis.json`` -- sample rate, duration, ``frame_rate``, global ``tempo_bpm``
+  (``null`` when no beat is found), ``reason`` for no beat, wall time;
+- ``genre.csv`` (with a model) -- columns ``start_s, end_s, genre`` then
+  ``loglik_<genre>`` per trained genre (mean log-likelihood per 10 ms frame, nats).
+
+Silence, noise and clips shorter than two beats are not errors: the tables are written
+empty and ``analysis.json`` says why. Files are written into a hidden sibling folder
+first and moved into ``OUT`` one by one with an atomic rename, so a failed run leaves
+no half-written file. Input: WAV or FLAC (checked by suffix), any rate, mono or
+stereo, read by :func:`dancebench.io.load_audio` at 16 kHz mono.
+
+Offers :func:`analyze_file`.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from dancebench.audio import SAMPLE_RATE, analyze
+from dancebench.errors import InputError
+
+SUFFIXES = (".wav", ".flac")
+
+
+def _write_csv(path, header, rows):
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+def analyze_file(audio_path, out, *, model=None, figure=False):
+    """Analyse one audio file and write the tables of the module docstring.
+
+    Parameters
+    ----------
+    audio_path : str or Path
+        A ``.wav`` or ``.flac`` file.
+    out : str or Path
+        Output folder (created if missing; files in it are replaced).
+    model : str or Path or None
+        A genre model folder written by
+        :meth:`dancebench.audio.genre.GenreClassifier.save`, or a trained model folder
+        holding one as ``genre/``; ``None`` skips ``genre.csv``.
+    figure : bool
+        Also write ``figure3.png`` (:func:`dancebench.audio.figure.plot_figure3`).
+
+    Returns
+    -------
+    analysis : dancebench.audio.AudioAnalysis
+        The rhythm analysis that was written.
+
+    Raises
+    ------
+    InputError
+        For an unsupported, missing, corrupt or truncated file, NaN samples, or a model
+        folder that cannot be read.
+    """
+    audio_path, out = Path(audio_path), Path(out)
+    if audio_path.suffix.lower() not in SUFFIXES:
+        raise InputError(f"{audio_path}: unsupported audio format {audio_path.suffix!r}; "
+                         f"expected one of {', '.join(SUFFIXES)} (convert it with ffmpeg)")
+    from dancebench.io import load_audio
+
+    samples, sr = load_audio(audio_path, sr=SAMPLE_RATE)
+    classifier = None
+    if model is not None:
+        from dancebench.audio.genre import GenreClassifier
+
+        model = Path(model)
+        if not (model / "genre.json").exists() and (model / "genre" / "genre.json").exists():
+            model = model / "genre"
+        classifier = GenreClassifier.load(model)
+    try:
+        result = analyze(samples, sr)
+    except InputError as err:
+        raise InputError(f"{audio_path}: {err}") from None
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        _write_csv(tmp / "beats.csv", ["time_s"], [[f"{t:.4f}"] for t in result.beats])
+        _write_csv(tmp / "tempo.csv", ["time_s", "bpm"],
+                   [[f"{t:.4f}", f"{b:.3f}"] for t, b in result.tempo_curve])
+        np.save(tmp / "onsets.npy", np.asarray(result.envelope, dtype=np.float64))
+        meta = {"audio": str(audio_path), "sample_rate": sr, "duration_s": result.duration_s,
+                "frame_rate": result.frame_rate, "tempo_bpm": result.tempo_bpm,
+                "n_beats": int(len(result.beats)), "reason": result.reason,
+                "seconds": result.seconds}
+        if classifier is not None:
+            windows = classifier.predict_windows(samples, sr)
+            _write_csv(tmp / "genre.csv",
+                       ["start_s", "end_s", "genre"] + [f"loglik_{g}" for g in classifier.genres_],
+                       [[f"{a:.3f}", f"{b:.3f}", g] + [f"{ll[k]:.4f}" for k in classifier.genres_]
+                        for a, b, g, ll in windows])
+            meta["genres"] = classifier.genres_
+        if figure:
+            from dancebench.audio.figure import plot_figure3
+
+            plot_figure3(samples, sr, result, path=tmp / "figure3.png")
+        (tmp / "analysis.json").write_text(json.dumps(meta, indent=2))
+        out.mkdir(exist_ok=True)
+        for item in sorted(tmp.iterdir()):
+            os.replace(item, out / item.name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return result

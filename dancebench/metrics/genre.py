@@ -1,0 +1,192 @@
+"""Genre classification scores of sliding windows against the world's genre intervals.
+
+Conventions: reference genres are intervals ``(start_s, end_s, genre)`` (a track's
+``truth/genre.csv``); predictions are windows ``(start_s, end_s, genre, ...)`` (extra
+fields ignored) as from :meth:`dancebench.audio.genre.GenreClassifier.predict_windows`.
+A window stands for its centre time. A reference genre outside ``known_genres`` (the
+genres the classifier was trained on, e.g. the ``none`` of an ``unknown`` track)
+expects the prediction ``"unknown"``.
+
+- :func:`window_accuracy` -- share of windows whose genre matches the reference at
+  their centre (windows whose centre lies in no interval are skipped).
+- :func:`unknown_rate` -- share of windows reported ``"unknown"``.
+- :func:`change_delays` -- for every change of reference genre at time ``c``, the
+  delay from ``c`` to the centre of the first window centred at or after ``c`` whose
+  genre is the new one (``inf`` if none is before the next change).
+- :func:`evaluate` -- all of them as an ordered mapping.
+
+Offers those, and :func:`measure`, which trains a classifier on training scenarios of
+the world and scores it on held-out tracks.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import numpy as np
+
+from dancebench.errors import InputError
+
+UNKNOWN = "unknown"
+
+
+def _intervals(reference):
+    rows = [(float(a), float(b), str(g)) for a, b, g in reference]
+    if not rows or any(b <= a for a, b, _ in rows):
+        raise InputError("reference genres: need at least one interval (start_s, end_s, "
+                         "genre) with end_s > start_s")
+    return sorted(rows)
+
+
+def _expected(genre, known_genres):
+    return genre if known_genres is None or genre in known_genres else UNKNOWN
+
+
+def _centres(windows):
+    if not windows:
+        raise InputError("predicted windows: none given (was the clip shorter than one "
+                         "window?)")
+    return np.array([(w[0] + w[1]) / 2 for w in windows]), [str(w[2]) for w in windows]
+
+
+def _reference_at(reference, times):
+    out = []
+    for t in times:
+        hits = [g for a, b, g in reference if a <= t < b]
+        out.append(hits[0] if hits else None)
+    return out
+
+
+def window_accuracy(reference, windows, *, known_genres=None):
+    """Share of windows classified as the reference genre at their centre.
+
+    Parameters
+    ----------
+    reference : list of (float, float, str)
+        True genre intervals in seconds.
+    windows : list of tuple
+        Predicted ``(start_s, end_s, genre, ...)``.
+    known_genres : collection of str or None
+        Genres the classifier knows; others expect ``"unknown"``.
+
+    Returns
+    -------
+    accuracy : float
+        In [0, 1]; NaN when no window centre lies inside the reference.
+    """
+    reference = _intervals(reference)
+    centres, genres = _centres(windows)
+    truth = _reference_at(reference, centres)
+    pairs = [(_expected(t, known_genres), g) for t, g in zip(truth, genres, strict=True)
+             if t is not None]
+    return float(np.mean([t == g for t, g in pairs])) if pairs else float("nan")
+
+
+def unknown_rate(windows):
+    """Share of windows labelled ``"unknown"``."""
+    _, genres = _centres(windows)
+    return float(np.mean([g == UNKNOWN for g in genres]))
+
+
+def change_delays(reference, windows, *, known_genres=None):
+    """Delay (s) from each reference genre change to the first correct window.
+
+    Parameters
+    ----------
+    reference : list of (float, float, str)
+        True genre intervals in seconds.
+    windows : list of tuple
+        Predicted ``(start_s, end_s, genre, ...)``.
+    known_genres : collection of str or None
+        Genres the classifier knows; others expect ``"unknown"``.
+
+    Returns
+    -------
+    delays : np.ndarray [shape=(C,)]
+        One per change, in seconds, ``inf`` when no correct window is centred between
+        the change and the next one; empty for a single-genre reference.
+    """
+    reference = _intervals(reference)
+    centres, genres = _centres(windows)
+    delays = []
+    for (_, _, before), (start, end, after) in zip(reference, reference[1:], strict=False):
+        if before == after:
+            continue
+        want = _expected(after, known_genres)
+        hits = [c for c, g in zip(centres, genres, strict=True)
+                if start <= c < end and g == want]
+        delays.append(min(hits) - start if hits else np.inf)
+    return np.array(delays, dtype=float)
+
+
+def evaluate(reference, windows, *, known_genres=None):
+    """Window accuracy, unknown rate and change delays of one prediction.
+
+    Parameters
+    ----------
+    reference : list of (float, float, str)
+        True genre intervals in seconds.
+    windows : list of tuple
+        Predicted ``(start_s, end_s, genre, ...)``.
+    known_genres : collection of str or None
+        Genres the classifier knows; others expect ``"unknown"``.
+
+    Returns
+    -------
+    scores : OrderedDict
+        ``window_accuracy``, ``unknown_rate``, ``n_windows``, ``n_changes`` and
+        ``max_change_delay_s`` (NaN without changes).
+    """
+    delays = change_delays(reference, windows, known_genres=known_genres)
+    return OrderedDict([
+        ("window_accuracy", window_accuracy(reference, windows, known_genres=known_genres)),
+        ("unknown_rate", unknown_rate(windows)),
+        ("n_windows", len(windows)),
+        ("n_changes", len(delays)),
+        ("max_change_delay_s", float(delays.max()) if len(delays) else float("nan")),
+    ])
+
+
+def measure(*, train_seeds=(0, 1), test_seeds=(10, 11, 12), preset="default",
+            test_scenarios=("salsa-test", "belly-test", "mixed", "unknown"), options=None):
+    """Train on the world's training takes, score held-out tracks, time the prediction.
+
+    Parameters
+    ----------
+    train_seeds : sequence of int
+        Seeds of the ``salsa-train`` and ``belly-train`` scenarios used for fitting.
+    test_seeds : sequence of int
+        Seeds of the held-out scenarios.
+    preset : str
+        Preset of every scenario.
+    test_scenarios : sequence of str
+        Held-out scenarios to score.
+    options : dict or None
+        Keyword options of :class:`~dancebench.audio.genre.GenreClassifier`.
+
+    Returns
+    -------
+    rows : list of OrderedDict
+        Per test track: ``name``, ``seed``, the :func:`evaluate` scores and
+        ``realtime_x`` (audio seconds classified per second of compute).
+    """
+    import time
+
+    from dancebench.audio.genre import GenreClassifier
+    from dancebench.metrics.beats import world_tracks
+
+    train = list(world_tracks(scenarios=("salsa-train", "belly-train"), seeds=train_seeds,
+                              preset=preset, sweep_bpm=()))
+    classifier = GenreClassifier(**(options or {})).fit(
+        [t["audio"] for t in train], [t["genres"][0][2] for t in train])
+    rows = []
+    for track in world_tracks(scenarios=test_scenarios, seeds=test_seeds, preset=preset,
+                              sweep_bpm=()):
+        began = time.perf_counter()
+        windows = classifier.predict_windows(track["audio"], track["sr"])
+        seconds = time.perf_counter() - began
+        row = OrderedDict([("name", track["name"]), ("seed", track["seed"])])
+        row.update(evaluate(track["genres"], windows, known_genres=classifier.genres_))
+        row["realtime_x"] = len(track["audio"]) / track["sr"] / seconds
+        rows.append(row)
+    return rows

@@ -1,0 +1,163 @@
+"""Known-answer tests of the rhythm analysis: click trains at known tempi, a ramp, bad input."""
+
+import mir_eval
+import numpy as np
+import pytest
+
+from dancebench.audio import analyze
+from dancebench.audio.beats import beat_presence, beat_tempo_curve, librosa_beats, track_beats
+from dancebench.audio.onsets import spectral_flux, validate_samples
+from dancebench.audio.tempo import parabolic_offset, periodicity, tempo_curves, tempo_grid
+from dancebench.errors import InputError
+
+SR = 16000
+#: A click train's global tempo must be within this relative error.
+TEMPO_TOL = 0.02
+#: Detected beats within mir_eval's +-70 ms window: at least this F-measure.
+MIN_F = 0.95
+#: The spectral-flux peak precedes a click by about 12 ms (documented latency).
+ONSET_LATENCY_S = 0.02
+
+
+def click_train(bpm_at, duration_s, *, seed=0, noise=0.01, accent_every=0):
+    """Noise-burst clicks at a tempo given as a function of time; returns (audio, beats)."""
+    rng = np.random.default_rng(seed)
+    n = int(duration_s * SR)
+    audio = noise * rng.standard_normal(n)
+    beats, t = [], 0.25
+    while t < duration_s - 0.1:
+        beats.append(t)
+        t += 60.0 / bpm_at(t)
+    length = int(0.03 * SR)
+    burst = rng.standard_normal(length) * np.exp(-np.arange(length) / (0.005 * SR))
+    for k, b in enumerate(beats):
+        i = int(round(b * SR))
+        gain = 1.0 if accent_every and k % accent_every == 0 else 0.6
+        audio[i:i + length] += gain * burst[:n - i]
+    return audio.astype(np.float32), np.array(beats)
+
+
+@pytest.mark.parametrize("bpm", [60, 120, 185, 200])
+def test_click_train_tempo_and_beats(bpm):
+    audio, beats = click_train(lambda t: bpm, 12.0)
+    result = analyze(audio, SR)
+    assert result.reason is None
+    assert abs(result.tempo_bpm / bpm - 1) < TEMPO_TOL
+    assert mir_eval.beat.f_measure(beats, result.beats) >= MIN_F
+    assert np.all(np.abs(result.tempo_curve[:, 1] / bpm - 1) < 0.04)
+
+
+def test_accented_half_tempo_is_not_preferred():
+    # accents every other beat make the half tempo periodic too; the beat is still sounded
+    audio, beats = click_train(lambda t: 185, 12.0, accent_every=2)
+    assert abs(analyze(audio, SR).tempo_bpm / 185 - 1) < TEMPO_TOL
+
+
+def test_ramp_stays_locked():
+    ramp = lambda t: 100 + 4.0 * t  # noqa: E731 -- 100 to 148 BPM over 12 s
+    audio, beats = click_train(ramp, 12.0)
+    result = analyze(audio, SR)
+    assert mir_eval.beat.f_measure(beats, result.beats) >= 0.9
+    err = np.abs(result.tempo_curve[:, 1] / ramp(result.tempo_curve[:, 0]) - 1)
+    assert np.mean(err < 0.04) >= 0.9
+
+
+def test_onset_peaks_at_clicks():
+    audio, beats = click_train(lambda t: 120, 4.0)
+    env, rate = spectral_flux(audio, SR)
+    assert rate == SR / 128
+    assert env.max() == pytest.approx(1.0) and env.min() >= 0.0
+    for b in beats:
+        window = (np.arange(len(env)) / rate > b - 0.1) & (np.arange(len(env)) / rate < b + 0.1)
+        peak = np.flatnonzero(window)[np.argmax(env[window])] / rate
+        assert abs(peak - b) < ONSET_LATENCY_S
+
+
+def test_periodicity_peaks_at_the_pulse_period():
+    rate = 100.0
+    frames = np.arange(1000)
+    env = np.exp(-0.5 * (((frames + 25) % 50 - 25) / 2.0) ** 2)  # 120 BPM pulses at 100 Hz
+    bpm = tempo_grid(60, 200)
+    score = periodicity(env, rate, bpm)
+    assert abs(bpm[np.argmax(score)] / 120 - 1) < 0.01 or abs(bpm[np.argmax(score)] / 60 - 1) < 0.01
+    assert score[np.argmin(np.abs(bpm - 120))] > 0.9
+    assert score[np.argmin(np.abs(bpm - 160))] < 0.3
+
+
+def test_tempo_grid_and_parabolic_offset():
+    grid = tempo_grid(60, 200, step=0.01)
+    assert grid[0] == pytest.approx(60) and grid[-1] == pytest.approx(200)
+    assert np.allclose(grid[1:] / grid[:-1], grid[1] / grid[0])
+    values = -(np.arange(5) - 2.3) ** 2
+    assert parabolic_offset(values, 2) == pytest.approx(0.3)
+    assert parabolic_offset(values, 0) == 0.0
+    assert parabolic_offset(np.arange(5.0), 2) == 0.0  # not a peak
+    with pytest.raises(InputError, match="bpm_min < bpm_max"):
+        tempo_grid(200, 60)
+
+
+def test_tempo_curves_offer_octave_levels():
+    audio, _ = click_train(lambda t: 120, 10.0)
+    env, rate = spectral_flux(audio, SR)
+    candidates = tempo_curves(env, rate)
+    assert 1.0 in candidates and len(candidates) >= 3
+    medians = {m: np.median(c[:, 1]) for m, (c, _) in candidates.items()}
+    assert any(abs(v / 120 - 1) < 0.02 for v in medians.values())
+
+
+def test_beat_helpers():
+    beats = np.arange(0.0, 10.0, 0.5)
+    curve = beat_tempo_curve(beats)
+    assert curve.shape == (len(beats) - 1, 2)
+    assert np.allclose(curve[:, 1], 120.0)
+    env = np.zeros(1250)
+    env[np.round(beats * 125).astype(int)] = 1.0
+    assert beat_presence(env, 125.0, beats) == pytest.approx(1.0)
+    assert beat_presence(env, 125.0, beats + 0.25) == 0.0
+    assert beat_presence(env, 125.0, beats[:1]) == 0.0
+    tracked = track_beats(env, 125.0, np.array([[0.0, 120.0], [10.0, 120.0]]))
+    assert np.allclose(tracked, beats, atol=0.01)
+
+
+def test_same_input_same_output():
+    audio, _ = click_train(lambda t: 134, 8.0, seed=3)
+    a, b = analyze(audio, SR), analyze(audio, SR)
+    assert np.array_equal(a.beats, b.beats) and a.tempo_bpm == b.tempo_bpm
+    assert np.array_equal(a.envelope, b.envelope)
+
+
+def test_librosa_side_by_side():
+    audio, beats = click_train(lambda t: 185, 10.0)
+    result = analyze(audio, SR, compare=True)
+    assert set(result.librosa) == {"beats", "tempo_bpm", "seconds"}
+    times, bpm, seconds = librosa_beats(audio, SR)
+    assert bpm is not None and seconds >= 0 and len(times) > 0
+
+
+def test_silence_noise_and_short_clip_report_no_beat():
+    rng = np.random.default_rng(1)
+    silent = analyze(np.zeros(SR * 5, dtype=np.float32), SR)
+    assert silent.tempo_bpm is None and "silent" in silent.reason and len(silent.beats) == 0
+    noisy = analyze(0.3 * rng.standard_normal(SR * 8).astype(np.float32), SR)
+    assert noisy.tempo_bpm is None and "no periodicity" in noisy.reason
+    tone = analyze(0.3 * np.sin(2 * np.pi * 440 * np.arange(SR * 6) / SR), SR)
+    assert tone.tempo_bpm is None and "almost no onsets" in tone.reason
+    short = analyze(click_train(lambda t: 120, 0.5)[0], SR)
+    assert short.tempo_bpm is None and "shorter than two beats" in short.reason
+    assert short.tempo_curve.shape == (0, 2)
+
+
+def test_bad_arrays_raise_clear_errors():
+    audio, _ = click_train(lambda t: 120, 3.0)
+    bad = audio.copy()
+    bad[100] = np.nan
+    with pytest.raises(InputError, match="1 NaN or infinite samples"):
+        analyze(bad, SR)
+    with pytest.raises(InputError, match="mono samples of shape"):
+        analyze(np.stack([audio, audio]), SR)
+    with pytest.raises(InputError, match="positive integer"):
+        analyze(audio, 0)
+    with pytest.raises(InputError, match="shorter than one STFT window"):
+        spectral_flux(audio[:100], SR)
+    with pytest.raises(InputError, match="mono samples"):
+        validate_samples(np.zeros((2, 2)))
