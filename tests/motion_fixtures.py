@@ -6,6 +6,8 @@ key poses and has no velocity jumps. Repetitions follow each other on a constant
 beat grid, each with its own pose noise.
 """
 
+import zlib
+
 import numpy as np
 
 from dancebench.body import GROUPS, Body
@@ -60,7 +62,7 @@ def make_take(body, figures=("salsa_basic", "belly_hips"), *, n_reps=6, fps=30.0
               noise=0.01, origin=(0.3, -0.2, 0.7)):
     """Angles (T, 22), segments, beat times (s) of repetitions of each figure in turn."""
     rng = np.random.default_rng(seed)
-    shapes = {f: key_poses(body, FIGURES[f][3], np.random.default_rng(hash(f) % 2**32))
+    shapes = {f: key_poses(body, FIGURES[f][3], np.random.default_rng(zlib.crc32(f.encode())))
               for f in figures}
     rows, segments, beats, t = [], [], [], 0.0
     x0, y0, psi0 = origin

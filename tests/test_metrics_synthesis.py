@@ -19,6 +19,9 @@ from dancebench.motion.synthesis import Entry
 FPS = 30.0
 #: Kinematic beats of a clean sinusoid are found within one frame.
 BEAT_TOL_S = 1 / FPS
+#: The state-mean trajectory of the test figure (fast moves between random key poses,
+#: which state means flatten) must cut the error of standing still by 40 % (measured: 47 %).
+FIDELITY_GAIN = 0.6
 
 
 def _timeline(spec):
@@ -130,3 +133,33 @@ def test_reproduction_table():
                      "torso states": (14, 14, 14, True), "beats": (8, 8, 8, True),
                      "bpm": (185.0, 185.0, 186.0, True)}
     assert reproduction_table(summary, {})[0]["ok"] is None
+
+
+def test_figure_fidelity_against_held_out_repetitions():
+    from motion_fixtures import default_body, make_take
+
+    from dancebench.metrics.synthesis import figure_fidelity
+    from dancebench.motion.figures import (
+        fit_figures,
+        group_features,
+        merge_repetitions,
+        repetitions,
+    )
+    from dancebench.motion.timing import figure_timing
+
+    body = default_body()
+    angles, segments, beats = make_take(body, figures=("belly_hips",), n_reps=6, seed=0)
+    reps = merge_repetitions([(repetitions(angles, segments), "t")])
+    states = {("belly_hips", g): n for g, n in (("torso", 5), ("upper", 8), ("lower", 6))}
+    fig = fit_figures(reps, body, states, figure_timing(beats, segments, FPS))[0]
+    held, held_segments, _ = make_take(body, figures=("belly_hips",), n_reps=4, seed=1)
+    scores = figure_fidelity(fig, body, held, held_segments)
+    # baseline: standing still in the mean pose of the held-out repetitions
+    reals = [np.hstack([group_features(held[a:b], body, "torso")[:, 3:], held[a:b, 6:]])
+             for _, _, a, b in held_segments]
+    still = np.repeat(np.mean(np.vstack(reals), axis=0)[None], len(reals[0]), axis=0)
+    baseline = figure_reproduction(still, reals)
+    assert scores["spread_rms_deg"] == pytest.approx(baseline["spread_rms_deg"])
+    assert scores["model_rms_deg"] < FIDELITY_GAIN * baseline["model_rms_deg"]
+    with pytest.raises(InputError, match="no repetition of figure 'belly_hips'"):
+        figure_fidelity(fig, body, held, [])

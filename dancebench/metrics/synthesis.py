@@ -24,6 +24,9 @@ the avatar holds still). The functions are pure and validate their input.
   number: RMS angle error (degrees) along the DTW path (``librosa.sequence.dtw``,
   Euclidean cost) between a figure's state-mean trajectory and realisations, beside
   the same error between pairs of realisations (their natural spread).
+  :func:`figure_fidelity` applies it to a trained figure and the labelled repetitions of
+  a held-out take, comparing the rotations only: the torso's start-relative rotation
+  (:func:`~dancebench.motion.figures.torso_features`) and the arm and leg angles.
 - :func:`evaluate` -- all timeline and beat scores as an ordered mapping.
 - :func:`reproduction_table` -- the paper's numbers (:data:`PAPER`), the generator's
   truth and the trained model side by side (issue 6, requirement 7).
@@ -39,7 +42,8 @@ from scipy.ndimage import gaussian_filter1d
 from scipy.signal import argrelextrema
 
 from dancebench.errors import InputError
-from dancebench.motion.synthesis import IDLE, UNKNOWN
+from dancebench.motion.figures import group_features
+from dancebench.motion.synthesis import IDLE, UNKNOWN, figure_trajectory
 
 #: Width of the Beat Align Score kernel (s).
 SIGMA_S = 0.05
@@ -238,6 +242,40 @@ def figure_reproduction(model_trajectory, realisations):
     model = np.mean([dtw_rms_deg(model_trajectory, r) for r in realisations])
     spread = np.mean([dtw_rms_deg(a, b) for a, b in combinations(realisations, 2)])
     return OrderedDict(model_rms_deg=float(model), spread_rms_deg=float(spread))
+
+
+def _rotations(angles, body):
+    return np.hstack([group_features(angles, body, "torso")[:, 3:],
+                      angles[:, body.group_indices("upper")],
+                      angles[:, body.group_indices("lower")]])
+
+
+def figure_fidelity(fig, body, angles, segments, *, fps=30.0, max_realisations=8):
+    """:func:`figure_reproduction` of a trained figure against a held-out take.
+
+    Parameters
+    ----------
+    fig : FigureModel
+    body : dancebench.body.Body
+    angles : np.ndarray [shape=(T, n_dof)]
+        Angles of the held-out take (truth or captured).
+    segments : list of tuple
+        ``(figure, genre, start_frame, end_frame)``; rows of ``fig.name`` are used.
+    fps : float
+    max_realisations : int
+        Use at most this many repetitions (the spread costs one DTW per pair).
+
+    Returns
+    -------
+    scores : OrderedDict
+        ``model_rms_deg`` and ``spread_rms_deg``.
+    """
+    reps = [angles[a:b] for name, _, a, b in segments if name == fig.name][:max_realisations]
+    if not reps:
+        raise InputError(f"no repetition of figure {fig.name!r} among the segments")
+    bpm = 60.0 * fps * fig.beats / np.mean([len(r) for r in reps])
+    model = figure_trajectory(fig, body, fps=fps, bpm=bpm)
+    return figure_reproduction(_rotations(model, body), [_rotations(r, body) for r in reps])
 
 
 def evaluate(truth, timeline, *, known_genres, positions=None, fps=30.0, hop_s=0.5,
