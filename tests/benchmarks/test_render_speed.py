@@ -8,11 +8,13 @@
 - ``generate``: wall time and peak memory (RSS summed over the process tree, sampled every
   0.1 s) of ``dancebench generate random`` for smoke and default; ``paper-30s`` is the
   paper preset cut to 30 s of its 300 s, to be extrapolated (x10 time; memory grows only
-  by the per-frame truth arrays). Target: a paper-scale take under 2 GB.
+  by the per-frame truth arrays). Target: a paper-scale take under 2 GB. ``cpu_s`` is the
+  CPU time of all its processes: on a shared machine, wall time mostly measures the queue.
 These heavy cases are skipped when benchmarks are disabled (normal test runs).
 """
 
 import os
+import resource
 import subprocess
 import sys
 import threading
@@ -104,7 +106,7 @@ def _tree_rss(proc):
                          ids=["smoke", "default", "paper-30s"])
 def test_generate_wall_time_and_peak_memory(benchmark, preset, extra, tmp_path):
     _skip_if_disabled(benchmark)
-    peak = [0]
+    peak, cpu = [0], [0.0]
 
     def run():
         out = tmp_path / f"take-{time.monotonic_ns()}"
@@ -123,12 +125,16 @@ def test_generate_wall_time_and_peak_memory(benchmark, preset, extra, tmp_path):
                 time.sleep(0.1)
 
         thread = threading.Thread(target=sample)
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         thread.start()
         rc = proc.wait()
         thread.join()
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu[0] = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
         return rc, out
 
     rc, out = benchmark.pedantic(run, rounds=1, iterations=1)
     benchmark.extra_info["peak_rss_mb"] = round(peak[0] / 2**20)
+    benchmark.extra_info["cpu_s"] = round(cpu[0], 1)  # all processes: the idle-machine cost
     assert rc == 0 and (out / "take.json").is_file()
     assert np.load(out / "truth" / "angles.npy").shape[1] == 22
