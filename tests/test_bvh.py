@@ -166,3 +166,30 @@ def test_real_cmu_salsa_clips_retarget_onto_the_body(body, name):
         d2 = pos[:, clip.index(cb)] - pos[:, clip.index(ca)]
         cos = np.sum(d1 * d2, -1) / np.linalg.norm(d1, axis=-1) / np.linalg.norm(d2, axis=-1)
         assert np.median(np.degrees(np.arccos(np.clip(cos, -1, 1)))) < DIRECTION_TOL_DEG
+
+
+@pytest.mark.parametrize(("old", "new", "message"), [
+    ("Frames: 2", "Frames: 0", "Frames 0 must be >= 1"),
+    ("Frames: 2", "Frame: 2", "expected 'Frames: F' and 'Frame Time: dt'"),
+    ("CHANNELS 3 Zrotation", "CHANNELS 3 Wrotation", "unknown channel 'Wrotation'"),
+    ("JOINT lShldr", "BONE lShldr", "unexpected token 'BONE'"),
+    ("End Site", "End Site\n}\n}\n}\n}\n}\n}", "malformed End Site"),
+    ("MOTION", "}\nMOTION", "unbalanced '}'"),
+])
+def test_malformed_hierarchies_are_rejected_with_the_problem(old, new, message):
+    text = make_bvh(rest_frames(2)).replace(old, new, 1)
+    with pytest.raises(InputError, match=message):
+        parse_bvh(text, source="x.bvh")
+
+
+def test_motion_before_the_hierarchy_closes_and_bad_fps_are_rejected(tmp_path):
+    lines = make_bvh(rest_frames(2)).splitlines()
+    cut = lines.index("MOTION")
+    with pytest.raises(InputError, match="MOTION before the HIERARCHY is closed"):
+        parse_bvh("\n".join(lines[:cut - 1] + lines[cut:]), source="x.bvh")
+    with pytest.raises(InputError, match="resampling fps must be > 0, got 0"):
+        resample(parse_bvh(make_bvh(rest_frames(2))), 0)
+    binary = tmp_path / "x.bvh"
+    binary.write_bytes(b"\xff\xfe\x00HIERARCHY")
+    with pytest.raises(InputError, match="not a text BVH file"):
+        load_bvh(binary)

@@ -156,3 +156,9 @@ def test_bvh_take_needs_a_file_and_drives_the_body(body):
     assert body.within_limits(perf.angles).all()
     assert perf.segments == [("bvh", "salsa", 0, PRESETS["smoke"].n_frames)]
     assert np.ptp(perf.angles[:, body.dof_names.index("l_elbow")]) > 0.1  # it moves
+
+
+def test_an_empty_dance_is_rejected(body):
+    with pytest.raises(InputError, match="a dance needs n_frames >= 1 and fps > 0, got 0"):
+        dances.dance(default_figure("belly", body), body, tempo_curve("constant", 134.0, 1.0),
+                     n_frames=0, fps=30.0, first_beat_s=0.0)

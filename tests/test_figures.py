@@ -118,3 +118,10 @@ def test_bad_figure_settings_are_rejected(body):
         realise(default_figure("salsa", body), body, 2, variability=-1.0)
     with pytest.raises(InputError, match="n_repetitions"):
         realise(default_figure("salsa", body), body, 0)
+
+
+def test_unknown_genres_and_groups_are_rejected(body):
+    with pytest.raises(InputError, match="no dance figure for genre 'tango'; known: salsa, belly"):
+        default_figure("tango", body)
+    with pytest.raises(InputError, match=r"unknown groups \['arms'\]"):
+        default_figure("salsa", body, arms=3)

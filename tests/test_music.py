@@ -91,3 +91,16 @@ def test_bad_tempo_curves_and_genres_are_rejected():
         render("polka", tempo_curve("constant", 120.0, 1.0), duration_s=1.0)
     with pytest.raises(InputError, match="first beat"):
         beat_times(tempo_curve("constant", 120.0, 1.0), duration_s=1.0, first_beat_s=2.0)
+
+
+def test_more_bad_tempo_and_music_settings_are_rejected():
+    with pytest.raises(InputError, match=r"slow-fast depth must be in \(0, 1\), got 1.5"):
+        tempo_curve("slow-fast", 120.0, 10.0, depth=1.5)
+    with pytest.raises(InputError, match="duration must be > 0 s, got 0"):
+        tempo_curve("constant", 120.0, 0)
+    with pytest.raises(InputError, match="non-finite"):
+        validate_tempo([[0.0, np.nan]])
+    with pytest.raises(InputError, match="beats_per_bar must be a positive integer, got 2.5"):
+        beat_times(tempo_curve("constant", 120.0, 1.0), duration_s=1.0, beats_per_bar=2.5)
+    with pytest.raises(InputError, match="sample_rate >= 8000 Hz, got 1.0 s at 100 Hz"):
+        render("rock", tempo_curve("constant", 120.0, 1.0), duration_s=1.0, sample_rate=100)
