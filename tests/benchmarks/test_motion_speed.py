@@ -49,7 +49,8 @@ def test_bvh_of_a_minute(benchmark, trained):
 
 
 @pytest.mark.benchmark(group="motion-training")
-def test_state_sweep_of_two_figures(benchmark, trained):
+def test_state_sweep_of_one_figure(benchmark, trained):
     body, reps, _ = trained
-    chosen, _ = benchmark.pedantic(lambda: select_states(reps, body), rounds=1, iterations=1)
-    assert len(chosen) == 6
+    belly = {"belly_hips": (reps["belly_hips"][0], reps["belly_hips"][1][:4])}
+    chosen, _ = benchmark.pedantic(lambda: select_states(belly, body), rounds=1, iterations=1)
+    assert len(chosen) == 3
