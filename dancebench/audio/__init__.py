@@ -13,7 +13,11 @@ The entry point is :func:`analyze`, which runs the three rhythm stages on sample
 16 kHz mono (:func:`dancebench.io.load_audio` reads and resamples files) and returns an
 :class:`AudioAnalysis`. Silence, noise and clips too short to hold two beats give an
 explicit "no beat found" result (``tempo_bpm is None``, ``reason`` says why); bad
-arrays raise :class:`~dancebench.errors.InputError`.
+arrays raise :class:`~dancebench.errors.InputError`. "No beat" means: shorter than two
+beats at ``bpm_min``; a silent envelope; fewer strong onset frames (at least 0.2 of the
+largest) than ``MIN_ONSET_RATE`` (1) per second of audio; or a best tempo path whose
+mean comb score is below ``MIN_SCORE`` (0.3; white and pink noise score 0.1-0.18, this
+project's music 0.4-0.95).
 """
 
 from __future__ import annotations

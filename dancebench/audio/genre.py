@@ -25,10 +25,22 @@ Rejection ("unknown")
 Beyond the paper, for its third demonstration (music of neither genre). Raw
 likelihoods cannot reject: a plainer signal scores higher under every model. So the
 classifier also fits a *background* HMM on all genres pooled (as speaker verification
-normalises by a universal background model) and a window is reported as
-``"unknown"`` (:data:`UNKNOWN`) when the best genre beats the background by less than
-``reject_llr`` (0.5 nats per frame). On this project's music, salsa and belly windows
-beat the background by 0.7-5 nats per frame, rock and waltz windows by -4.5 to 0.3.
+normalises by a universal background model). A window is reported as ``"unknown"``
+(:data:`UNKNOWN`) when, in both of its halves, its best genre beats the background by
+less than ``reject_llr`` (-1 nat per frame). Halves, because a window straddling a
+change of genre fits neither genre model as a whole while the pooled model fits it
+well; one clean half is enough to keep it. On this project's music (two training
+takes per genre, held-out seeds) the margin of genuine windows has a median of -0.9
+to 4.7 nats per frame, that of rock and waltz -4.3 to -2.0: the rule trades a few
+false rejections of held-out music for rejecting most of the unknown.
+
+Storage
+-------
+:meth:`GenreClassifier.save` writes ``DIR/genre.json`` (settings, genres, format
+version) and ``DIR/genre.npz`` (feature ``mean`` and ``scale`` (39,); per model
+``{g}.startprob`` (S,), ``{g}.transmat`` (S, S), ``{g}.means`` and ``{g}.covars``
+(S, 39), the background model under the name ``background``), never a pickle;
+:meth:`GenreClassifier.load` reads them back and checks them.
 
 Offers :func:`features`, :class:`GenreClassifier` and :data:`UNKNOWN`.
 """
@@ -105,12 +117,13 @@ def _windows(n_frames, window, hop):
     return np.arange(0, n_frames - window + 1, hop)
 
 
-def _window_loglik(model, feats, starts, length):
+def _window_loglik(model, feats, starts, length, *, checkpoint=None):
     """Mean per-frame log-likelihood of ``model`` on each window, by one forward pass.
 
-    Windows ``feats[s:s + length]`` for ``s`` in ``starts``; shape (W,). The scaled
-    forward recursion runs on all windows at once (emissions shifted by their per-frame
-    maximum, so nothing underflows).
+    Windows ``feats[s:s + length]`` for ``s`` in ``starts``; returns shape (W,), or with
+    ``checkpoint`` also the mean over each window's first ``checkpoint`` frames. The
+    scaled forward recursion runs on all windows at once (emissions shifted by their
+    per-frame maximum, so nothing underflows).
     """
     var = model.covars_.diagonal(axis1=1, axis2=2) if model.covars_.ndim == 3 else model.covars_
     precision = 1.0 / var
@@ -120,13 +133,16 @@ def _window_loglik(model, feats, starts, length):
     emission = np.exp(log_b - peak[:, None])
     alpha = model.startprob_ * emission[starts]
     total = np.zeros(len(starts))
+    early = None
     for t in range(length):
         if t:
             alpha = (alpha @ model.transmat_) * emission[starts + t]
         norm = alpha.sum(axis=1)
         alpha /= norm[:, None]
         total += np.log(norm) + peak[starts + t]
-    return total / length
+        if t + 1 == checkpoint:
+            early = total / checkpoint
+    return total / length if checkpoint is None else (total / length, early)
 
 
 class GenreClassifier:
@@ -145,14 +161,15 @@ class GenreClassifier:
         Number of neighbouring windows whose scores are averaged before the decision
         (1 = none).
     reject_llr : float
-        Least margin (nats per frame) of the best genre over the background model; a
-        window below it is ``"unknown"`` (``-inf`` disables rejection).
+        Least margin (nats per frame) of the best genre over the background model in
+        either half of a window; a window below it is ``"unknown"`` (``-inf`` disables
+        rejection).
     seed : int
         Seed of the k-means initialisation.
     """
 
     def __init__(self, *, n_states=6, n_iter=15, window_s=3.0, hop_s=0.5, smoothing=1,
-                 reject_llr=0.5, seed=0):
+                 reject_llr=-1.0, seed=0):
         self.n_states = n_states
         self.n_iter = n_iter
         self.window_s = window_s
@@ -236,6 +253,31 @@ class GenreClassifier:
         if not hasattr(self, "models_"):
             raise NotFittedError("GenreClassifier is not fitted: call fit() or load() first")
 
+    def _score(self, samples, sr):
+        """Spans (W, 2), window scores (W, G + 1) and half-window scores (W, 2, G + 1)."""
+        self._check_fitted()
+        feats = (features(samples, sr) - self.mean_) / self.scale_
+        window = min(int(round(self.window_s * FRAME_RATE)), len(feats))
+        starts = _windows(len(feats), window, max(1, int(round(self.hop_s * FRAME_RATE))))
+        half = max(1, window // 2)
+        models = [self.models_[g] for g in self.genres_] + [self.background_]
+        first = [_window_loglik(m, feats, starts, window, checkpoint=half) for m in models]
+        second = [_window_loglik(m, feats, starts + half, window - half) if window > half
+                  else f[1] for m, f in zip(models, first, strict=True)]
+        scores = np.stack([f[0] for f in first], axis=1)
+        halves = np.stack([np.stack([f[1] for f in first], axis=1), np.stack(second, axis=1)],
+                          axis=1)
+        if self.smoothing > 1 and len(starts) > 1:
+            kernel = np.ones(int(self.smoothing)) / int(self.smoothing)
+            padded = np.pad(scores, ((len(kernel) // 2, (len(kernel) - 1) // 2), (0, 0)),
+                            mode="edge")
+            scores = np.stack([np.convolve(padded[:, j], kernel, mode="valid")
+                               for j in range(scores.shape[1])], axis=1)
+        duration = len(samples) / sr
+        spans = np.column_stack([starts / FRAME_RATE,
+                                 np.minimum((starts + window) / FRAME_RATE, duration)])
+        return spans, scores, halves
+
     def score_windows(self, samples, sr=SAMPLE_RATE):
         """Mean per-frame log-likelihood of every genre model on every window.
 
@@ -254,21 +296,7 @@ class GenreClassifier:
             Log-likelihood per frame (nats), genres in the order of ``genres_`` and the
             background model last, averaged over ``smoothing`` neighbouring windows.
         """
-        self._check_fitted()
-        feats = (features(samples, sr) - self.mean_) / self.scale_
-        window = min(int(round(self.window_s * FRAME_RATE)), len(feats))
-        starts = _windows(len(feats), window, max(1, int(round(self.hop_s * FRAME_RATE))))
-        models = [self.models_[g] for g in self.genres_] + [self.background_]
-        scores = np.stack([_window_loglik(m, feats, starts, window) for m in models], axis=1)
-        if self.smoothing > 1 and len(starts) > 1:
-            kernel = np.ones(int(self.smoothing)) / int(self.smoothing)
-            padded = np.pad(scores, ((len(kernel) // 2, (len(kernel) - 1) // 2), (0, 0)),
-                            mode="edge")
-            scores = np.stack([np.convolve(padded[:, j], kernel, mode="valid")
-                               for j in range(scores.shape[1])], axis=1)
-        duration = len(samples) / sr
-        spans = np.column_stack([starts / FRAME_RATE,
-                                 np.minimum((starts + window) / FRAME_RATE, duration)])
+        spans, scores, _ = self._score(samples, sr)
         return spans, scores
 
     def predict_windows(self, samples, sr=SAMPLE_RATE):
@@ -288,12 +316,12 @@ class GenreClassifier:
             ``genre`` is :data:`UNKNOWN` when the rejection rule fires; log-likelihoods
             are per frame, in nats (the background model is not listed).
         """
-        spans, scores = self.score_windows(samples, sr)
+        spans, scores, halves = self._score(samples, sr)
         out = []
-        for (start, end), row in zip(spans, scores, strict=True):
+        for (start, end), row, half in zip(spans, scores, halves, strict=True):
             best = int(np.argmax(row[:-1]))
             genre = self.genres_[best]
-            if row[best] - row[-1] < self.reject_llr:
+            if np.max(half[:, best] - half[:, -1]) < self.reject_llr:
                 genre = UNKNOWN
             out.append((float(start), float(end), genre,
                         {g: float(v) for g, v in zip(self.genres_, row[:-1], strict=True)}))

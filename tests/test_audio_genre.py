@@ -1,0 +1,123 @@
+"""Genre classifier: features, planted answers on the world's music, rejection, storage."""
+
+import json
+
+import numpy as np
+import pytest
+
+from dancebench.audio.genre import UNKNOWN, GenreClassifier, _window_loglik, features
+from dancebench.errors import InputError, ModelError, NotFittedError
+from synth_data import music
+from synth_data.tempo import tempo_curve
+
+SR = 16000
+#: Held-out tracks of a trained genre: at least this share of windows right.
+MIN_ACCURACY = 0.9
+#: Music of neither genre: at least this share of windows rejected.
+MIN_REJECTED = 0.5
+#: Vectorised forward pass against hmmlearn's score (nats per frame).
+LOGLIK_TOL = 1e-6
+
+
+def _track(genre, seed, duration_s=8.0):
+    bpm = music.GENRES[genre]["bpm"]
+    return music.render(genre, tempo_curve("constant", bpm, duration_s),
+                        duration_s=duration_s, rng=seed)[0]
+
+
+@pytest.fixture(scope="module")
+def classifier():
+    tracks = [_track(g, s) for g in ("salsa", "belly") for s in (0, 1)]
+    labels = [g for g in ("salsa", "belly") for _ in (0, 1)]
+    return GenreClassifier(n_iter=8).fit(tracks, labels)
+
+
+def test_features_are_39_per_10_ms():
+    feats = features(_track("salsa", 0, 2.0))
+    assert feats.shape == (201, 39)
+    assert np.all(np.isfinite(feats))
+    resampled = features(np.zeros(22050, dtype=np.float32) + 1e-3, sr=22050)
+    assert resampled.shape == (101, 39)
+    with pytest.raises(InputError, match="shorter than one 25 ms MFCC window"):
+        features(np.zeros(100))
+
+
+@pytest.mark.parametrize("genre", ["salsa", "belly"])
+def test_held_out_seeds_are_classified(classifier, genre):
+    windows = classifier.predict_windows(_track(genre, 7), SR)
+    labels = [w[2] for w in windows]
+    assert np.mean([g == genre for g in labels]) >= MIN_ACCURACY
+    start, end, _, logliks = windows[0]
+    assert start == 0.0 and end == pytest.approx(3.0) and set(logliks) == {"salsa", "belly"}
+
+
+@pytest.mark.parametrize("genre", ["rock", "waltz"])
+def test_neither_genre_is_mostly_unknown(classifier, genre):
+    labels = [w[2] for w in classifier.predict_windows(_track(genre, 7), SR)]
+    assert np.mean([g == UNKNOWN for g in labels]) >= MIN_REJECTED
+    off = GenreClassifier(n_iter=8, reject_llr=-np.inf)
+    off.__dict__.update({k: v for k, v in classifier.__dict__.items() if k.endswith("_")})
+    assert UNKNOWN not in [w[2] for w in off.predict_windows(_track("rock", 7), SR)]
+
+
+def test_window_loglik_equals_hmmlearn(classifier):
+    feats = (features(_track("belly", 3, 4.0)) - classifier.mean_) / classifier.scale_
+    model = classifier.models_["belly"]
+    fast = _window_loglik(model, feats, np.array([0, 50]), 300)
+    assert fast[0] == pytest.approx(model.score(feats[:300]) / 300, abs=LOGLIK_TOL)
+    assert fast[1] == pytest.approx(model.score(feats[50:350]) / 300, abs=LOGLIK_TOL)
+
+
+def test_smoothing_and_short_clip(classifier):
+    clip = _track("salsa", 5, 6.0)
+    smooth = GenreClassifier(smoothing=3)
+    smooth.__dict__.update({k: v for k, v in classifier.__dict__.items() if k.endswith("_")})
+    raw = classifier.score_windows(clip)[1]
+    averaged = smooth.score_windows(clip)[1]
+    assert averaged.shape == raw.shape
+    assert averaged[3] == pytest.approx(raw[2:5].mean(axis=0))
+    one = classifier.predict_windows(_track("salsa", 5, 1.0), SR)
+    assert len(one) == 1 and one[0][1] == pytest.approx(1.0)
+
+
+def test_save_load_round_trip(classifier, tmp_path):
+    classifier.save(tmp_path / "genre")
+    classifier.save(tmp_path / "genre")  # replacing works
+    loaded = GenreClassifier.load(tmp_path / "genre")
+    clip = _track("belly", 9, 4.0)
+    assert loaded.predict_windows(clip, SR) == classifier.predict_windows(clip, SR)
+    assert sorted(p.name for p in (tmp_path / "genre").iterdir()) == ["genre.json", "genre.npz"]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_fit_is_deterministic():
+    tracks = [_track("salsa", 0, 4.0), _track("belly", 0, 4.0)]
+    a = GenreClassifier(n_states=3, n_iter=3, seed=5).fit(tracks, ["salsa", "belly"])
+    b = GenreClassifier(n_states=3, n_iter=3, seed=5).fit(tracks, ["salsa", "belly"])
+    assert np.array_equal(a.models_["salsa"].means_, b.models_["salsa"].means_)
+
+
+def test_bad_use_raises(classifier, tmp_path):
+    with pytest.raises(NotFittedError, match="not fitted"):
+        GenreClassifier().predict_windows(np.zeros(SR))
+    with pytest.raises(InputError, match="one genre label per track"):
+        GenreClassifier().fit([np.zeros(SR)], ["a", "b"])
+    with pytest.raises(InputError, match="reserved names"):
+        GenreClassifier().fit([np.zeros(SR)], ["unknown"])
+    with pytest.raises(InputError, match="too few"):
+        GenreClassifier(n_states=50).fit([_track("salsa", 0, 0.5)], ["salsa"])
+    with pytest.raises(InputError, match="window_s and hop_s"):
+        GenreClassifier(hop_s=0).fit([np.zeros(SR)], ["a"])
+    with pytest.raises(ModelError, match="cannot read a genre model"):
+        GenreClassifier.load(tmp_path / "missing")
+    classifier.save(tmp_path / "m")
+    meta = json.loads((tmp_path / "m" / "genre.json").read_text())
+    meta["format_version"] = 99
+    (tmp_path / "m" / "genre.json").write_text(json.dumps(meta))
+    with pytest.raises(ModelError, match="format version 99"):
+        GenreClassifier.load(tmp_path / "m")
+    meta["format_version"] = 1
+    meta["genres"] = ["salsa", "tango"]
+    (tmp_path / "m" / "genre.json").write_text(json.dumps(meta))
+    with pytest.raises(ModelError, match="incomplete or inconsistent"):
+        GenreClassifier.load(tmp_path / "m")
