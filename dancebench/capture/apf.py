@@ -12,8 +12,12 @@ particles, the way Ofli et al. (2008) track their 22 DoF:
    ``alpha(beta) = (sum w)^2 / (N sum w^2)`` equals ``survival`` (0.5 by default; the
    likelihood is :mod:`dancebench.capture.likelihood`). Particles are resampled
    (systematic resampling) and diffused with covariance ``alpha^(m+1) sigma^2``: the
-   covariance shrinks by the survival rate per layer. Samples outside the joint limits
-   are projected back onto them (box projection).
+   covariance shrinks by the survival rate per layer. With ``adaptive = true``
+   (default) the per-DoF standard deviation is moreover capped by the weighted spread of
+   the particle set (Deutscher & Reid's diffusion proportional to the particle
+   covariance), floored at ``MIN_SPREAD * sigma``: a wide ``sigma`` then catches fast
+   motion while a peaked likelihood still ends precise. Samples outside the joint
+   limits are projected back onto them (box projection).
 3. **Estimate** after the last layer's weighting: the weighted mean (``estimate =
    "mean"``) or the heaviest particle (``"map"``).
 
@@ -63,6 +67,8 @@ from dancebench.capture.triangulate import (
 from dancebench.errors import InputError
 
 ESTIMATES = ("mean", "map")
+#: Floor of the adaptive diffusion, as a fraction of the base sigma.
+MIN_SPREAD = 0.01
 
 
 @dataclass(frozen=True)
@@ -70,16 +76,17 @@ class APFSettings:
     """Settings of the annealed particle filter (see the module docstring)."""
 
     n_particles: int = 200
-    n_layers: int = 6
+    n_layers: int = 8
     survival: float = 0.5
     velocity: float = 0.8
     estimate: str = "mean"
     partitioned: bool = True
     associate: bool = True
+    adaptive: bool = True
     sigma_translation_m: float = 0.02
     sigma_torso_rad: float = 0.05
-    sigma_upper_rad: float = 0.15
-    sigma_lower_rad: float = 0.1
+    sigma_upper_rad: float = 0.1
+    sigma_lower_rad: float = 0.06
 
     def __post_init__(self):
         if self.estimate not in ESTIMATES:
@@ -311,13 +318,18 @@ class AnnealedParticleFilter:
             w = _anneal_weights(log_l, s.survival)                     # (N, P)
             if m == s.n_layers - 1:
                 break
+            std = sigma * s.survival ** (0.5 * (m + 1))
+            if s.adaptive:  # no wider than the weighted spread of the particle set
+                wd = w[:, part_of[active]]                              # (N, A)
+                mean = np.sum(wd * x[:, active], axis=0)
+                spread = np.sqrt(np.sum(wd * (x[:, active] - mean) ** 2, axis=0))
+                std = np.minimum(std, np.maximum(spread, MIN_SPREAD * sigma))
             idx = _systematic(w, rng)                                   # (N, P)
             rows = column.copy()
             rows[:, active] = idx[:, part_of[active]]
             x = x[rows, column]
-            scale = s.survival ** (0.5 * (m + 1))
-            x[:, active] = np.clip(x[:, active] + rng.normal(size=(N, len(active)))
-                                   * (sigma * scale), lo, hi)
+            x[:, active] = np.clip(x[:, active] + rng.normal(size=(N, len(active))) * std,
+                                   lo, hi)
         pose = base.copy()
         for p, (d, _) in enumerate(parts):
             if s.estimate == "mean":

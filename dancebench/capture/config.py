@@ -8,16 +8,17 @@ A config file may set any subset of::
 
     [apf]                    # dancebench.capture.apf.APFSettings
     n_particles = 200
-    n_layers = 6
+    n_layers = 8
     survival = 0.5           # target survival rate per layer, in (0, 1)
     velocity = 0.8           # constant-velocity factor of the prediction, >= 0
     estimate = "mean"        # "mean" or "map"
-    partitioned = true
-    associate = true
+    partitioned = true       # root first, then the four limbs
+    associate = true         # left/right blobs assigned by the prediction
+    adaptive = true          # diffusion capped by the particle spread
     sigma_translation_m = 0.02
     sigma_torso_rad = 0.05
-    sigma_upper_rad = 0.15
-    sigma_lower_rad = 0.1
+    sigma_upper_rad = 0.1
+    sigma_lower_rad = 0.06
 
     [likelihood]             # dancebench.capture.likelihood.LikelihoodSettings
     variant = "combined"     # "combined", "reprojection" or "epipolar"
