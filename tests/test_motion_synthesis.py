@@ -39,26 +39,37 @@ def _windows(changes, duration, hop=0.5, length=2.0):
 
 
 def test_figures_start_on_beats_and_span_their_beats(figures):
-    beats = np.arange(0.3, 30.0, 0.5)  # 120 BPM
+    period = 60 / 160  # the salsa figure was learnt at 185 BPM
+    beats = np.arange(0.3, 30.0, period)
     plan = schedule(figures, beats, _windows([(0, "salsa")], 30.0), 30.0)
     for entry, fig, _times in plan:
         assert entry.figure == "salsa_basic" and fig.beats == 8
-        assert np.isclose(entry.end_s - entry.start_s, 8 * 0.5)
+        assert np.isclose(entry.end_s - entry.start_s, 8 * period)
         assert np.min(np.abs(beats - entry.start_s)) < 1e-9
-        assert np.isclose(entry.bpm, 120.0)
+        assert np.isclose(entry.bpm, 160.0)
     starts = [e.start_s for e, _, _ in plan]
-    assert np.allclose(np.diff(starts), 4.0)
+    assert np.allclose(np.diff(starts), 8 * period)
+
+
+def test_figures_dance_at_the_metrical_level_of_their_tempo(figures):
+    windows = _windows([(0, "salsa")], 30.0)
+    half = schedule(figures, np.arange(0.0, 30.0, 60 / 92.5), windows, 30.0)  # half of 185
+    assert np.isclose(half[0][0].bpm, 185.0) and np.isclose(half[1][0].start_s, 8 * 30 / 92.5)
+    double = schedule(figures, np.arange(0.0, 30.0, 60 / 370), windows, 30.0)
+    assert np.isclose(double[0][0].bpm, 185.0)
+    slowed = schedule(figures, np.arange(0.0, 30.0, 60 / 140), windows, 30.0)  # 24 % slower
+    assert np.isclose(slowed[0][0].bpm, 140.0)
 
 
 def test_genre_change_switches_at_the_next_boundary_or_beat(figures):
-    beats = np.arange(0.0, 40.0, 0.5)
+    beats = np.arange(0.0, 40.0, 0.35)  # 171 BPM: salsa figures of 2.8 s
     windows = _windows([(0, "salsa"), (10.2, "belly")], 40.0)
     boundary = schedule(figures, beats, windows, 40.0, switch="boundary")
     first_belly = next(e for e, _, _ in boundary if e.genre == "belly")
-    assert first_belly.start_s == 12.0  # salsa figures end at 0, 4, 8, 12 s
+    assert np.isclose(first_belly.start_s, 11.2)  # salsa figures end at 2.8, 5.6, 8.4, 11.2 s
     cut = schedule(figures, beats, windows, 40.0, switch="beat")
     first_belly = next(e for e, _, _ in cut if e.genre == "belly")
-    assert first_belly.start_s == 10.5  # the first beat after the change
+    assert np.isclose(first_belly.start_s, 10.5)  # the first beat after the change
     with pytest.raises(InputError, match="switch='soon' is not one of"):
         schedule(figures, beats, windows, 40.0, switch="soon")
 
@@ -82,9 +93,9 @@ def test_motion_is_smooth_beat_scaled_and_in_limits(figures, body):
     assert syn.motion.shape == (900, 22)
     assert np.all(body.within_limits(syn.motion))
     assert np.abs(np.diff(syn.motion, axis=0)).max() < MAX_STEP
-    # the same figure at double tempo lasts half as long
-    fast = schedule(figures, np.arange(0.2, 30.0, 30 / 160), windows, 30.0)
-    assert np.isclose(fast[0][0].end_s - fast[0][0].start_s, 8 * 30 / 160)
+    # the same figure 20 % faster lasts 20 % less
+    fast = schedule(figures, np.arange(0.2, 30.0, 50 / 160), windows, 30.0)
+    assert np.isclose(fast[0][0].end_s - fast[0][0].start_s, 8 * 50 / 160)
 
 
 def test_same_seed_same_dance(figures, body):

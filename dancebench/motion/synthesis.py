@@ -7,7 +7,18 @@ Schedule. Figures start on beats. At the current beat the genre of the music the
 (the window whose centre is nearest) picks the figure: the figures of that genre in
 turn. The figure spans its number of beats at the *local* tempo: its ``k``-th beat is
 the ``k``-th detected beat after its start (beyond the last detected beat the last
-inter-beat interval is repeated). With ``switch="boundary"`` (the paper's behaviour) a
+inter-beat interval is repeated).
+
+Metrical level. A beat tracker may lock to half or double the tempo a figure was
+learnt at. Each figure is therefore danced at the metrical level closest to its
+training tempo: when the detected tempo over the figure's span is below
+``fig.bpm / LEVEL_SWITCH`` the figure's beats are half-beats (midpoints between
+detected beats); above ``fig.bpm * LEVEL_SWITCH`` they are every other detected beat.
+``LEVEL_SWITCH = sqrt(2)`` leaves a track that slows down or speeds up by up to 41 %
+on its detected beats. Beat positions are counted in (fractional) detected-beat units,
+so every figure still starts where the previous one ended, on a beat of its level.
+
+With ``switch="boundary"`` (the paper's behaviour) a
 genre change takes effect at the next figure boundary; with ``switch="beat"`` (the
 default, the documented transition) a figure is cut at the first beat whose genre
 differs and the new one starts there, the trajectory staying smooth. On the ``mixed``
@@ -57,6 +68,8 @@ IDLE = "idle"
 UNKNOWN = "unknown"
 SWITCH_MODES = ("boundary", "beat")
 TIMELINE_COLUMNS = ["start_s", "end_s", "figure", "genre", "bpm"]
+#: Tempo ratio beyond which a figure is danced at half or double the detected beat rate.
+LEVEL_SWITCH = np.sqrt(2.0)
 
 
 @dataclass(frozen=True)
@@ -104,12 +117,21 @@ def _genre_lookup(windows):
     return genre_at
 
 
-def _beat_times(beats, i, n):
-    """Times of beats ``i .. i + n``, extrapolating with the last interval."""
-    last = len(beats) - 1
-    idx = np.arange(i, i + n + 1)
-    period = beats[-1] - beats[-2]
-    return np.where(idx <= last, beats[np.minimum(idx, last)], beats[-1] + (idx - last) * period)
+def _time_at(beats, pos):
+    """Time of fractional beat positions, extrapolating with the end intervals."""
+    pos = np.asarray(pos, dtype=float)
+    idx = np.arange(len(beats))
+    first, last = beats[1] - beats[0], beats[-1] - beats[-2]
+    return np.where(pos < 0, beats[0] + pos * first,
+                    np.where(pos > idx[-1], beats[-1] + (pos - idx[-1]) * last,
+                             np.interp(pos, idx, beats)))
+
+
+def _level(beats, pos, fig):
+    """Detected beats per figure beat: 0.5, 1 or 2 (module docstring)."""
+    times = _time_at(beats, pos + np.arange(fig.beats + 1))
+    ratio = 60.0 * fig.beats / (times[-1] - times[0]) / fig.bpm
+    return 0.5 if ratio < 1 / LEVEL_SWITCH else 2.0 if ratio > LEVEL_SWITCH else 1.0
 
 
 def schedule(figures, beat_times, windows, duration_s, *, switch="beat"):
@@ -130,11 +152,11 @@ def schedule(figures, beat_times, windows, duration_s, *, switch="beat"):
     Returns
     -------
     plan : list of tuple
-        ``(Entry, figure or None, beat times of the entry (n + 1,))``.
+        ``(Entry, figure or None, times of the entry's n + 1 figure beats)``.
     """
     if switch not in SWITCH_MODES:
         raise InputError(f"switch={switch!r} is not one of {SWITCH_MODES}")
-    beats = np.asarray(beat_times, dtype=float)
+    beats = np.sort(np.asarray(beat_times, dtype=float))
     beats = beats[beats < duration_s]
     if len(beats) < 2:
         return [(Entry(0.0, float(duration_s), IDLE, UNKNOWN, 0.0), None,
@@ -143,25 +165,26 @@ def schedule(figures, beat_times, windows, duration_s, *, switch="beat"):
     by_genre, turn = {}, {}
     for fig in figures:
         by_genre.setdefault(fig.genre, []).append(fig)
-    plan, i = [], 0
-    while i < len(beats) and beats[i] < duration_s:
-        genre = genre_at(beats[i])
+    plan, pos = [], 0.0
+    while pos <= len(beats) - 1 and _time_at(beats, pos) < duration_s:
+        genre = genre_at(float(_time_at(beats, pos)))
         options = by_genre.get(genre)
         if options:
             fig = options[turn.get(genre, 0) % len(options)]
             turn[genre] = turn.get(genre, 0) + 1
-            n = fig.beats
+            n, step = fig.beats, _level(beats, pos, fig)
             if switch == "beat":
-                cut = [k for k in range(1, n) if i + k < len(beats)
-                       and genre_at(beats[i + k]) != genre]
+                later = _time_at(beats, pos + step * np.arange(1, n))
+                cut = [k + 1 for k, t in enumerate(later)
+                       if t < beats[-1] and genre_at(float(t)) != genre]
                 n = cut[0] if cut else n
             name = fig.name
         else:
-            fig, n, name = None, 1, IDLE
-        times = _beat_times(beats, i, n)
+            fig, n, step, name = None, 1, 1.0, IDLE
+        times = _time_at(beats, pos + step * np.arange(n + 1))
         plan.append((Entry(float(times[0]), float(times[-1]), name, genre,
                            float(60.0 * n / (times[-1] - times[0]))), fig, times))
-        i += n
+        pos += step * n
     return plan
 
 
