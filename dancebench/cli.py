@@ -162,6 +162,43 @@ def _cmd_analyze_audio(args):
     return 0
 
 
+def _cmd_bench(args):
+    from dancebench.bench.config import BenchConfig, load_bench_config
+    from dancebench.bench.executor import make_executor
+    from dancebench.bench.pipeline import run_bench
+
+    config = load_bench_config(args.config) if args.config else BenchConfig()
+    with make_executor(args.scheduler, workers=args.workers) as executor:
+        metrics = run_bench(args.preset, args.seed, args.out, config=config,
+                            cache_root=args.cache, fresh=args.fresh, executor=executor)
+    print(f"wrote {args.out}/report.md, report.html and metrics.json ({len(metrics)} metrics)")
+    return 0
+
+
+def _cmd_compare(args):
+    from dancebench.bench.compare import run_compare
+    from dancebench.bench.config import load_bench_config
+    from dancebench.bench.executor import make_executor
+
+    configs = [load_bench_config(path) for path in args.configs]
+    with make_executor(args.scheduler, workers=args.workers) as executor:
+        table = run_compare(configs, seeds=range(args.seed, args.seed + args.seeds),
+                            preset=args.preset, out=args.out, executor=executor,
+                            cache_root=args.cache)
+    print(table)
+    print(f"wrote {args.out}/compare.md")
+    return 0
+
+
+def _add_run_options(p):
+    p.add_argument("--preset", default="default", help="smoke, default or paper")
+    p.add_argument("--cache", default=".cache/bench", help="stage cache folder")
+    p.add_argument("--scheduler", default=None,
+                   help="Dask scheduler address (tcp://host:8786); default a local process "
+                        "pool; 'serial' runs in-process")
+    p.add_argument("--workers", type=int, default=None, help="local pool size (default: cores)")
+
+
 def _build_parser():
     parser = argparse.ArgumentParser(
         prog="dancebench",
@@ -207,6 +244,23 @@ def _build_parser():
     p.add_argument("take", help="take directory (its truth/ is read)")
     p.add_argument("capture", help="capture output directory (angles.npy)")
     p.set_defaults(func=_cmd_score_capture)
+
+    p = sub.add_parser("bench", help="run the whole pipeline on a preset and write the report")
+    _add_run_options(p)
+    p.add_argument("--seed", type=int, default=0, help="root seed of the world")
+    p.add_argument("--out", default=None, help="report folder (default reports/PRESET)")
+    p.add_argument("--config", default=None, help="bench config TOML (see dancebench/configs)")
+    p.add_argument("--fresh", action="store_true", help="ignore the cache, rebuild every stage")
+    p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser("compare", help="run settings side by side over seeds, with intervals")
+    p.add_argument("configs", nargs="+", help="bench config TOML files; the first is the "
+                                              "reference")
+    _add_run_options(p)
+    p.add_argument("--seeds", type=int, default=3, help="number of seeds (K)")
+    p.add_argument("--seed", type=int, default=0, help="first seed")
+    p.add_argument("--out", default="reports/compare", help="folder of the comparison")
+    p.set_defaults(func=_cmd_compare)
 
     p = sub.add_parser("gate", help="compare metrics.json with the committed baseline thresholds")
     p.add_argument("metrics", help="metrics.json of a bench run")
@@ -258,6 +312,8 @@ def main(argv=None):
     """Run the command line; returns the exit code."""
     parser = _build_parser()
     args = parser.parse_args(argv)
+    if getattr(args, "command", None) == "bench" and args.out is None:
+        args.out = f"reports/{args.preset}"
     try:
         return int(args.func(args) or 0)
     except DancebenchError as err:

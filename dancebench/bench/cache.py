@@ -1,14 +1,16 @@
 """A content-addressed cache of stage outputs, verified on every reuse.
 
-Each stage output is a directory ``ROOT/STAGE/KEY/`` whose ``KEY`` is the sha256 of
-the stage name, the code version and a canonical JSON of the stage's inputs and
+Each stage output is a directory ``ROOT/STAGE/KEY/`` whose ``KEY`` is the sha256 of the
+stage name, a fingerprint of the source code that computes it (:func:`code_fingerprint`:
+editing that code invalidates the entry) and a canonical JSON of the stage's inputs and
 settings (upstream entries enter by their own keys, so a change anywhere upstream
-changes every key below it). An entry is built in a hidden sibling directory and
-renamed into place only when the build returned, with ``manifest.json`` recording the
-sha256 of every file. On reuse every file is hashed again: an entry with a missing or
-modified file is reported, deleted and rebuilt, so a report is
-never built from stale or partial results.
+changes every key below it). An entry is built in a hidden sibling directory and renamed
+into place only when the build returned, with ``manifest.json`` recording the sha256 of
+every file. On reuse every file is hashed again: an entry with a missing or modified
+file is reported, deleted and rebuilt, so a report is never built from stale or partial
+results.
 
+- :func:`code_fingerprint` -- hash of the source files a stage runs.
 - :func:`stage_key` -- the key of a stage run.
 - :class:`StageCache` -- ``run(stage, key, build)`` returns the entry directory.
 """
@@ -25,6 +27,13 @@ from pathlib import Path
 import dancebench
 
 MANIFEST = "manifest.json"
+#: Source that the world stage runs (relative to the folder holding the packages).
+WORLD_CODE = ("synth_data", "dancebench/body.py", "dancebench/capture/cameras.py",
+              "dancebench/errors.py")
+#: Source that the system stages run: the system packages, not the report or the gates.
+SYSTEM_CODE = ("dancebench/body.py", "dancebench/io.py", "dancebench/errors.py",
+               "dancebench/capture", "dancebench/audio", "dancebench/motion",
+               "dancebench/animate", "dancebench/bench/pipeline.py")
 
 
 def sha256_file(path, *, chunk=1 << 20):
@@ -34,6 +43,25 @@ def sha256_file(path, *, chunk=1 << 20):
         while block := f.read(chunk):
             h.update(block)
     return h.hexdigest()
+
+
+def code_fingerprint(sources):
+    """16 hex digits of the sha256 over the ``.py`` files of ``sources``.
+
+    Parameters
+    ----------
+    sources : sequence of str
+        Files or folders relative to the folder that holds the ``dancebench`` package.
+    """
+    top = Path(dancebench.__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    for source in sources:
+        path = top / source
+        files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
+        for f in files:
+            h.update(str(f.relative_to(top)).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
 
 
 def stage_key(stage, **parts):
@@ -49,9 +77,11 @@ def stage_key(stage, **parts):
     Returns
     -------
     key : str
-        24 hex digits of the sha256 of the canonical JSON of stage, version and parts.
+        24 hex digits of the sha256 of the canonical JSON of stage, version, the code
+        fingerprint (:data:`WORLD_CODE` for ``generate``, else :data:`SYSTEM_CODE`) and parts.
     """
-    blob = json.dumps({"stage": stage, "version": dancebench.__version__, **parts},
+    code = code_fingerprint(WORLD_CODE if stage == "generate" else SYSTEM_CODE)
+    blob = json.dumps({"stage": stage, "version": dancebench.__version__, "code": code, **parts},
                       sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:24]
 

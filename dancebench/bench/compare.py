@@ -89,3 +89,56 @@ def compare_table(names, runs):
             cells.append(_cell(d["mean"], d["half_width"]) + (" *" if d["significant"] else ""))
         lines.append("| " + " | ".join([m] + cells) + " |")
     return "\n".join(lines)
+
+
+def _bench_unit(args):
+    """One (configuration, seed) bench run in a worker; returns its flat metrics."""
+    preset, seed, config, out, cache_root = args
+    from dancebench.bench.executor import Executor
+    from dancebench.bench.pipeline import run_bench
+
+    with Executor("serial", progress=False) as serial:
+        return run_bench(preset, seed, out, config=config, cache_root=cache_root,
+                         executor=serial, say=lambda msg: None)
+
+
+def run_compare(configs, *, seeds, preset, out, executor, cache_root=".cache/bench"):
+    """Run every configuration on the same seeds and tabulate the metrics.
+
+    Parameters
+    ----------
+    configs : list of BenchConfig
+        The first is the reference of the paired differences.
+    seeds : sequence of int
+    preset : str
+    out : path-like
+        Folder for the per-run reports and ``compare.md``.
+    executor : dancebench.bench.executor.Executor
+        Runs the (configuration, seed) units.
+    cache_root : path-like
+        Shared stage cache: configurations with equal world settings share the takes.
+
+    Returns
+    -------
+    table : str
+        The markdown table (also written to ``OUT/compare.md``).
+    """
+    from pathlib import Path
+
+    out = Path(out)
+    names = [c.name for c in configs]
+    if len(set(names)) != len(names):
+        from dancebench.errors import InputError
+
+        raise InputError(f"configuration names must differ to be compared: {names}")
+    units = [(preset, seed, cfg, str(out / cfg.name / f"seed{seed}"), str(cache_root))
+             for cfg in configs for seed in seeds]
+    flat = executor.map(_bench_unit, units, desc="compare")
+    k = len(seeds)
+    runs = [flat[i * k:(i + 1) * k] for i in range(len(configs))]
+    table = compare_table(names, runs)
+    head = (f"# dancebench compare: preset {preset}, seeds {list(seeds)}\n\n"
+            f"Mean ± 95 % t-interval half-width over seeds; differences are paired by seed "
+            f"against {names[0]}; * marks p < 0.05 (paired t-test).\n\n")
+    (out / "compare.md").write_text(head + table + "\n")
+    return table

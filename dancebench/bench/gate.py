@@ -29,19 +29,23 @@ from dancebench.errors import InputError
 BASELINE_SCHEMA = 1
 
 #: (pattern, direction, relative margin, absolute margin): which metrics are gated and how.
+#: Patterns are fnmatch patterns over the dotted metric names; ``*`` spans dots.
 GATE_RULES = (
     ("tracking.*.apf.mpjpe_mm", "max", 0.25, 1.0),
-    ("tracking.*.apf.angle_err_deg.*", "max", 0.25, 0.3),
+    ("tracking.*.apf.angle_error_deg_*", "max", 0.25, 0.3),
     ("tracking.*.apf.frames_over_50mm", "max", 0.0, 0.02),
     ("tracking.*.triangulate.mpjpe_mm", "max", 0.25, 1.0),
-    ("audio.*.tempo_error_bpm", "max", 0.5, 1.0),
     ("audio.*.acc1", "min", 0.0, 0.05),
-    ("audio.*.beat_f", "min", 0.05, 0.02),
+    ("audio.*.f_measure", "min", 0.05, 0.02),
+    ("audio.*.local_tempo_within", "min", 0.05, 0.02),
     ("genre.*.window_accuracy", "min", 0.05, 0.02),
-    ("motion.*.state_count_error", "max", 0.0, 1.0),
+    ("motion.*.state_count_error_*", "max", 0.0, 1.0),
     ("motion.*.beats_per_figure_error", "max", 0.0, 0.0),
+    ("motion.*.bpm_rel_error", "max", 0.5, 0.005),
     ("synthesis.*.figure_accuracy", "min", 0.05, 0.02),
 )
+#: Metrics never gated though a rule matches: the librosa comparison (not our system).
+NOT_GATED = ("*.librosa.*",)
 
 
 def _read_metrics_file(path):
@@ -95,6 +99,8 @@ def load_baseline(path):
 
 
 def _rule(name):
+    if any(fnmatch.fnmatchcase(name, p) for p in NOT_GATED):
+        return None
     for pattern, direction, rel, absolute in GATE_RULES:
         if fnmatch.fnmatchcase(name, pattern):
             return direction, rel, absolute
@@ -126,6 +132,8 @@ def make_baseline(metrics, *, preset, seed, made_from=""):
         direction, rel, absolute = rule
         margin = max(abs(value) * rel, absolute)
         threshold = value + margin if direction == "max" else value - margin
+        if direction == "min" and threshold <= 0:
+            continue  # a share or score of 0 cannot fall: such a gate could never fail
         gates[name] = {"direction": direction, "measured": value,
                        "threshold": round(threshold, 6), "margin": round(margin, 6)}
     if not gates:

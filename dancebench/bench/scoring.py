@@ -1,0 +1,270 @@
+"""Score every stage of a bench run against the world's truth, for the report.
+
+Each ``score_*`` function reads stage outputs and truth and returns three things: the
+flat metrics it adds (dotted names, see :mod:`dancebench.bench.pipeline`), which depend
+only on the seed and the settings; the speed figures (frames/s, times real time), which
+depend on the machine and so are kept out of ``metrics.json``; and a report
+:class:`~dancebench.bench.report.Section` whose figures it has written into the report
+directory. The scores themselves come from :mod:`dancebench.metrics`; this module only
+gathers, names and tabulates them.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from dancebench.bench import plots
+from dancebench.bench.report import Section, Table
+from dancebench.body import Body
+from dancebench.metrics import synthesis as synth_metrics
+from dancebench.metrics import tracking
+from dancebench.metrics.truth import load_truth
+
+TRACKING_COLUMNS = ("mpjpe_mm", "mpjpe_max_mm", "frames_over_50mm", "root_translation_mm",
+                    "angle_error_deg", "angle_error_deg_torso", "angle_error_deg_upper",
+                    "angle_error_deg_lower")
+
+
+def _group_error_series(reference, estimated, body):
+    """Mean joint-angle error per frame of each group, degrees."""
+    errors = tracking.joint_angle_errors(reference, estimated, body)
+    group_of = {name: body.dofs[sl.start].group for name, sl, _ in body.rotation_blocks()}
+    out = {}
+    for g in ("torso", "upper", "lower"):
+        members = [e for n, e in errors.items() if group_of[n] == g]
+        if members:
+            out[g] = np.mean(members, axis=0)
+    return out
+
+
+def score_tracking(takes, captures, out):
+    """Tracking accuracy and speed of every (take, tracker).
+
+    Parameters
+    ----------
+    takes : dict of str to Path
+    captures : dict of (str, str) to Path
+    out : Path
+        Report directory (figures are written there).
+    """
+    metrics, speed, rows, figures = {}, {}, [], []
+    for (scenario, tracker), cap in captures.items():
+        take = Path(takes[scenario])
+        body = Body.load(take / "body.json")
+        truth = load_truth(take)["angles"]
+        estimated = np.load(cap / "angles.npy")
+        info = json.loads((cap / "capture.json").read_text())
+        scores = tracking.evaluate(truth, estimated, body)
+        scores["frames_held"] = len(info.get("held_frames", []))
+        prefix = f"tracking.{scenario}.{tracker}"
+        for k, v in scores.items():
+            if "/" not in k:
+                metrics[f"{prefix}.{k}"] = float(v)
+        fps = float(info["timing"]["track_fps_cpu"])
+        speed[f"{prefix}.fps_cpu"] = fps
+        rows.append([scenario, tracker, *(float(scores[c]) for c in TRACKING_COLUMNS), fps,
+                     scores["frames_held"]])
+        if tracker == "apf" and scenario.endswith("-test"):
+            fps = float(json.loads((take / "take.json").read_text())["fps"])
+            d = tracking.mpjpe(body.marker_positions(truth), body.marker_positions(estimated))
+            figures.append(plots.tracking_error(
+                out / f"tracking_{scenario}.png", fps=fps,
+                group_error_deg=_group_error_series(truth, estimated, body), mpjpe_mm=d,
+                title=f"{scenario}: APF tracking error").name)
+    header = ["take", "tracker", "MPJPE (mm)", "max (mm)", "share > 50 mm", "root (mm)",
+              "angle (deg)", "torso (deg)", "upper (deg)", "lower (deg)", "frames/s (CPU)",
+              "held"]
+    text = ("Marker-based capture from the videos alone: annealed particle filter (APF) "
+            "and the triangulation + inverse-kinematics baseline. MPJPE over the 15 "
+            "markers (HumanEva D); joint angles by geodesic angle for ball joints; "
+            "tracking speed is CPU time of the tracker, detection excluded.")
+    return metrics, speed, Section("Tracking", text, [Table(header, rows)], figures)
+
+
+def _keyposes(takes):
+    keyposes, bpm = {}, {}
+    for scenario, take in takes.items():
+        if not scenario.endswith("-train"):
+            continue
+        truth = load_truth(take)
+        keyposes.update(truth["keyposes"])
+        meta = json.loads((Path(take) / "take.json").read_text())
+        for figure in truth["keyposes"]:
+            bpm[figure] = float(meta["config"]["bpm"])
+    return keyposes, bpm
+
+
+def score_motion(takes, model, out):
+    """State selection, figure timing and the paper-reproduction table."""
+    summary = json.loads((Path(model) / "model.json").read_text())
+    keyposes, true_bpm = _keyposes(takes)
+    rows = synth_metrics.reproduction_table(summary, keyposes, true_bpm)
+    metrics = {}
+    for figure, fig in summary["figures"].items():
+        truth = keyposes.get(figure, {})
+        for group, n in fig["states"].items():
+            metrics[f"motion.{figure}.states_{group}"] = float(n)
+            if group in truth:
+                metrics[f"motion.{figure}.state_count_error_{group}"] = float(abs(n - truth[group]))
+        metrics[f"motion.{figure}.beats_per_figure"] = float(fig["beats"])
+        if "beats" in truth:
+            metrics[f"motion.{figure}.beats_per_figure_error"] = float(abs(fig["beats"]
+                                                                           - truth["beats"]))
+        metrics[f"motion.{figure}.bpm"] = float(fig["bpm"])
+        if figure in true_bpm:
+            metrics[f"motion.{figure}.bpm_rel_error"] = float(abs(fig["bpm"] / true_bpm[figure]
+                                                                  - 1))
+        metrics[f"motion.{figure}.train_repetitions"] = float(fig["repetitions"])
+    speed = {"motion.train_seconds": float(summary["train_seconds"])}
+    figures = []
+    if (Path(model) / "states.png").exists():
+        shutil.copy(Path(model) / "states.png", out / "figure4_states.png")
+        figures.append("figure4_states.png")
+    table = Table(["figure", "quantity", "paper", "generator truth", "model", "ok"],
+                  [[r["figure"], r["quantity"], _cell(r["paper"]), _cell(r["truth"]),
+                    _cell(r["model"]), _cell(r["ok"])] for r in rows])
+    text = ("Three left-to-right HMMs per figure (torso, upper, lower), states chosen where "
+            "the average log-likelihood per frame saturates over 2..19 states (Figure 4), "
+            "trained on the APF-captured angles; figure tempo and beats from the detected "
+            "beats. Beside the paper's numbers and the generator's key-pose counts.")
+    return metrics, speed, Section("Motion models (paper reproduction)", text, [table], figures)
+
+
+def _cell(v):
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "NO"
+    return v
+
+
+def _truth_beat_align(takes):
+    """Beat Align Scores of the ground-truth motion of the training takes (the reference)."""
+    out = {}
+    for scenario, take in takes.items():
+        if scenario.endswith("-train"):
+            truth = load_truth(take)
+            fps = float(json.loads((Path(take) / "take.json").read_text())["fps"])
+            kinematic = synth_metrics.motion_beats(truth["joints3d"], fps)
+            for k, v in synth_metrics.beat_align(truth["beats"][:, 0], kinematic).items():
+                out[f"synthesis.{scenario}-truth.beat_align_{k}"] = float(v)
+    return out
+
+
+def score_synthesis(takes, tracks, synths, model, out):
+    """Synthesis scores on every music track, beside the training takes' true motion."""
+    body = Body.load(Path(model) / "body.json")
+    summary = json.loads((Path(model) / "model.json").read_text())
+    known = {f["genre"] for f in summary["figures"].values()}
+    from dancebench.motion.synthesis import read_timeline
+
+    metrics, rows, figures = {}, [], []
+    for scenario, d in synths.items():
+        truth = load_truth(tracks[scenario])
+        motion = np.load(Path(d) / "motion.npy")
+        timeline = read_timeline(Path(d) / "timeline.csv")
+        scores = synth_metrics.evaluate(truth, timeline, known_genres=known,
+                                        positions=body.fk(motion), fps=30.0)
+        for k, v in scores.items():
+            metrics[f"synthesis.{scenario}.{k}"] = float(v)
+        rows.append([scenario] + [float(scores.get(k, float("nan"))) for k in (
+            "figure_accuracy", "boundary_offset_median_ms", "boundary_offset_p95_ms",
+            "tempo_ratio_median", "tempo_following_share", "beat_align_motion_to_music",
+            "beat_align_music_to_motion", "beat_align_harmonic_mean")])
+        windows = [(e.start_s, e.end_s, e.genre) for e in timeline]
+        figures.append(plots.genre_timeline(out / f"timeline_{scenario}.png",
+                                            truth=truth["genres"], windows=windows,
+                                            title=f"{scenario}: danced genre vs truth").name)
+    reference = _truth_beat_align(takes)
+    metrics.update(reference)
+    for scenario in sorted({k.split(".")[1] for k in reference}):
+        rows.append([scenario] + [float("nan")] * 5 + [
+            reference[f"synthesis.{scenario}.beat_align_{k}"]
+            for k in ("motion_to_music", "music_to_motion", "harmonic_mean")])
+    header = ["track", "right figure", "boundary offset median (ms)", "p95 (ms)",
+              "period ratio", "tempo followed", "BAS motion->music", "BAS music->motion",
+              "BAS harmonic"]
+    text = ("The avatar dances to music it has never heard: genre per window, beats, figures "
+            "scheduled on beats at the local tempo. Beat Align Score with sigma = 50 ms: "
+            "FACT's motion-to-music and Bailando's music-to-motion; the *-truth rows score "
+            "the world's own motion of the training takes, the level to reach.")
+    return metrics, {}, Section("Synthesis", text, [Table(header, rows)], figures)
+
+
+def _read_rows(path):
+    import csv
+
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def score_audio(recordings, audio, model, out):
+    """Tempo, beats (ours and librosa's) and genre of every analysed recording."""
+    from dancebench.audio import analyze
+    from dancebench.audio.figure import plot_figure3
+    from dancebench.io import load_audio
+    from dancebench.metrics import beats as beat_metrics
+    from dancebench.metrics import genre as genre_metrics
+
+    known = {f["genre"] for f in json.loads((Path(model) / "model.json")
+                                             .read_text())["figures"].values()}
+    metrics, speed, rows, genre_rows, figures = {}, {}, [], [], []
+    for scenario, d in audio.items():
+        truth = load_truth(recordings[scenario])
+        info = json.loads((d / "analysis.json").read_text())
+        ours = np.array([r["time_s"] for r in _read_rows(d / "beats.csv")], dtype=float)
+        curve = np.loadtxt(d / "tempo.csv", delimiter=",", skiprows=1, ndmin=2).reshape(-1, 2)
+        lib = json.loads((d / "librosa.json").read_text())
+        ref_beats = truth["beats"][:, 0]
+        for who, beats, bpm, est_curve, seconds in (
+                ("ours", ours, info["tempo_bpm"], curve if len(curve) else None,
+                 info["seconds"]),
+                ("librosa", np.asarray(lib["beats"]), lib["tempo_bpm"], None,
+                 lib["seconds"])):
+            scores = beat_metrics.evaluate(ref_beats, beats, truth["tempo"], estimated_bpm=bpm,
+                                           estimated_curve=est_curve)
+            prefix = f"audio.{scenario}" + ("" if who == "ours" else ".librosa")
+            for k, v in scores.items():
+                metrics[f"{prefix}.{k}"] = float(v)
+            speed[f"{prefix}.x_realtime"] = info["duration_s"] / max(seconds, 1e-9)
+            rows.append([scenario, who, scores["reference_bpm"], scores["estimated_bpm"],
+                         float(scores["acc1"]), float(scores["acc2"]), scores["f_measure"],
+                         scores["cmlt"], scores["amlt"], scores["cemgil"],
+                         scores.get("local_tempo_within", float("nan")),
+                         speed[f"{prefix}.x_realtime"]])
+        windows = [(float(r["start_s"]), float(r["end_s"]), r["genre"])
+                   for r in _read_rows(d / "genre.csv")]
+        g = genre_metrics.evaluate(truth["genres"], windows, known_genres=known)
+        for k, v in g.items():
+            metrics[f"genre.{scenario}.{k}"] = float(v)
+        genre_rows.append([scenario, g["window_accuracy"], g["unknown_rate"], g["n_windows"],
+                           g["max_change_delay_s"]])
+        if scenario == "tempo-ramp" and len(curve):
+            figures.append(plots.tempo_curves(out / "tempo_ramp.png", truth=truth["tempo"],
+                                              estimate=curve, title="tempo-ramp: local tempo")
+                           .name)
+        if scenario == "mixed":
+            figures.append(plots.genre_timeline(out / "genre_mixed.png", truth=truth["genres"],
+                                                windows=windows, title="mixed: genre windows")
+                           .name)
+        if scenario == "salsa-test":
+            samples, sr = load_audio(Path(recordings[scenario]) / "audio.wav")
+            plot_figure3(samples, sr, analyze(samples, sr), true_beats=ref_beats,
+                         span_s=(0.0, min(6.0, len(samples) / sr)),
+                         path=out / "figure3_beats.png")
+            figures.append("figure3_beats.png")
+    header = ["recording", "tracker", "true BPM", "estimated BPM", "Acc1", "Acc2", "F",
+              "CMLt", "AMLt", "Cemgil", "local tempo within 4 %", "x real time"]
+    genre_header = ["recording", "window accuracy", "unknown rate", "windows",
+                    "change delay (s)"]
+    text = ("Tempo and beats after Alonso, David & Richard (2004) beside librosa's "
+            "beat_track on the same audio; beat scores by mir_eval (first 5 s skipped on "
+            "clips over 15 s). Genre by 39-D MFCC HMMs over sliding windows; music of "
+            "neither genre should be called unknown.")
+    return metrics, speed, Section("Tempo, beats and genre", text,
+                            [Table(header, rows, "tempo and beats"),
+                             Table(genre_header, genre_rows, "genre")], figures)
