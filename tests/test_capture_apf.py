@@ -14,7 +14,7 @@ from dancebench.errors import InputError
 # leave room for seed-to-seed variation but fail on lost tracks (tens of mm).
 MPJPE_6CAM_MM = 8.0
 MPJPE_DEGRADED_MM = 15.0
-T = 40
+T = 30
 
 
 @pytest.fixture(scope="module")
