@@ -22,8 +22,9 @@ With ``switch="boundary"`` (the paper's behaviour) a
 genre change takes effect at the next figure boundary; with ``switch="beat"`` (the
 default, the documented transition) a figure is cut at the first beat whose genre
 differs and the new one starts there, the trajectory staying smooth. On the ``mixed``
-track (changes every 7 s) the default keeps the avatar on the right genre in 97.5 % of
-the windows against 80 % at figure boundaries, since a salsa figure lasts 2.6 s.
+track of the default preset (genre changes every 7 s; detected beats, the genre
+classifier's windows) the default dances the right genre in 97.5 % of the windows,
+against 92.5 % when switching at figure boundaries (a salsa figure lasts 2.6 s).
 
 Unknown music. When the genre at a beat is ``"unknown"`` or has no figure, the
 avatar holds its last posture (before any figure: the opening posture of the first
