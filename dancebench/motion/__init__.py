@@ -7,5 +7,7 @@
 - :mod:`dancebench.motion.timing` -- each figure's length in beats and tempo from
   detected beats;
 - :mod:`dancebench.motion.synthesis` -- figures scheduled on the beats of new music,
-  postures from the coupled HMMs, smooth trajectories.
+  postures from the coupled HMMs, smooth trajectories;
+- :mod:`dancebench.motion.pipeline` -- the ``train`` and ``synthesize`` stages on files
+  (takes and captures to a model folder; music and a model to motion, BVH and video).
 """
