@@ -161,3 +161,22 @@ def test_bad_arrays_raise_clear_errors():
         spectral_flux(audio[:100], SR)
     with pytest.raises(InputError, match="mono samples"):
         validate_samples(np.zeros((2, 2)))
+
+
+def test_banded_viterbi_matches_brute_force():
+    from dancebench.audio.tempo import _viterbi
+
+    rng = np.random.default_rng(0)
+    score = rng.random((12, 40))
+    octaves = np.log2(tempo_grid(60, 200, step=0.03))[:40]
+    step = np.abs(octaves[:, None] - octaves[None, :])
+    jump = np.where(step <= 0.1, 50.0 * step ** 2, 0.8)
+    total, back = score[0].copy(), np.zeros(score.shape, dtype=int)
+    for w in range(1, len(score)):
+        cand = total[:, None] - jump
+        back[w] = np.argmax(cand, axis=0)
+        total = cand[back[w], np.arange(40)] + score[w]
+    path = [int(np.argmax(total))]
+    for w in range(len(score) - 1, 0, -1):
+        path.insert(0, back[w, path[0]])
+    assert list(_viterbi(score, octaves, 50.0, 0.1, 0.8)) == path

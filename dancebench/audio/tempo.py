@@ -196,18 +196,32 @@ def global_tempo(envelope, frame_rate, near_bpm, *, bpm_min=60.0, bpm_max=200.0)
 
 
 def _viterbi(score, octaves, smoothness, max_step, switch_cost):
-    """Grid index per window of the best path (score minus the change penalty)."""
-    step = np.abs(octaves[:, None] - octaves[None, :])
-    jump = np.where(step <= max_step, smoothness * step ** 2, switch_cost)
+    """Grid index per window of the best path (score minus the change penalty).
+
+    On the log-spaced grid a move of ``d`` steps costs ``smoothness * (d * delta)^2``
+    within ``max_step`` octaves and ``switch_cost`` beyond, so each window needs only the
+    band of near moves and the single best far origin: O(W * band * G), not O(W * G^2).
+    """
+    delta = octaves[1] - octaves[0]
+    reach = int(np.floor(max_step / delta + 1e-9))
+    moves = np.arange(-reach, reach + 1)
+    costs = smoothness * (moves * delta) ** 2
+    n_windows, n_grid = score.shape
     total = score[0].copy()
     back = np.zeros(score.shape, dtype=int)
-    for w in range(1, len(score)):
-        candidates = total[:, None] - jump
-        back[w] = np.argmax(candidates, axis=0)
-        total = candidates[back[w], np.arange(score.shape[1])] + score[w]
-    path = np.empty(len(score), dtype=int)
+    index = np.arange(n_grid)
+    for w in range(1, n_windows):
+        padded = np.concatenate([np.full(reach, -np.inf), total, np.full(reach, -np.inf)])
+        near = np.stack([padded[reach + m:reach + m + n_grid] for m in moves]) - costs[:, None]
+        best_move = np.argmax(near, axis=0)
+        best_near = near[best_move, index]
+        far = int(np.argmax(total))
+        use_far = total[far] - switch_cost > best_near
+        back[w] = np.where(use_far, far, index + moves[best_move])
+        total = np.where(use_far, total[far] - switch_cost, best_near) + score[w]
+    path = np.empty(n_windows, dtype=int)
     path[-1] = int(np.argmax(total))
-    for w in range(len(score) - 1, 0, -1):
+    for w in range(n_windows - 1, 0, -1):
         path[w - 1] = back[w, path[w]]
     return path
 
@@ -219,7 +233,8 @@ def _climb(score, index, reach=3):
 
 
 def tempo_curves(envelope, frame_rate, *, window_s=3.0, hop_s=0.25, smoothness=50.0,
-                 max_change=0.2, switch_cost=3.0, margin=1.25, bpm_min=60.0, bpm_max=200.0):
+                 max_change=0.2, switch_cost=3.0, margin=1.25, step=0.005, bpm_min=60.0,
+                 bpm_max=200.0):
     """Local tempo over sliding windows and its octave alternatives.
 
     Parameters
@@ -238,6 +253,8 @@ def tempo_curves(envelope, frame_rate, *, window_s=3.0, hop_s=0.25, smoothness=5
         Largest relative tempo change per second the path follows smoothly (20 %/s).
     switch_cost : float
         Cost of a faster change (a cut between pieces), in comb-score units.
+    step : float
+        Relative step of the tempo grid (0.5 %; peaks are refined between grid points).
     margin : float
         The local tempo may leave the range by this factor (a track sped up from 185 BPM
         by 25 % reaches 231 BPM), as long as its median stays inside.
@@ -257,7 +274,7 @@ def tempo_curves(envelope, frame_rate, *, window_s=3.0, hop_s=0.25, smoothness=5
     hop = max(1, int(round(hop_s * frame_rate)))
     starts = np.arange(0, len(envelope) - width + 1, hop)
     frames = np.lib.stride_tricks.sliding_window_view(envelope, width)[starts]
-    bpm = tempo_grid(bpm_min / margin, bpm_max * margin)
+    bpm = tempo_grid(bpm_min / margin, bpm_max * margin, step=step)
     score = np.maximum(periodicity(frames, frame_rate, bpm, max_lag_s=width / frame_rate / 2),
                        0.0)
     path = _viterbi(score, np.log2(bpm), smoothness, np.log2(1 + max_change) * hop_s,
@@ -268,11 +285,13 @@ def tempo_curves(envelope, frame_rate, *, window_s=3.0, hop_s=0.25, smoothness=5
     for multiple in OCTAVE_MULTIPLES:
         shifted = path + int(round(np.log(multiple) / np.log(bpm[1] / bpm[0])))
         inside = (shifted >= 0) & (shifted < len(bpm))
-        if inside.mean() < 0.9 or not bpm_min <= bpm[int(np.median(shifted))] <= bpm_max:
+        if inside.mean() < 0.9:
             continue
         shifted = [_climb(score[w], i) for w, i in
                    zip(windows, np.clip(shifted, 0, len(bpm) - 1), strict=True)]
         local = [_refine(bpm, score[w], i) for w, i in zip(windows, shifted, strict=True)]
+        if not bpm_min * (1 - step) <= np.median(local) <= bpm_max * (1 + step):
+            continue
         candidates[multiple] = (np.column_stack([times, local]),
                                 float(np.mean(score[windows, shifted] * inside)))
     return candidates
