@@ -24,9 +24,10 @@ x3, x4, those in range; x3/2 because a maqsum's dotted rhythm can lock the path 
 :func:`dancebench.audio.beats.choose_level` with a second test, that the beat is
 *sounded*: beats tracked at the true level meet an onset nearly every time, beats at
 twice the tempo find silence on some off-beats. The fastest level passing both tests
-wins. On this project's music (four genres, 60-200 BPM, three seeds) a pulse-train
-version of the rule picked the right level in 118 of 120 tracks; the misses were slow
-rock (75-90 BPM) counted in its hi-hat eighths.
+wins. Measured with :func:`dancebench.metrics.beats.measure` on this project's music
+(20 s, 60-200 BPM, four genres, three seeds): right level on all 54 salsa, belly and
+waltz tracks and on 13 of 18 rock tracks (rock at 60 BPM is counted in its hi-hat
+eighths, two fast rock tracks at half tempo).
 
 Local tempo
 -----------
