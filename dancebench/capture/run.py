@@ -127,6 +127,7 @@ def capture_take(take, out, *, tracker=None, config=None, progress=True):
     if config.tracker == "apf":  # load the compiled kernel before the clock starts
         FrameLikelihood(cameras, uv[:, 0], candidates, config.likelihood).pose_costs(
             body, body.rest_pose()[None])
+    fundamental = cameras.fundamental_matrices()
     timing = {"detect_cpu_s": 0.0, "track_cpu_s": 0.0, "detect_wall_s": 0.0,
               "track_wall_s": 0.0}
     done, error = 0, None
@@ -147,7 +148,8 @@ def capture_take(take, out, *, tracker=None, config=None, progress=True):
             timing["detect_wall_s"] += w1 - w0
             timing["track_cpu_s"] += c2 - c1
             timing["track_wall_s"] += w2 - w1
-            lik = FrameLikelihood(cameras, frame_uv, candidates, config.likelihood)
+            lik = FrameLikelihood(cameras, frame_uv, candidates, config.likelihood,
+                                  fundamental=fundamental)
             reproj[t] = lik.reprojection_error(body, angles[t])
             done = t + 1
             bar.update(1)
