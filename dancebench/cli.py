@@ -115,6 +115,8 @@ def _cmd_synthesize(args):
     syn, seconds = synthesize_audio(args.audio, args.model, args.out, fps=args.fps,
                                     switch=args.switch, variability=args.variability,
                                     seed=args.seed, video=not args.no_video,
+                                    view={"azimuth_deg": args.azimuth,
+                                          "elevation_deg": args.elevation},
                                     progress=None if args.quiet else print)
     danced = sorted({e.figure for e in syn.timeline})
     print(f"{len(syn.motion)} frames, {len(syn.timeline)} timeline rows ({', '.join(danced)}); "
@@ -301,6 +303,10 @@ def _build_parser():
                    help="draws around the state means (0 = the means)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-video", action="store_true", help="skip animation.mp4")
+    p.add_argument("--azimuth", type=float, default=20.0,
+                   help="video viewpoint, degrees around the dancer (0 = in front)")
+    p.add_argument("--elevation", type=float, default=12.0,
+                   help="video viewpoint, degrees above the horizon")
     p.add_argument("--quiet", action="store_true", help="no progress messages")
     p.set_defaults(func=_cmd_synthesize)
 

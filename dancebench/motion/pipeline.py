@@ -207,7 +207,7 @@ def _train_model(pairs, out, *, states, fraction, genre_options, progress):
 
 
 def synthesize_audio(audio_path, model_dir, out_dir, *, fps=30.0, switch="beat",
-                     variability=0.0, seed=0, video=True, progress=None):
+                     variability=0.0, seed=0, video=True, view=None, progress=None):
     """Dance to a music file with a trained model; writes the outputs of the module docstring.
 
     Parameters
@@ -227,6 +227,9 @@ def synthesize_audio(audio_path, model_dir, out_dir, *, fps=30.0, switch="beat",
         Root seed of those draws.
     video : bool
         Also render ``animation.mp4``.
+    view : dict, optional
+        Viewpoint of the video (``azimuth_deg``, ``elevation_deg``, ``distance_m``, ``size``;
+        :func:`dancebench.animate.stick.render_frames`).
     progress : callable, optional
 
     Returns
@@ -238,11 +241,11 @@ def synthesize_audio(audio_path, model_dir, out_dir, *, fps=30.0, switch="beat",
     with threadpool_limits(1):  # see train_model
         return _synthesize_audio(audio_path, model_dir, out_dir, fps=fps, switch=switch,
                                  variability=variability, seed=seed, video=video,
-                                 progress=progress)
+                                 view=view or {}, progress=progress)
 
 
 def _synthesize_audio(audio_path, model_dir, out_dir, *, fps, switch, variability, seed, video,
-                      progress):
+                      view, progress):
     from dancebench.animate.bvh import write_bvh
     from dancebench.animate.stick import write_animation
     from dancebench.audio import analyze
@@ -276,6 +279,6 @@ def _synthesize_audio(audio_path, model_dir, out_dir, *, fps, switch, variabilit
     if video:
         say("rendering animation.mp4")
         write_animation(out_dir / "animation.mp4", body, syn.motion, fps,
-                        audio_path=audio_path, timeline=syn.timeline)
+                        audio_path=audio_path, timeline=syn.timeline, **view)
     t3 = time.perf_counter()
     return syn, {"analysis": t1 - t0, "synthesis": t2 - t1, "writing": t3 - t2}
