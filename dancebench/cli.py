@@ -31,9 +31,11 @@ def _parse_overrides(pairs):
 def _cmd_generate(args):
     from synth_data import scenarios  # the world: only `generate` may import it
 
+    options = _parse_overrides(args.set)
+    if args.bvh is not None:
+        options["bvh"] = args.bvh
     out = scenarios.generate(args.scenario, preset=args.preset, seed=args.seed, out=args.out,
-                             force=args.force, workers=args.workers,
-                             **_parse_overrides(args.set))
+                             force=args.force, workers=args.workers, **options)
     print(f"wrote {out}")
     return 0
 
@@ -221,6 +223,8 @@ def _build_parser():
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="preset override (width, n_cameras, lossless, marker_dropout, "
                         "noise_sigma, ...) or scenario option; repeatable")
+    p.add_argument("--bvh", default=None, metavar="FILE",
+                   help="motion-capture clip driving the `bvh` scenario (same as --set bvh=FILE)")
     p.set_defaults(func=_cmd_generate)
 
     p = sub.add_parser("analyze-audio", help="tempo, beats, onsets (and genre) of a WAV/FLAC")
