@@ -27,10 +27,11 @@ This module offers :func:`video_name`, :func:`render_views` and :class:`CameraRe
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import multiprocessing as mp
 import os
 import queue
+import signal
+import time
 
 import cv2
 import numpy as np
@@ -219,6 +220,7 @@ _STATE = {}
 
 
 def _init_worker(progress_queue):
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.environ.setdefault("LP_NUM_THREADS", "0")  # llvmpipe rasterises in this thread
     _STATE["queue"] = progress_queue
 
@@ -332,18 +334,18 @@ def _render_here(jobs, bar):
 def _render_pool(jobs, bar, workers):
     ctx = mp.get_context("spawn")
     progress_queue = ctx.Queue()
-    pool = cf.ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
-                                  initargs=(progress_queue,))
-    try:
-        futures = [pool.submit(_render_camera, job) for job in jobs]
-        pending = set(futures)
-        while pending:
-            _, pending = cf.wait(pending, timeout=0.2)
+    # Leaving the with-block terminates the workers, also on an error or Ctrl-C in a
+    # worker or here; they ignore SIGINT themselves so only this process handles it.
+    with ctx.Pool(workers, initializer=_init_worker, initargs=(progress_queue,)) as pool:
+        results = [pool.apply_async(_render_camera, (job,)) for job in jobs]
+        while not all(r.ready() for r in results):
+            for r in results:
+                if r.ready() and not r.successful():
+                    r.get()  # re-raises the worker's error
             _drain(progress_queue, bar)
+            time.sleep(0.2)
         _drain(progress_queue, bar)
-        return np.stack([f.result() for f in futures])
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        return np.stack([r.get() for r in results])
 
 
 def _drain(progress_queue, bar):
