@@ -12,8 +12,12 @@ kind of recording; a bench config file overrides the stages' settings::
     [capture.apf]
     n_particles = 400
 
-    [audio]                   # dancebench.audio settings (see its module docs)
-    [motion]                  # dancebench.motion settings (states, rule, covariance)
+    [audio]                   # dancebench.audio.genre.GenreClassifier keywords
+    n_states = 6              # (n_states, n_iter, window_s, hop_s, smoothing, reject_llr)
+
+    [motion]                  # figure HMMs: n_states (forced, skips the sweep) or
+    min_states = 2            # min_states/max_states of the sweep, saturation_fraction
+    max_states = 19           # of the state rule, switch ("beat" or "boundary")
 
 Unknown tables and keys are errors naming the file; the stage tables are validated by
 the stages' own parsers, so a key the stage does not know is refused here too.
@@ -34,6 +38,8 @@ from dancebench.capture.config import CaptureConfig, config_from_dict
 from dancebench.errors import InputError, UnknownNameError
 
 WORLD_KEYS = {"n_cameras", "marker_dropout", "noise_sigma", "width", "height", "lossless"}
+AUDIO_KEYS = {"n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr", "seed"}
+MOTION_KEYS = {"n_states", "min_states", "max_states", "saturation_fraction", "switch"}
 TAKES = ("salsa-train", "belly-train", "salsa-test", "belly-test")
 TRACKS = ("mixed", "tempo-ramp", "unknown")
 
@@ -114,6 +120,19 @@ def bench_config_from_dict(data, *, source="config", name=None):
         raise InputError(f"{source} [world]: marker_dropout = {dropout}, expected 0 <= x < 1")
     if not 1 <= world.get("n_cameras", 6) <= 12:
         raise InputError(f"{source} [world]: n_cameras = {world['n_cameras']}, expected 1..12")
+    for table, keys in (("audio", AUDIO_KEYS), ("motion", MOTION_KEYS)):
+        bad = sorted(set(data.get(table, {})) - keys)
+        if bad:
+            raise InputError(f"{source} [{table}]: unknown keys {bad}; known: {sorted(keys)}")
+    motion = data.get("motion", {})
+    states = [motion.get(k) for k in ("n_states", "min_states", "max_states") if k in motion]
+    if any(not isinstance(n, int) or not 1 <= n <= 40 for n in states):
+        raise InputError(f"{source} [motion]: state counts {states} must be integers in 1..40")
+    if motion.get("min_states", 2) > motion.get("max_states", 19):
+        raise InputError(f"{source} [motion]: min_states > max_states")
+    if motion.get("switch", "beat") not in ("beat", "boundary"):
+        raise InputError(f"{source} [motion]: switch = {motion['switch']!r}, expected "
+                         "'beat' or 'boundary'")
     capture = config_from_dict(data.get("capture", {}), source=f"{source} [capture]")
     return BenchConfig(name=data.get("name", name or "default"), world=dict(world),
                        capture=capture, audio=dict(data.get("audio", {})),
