@@ -36,3 +36,28 @@ def test_unknown_kind_and_unreachable_scheduler():
         Executor("threads")
     with pytest.raises(InputError, match="cannot reach the Dask scheduler"):
         Executor("dask", address="tcp://127.0.0.1:1", timeout_s=1)
+
+
+@pytest.mark.smoke
+def test_dask_runs_bench_units_like_the_local_pool(tmp_path):
+    """A real stage unit (world generation + capture) gives identical files on Dask."""
+    distributed = pytest.importorskip("distributed")
+    from dancebench.bench.cache import stage_key
+    from dancebench.bench.pipeline import _capture_unit, _generate_unit
+    from dancebench.capture.config import CaptureConfig
+
+    options = {"duration_s": 0.5, "width": 160, "height": 120, "n_cameras": 3}
+    key = stage_key("generate", options=options)
+    results = {}
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        for name, scheduler in (("local", "local"), ("dask", cluster.scheduler_address)):
+            root = tmp_path / name
+            with make_executor(scheduler, workers=2, progress=False) as ex:
+                gen = (str(root), False, key, "random", "smoke", 3, options)
+                (take, _), = ex.map(_generate_unit, [gen])
+                cap = (str(root), False, "k", str(take / "data"), CaptureConfig())
+                (entry, _), = ex.map(_capture_unit, [cap])
+            results[name] = ((take / "data" / "truth" / "angles.npy").read_bytes(),
+                             (entry / "angles.npy").read_bytes())
+    assert results["local"] == results["dask"]
