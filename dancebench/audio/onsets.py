@@ -2,23 +2,29 @@
 
 Method
 ------
-Alonso et al. detect note onsets as rises of energy in each frequency bin:
+Alonso et al. detect note onsets as rises of energy in each frequency band:
 
-1. short-time Fourier transform magnitude ``|X(f, k)|`` (Hann window);
-2. dynamic compression ``log(1 + mu * |X| / max|X|) / log(1 + mu)``;
-3. a low-pass filter along time in each bin (a Hann kernel of ``smooth_s`` seconds);
-4. a differentiator along time (the central difference);
-5. half-wave rectification (only rises count) and the sum over bins.
+1. short-time Fourier transform magnitude ``|X(f, k)|`` (Hann window, centred frames,
+   zero padding; NumPy's FFT);
+2. the bins above 30 Hz pooled into ``n_bands`` (40) bands of equal width on the mel
+   scale (root of the summed power; a band never narrower than one bin), so that a
+   kick drum's few low bins weigh as much as a hi-hat's many high ones;
+3. dynamic compression ``log(1 + mu * |X| / max|X|) / log(1 + mu)``;
+4. a low-pass filter along time in each band (a Hann kernel of ``smooth_s`` seconds);
+5. a differentiator along time (the central difference);
+6. half-wave rectification (only rises count) and the sum over bands.
 
-Steps 3 and 4 are one convolution with the derivative of the Hann kernel. The kernel is
+Steps 4 and 5 are one convolution with the derivative of the Hann kernel. The kernel is
 centred, so a step onset at time ``t0`` peaks at ``t0`` (no filter delay). Finally the
-envelope is divided by its largest value, so it lies in [0, 1].
+envelope is divided by its largest value, so it lies in [0, 1]. ``n_bands=0`` keeps
+the bins themselves, as in the paper.
 
 Project choices (the paper leaves them open): 16 kHz input, ``n_fft`` 512 (32 ms),
-hop 128 samples (8 ms, a 125 Hz envelope), ``mu`` 100, ``smooth_s`` 0.04 s, bins
-above 30 Hz only (below that is DC drift, not onsets). The envelope peaks about 12 ms
-before a click (energy enters the window before its centre); beat tolerances are
-70 ms, so this latency is documented rather than compensated.
+hop 128 samples (8 ms, a 125 Hz envelope), ``mu`` 100, ``smooth_s`` 0.04 s, 40 bands
+from 30 Hz (below that is DC drift, not onsets). The envelope peaks about 12 ms before
+a click (energy enters the window before its centre); beat tolerances are 70 ms, so
+this latency is documented rather than compensated. No librosa here: its first call in
+a process costs seconds of just-in-time compilation, more than the whole analysis.
 
 Conventions
 -----------
@@ -30,13 +36,17 @@ Offers :func:`spectral_flux` and :func:`validate_samples`.
 
 from __future__ import annotations
 
-import librosa
 import numpy as np
 from scipy.ndimage import convolve1d
 
 from dancebench.errors import InputError
 
 MIN_FREQ_HZ = 30.0
+
+
+def _mel(hz):
+    """The mel scale (O'Shaughnessy): ``2595 log10(1 + f / 700)``."""
+    return 2595.0 * np.log10(1.0 + hz / 700.0)
 
 
 def validate_samples(samples):
@@ -86,6 +96,8 @@ def spectral_flux(samples, sr, *, n_fft=512, hop_length=128, mu=100.0, smooth_s=
         Compression constant of the log law.
     smooth_s : float
         Length of the Hann low-pass kernel along time, in seconds.
+    n_bands : int
+        Mel-spaced bands the bins are pooled into (0: the bins themselves).
 
     Returns
     -------
@@ -103,13 +115,16 @@ def spectral_flux(samples, sr, *, n_fft=512, hop_length=128, mu=100.0, smooth_s=
     if samples.size < n_fft:
         raise InputError(f"audio of {samples.size} samples is shorter than one STFT window "
                          f"of {n_fft} samples ({n_fft / sr:.3f} s)")
-    mag = np.abs(librosa.stft(samples, n_fft=n_fft, hop_length=hop_length, window="hann"))
+    padded = np.pad(samples, n_fft // 2)
+    frames = np.lib.stride_tricks.sliding_window_view(padded, n_fft)[::hop_length]
+    mag = np.abs(np.fft.rfft(frames * np.hanning(n_fft + 1)[:-1], axis=1)).T
+    first = int(np.ceil(MIN_FREQ_HZ * n_fft / sr))
+    mag = mag[first:]
     if n_bands:
-        bank = librosa.filters.mel(sr=sr, n_fft=n_fft, n_mels=n_bands, fmin=MIN_FREQ_HZ,
-                                   norm=None)
-        mag = np.sqrt(bank @ mag ** 2)
-    else:
-        mag = mag[int(np.ceil(MIN_FREQ_HZ * n_fft / sr)):]
+        mel = np.linspace(_mel(MIN_FREQ_HZ), _mel(sr / 2), n_bands + 1)
+        edges = 700.0 * (10 ** (mel / 2595.0) - 1) * n_fft / sr - first
+        edges = np.unique(np.round(edges).astype(int))[:-1]
+        mag = np.sqrt(np.add.reduceat(mag ** 2, edges, axis=0))
     frame_rate = sr / hop_length
     peak = float(mag.max())
     if peak <= 0.0:
