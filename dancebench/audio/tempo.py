@@ -26,8 +26,8 @@ x3, x4, those in range; x3/2 because a maqsum's dotted rhythm can lock the path 
 twice the tempo find silence on some off-beats. The fastest level passing both tests
 wins. Measured with :func:`dancebench.metrics.beats.measure` on this project's music
 (20 s, 60-200 BPM, four genres, three seeds): right level on all 54 salsa, belly and
-waltz tracks and on 13 of 18 rock tracks (rock at 60 BPM is counted in its hi-hat
-eighths, two fast rock tracks at half tempo).
+waltz tracks and on 13 of 18 rock tracks (rock at 60 and 90 BPM is counted in its
+hi-hat eighths).
 
 Local tempo
 -----------
