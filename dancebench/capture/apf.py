@@ -75,7 +75,7 @@ MIN_SPREAD = 0.01
 class APFSettings:
     """Settings of the annealed particle filter (see the module docstring)."""
 
-    n_particles: int = 200
+    n_particles: int = 300
     n_layers: int = 8
     survival: float = 0.5
     velocity: float = 0.8

@@ -7,7 +7,7 @@ A config file may set any subset of::
     cameras = []             # camera names to use, in order; empty = every camera
 
     [apf]                    # dancebench.capture.apf.APFSettings
-    n_particles = 200
+    n_particles = 300
     n_layers = 8
     survival = 0.5           # target survival rate per layer, in (0, 1)
     velocity = 0.8           # constant-velocity factor of the prediction, >= 0

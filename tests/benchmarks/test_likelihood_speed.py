@@ -1,8 +1,8 @@
 """Speed of the capture likelihood and of one APF frame (run with `make benchmarks`).
 
 The rate that matters is particle evaluations per second on one core: the default APF
-(200 particles x 8 layers x 2 partition stages = 3,200 evaluations per frame) needs
-96,000 evaluations/s for 30 frames/s. Report particles/s as
+(300 particles x 8 layers x 2 partition stages = 4,800 evaluations per frame) needs
+144,000 evaluations/s for 30 frames/s. Report particles/s as
 ``n_particles / mean time`` from the benchmark table.
 """
 
