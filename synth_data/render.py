@@ -27,11 +27,11 @@ This module offers :func:`video_name`, :func:`render_views` and :class:`CameraRe
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import multiprocessing as mp
 import os
 import queue
 import signal
-import time
 
 import cv2
 import numpy as np
@@ -334,18 +334,25 @@ def _render_here(jobs, bar):
 def _render_pool(jobs, bar, workers):
     ctx = mp.get_context("spawn")
     progress_queue = ctx.Queue()
-    # Leaving the with-block terminates the workers, also on an error or Ctrl-C in a
-    # worker or here; they ignore SIGINT themselves so only this process handles it.
-    with ctx.Pool(workers, initializer=_init_worker, initargs=(progress_queue,)) as pool:
-        results = [pool.apply_async(_render_camera, (job,)) for job in jobs]
-        while not all(r.ready() for r in results):
-            for r in results:
-                if r.ready() and not r.successful():
-                    r.get()  # re-raises the worker's error
+    pool = cf.ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
+                                  initargs=(progress_queue,))
+    try:
+        futures = [pool.submit(_render_camera, job) for job in jobs]
+        pending = set(futures)
+        while pending:
+            done, pending = cf.wait(pending, timeout=0.2, return_when=cf.FIRST_EXCEPTION)
             _drain(progress_queue, bar)
-            time.sleep(0.2)
-        _drain(progress_queue, bar)
-        return np.stack([r.get() for r in results])
+            for f in done:
+                f.result()  # re-raises a worker's error (or BrokenProcessPool if one died)
+        return np.stack([f.result() for f in futures])
+    except BaseException:
+        # An error or Ctrl-C: stop the workers now rather than after their current camera.
+        # The executor has no public way to do this before Python 3.14 (terminate_workers).
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _drain(progress_queue, bar):

@@ -6,7 +6,7 @@ from dancebench.capture.cameras import CameraGroup
 from dancebench.errors import InputError
 from dancebench.io import load_take
 from dancebench.metrics.truth import load_truth
-from synth_data.render import DEPTH_TOLERANCE_M, marker_visibility
+from synth_data.render import DEPTH_TOLERANCE_M, marker_visibility, render_views
 from synth_data.rig import gl_intrinsics, gl_pose, look_at, make_rig
 from synth_data.scenarios import generate
 
@@ -142,3 +142,12 @@ def test_dropout_paints_markers_as_body_and_noise_is_seeded(tmp_path):
     assert abs(residual.std() - 4.0) < 0.3  # clipping at 0/255 barely matters here
     again = generate("random", seed=5, out=tmp_path / "again", noise_sigma=4.0, **opts)
     assert np.array_equal(np.stack(list(load_take(again).frames("cam00"))), frames["noisy"])
+
+
+def test_a_worker_error_reaches_the_caller(tmp_path):
+    geoms = [{"name": "odd", "type": "box", "size": [1, 1, 1], "rgba": [1, 1, 1, 1], "group": 0}]
+    poses = np.broadcast_to(np.eye(4), (2, 1, 4, 4))
+    rig = make_rig(n_cameras=2, width=32, height=24)
+    with pytest.raises(InputError, match="geom 'odd': type 'box' cannot be rendered"):
+        render_views(geoms, poses, np.zeros((2, 0, 3)), rig, tmp_path, fps=30.0, marker_geoms=[],
+                     radius_m=0.035, workers=2, progress=False)
