@@ -13,7 +13,9 @@ every light, and their surface is smooth (roughness 0.05), so the specular lobe 
 Frames stream to one video per camera (``mp4v`` ``.mp4``, or lossless FFV1 ``.mkv``);
 no more than one frame per camera is held in memory. Cameras are rendered in parallel
 worker processes, one EGL context each (``spawn`` start method, ``LP_NUM_THREADS=0`` per
-worker unless set), with a tqdm progress bar in the parent.
+worker unless set), with a tqdm progress bar in the parent; workers ignore SIGINT and
+are terminated when the parent fails or is interrupted. With one worker the cameras are
+rendered in the calling process.
 
 Degradations, drawn by the caller: ``dropped`` (C, T, M) marks marker drawings painted as
 body instead; ``noise_sigma`` adds Gaussian pixel noise (0-255 scale) from a per-camera
@@ -22,7 +24,8 @@ when its centre projects inside the image, the depth buffer at that pixel is no 
 than the marker's front surface (minus ``DEPTH_TOLERANCE_M``) and its drawing was not
 dropped -- so self-occlusion by other limbs is real.
 
-This module offers :func:`video_name`, :func:`render_views` and :class:`CameraRenderer`.
+This module offers :func:`video_name`, :func:`render_views`, :func:`marker_visibility` and
+:class:`CameraRenderer`.
 """
 
 from __future__ import annotations
