@@ -254,7 +254,7 @@ def run_bench(preset, seed, out, *, config=None, cache_root=".cache/bench", fres
         metrics, speed, sections = {}, {}, []
         for m, v, s in (scoring.score_tracking(takes, captures, out),
                         scoring.score_audio(recordings, audio, model, out),
-                        scoring.score_motion(takes, model, out),
+                        scoring.score_motion(takes, captures, model, out),
                         scoring.score_synthesis(takes, tracks, synths, model, out)):
             metrics.update(m)
             speed.update(v)

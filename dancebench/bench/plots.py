@@ -97,3 +97,49 @@ def genre_timeline(out, *, truth, windows, title=""):
     handles = [plt.Rectangle((0, 0), 1, 1, color=colour[g]) for g in genres]
     ax.legend(handles, genres, fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     return _save(fig, out)
+
+
+def figure5(out, *, model, realisations, dof_names, dofs, title=""):
+    """The paper's Figure 5: a figure's state-mean trajectory over its realisations.
+
+    Parameters
+    ----------
+    out : path-like
+    model : np.ndarray [shape=(T, n_dof)]
+        State-mean trajectory of one repetition (radians).
+    realisations : list of np.ndarray [shape=(T_i, n_dof)]
+        Held-out repetitions (radians), drawn on the same normalised phase axis.
+    dof_names : list of str
+    dofs : list of int
+        The DoF to draw, one panel each.
+    title : str
+    """
+    fig, axes = plt.subplots(1, len(dofs), figsize=(3.2 * len(dofs), 2.8), squeeze=False)
+    for ax, j in zip(axes[0], dofs, strict=True):
+        for r in realisations:
+            ax.plot(np.linspace(0, 1, len(r)), np.degrees(r[:, j]), color="0.6", lw=0.8)
+        ax.plot(np.linspace(0, 1, len(model)), np.degrees(model[:, j]), "C3", lw=2,
+                label="state means")
+        ax.set_title(dof_names[j], fontsize=9)
+        ax.set_xlabel("figure phase")
+    axes[0, 0].set_ylabel("angle (deg)")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, out)
+
+
+def stills(out, frames, *, labels):
+    """Frames of the stick-figure animation side by side.
+
+    Parameters
+    ----------
+    out : path-like
+    frames : list of np.ndarray [shape=(H, W, 3), dtype=uint8]
+    labels : list of str
+    """
+    fig, axes = plt.subplots(1, len(frames), figsize=(2.6 * len(frames), 2.4), squeeze=False)
+    for ax, frame, label in zip(axes[0], frames, labels, strict=True):
+        ax.imshow(frame)
+        ax.set_title(label, fontsize=8)
+        ax.axis("off")
+    return _save(fig, out)

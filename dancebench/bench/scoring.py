@@ -98,8 +98,62 @@ def _keyposes(takes):
     return keyposes, bpm
 
 
-def score_motion(takes, model, out):
-    """State selection, figure timing and the paper-reproduction table."""
+#: DoF drawn in Figure 5 (one panel each).
+FIGURE5_DOFS = ("l_hip_ry", "l_knee", "l_shoulder_rx", "r_shoulder_ry")
+
+
+def _start_relative(angles, body):
+    """Angles with the torso made relative to the first frame (as the figure HMMs see it)."""
+    from dancebench.motion.figures import torso_features
+
+    torso = body.group_indices("torso")
+    angles = np.array(angles, dtype=float)
+    angles[:, torso] = torso_features(angles[:, torso])
+    return angles
+
+
+def _figure5(takes, captures, model, out):
+    """Figure 5 as numbers and a plot: state means vs the test takes' captured repetitions."""
+    from dancebench.io import load_take
+    from dancebench.metrics.synthesis import figure_fidelity
+    from dancebench.motion.figures import load_figures
+    from dancebench.motion.synthesis import figure_trajectory
+
+    body = Body.load(Path(model) / "body.json")
+    figures, _ = load_figures(model, body=body)
+    metrics, rows, pngs = {}, [], []
+    for fig in figures:
+        tests = [s for s in takes if s.endswith("-test")
+                 and any(seg[0] == fig.name for seg in load_take(takes[s]).segments)]
+        if not tests:
+            continue
+        take = load_take(takes[tests[0]])
+        angles = np.load(captures[tests[0], "apf"] / "angles.npy")
+        if sum(seg[0] == fig.name for seg in take.segments) < 2:
+            rows.append([fig.name, tests[0], "fewer than 2 repetitions", "-"])
+            continue
+        scores = figure_fidelity(fig, body, angles, take.segments, fps=take.fps)
+        for k, v in scores.items():
+            metrics[f"motion.{fig.name}.{k}"] = float(v)
+        rows.append([fig.name, tests[0], scores["model_rms_deg"], scores["spread_rms_deg"]])
+        reps = [_start_relative(angles[a:b], body) for name, _, a, b in take.segments
+                if name == fig.name][:8]
+        traj = _start_relative(figure_trajectory(fig, body, fps=take.fps), body)
+        names = body.dof_names
+        pngs.append(plots.figure5(out / f"figure5_{fig.name}.png", model=traj,
+                                  realisations=reps, dof_names=names,
+                                  dofs=[names.index(d) for d in FIGURE5_DOFS if d in names],
+                                  title=f"{fig.name}: state means (red) over the held-out "
+                                        "captured repetitions (grey)").name)
+    table = Table(["figure", "held-out take", "model DTW RMS (deg)",
+                   "spread between repetitions (deg)"], rows,
+                  "Figure 5 as a number: the state-mean trajectory against held-out captured "
+                  "repetitions, beside the repetitions' own spread")
+    return metrics, table, pngs
+
+
+def score_motion(takes, captures, model, out):
+    """State selection, figure timing, Figure 5 and the paper-reproduction table."""
     summary = json.loads((Path(model) / "model.json").read_text())
     keyposes, true_bpm = _keyposes(takes)
     rows = synth_metrics.reproduction_table(summary, keyposes, true_bpm)
@@ -127,11 +181,15 @@ def score_motion(takes, model, out):
     table = Table(["figure", "quantity", "paper", "generator truth", "model", "ok"],
                   [[r["figure"], r["quantity"], _cell(r["paper"]), _cell(r["truth"]),
                     _cell(r["model"]), _cell(r["ok"])] for r in rows])
+    fidelity, fidelity_table, pngs = _figure5(takes, captures, model, out)
+    metrics.update(fidelity)
+    figures += pngs
     text = ("Three left-to-right HMMs per figure (torso, upper, lower), states chosen where "
             "the average log-likelihood per frame saturates over 2..19 states (Figure 4), "
             "trained on the APF-captured angles; figure tempo and beats from the detected "
             "beats. Beside the paper's numbers and the generator's key-pose counts.")
-    return metrics, speed, Section("Motion models (paper reproduction)", text, [table], figures)
+    return metrics, speed, Section("Motion models (paper reproduction)", text,
+                                   [table, fidelity_table], figures)
 
 
 def _cell(v):
@@ -153,6 +211,28 @@ def _truth_beat_align(takes):
             for k, v in synth_metrics.beat_align(truth["beats"][:, 0], kinematic).items():
                 out[f"synthesis.{scenario}-truth.beat_align_{k}"] = float(v)
     return out
+
+
+def _stills(body, synths, out, *, n=4):
+    """Stick-figure stills of the synthesised dance on the first track, one per figure start."""
+    from dancebench.animate.stick import render_frames
+    from dancebench.motion.synthesis import read_timeline
+
+    scenario = next(iter(synths))
+    motion = np.load(Path(synths[scenario]) / "motion.npy")
+    timeline = read_timeline(Path(synths[scenario]) / "timeline.csv")
+    starts = [e for e in timeline if e.figure != "idle"][::max(1, len(timeline) // n)][:n]
+    wanted = {min(len(motion) - 1, int(round((e.start_s + e.end_s) / 2 * 30.0))): e
+              for e in starts}
+    frames, labels = [], []
+    for k, frame in enumerate(render_frames(body, motion, 30.0, timeline=timeline,
+                                            size=(320, 240))):
+        if k in wanted:
+            frames.append(frame)
+            labels.append(f"{scenario} {k / 30.0:.1f} s: {wanted[k].figure}")
+        if len(frames) == len(wanted):
+            break
+    return plots.stills(out / "stills.png", frames, labels=labels).name
 
 
 def score_synthesis(takes, tracks, synths, model, out):
@@ -179,6 +259,7 @@ def score_synthesis(takes, tracks, synths, model, out):
         figures.append(plots.genre_timeline(out / f"timeline_{scenario}.png",
                                             truth=truth["genres"], windows=windows,
                                             title=f"{scenario}: danced genre vs truth").name)
+    figures.append(_stills(body, synths, out))
     reference = _truth_beat_align(takes)
     metrics.update(reference)
     for scenario in sorted({k.split(".")[1] for k in reference}):
