@@ -29,9 +29,7 @@ This module offers
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -353,14 +351,9 @@ class Body:
     @classmethod
     def load(cls, path):
         """Read and validate ``body.json``."""
-        path = Path(path)
-        try:
-            spec = json.loads(path.read_text())
-        except FileNotFoundError:
-            raise InputError(f"{path}: body file not found") from None
-        except json.JSONDecodeError as err:
-            raise InputError(f"{path}: not valid JSON ({err})") from None
-        return cls(spec, source=path)
+        from dancebench.files import read_json
+
+        return cls(read_json(path, "body file"), source=path)
 
     def __repr__(self):
         return f"Body({self.name!r}, {self.n_joints} joints, {self.n_dof} DoF)"

@@ -38,7 +38,7 @@ def test_old_schema_is_refused(tmp_path):
     p.write_text(json.dumps({"schema": 0, "gates": {}}))
     with pytest.raises(InputError, match="baseline schema 0, this version reads schema 1"):
         gate.load_baseline(p)
-    with pytest.raises(InputError, match="metrics file not found"):
+    with pytest.raises(InputError, match="metrics file .* not found"):
         gate.load_metrics(tmp_path / "nope.json")
 
 

@@ -25,6 +25,7 @@ import uuid
 from pathlib import Path
 
 import dancebench
+from dancebench.files import sha256_file
 
 MANIFEST = "manifest.json"
 #: Source that the world stage runs (relative to the folder holding the packages).
@@ -34,15 +35,6 @@ WORLD_CODE = ("synth_data", "dancebench/body.py", "dancebench/capture/cameras.py
 SYSTEM_CODE = ("dancebench/body.py", "dancebench/io.py", "dancebench/errors.py",
                "dancebench/capture", "dancebench/audio", "dancebench/motion",
                "dancebench/animate", "dancebench/bench/pipeline.py")
-
-
-def sha256_file(path, *, chunk=1 << 20):
-    """Hex sha256 of a file's bytes."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        while block := f.read(chunk):
-            h.update(block)
-    return h.hexdigest()
 
 
 def code_fingerprint(sources):

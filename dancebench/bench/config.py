@@ -30,12 +30,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from dancebench.capture.config import CaptureConfig, config_from_dict
 from dancebench.errors import InputError, UnknownNameError
+from dancebench.files import read_toml
 
 WORLD_KEYS = {"n_cameras", "marker_dropout", "noise_sigma", "width", "height", "lossless"}
 AUDIO_KEYS = {"n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr", "seed"}
@@ -142,10 +142,5 @@ def bench_config_from_dict(data, *, source="config", name=None):
 def load_bench_config(path):
     """Read a bench config TOML file."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: bench config not found") from None
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(f"{path}: not valid TOML ({err})") from None
+    data = read_toml(path, "bench config")
     return bench_config_from_dict(data, source=str(path), name=path.stem)

@@ -22,9 +22,9 @@ from __future__ import annotations
 
 import fnmatch
 import json
-from pathlib import Path
 
 from dancebench.errors import InputError
+from dancebench.files import atomic_write, read_json
 
 BASELINE_SCHEMA = 1
 
@@ -49,13 +49,7 @@ NOT_GATED = ("*.librosa.*",)
 
 
 def _read_metrics_file(path):
-    path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: metrics file not found (run `dancebench bench` first)") from None
-    except json.JSONDecodeError as err:
-        raise InputError(f"{path}: not valid JSON ({err})") from None
+    data = read_json(path, "metrics file (written by `dancebench bench`)")
     if not isinstance(data, dict) or not isinstance(data.get("metrics"), dict):
         raise InputError(f"{path}: expected {{'schema', 'preset', 'seed', 'metrics': {{name: "
                          "number}}}} as written by `dancebench bench`")
@@ -72,22 +66,13 @@ def update_baseline(metrics_path, baseline_path):
     data = _read_metrics_file(metrics_path)
     base = make_baseline(data["metrics"], preset=data.get("preset"), seed=data.get("seed"),
                          made_from=str(metrics_path))
-    tmp = Path(baseline_path).with_suffix(".tmp")
-    tmp.write_text(json.dumps(base, indent=1) + "\n")
-    tmp.replace(baseline_path)
+    atomic_write(baseline_path, json.dumps(base, indent=1) + "\n")
     return base
 
 
 def load_baseline(path):
     """Read and validate a baseline file."""
-    path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: baseline not found (make one with `dancebench gate "
-                         "METRICS --update --baseline PATH`)") from None
-    except json.JSONDecodeError as err:
-        raise InputError(f"{path}: not valid JSON ({err})") from None
+    data = read_json(path, "baseline (make one with `dancebench gate METRICS --update`)")
     if data.get("schema") != BASELINE_SCHEMA:
         raise InputError(f"{path}: baseline schema {data.get('schema')!r}, this version reads "
                          f"schema {BASELINE_SCHEMA}; regenerate it with `dancebench gate "

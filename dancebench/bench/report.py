@@ -27,6 +27,8 @@ from pathlib import Path
 
 import psutil
 
+from dancebench.files import atomic_write
+
 METRICS_SCHEMA = 1
 PACKAGES = ("numpy", "scipy", "mujoco", "pyrender", "opencv-contrib-python-headless",
             "hmmlearn", "librosa", "mir_eval", "dask", "distributed")
@@ -101,12 +103,6 @@ def _html(sections, title, root):
     return "\n".join(out)
 
 
-def _atomic_write(path, text):
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def write_report(out, sections, metrics, *, title, preset, seed, env):
     """Write ``report.md``, ``report.html`` and ``metrics.json`` into ``out``.
 
@@ -127,12 +123,12 @@ def write_report(out, sections, metrics, *, title, preset, seed, env):
     env_section = Section("Environment", tables=[Table(["key", "value"],
                                                        [[k, v] for k, v in _flatten(env)])])
     sections = list(sections) + [env_section]
-    _atomic_write(out / "metrics.json", json.dumps(
+    atomic_write(out / "metrics.json", json.dumps(
         {"schema": METRICS_SCHEMA, "preset": preset, "seed": seed,
          "metrics": dict(sorted(metrics.items()))}, indent=1, allow_nan=True))
-    _atomic_write(out / "environment.json", json.dumps(env, indent=1, default=str))
-    _atomic_write(out / "report.md", _markdown(sections, title))
-    _atomic_write(out / "report.html", _html(sections, title, out))
+    atomic_write(out / "environment.json", json.dumps(env, indent=1, default=str))
+    atomic_write(out / "report.md", _markdown(sections, title))
+    atomic_write(out / "report.html", _html(sections, title, out))
 
 
 def _flatten(d, prefix=""):
