@@ -166,6 +166,26 @@ def _cmd_analyze_audio(args):
     return 0
 
 
+def _cmd_score_audio(args):
+    import json
+    from pathlib import Path
+
+    from dancebench.bench.scoring import audio_scores
+    from dancebench.files import atomic_write
+
+    known = None
+    if args.model:
+        model = json.loads((Path(args.model) / "model.json").read_text())
+        known = {f["genre"] for f in model["figures"].values()}
+    result = audio_scores(args.recording, args.analysis, known_genres=known)
+    report = {k: dict(result[k]) for k in ("ours", "librosa", "genre") if k in result}
+    report["x_realtime"] = result["speed"]
+    text = json.dumps(report, indent=1)
+    atomic_write(Path(args.analysis) / "metrics.json", text + "\n")
+    print(text)
+    return 0
+
+
 def _cmd_bench(args):
     from dancebench.bench.config import BenchConfig, load_bench_config
     from dancebench.bench.executor import make_executor
@@ -250,6 +270,13 @@ def _build_parser():
     p.add_argument("take", help="take directory (its truth/ is read)")
     p.add_argument("capture", help="capture output directory (angles.npy)")
     p.set_defaults(func=_cmd_score_capture)
+
+    p = score_sub.add_parser("audio", help="beat, tempo and genre scores of an analyze-audio "
+                                           "output, with librosa's tracker beside")
+    p.add_argument("recording", help="take or track directory whose truth/ is read")
+    p.add_argument("analysis", help="folder written by `dancebench analyze-audio`")
+    p.add_argument("--model", default=None, help="trained model (its genres, for genre scores)")
+    p.set_defaults(func=_cmd_score_audio)
 
     p = sub.add_parser("bench", help="run the whole pipeline on a preset and write the report")
     _add_run_options(p)

@@ -80,12 +80,20 @@ def _train_unit(args):
     return _run_unit(cache_root, fresh, "train", key, build)
 
 
+def librosa_summary(audio_path):
+    """Beats, tempo and wall time of librosa's beat tracker on an audio file (JSON-ready)."""
+    from dancebench.audio.beats import librosa_beats
+    from dancebench.io import load_audio
+
+    beats, bpm, seconds = librosa_beats(*load_audio(audio_path))
+    return {"beats": [round(float(b), 4) for b in beats], "tempo_bpm": bpm, "seconds": seconds}
+
+
 def _audio_unit(args):
     cache_root, fresh, key, audio_path, model = args
     from dancebench.audio import analyze
     from dancebench.audio.beats import librosa_beats
     from dancebench.audio.outputs import analyze_file
-    from dancebench.io import load_audio
 
     def build(d):
         # Warm the compiled kernels (numba) so the speed figures exclude compilation.
@@ -93,11 +101,7 @@ def _audio_unit(args):
         analyze(warm, 16000)
         librosa_beats(warm, 16000)
         analyze_file(audio_path, d, model=model)
-        samples, sr = load_audio(audio_path)
-        beats, bpm, seconds = librosa_beats(samples, sr)
-        (d / "librosa.json").write_text(json.dumps(
-            {"beats": [round(float(b), 4) for b in beats], "tempo_bpm": bpm,
-             "seconds": seconds}))
+        (d / "librosa.json").write_text(json.dumps(librosa_summary(audio_path)))
 
     return _run_unit(cache_root, fresh, "audio", key, build)
 
