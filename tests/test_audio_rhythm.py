@@ -180,3 +180,18 @@ def test_banded_viterbi_matches_brute_force():
     for w in range(len(score) - 1, 0, -1):
         path.insert(0, back[w, path[0]])
     assert list(_viterbi(score, octaves, 50.0, 0.1, 0.8)) == path
+
+
+def test_level_follows_a_change_of_music():
+    # salsa at 185 BPM then a maqsum at 134: one octave of the path cannot serve both
+    from synth_data import music
+    from synth_data.tempo import tempo_curve
+
+    parts = [music.render(g, tempo_curve("constant", bpm, 7.0), duration_s=7.0, rng=seed)
+             for g, bpm, seed in (("salsa", 185.0, 0), ("belly", 134.0, 1))]
+    audio = np.concatenate([a for a, _ in parts])
+    beats = np.concatenate([parts[0][1][:, 0], parts[1][1][:, 0] + 7.0])
+    result = analyze(audio, SR)
+    assert mir_eval.beat.f_measure(beats, result.beats) >= 0.9
+    truth = np.where(result.window_curve[:, 0] < 7.0, 185.0, 134.0)
+    assert np.mean(np.abs(result.window_curve[:, 1] / truth - 1) < 0.04) >= 0.75

@@ -130,15 +130,15 @@ def analyze(samples, sr, *, bpm_min=60.0, bpm_max=200.0, compare=False, onset_op
                   f"{1 / MIN_ONSET_RATE:g} s: a steady tone, or silence after one click?)")
     else:
         candidates = tempo_curves(envelope, frame_rate, **limits, **(tempo_options or {}))
-        if max(comb for _, comb in candidates.values()) < MIN_SCORE:
+        if max(comb.mean() for _, comb in candidates.values()) < MIN_SCORE:
             reason = ("no beat found: the onsets have no periodicity in "
                       f"{bpm_min:g}-{bpm_max:g} BPM (noise, or no rhythm)")
     if reason is None:
-        level, beats = choose_level(envelope, frame_rate, candidates, **(beat_options or {}))
+        window_curve, beats = choose_level(envelope, frame_rate, candidates,
+                                           **(beat_options or {}))
         if len(beats) < 3:
             reason = "no beat found: fewer than three beats could be tracked"
     if reason is None:
-        window_curve = candidates[level][0]
         curve = beat_tempo_curve(beats)
         bpm = global_tempo(envelope, frame_rate, float(np.median(curve[:, 1])), **limits)
     else:

@@ -24,10 +24,10 @@ x3, x4, those in range; x3/2 because a maqsum's dotted rhythm can lock the path 
 :func:`dancebench.audio.beats.choose_level` with a second test, that the beat is
 *sounded*: beats tracked at the true level meet an onset nearly every time, beats at
 twice the tempo find silence on some off-beats. The fastest level passing both tests
-wins. Measured with :func:`dancebench.metrics.beats.measure` on this project's music
-(20 s, 60-200 BPM, four genres, three seeds): right level on all 54 salsa, belly and
-waltz tracks and on 13 of 18 rock tracks (rock at 60 and 90 BPM is counted in its
-hi-hat eighths).
+wins, stretch by stretch of music. Measured with :func:`dancebench.metrics.beats.measure`
+on this project's music (20 s, 60-200 BPM, four genres, three seeds): right level on
+all 54 salsa, belly and waltz tracks and on 13 of 18 rock tracks (rock at 60 and 90 BPM
+is counted in its hi-hat eighths).
 
 Local tempo
 -----------
@@ -268,8 +268,8 @@ def tempo_curves(envelope, frame_rate, *, window_s=3.0, hop_s=0.25, smoothness=5
         ``{multiple: (curve, comb)}`` for each multiple of the best path (among
         ``OCTAVE_MULTIPLES``) that stays in the widened range on 90 % of the windows and
         whose median is in range; ``curve`` has
-        shape (W, 2), rows ``(time_s, bpm)`` at the window centres; ``comb`` is the mean
-        comb score along it.
+        shape (W, 2), rows ``(time_s, bpm)`` at the window centres; ``comb`` (W,) is the
+        comb score of each window at that tempo (0 where the multiple leaves the grid).
     """
     width = min(int(round(window_s * frame_rate)), len(envelope))
     hop = max(1, int(round(hop_s * frame_rate)))
@@ -294,5 +294,5 @@ def tempo_curves(envelope, frame_rate, *, window_s=3.0, hop_s=0.25, smoothness=5
         if not bpm_min * (1 - step) <= np.median(local) <= bpm_max * (1 + step):
             continue
         candidates[multiple] = (np.column_stack([times, local]),
-                                float(np.mean(score[windows, shifted] * inside)))
+                                score[windows, shifted] * inside)
     return candidates
