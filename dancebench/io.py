@@ -21,7 +21,6 @@ This module offers :func:`load_take` (a :class:`Take`) and :func:`load_audio`.
 from __future__ import annotations
 
 import csv
-import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +32,7 @@ import soundfile as sf
 from dancebench.body import Body
 from dancebench.capture.cameras import CameraGroup
 from dancebench.errors import InputError, TakeError
+from dancebench.files import sha256_file
 
 N_DOF = 22
 SEGMENT_COLUMNS = ["figure", "genre", "start_frame", "end_frame"]
@@ -225,14 +225,11 @@ def _verify_hashes(path, meta):
     for rel, expected in meta.get("files", {}).items():
         if rel.startswith("truth/"):
             continue
-        digest = hashlib.sha256()
         try:
-            with open(path / rel, "rb") as f:
-                for block in iter(lambda f=f: f.read(1 << 20), b""):
-                    digest.update(block)
+            digest = sha256_file(path / rel)
         except FileNotFoundError:
             raise TakeError(f"{path / rel}: listed in take.json but missing") from None
-        if digest.hexdigest() != expected:
+        if digest != expected:
             raise TakeError(f"{path / rel}: sha256 differs from take.json (file modified?)")
 
 

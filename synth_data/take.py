@@ -27,7 +27,6 @@ This module offers :func:`write_take` and :func:`write_track`.
 from __future__ import annotations
 
 import csv
-import hashlib
 import json
 import os
 import shutil
@@ -44,6 +43,7 @@ import soundfile as sf
 import synth_data
 from dancebench.body import Body
 from dancebench.errors import DancebenchError, InputError
+from dancebench.files import sha256_file
 from synth_data.bodies import default_body_spec
 from synth_data.humanoid import Humanoid
 from synth_data.render import render_views, video_name
@@ -85,14 +85,6 @@ def _atomic_dir(out, *, force):
         raise
 
 
-def _sha256(path):
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def _write_csv(path, header, rows):
     with open(path, "w", newline="") as f:
         writer = csv.writer(f, lineterminator="\n")
@@ -131,7 +123,7 @@ def _write_music_truth(truth, track):
 
 def _finish(folder, meta_name, meta):
     files = sorted(p for p in folder.rglob("*") if p.is_file())
-    meta["files"] = {p.relative_to(folder).as_posix(): _sha256(p) for p in files}
+    meta["files"] = {p.relative_to(folder).as_posix(): sha256_file(p) for p in files}
     (folder / meta_name).write_text(json.dumps(meta, indent=2, default=str) + "\n")
 
 

@@ -30,9 +30,11 @@ from dancebench.files import sha256_file
 MANIFEST = "manifest.json"
 #: Source that the world stage runs (relative to the folder holding the packages).
 WORLD_CODE = ("synth_data", "dancebench/body.py", "dancebench/capture/cameras.py",
+              "dancebench/files.py",
               "dancebench/errors.py")
 #: Source that the system stages run: the system packages, not the report or the gates.
 SYSTEM_CODE = ("dancebench/body.py", "dancebench/io.py", "dancebench/errors.py",
+               "dancebench/files.py",
                "dancebench/capture", "dancebench/audio", "dancebench/motion",
                "dancebench/animate", "dancebench/bench/pipeline.py")
 
