@@ -70,7 +70,7 @@ def read_json(path, what="file"):
     except FileNotFoundError:
         raise InputError(f"{path}: {what} not found") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise InputError(f"{path}: {what} is not valid JSON ({err})") from None
+        raise InputError(f"{path}: not valid JSON ({err}); expected a {what}") from None
 
 
 def read_toml(path, what="file"):
@@ -81,4 +81,4 @@ def read_toml(path, what="file"):
     except FileNotFoundError:
         raise InputError(f"{path}: {what} not found") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise InputError(f"{path}: {what} is not valid TOML ({err})") from None
+        raise InputError(f"{path}: not valid TOML ({err}); expected a {what}") from None

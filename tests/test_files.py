@@ -32,5 +32,5 @@ def test_read_errors_name_the_file(tmp_path):
         read_json(tmp_path / "nope.json", "baseline")
     bad = tmp_path / "bad.toml"
     bad.write_text("x = [")
-    with pytest.raises(InputError, match="bad.toml: config is not valid TOML"):
+    with pytest.raises(InputError, match="bad.toml: not valid TOML .*; expected a config"):
         read_toml(bad, "config")

@@ -32,7 +32,6 @@ vectorised ``project``, ``project_batch`` over particles x points x cameras,
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -328,13 +327,10 @@ class CameraGroup:
             The file is missing, is not TOML, or a camera lacks a field or has one of
             the wrong shape.
         """
+        from dancebench.files import read_toml
+
         path = Path(path)
-        try:
-            data = tomllib.loads(path.read_text())
-        except FileNotFoundError:
-            raise InputError(f"{path}: camera file not found") from None
-        except tomllib.TOMLDecodeError as err:
-            raise InputError(f"{path}: not valid TOML ({err})") from None
+        data = read_toml(path, "camera file")
         cams = []
         keys = sorted((k for k in data if k.startswith("cam_")), key=lambda k: int(k[4:]))
         if not keys:

@@ -39,7 +39,6 @@ This module offers :class:`CaptureConfig`, :func:`load_config` and :func:`config
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -48,6 +47,7 @@ from dancebench.capture.likelihood import LikelihoodSettings
 from dancebench.capture.markers import DetectorSettings
 from dancebench.capture.triangulate import TriangulateSettings
 from dancebench.errors import InputError
+from dancebench.files import read_toml
 
 TRACKERS = ("apf", "triangulate")
 SECTIONS = {"apf": APFSettings, "likelihood": LikelihoodSettings,
@@ -162,12 +162,7 @@ def load_config(path=None, *, tracker=None):
     data = {}
     if path is not None:
         path = Path(path)
-        try:
-            data = tomllib.loads(path.read_text())
-        except FileNotFoundError:
-            raise InputError(f"{path}: capture config not found") from None
-        except tomllib.TOMLDecodeError as err:
-            raise InputError(f"{path}: not valid TOML ({err})") from None
+        data = read_toml(path, "capture config")
     if tracker is not None:
         data = {**data, "tracker": tracker}
     return config_from_dict(data, source=str(path or "default config"))

@@ -38,7 +38,6 @@ This module offers :class:`DetectorSettings`, :class:`MarkerDetector`
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,6 +45,7 @@ import cv2
 import numpy as np
 
 from dancebench.errors import InputError
+from dancebench.files import atomic_write
 
 
 def marker_colour_groups(body):
@@ -257,11 +257,9 @@ class MarkerDetections:
 
     def save(self, path):
         """Write ``markers2d.npz`` atomically."""
-        path = Path(path)
-        tmp = path.with_name(path.name + ".part.npz")
-        np.savez_compressed(tmp, uv=self.uv, confidence=self.confidence, colour=self.colour,
-                            cameras=json.dumps(self.cameras), markers=json.dumps(self.markers))
-        os.replace(tmp, path)
+        atomic_write(path, lambda f: np.savez_compressed(
+            f, uv=self.uv, confidence=self.confidence, colour=self.colour,
+            cameras=json.dumps(self.cameras), markers=json.dumps(self.markers)))
 
     @classmethod
     def load(cls, path):

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import time
 from pathlib import Path
 
@@ -41,6 +40,7 @@ from dancebench.capture.likelihood import FrameLikelihood
 from dancebench.capture.markers import MarkerDetections, MarkerDetector
 from dancebench.capture.triangulate import TriangulationTracker
 from dancebench.errors import InputError
+from dancebench.files import atomic_write
 
 CAPTURE_SCHEMA = 1
 
@@ -67,13 +67,6 @@ def make_tracker(body, cameras, colour, candidates, config):
         return TriangulationTracker(body, cameras, colour, config.triangulate)
     else:
         raise InputError(f"tracker {config.tracker!r} not one of ('apf', 'triangulate')")
-
-
-def _write_atomic(path, writer):
-    tmp = path.with_name(path.name + ".part")
-    with open(tmp, "wb") as f:
-        writer(f)
-    os.replace(tmp, path)
 
 
 def _json_ready(values):
@@ -163,9 +156,8 @@ def capture_take(take, out, *, tracker=None, config=None, progress=True):
     detections = MarkerDetections(uv[:, :done], conf[:, :done], detector.colour,
                                   cameras.names, [m.name for m in body.markers])
     detections.save(out / "markers2d.npz")
-    _write_atomic(out / "angles.npy", lambda f: np.save(f, angles[:done]))
-    _write_atomic(out / "capture.json",
-                  lambda f: f.write(json.dumps(summary, indent=1).encode()))
+    atomic_write(out / "angles.npy", lambda f: np.save(f, angles[:done]))
+    atomic_write(out / "capture.json", json.dumps(summary, indent=1))
     if error is not None:
         raise error
     return summary
