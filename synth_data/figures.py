@@ -30,8 +30,14 @@ beat) and varies it per repetition like a person does: key times jitter, the exc
 from the figure's mean pose is scaled, and each key pose gets Gaussian noise, all scaled
 by one ``variability`` setting and drawn from ``rng``. The realised key poses of all
 repetitions are joined by one cubic spline per group over beat phase, evaluated through a
-time warp that slows the dancer near each key pose (``dwell``); motion is C1 everywhere,
-across repetition boundaries too (no velocity jumps). The root height is left at rest:
+time warp that makes the dancer *hit and hold* each key pose, as dancers do: the motion
+eases into the key pose (velocity falling smoothly to zero), holds it for a share
+``dwell`` of the key interval (half before, half after the key time) and eases out
+towards the next one. Motion is C1 everywhere, across repetition boundaries too (no
+velocity jumps). The holds give the figure countable poses: a left-to-right HMM of one
+repetition needs one state per held pose (plus one: a repetition starts and ends in the
+hold of key 0), and more states only model the short moves between holds (see
+:data:`DWELL` for what was measured). The root height is left at rest:
 :func:`synth_data.dances.plant_feet` sets it from the legs.
 
 This module offers
@@ -60,7 +66,13 @@ MAX_JITTER = 0.3
 AMPLITUDE_JITTER = 0.08
 POSE_NOISE_RAD = 0.03
 POSE_NOISE_M = 0.005
-#: Default lingering at key poses (see :func:`motion`): dancers hit their poses.
+#: Default share of every key interval the dancer holds the key poses (see :func:`motion`):
+#: half the time holding, half moving, a moderate "hit the pose" style (peak speed three
+#: times the mean). Measured on truth + N(0, 0.03) angles of 30 s belly-train takes (2
+#: seeds): the state sweep's curves then bend at the key-pose counts (a two-line "L-method"
+#: fit puts the knee at 6/8/6-8 for lower/upper/torso, truth 6/8/5). 0.75 sharpens the
+#: bend only slightly. Salsa's curves stay without a clear knee at any dwell: many of its
+#: neighbouring key poses differ by less than the pose noise of one repetition.
 DWELL = 0.5
 #: Realised key poses stay this far inside the joint limits (rad or m).
 LIMIT_MARGIN = 0.02
@@ -296,10 +308,12 @@ def motion(figure, body, beat_phase, *, variability=1.0, dwell=DWELL, rng=None):
     variability : float
         See :func:`realise`.
     dwell : float
-        How much the dancer lingers at key poses, in [0, 1): between key times the
-        spline is evaluated at the warped time ``u - dwell * sin(2 pi u) / (2 pi)``
-        (``u`` in [0, 1] across the interval), which scales the velocity at key poses
-        by ``1 - dwell`` and keeps it continuous. 0 is the plain spline.
+        Share of every key interval spent holding key poses, in [0, 1). With ``u`` in
+        [0, 1] across the interval between two key times, the spline is evaluated at the
+        warped time ``smoothstep((u - dwell / 2) / (1 - dwell))`` (clipped to [0, 1]):
+        the key pose is held for ``u < dwell / 2`` and ``u > 1 - dwell / 2``, and the
+        move between has zero velocity at both ends (ease out, ease in). 0 still stops
+        at every key pose but does not hold it.
     rng : None, int or np.random.Generator
 
     Returns
@@ -318,7 +332,8 @@ def motion(figure, body, beat_phase, *, variability=1.0, dwell=DWELL, rng=None):
     for group, (times, poses) in knots.items():
         i = np.clip(np.searchsorted(times, beat_phase, side="right") - 1, 0, len(times) - 2)
         span = times[i + 1] - times[i]
-        u = (beat_phase - times[i]) / span
-        warped = times[i] + span * (u - dwell * np.sin(2 * np.pi * u) / (2 * np.pi))
+        u = np.clip((beat_phase - times[i]) / span, 0.0, 1.0)
+        v = np.clip((u - dwell / 2) / (1.0 - dwell), 0.0, 1.0)
+        warped = times[i] + span * v * v * (3.0 - 2.0 * v)
         angles[:, body.group_indices(group)] = CubicSpline(times, poses)(warped)
     return body.clip(angles)

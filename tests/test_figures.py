@@ -46,24 +46,29 @@ def test_motion_has_no_velocity_jump_at_repetition_boundaries(body, genre):
         assert jump.max() < VELOCITY_JUMP_TOL
 
 
-def test_dwell_slows_the_dancer_at_key_poses_without_velocity_jumps(body):
+def test_dwell_holds_each_key_pose_and_eases_in_and_out_without_velocity_jumps(body):
     figure = default_figure("salsa", body)
     k = figure.n_keys("upper")
-    key = 3 * figure.beats / k  # key 3 of the upper body, no jitter at variability 0
-    h = 1e-4
-    phases = np.array([key - h, key, key + h, -1.0, 3 * figure.beats])
-    plain = motion(figure, body, phases, variability=0.0, dwell=0.0)
-    lingering = motion(figure, body, phases, variability=0.0, dwell=0.6)
+    spacing = figure.beats / k
+    key = 3 * spacing  # key 3 of the upper body, no jitter at variability 0
+    dwell = 0.6
     upper = body.group_indices("upper")
-    np.testing.assert_allclose(lingering[1, upper], plain[1, upper], atol=1e-12)
-    v_plain = (plain[2, upper] - plain[0, upper]) / (2 * h)
-    v_dwell = (lingering[2, upper] - lingering[0, upper]) / (2 * h)
-    np.testing.assert_allclose(v_dwell, 0.4 * v_plain, atol=1e-3)
-    left = (lingering[1] - lingering[0]) / h
-    right = (lingering[2] - lingering[1]) / h
-    assert np.abs(right - left).max() < VELOCITY_JUMP_TOL
+    # Held for dwell / 2 of the interval on both sides of the key time: exactly the key pose.
+    held = key + np.array([-0.29, -0.1, 0.0, 0.1, 0.29]) * spacing
+    angles = motion(figure, body, np.r_[held, -1.0, 3 * figure.beats], variability=0.0,
+                    dwell=dwell)
+    np.testing.assert_allclose(angles[:5, upper],
+                               np.broadcast_to(figure.key_poses["upper"][3], (5, len(upper))),
+                               atol=1e-12)
+    h = 1e-4
+    for edge in (key + dwell / 2 * spacing, key + 0.5 * spacing):  # end of the hold, mid-move
+        f = motion(figure, body, np.array([edge - h, edge, edge + h, -1.0, 3 * figure.beats]),
+                   variability=0.0, dwell=dwell)
+        left, right = (f[1] - f[0]) / h, (f[2] - f[1]) / h
+        assert np.abs(right - left).max() < VELOCITY_JUMP_TOL
+    assert np.abs(right[upper]).max() > 0.1  # mid-move the arms do move (rad per beat)
     with pytest.raises(InputError, match=r"dwell must be in \[0, 1\), got 1.5"):
-        motion(figure, body, phases, dwell=1.5)
+        motion(figure, body, np.r_[held, -1.0], dwell=1.5)
 
 
 def test_variability_zero_repeats_exactly_and_one_varies(body):
