@@ -12,8 +12,8 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import tempfile
 import tomllib
-import uuid
 from pathlib import Path
 
 from dancebench.errors import InputError
@@ -26,16 +26,19 @@ def atomic_write(path, data):
     ----------
     path : path-like
     data : str, bytes or callable
-        Text, bytes, or a function called with an open binary file to write into.
+        Text, bytes, or a function called with a temporary path (same folder, same
+        suffix, so ``np.save`` or ``savefig`` keep their format) to write into.
     """
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.part")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
+    tmp = Path(tmp)
     try:
-        with open(tmp, "wb") as f:
-            if callable(data):
-                data(f)
-            else:
-                f.write(data.encode() if isinstance(data, str) else data)
+        if callable(data):
+            data(tmp)
+        else:
+            tmp.write_bytes(data.encode() if isinstance(data, str) else data)
+        os.chmod(tmp, 0o644)  # mkstemp makes the file private to its owner
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)

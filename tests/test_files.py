@@ -10,7 +10,7 @@ def test_atomic_write_text_bytes_and_callable(tmp_path):
     assert p.read_text() == "hello"
     atomic_write(p, b"\x00\x01")
     assert p.read_bytes() == b"\x00\x01"
-    atomic_write(p, lambda f: f.write(b"xyz"))
+    atomic_write(p, lambda tmp: tmp.write_bytes(b"xyz"))
     assert sha256_file(p) == "3608bca1e44ea6c4d268eb6db02260269892c0b42b86bbf1e77a6fa16c3c9282"
 
 
@@ -18,8 +18,8 @@ def test_failed_write_keeps_the_old_file(tmp_path):
     p = tmp_path / "a.txt"
     p.write_text("old")
 
-    def broken(f):
-        f.write(b"half")
+    def broken(tmp):
+        tmp.write_bytes(b"half")
         raise OSError("disk full")
 
     with pytest.raises(OSError, match="disk full"):
