@@ -19,13 +19,11 @@ This module offers :func:`write_bvh` and :func:`bvh_text`.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from dancebench.errors import InputError
-from dancebench.motion.figures import atomic_write
+from dancebench.files import atomic_write
 
 #: ``v_file = FILE_FROM_BODY @ v_body``.
 FILE_FROM_BODY = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
@@ -108,4 +106,4 @@ def write_bvh(path, body, motion, fps):
     fps : float
     """
     text = bvh_text(body, motion, fps)
-    atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+    atomic_write(path, text)

@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from dancebench.errors import InputError
-from dancebench.motion.figures import atomic_write
+from dancebench.files import atomic_write
 
 WHITE, BLUE, RED, GREY = (235, 235, 235), (80, 150, 255), (255, 90, 80), (90, 90, 90)
 
