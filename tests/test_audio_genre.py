@@ -121,3 +121,17 @@ def test_bad_use_raises(classifier, tmp_path):
     (tmp_path / "m" / "genre.json").write_text(json.dumps(meta))
     with pytest.raises(ModelError, match="incomplete or inconsistent"):
         GenreClassifier.load(tmp_path / "m")
+
+
+def test_windows_straddling_a_change_follow_their_centre(classifier):
+    # salsa then belly: every window is labelled by the music at its centre, even the
+    # ones whose centre is within half a second of the change
+    change = 6.0
+    clip = np.concatenate([_track("salsa", 8, change), _track("belly", 9, 6.0)])
+    windows = classifier.predict_windows(clip, SR)
+    centres = np.array([(w[0] + w[1]) / 2 for w in windows])
+    labels = [w[2] for w in windows]
+    near = np.abs(centres - change) <= 1.0
+    assert near.sum() >= 3
+    assert all(g == ("salsa" if c < change else "belly")
+               for c, g in zip(centres, labels, strict=True) if abs(c - change) > 0.05)
