@@ -38,14 +38,18 @@ Rejection ("unknown")
 Beyond the paper, for its third demonstration (music of neither genre). Raw
 likelihoods cannot reject: a plainer signal scores higher under every model. So the
 classifier also fits a *background* HMM on all genres pooled (as speaker verification
-normalises by a universal background model). A window is reported as ``"unknown"``
-(:data:`UNKNOWN`) when, in both of its halves, its best genre beats the background by
-less than ``reject_llr`` (-1 nat per frame). Halves, because a window straddling a
-change of genre fits neither genre model as a whole while the pooled model fits it
-well; one clean half is enough to keep it. On this project's music (two training
-takes per genre, held-out seeds) the margin of genuine windows has a median of -0.9
-to 4.7 nats per frame, that of rock and waltz -4.3 to -2.0: the rule trades a few
-false rejections of held-out music for rejecting most of the unknown.
+normalises by a universal background model). A window's margin is its genre's score
+minus the background's (nats per frame) over the whole window, or, for a window
+straddling a change (above), the larger of its halves' margins (such a window fits
+neither genre model as a whole while the pooled model fits it well; one clean half is
+enough). The margins are averaged over ``reject_smoothing`` (9) neighbouring windows
+(+-2 s at the 0.5 s hop) and a window whose averaged margin is below ``reject_llr``
+(-1.5) is reported ``"unknown"`` (:data:`UNKNOWN`). Measured with
+:func:`dancebench.metrics.genre.measure` (train seeds 0-1, held-out seeds 10-15):
+median margins of held-out salsa and belly -0.9 to 4.7, of rock and waltz -4.3 to -1.0
+(they overlap: one salsa seed sits at -0.9). The previous rule (either half's raw
+margin at -1, no averaging) rejected 11-100 % (mean 70 %) of unknown windows and 20 %
+of one salsa seed; this one rejects 29-100 % (mean 80 %) and no salsa or belly window.
 
 Storage
 -------
@@ -85,7 +89,8 @@ BACKGROUND = "background"
 FORMAT_VERSION = 1
 VOTE_S = 0.5
 VOTE_SMOOTH_S = 0.1
-_SETTINGS = ("n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr", "seed")
+_SETTINGS = ("n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr",
+             "reject_smoothing", "seed")
 
 
 def features(samples, sr=SAMPLE_RATE):
@@ -196,21 +201,24 @@ class GenreClassifier:
         Number of neighbouring windows whose scores are averaged before the decision
         (1 = none).
     reject_llr : float
-        Least margin (nats per frame) of the best genre over the background model in
-        either half of a window; a window below it is ``"unknown"`` (``-inf`` disables
-        rejection).
+        Least margin (nats per frame) of the window's genre over the background model,
+        averaged over ``reject_smoothing`` neighbouring windows; a window below it is
+        ``"unknown"`` (``-inf`` disables rejection).
+    reject_smoothing : int
+        Number of neighbouring windows whose margins are averaged (odd, 1 = none).
     seed : int
         Seed of the k-means initialisation.
     """
 
     def __init__(self, *, n_states=6, n_iter=15, window_s=3.0, hop_s=0.5, smoothing=1,
-                 reject_llr=-1.0, seed=0):
+                 reject_llr=-1.5, reject_smoothing=9, seed=0):
         self.n_states = n_states
         self.n_iter = n_iter
         self.window_s = window_s
         self.hop_s = hop_s
         self.smoothing = smoothing
         self.reject_llr = reject_llr
+        self.reject_smoothing = reject_smoothing
         self.seed = seed
 
     # ------------------------------------------------------------------ fitting
@@ -218,9 +226,11 @@ class GenreClassifier:
         if not (int(self.n_states) >= 1 and int(self.n_iter) >= 1):
             raise InputError(f"n_states and n_iter must be >= 1, got {self.n_states}, "
                              f"{self.n_iter}")
-        if not (self.window_s > 0 and self.hop_s > 0 and int(self.smoothing) >= 1):
-            raise InputError(f"window_s and hop_s must be > 0 s and smoothing >= 1, got "
-                             f"{self.window_s}, {self.hop_s}, {self.smoothing}")
+        if not (self.window_s > 0 and self.hop_s > 0 and int(self.smoothing) >= 1
+                and int(self.reject_smoothing) >= 1):
+            raise InputError(f"window_s and hop_s must be > 0 s, smoothing and "
+                             f"reject_smoothing >= 1, got {self.window_s}, {self.hop_s}, "
+                             f"{self.smoothing}, {self.reject_smoothing}")
 
     def _new_model(self, seed_offset):
         return GaussianHMM(n_components=int(self.n_states), covariance_type="diag",
@@ -379,17 +389,19 @@ class GenreClassifier:
         """
         spans, scores, quarters, votes = self._score(samples, sr)
         halves = np.stack([quarters[:, :2].mean(axis=1), quarters[:, 2:].mean(axis=1)], axis=1)
-        out = []
-        for (start, end), row, half, vote in zip(spans, scores, halves, votes, strict=True):
-            best = int(np.argmax(row[:-1]))
-            if np.argmax(half[0, :-1]) != np.argmax(half[1, :-1]):
-                best = int(vote)
-            genre = self.genres_[best]
-            if np.max(half[:, best] - half[:, -1]) < self.reject_llr:
-                genre = UNKNOWN
-            out.append((float(start), float(end), genre,
-                        {g: float(v) for g, v in zip(self.genres_, row[:-1], strict=True)}))
-        return out
+        windows = np.arange(len(spans))
+        best = np.argmax(scores[:, :-1], axis=1)
+        straddle = np.argmax(halves[:, 0, :-1], axis=1) != np.argmax(halves[:, 1, :-1], axis=1)
+        best = np.where(straddle, votes, best)
+        margin = np.where(straddle,
+                          np.max(halves[windows, :, best] - halves[:, :, -1], axis=1),
+                          scores[windows, best] - scores[:, -1])
+        margin = uniform_filter1d(margin, int(self.reject_smoothing), mode="nearest")
+        return [(float(start), float(end),
+                 UNKNOWN if low else self.genres_[g],
+                 {name: float(v) for name, v in zip(self.genres_, row[:-1], strict=True)})
+                for (start, end), g, low, row in zip(spans, best, margin < self.reject_llr,
+                                                     scores, strict=True)]
 
     # ------------------------------------------------------------------ storage
     def save(self, directory):
