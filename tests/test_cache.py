@@ -44,3 +44,11 @@ def test_failed_build_leaves_nothing(tmp_path):
         cache.run("gen", "k2", broken)
     assert not cache.path("gen", "k2").exists()
     assert list((tmp_path / "gen").iterdir()) == []
+
+
+def test_leftovers_of_a_killed_build_are_removed(tmp_path):
+    stale = tmp_path / "gen" / ".k3.deadbeef.tmp"
+    stale.mkdir(parents=True)
+    (stale / "half.txt").write_text("partial")
+    StageCache(tmp_path).run("gen", "k3", _writer("whole", []))
+    assert sorted(p.name for p in (tmp_path / "gen").iterdir()) == ["k3"]

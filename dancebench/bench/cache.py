@@ -144,8 +144,11 @@ class StageCache:
                 self.hits.append((stage, key))
                 return entry
             self.log(f"cache: {stage}/{key} is corrupt ({reason}); rebuilding")
+        entry.parent.mkdir(parents=True, exist_ok=True)
+        for stale in entry.parent.glob(f".{key}.*.tmp"):  # left by a killed run
+            shutil.rmtree(stale, ignore_errors=True)
         tmp = entry.parent / f".{key}.{uuid.uuid4().hex[:8]}.tmp"
-        tmp.mkdir(parents=True)
+        tmp.mkdir()
         try:
             build(tmp)
             files = {str(p.relative_to(tmp)): sha256_file(p)

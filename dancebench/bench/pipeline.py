@@ -24,6 +24,9 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import shutil
+import tempfile
 import time
 from pathlib import Path
 
@@ -232,13 +235,10 @@ def run_bench(preset, seed, out, *, config=None, cache_root=".cache/bench", fres
     metrics : dict
         The flat metrics written to ``metrics.json``.
     """
-    from dancebench.bench import scoring
-    from dancebench.bench.report import environment, write_report
-
     pipe = Pipeline(preset, seed, config=config, cache_root=cache_root, fresh=fresh,
                     executor=executor)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out.parent.mkdir(parents=True, exist_ok=True)
     began = time.perf_counter()
     say(f"bench {preset}, seed {seed}: 1/6 generating the world")
     recordings = pipe.generate()
@@ -253,6 +253,32 @@ def run_bench(preset, seed, out, *, config=None, cache_root=".cache/bench", fres
     say("5/6 synthesising dances to the music tracks")
     synths = pipe.synthesize(tracks, model)
     say("6/6 scoring")
+    # The report is built aside and swapped in whole: a failed run leaves the old one intact.
+    build = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.tmp-"))
+    os.chmod(build, 0o755)
+    try:
+        _report(pipe, build, takes, tracks, recordings, captures, model, audio, synths,
+                began=began)
+        _swap_dir(build, out)
+    finally:
+        shutil.rmtree(build, ignore_errors=True)
+    return json.loads((out / "metrics.json").read_text())["metrics"]
+
+
+def _swap_dir(new, out):
+    """Replace the folder ``out`` by ``new`` (two renames; the old one is then deleted)."""
+    old = out.with_name(f".{out.name}.old-{os.getpid()}")
+    if out.exists():
+        os.replace(out, old)
+    os.replace(new, out)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def _report(pipe, out, takes, tracks, recordings, captures, model, audio, synths, *, began):
+    """Score every stage into the folder ``out`` and write the report there."""
+    from dancebench.bench import scoring
+    from dancebench.bench.report import environment, write_report
+
     monitor = StageMonitor()
     with monitor:
         metrics, speed, sections = {}, {}, []
@@ -264,13 +290,13 @@ def run_bench(preset, seed, out, *, config=None, cache_root=".cache/bench", fres
             speed.update(v)
             sections.append(s)
     pipe.timings["score"] = monitor
-    env = environment(seed=seed, config_hash=pipe.config.hash)
-    env |= {"preset": preset, "config": pipe.config.name,
+    env = environment(seed=pipe.seed, config_hash=pipe.config.hash)
+    env |= {"preset": pipe.preset.name, "config": pipe.config.name,
             "wall_s_total": round(time.perf_counter() - began, 1),
             "stages": {name: {"wall_s": round(m.wall_s, 1), "peak_mb": round(m.peak_mb),
                               "reused": pipe.reused.get(name, "-")}
                        for name, m in pipe.timings.items()},
             "speed": speed}
-    write_report(out, sections, metrics, title=f"dancebench {preset} (seed {seed})",
-                 preset=preset, seed=seed, env=env)
-    return metrics
+    write_report(out, sections, metrics,
+                 title=f"dancebench {pipe.preset.name} (seed {pipe.seed})",
+                 preset=pipe.preset.name, seed=pipe.seed, env=env)
