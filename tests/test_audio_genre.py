@@ -108,6 +108,8 @@ def test_bad_use_raises(classifier, tmp_path):
         GenreClassifier(n_states=50).fit([_track("salsa", 0, 0.5)], ["salsa"])
     with pytest.raises(InputError, match="window_s and hop_s"):
         GenreClassifier(hop_s=0).fit([np.zeros(SR)], ["a"])
+    with pytest.raises(InputError, match="reject_smoothing >= 1"):
+        GenreClassifier(reject_smoothing=0).fit([np.zeros(SR)], ["a"])
     with pytest.raises(ModelError, match="cannot read a genre model"):
         GenreClassifier.load(tmp_path / "missing")
     classifier.save(tmp_path / "m")
