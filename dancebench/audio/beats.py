@@ -111,10 +111,15 @@ def beat_presence(envelope, frame_rate, beats, *, reach_s=0.03):
     return _presence(_onsets_at(envelope, frame_rate, beats, reach_s=reach_s))
 
 
-def _onsets_at(envelope, frame_rate, beats, *, reach_s=0.03):
-    """Strongest onset within ``reach_s`` of each beat (B,)."""
+def _onset_peaks(envelope, frame_rate, *, reach_s=0.03):
+    """The envelope's running maximum over ``reach_s`` either side of each frame (K,)."""
     reach = max(1, int(round(reach_s * frame_rate)))
-    peaks = maximum_filter1d(envelope, 2 * reach + 1)
+    return maximum_filter1d(envelope, 2 * reach + 1)
+
+
+def _onsets_at(envelope, frame_rate, beats, *, reach_s=0.03, peaks=None):
+    """Strongest onset within ``reach_s`` of each beat (B,) (``peaks`` precomputed)."""
+    peaks = _onset_peaks(envelope, frame_rate, reach_s=reach_s) if peaks is None else peaks
     return peaks[np.clip(np.round(np.asarray(beats) * frame_rate).astype(int), 0,
                          len(envelope) - 1)]
 
@@ -123,8 +128,9 @@ def _presence(values):
     """Ratio of the 5th to the 90th percentile of beat onsets; 0 for fewer than two."""
     if len(values) < 2:
         return 0.0
-    top = np.quantile(values, 0.9)
-    return float(np.quantile(values, 0.05) / top) if top > 0 else 0.0
+    ranked = np.sort(values)
+    low, top = np.interp([0.05, 0.9], np.linspace(0.0, 1.0, len(ranked)), ranked)
+    return float(low / top) if top > 0 else 0.0
 
 
 def _snap(envelope, frame_rate, predicted, period, snap):
@@ -418,17 +424,18 @@ def _window_presence(envelope, frame_rate, curve, half_width_s, *, n_phases=32):
     apart over ``[t - half_width_s, t + half_width_s]`` at the phase meeting the most
     onset; :func:`beat_presence` of the onsets they meet.
     """
-    times = np.arange(len(envelope)) / frame_rate
+    end = (len(envelope) - 1) / frame_rate
+    peaks = _onset_peaks(envelope, frame_rate)
     out = np.zeros(len(curve))
     for w, (centre, bpm) in enumerate(curve):
         period = 60.0 / bpm
         start = max(centre - half_width_s, 0.0)
-        count = int((min(centre + half_width_s, times[-1]) - start) / period)
+        count = int((min(centre + half_width_s, end) - start) / period)
         if count < 2:
             continue
         pulses = start + period * (np.arange(n_phases)[:, None] / n_phases
                                    + np.arange(count)[None, :])
-        values = _onsets_at(envelope, frame_rate, pulses)
+        values = _onsets_at(envelope, frame_rate, pulses, peaks=peaks)
         out[w] = _presence(values[np.argmax(values.sum(axis=1))])
     return out
 
