@@ -56,7 +56,7 @@ class AudioAnalysis:
         inter-beat intervals, at interval midpoints; no rows when no beat is found).
     window_curve : np.ndarray [shape=(V, 2)]
         The autocorrelation tempo path ``(time_s, bpm)`` at the window centres, at the
-        chosen level, that the beats followed.
+        metrical level chosen for each stretch of music, that the beats followed.
     duration_s : float
         Length of the clip in seconds.
     seconds : float
