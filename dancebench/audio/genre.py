@@ -50,6 +50,12 @@ median margins of held-out salsa and belly -0.9 to 4.7, of rock and waltz -4.3 t
 (they overlap: one salsa seed sits at -0.9). The previous rule (either half's raw
 margin at -1, no averaging) rejected 11-100 % (mean 70 %) of unknown windows and 20 %
 of one salsa seed; this one rejects 29-100 % (mean 80 %) and no salsa or belly window.
+A larger background (12 states) fits held-out salsa almost as well as salsa's model:
+at -1.5 it rejects 97 % of unknown windows but 80 % of salsa ones, and at thresholds
+that keep salsa and ``mixed`` (-3 to -3.5) it rejects only 30-52 % of unknown ones, so
+the background keeps ``n_states``. On another split (train seeds 2-3, held-out 20-25)
+the rule rejects 0-100 % (mean 74 %; the previous rule 57 %) and one belly seed's
+music is rejected on 40 % of its windows: two training takes per genre are few.
 
 Storage
 -------
