@@ -70,7 +70,7 @@ POSE_NOISE_M = 0.005
 #: half the time holding, half moving, a moderate "hit the pose" style (peak speed three
 #: times the mean). Measured on truth + N(0, 0.03) angles of 30 s belly-train takes (2
 #: seeds): the state sweep's curves then bend at the key-pose counts (a two-line "L-method"
-#: fit puts the knee at 6/8/6-8 for lower/upper/torso, truth 6/8/5). 0.75 sharpens the
+#: fit puts the knee at 7-8/8/6 for lower/upper/torso, truth 6/8/5). 0.75 sharpens the
 #: bend only slightly. Salsa's curves stay without a clear knee at any dwell: many of its
 #: neighbouring key poses differ by less than the pose noise of one repetition.
 DWELL = 0.5
