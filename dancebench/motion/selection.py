@@ -13,17 +13,17 @@ curve (``G`` below ``1e-9``) selects ``n_min``.
 
 Why this rule (measured on captured-like angles: truth + N(0, 0.03) of salsa and belly
 training takes, dancers holding their key poses for half of every key interval; hits =
-selected count within 2 of the figure's key-pose count, out of 12 HMMs for 30 s takes
-over 2 seeds and 6 HMMs for one 300 s take):
+selected count within 2 of the figure's key-pose count, out of 12 HMMs: 2 seeds x 6,
+for 30 s and for 300 s takes):
 
 =============================================== ===== ======
 rule                                            30 s  300 s
 =============================================== ===== ======
-saturation, fraction 0.8 (this module)          6     1
-saturation, fraction 0.6 / 0.7                  4 / 2 3 / 1
-two-line knee fit ("L-method", Salvador & Chan) 6     3
+saturation, fraction 0.8 (this module)          6     2
+saturation, fraction 0.6 / 0.7                  4 / 2 6 / 2
+two-line knee fit ("L-method", Salvador & Chan) 6     6
 BIC (full covariance + self-transition / state) 5     0
-within a fixed 0.4 .. 1.0 nats/frame of the best 6-7   2-3
+within a fixed 0.4 .. 1.0 nats/frame of the best 6-7   5-6
 =============================================== ===== ======
 
 No rule reaches the key-pose counts everywhere. The 0.8 saturation finds salsa on 30 s
