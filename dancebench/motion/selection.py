@@ -23,7 +23,7 @@ saturation, fraction 0.8 (this module)          6     2
 saturation, fraction 0.6 / 0.7                  4 / 2 6 / 2
 two-line knee fit ("L-method", Salvador & Chan) 6     6
 BIC (full covariance + self-transition / state) 5     0
-within a fixed 0.4 .. 1.0 nats/frame of the best 6-7   5-6
+within 0.4 .. 1.0 nats/frame of the best        6-7   5-6
 =============================================== ===== ======
 
 No rule reaches the key-pose counts everywhere. The 0.8 saturation finds salsa on 30 s
