@@ -28,16 +28,13 @@ loading checks integrity and, when a body is given, that the layout matches.
 This module offers :class:`GroupHMM`, :class:`FigureModel`, :func:`repetitions`
 (validated segments to per-figure repetitions), :func:`group_features`,
 :func:`fit_figures`, :func:`save_figures`, :func:`load_figures`, :func:`torso_features`,
-:func:`torso_absolute`, :func:`heading`, :func:`yaw_matrix` and :func:`atomic_write`.
+:func:`torso_absolute`, :func:`heading` and :func:`yaw_matrix`.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
-import os
-import tempfile
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -48,6 +45,7 @@ from threadpoolctl import threadpool_limits
 
 from dancebench.body import GROUPS, expmap_to_matrix, matrix_to_expmap
 from dancebench.errors import InputError, ModelError, NotFittedError
+from dancebench.files import atomic_write, sha256_file
 
 MODEL_SCHEMA = 1
 #: Variance floor added to every state covariance (m^2 or rad^2): 3 mm or 0.2 degrees.
@@ -431,24 +429,6 @@ def _layout(body):
     return [[d.name, d.group] for d in body.dofs]
 
 
-def _sha256(path):
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-
-
-def atomic_write(path, write):
-    """Call ``write(tmp_path)`` then rename the temporary file onto ``path``."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o644)  # mkstemp creates the file private to its owner
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def save_figures(figures, body, directory):
     """Write ``figures.npz`` and ``figures.json`` into ``directory`` (atomically).
 
@@ -475,7 +455,7 @@ def save_figures(figures, body, directory):
 
     atomic_write(npz, write_npz)
     doc = {"schema": MODEL_SCHEMA, "body_layout": _layout(body), "figures": meta,
-           "arrays": {"file": npz.name, "sha256": _sha256(npz)}}
+           "arrays": {"file": npz.name, "sha256": sha256_file(npz)}}
     atomic_write(directory / "figures.json",
                  lambda tmp: Path(tmp).write_text(json.dumps(doc, indent=1)))
 
@@ -510,7 +490,7 @@ def load_figures(directory, *, body=None):
         raise ModelError(f"{meta_path}: trained for the body layout {doc['body_layout']} "
                          f"which differs from {body.source}; retrain for this body")
     npz = directory / doc["arrays"]["file"]
-    if not npz.exists() or _sha256(npz) != doc["arrays"]["sha256"]:
+    if not npz.exists() or sha256_file(npz) != doc["arrays"]["sha256"]:
         raise ModelError(f"{npz}: missing or its sha256 differs from {meta_path}; the model "
                          "was modified or copied incompletely")
     sizes = {g: sum(1 for _, grp in doc["body_layout"] if grp == g) for g in GROUPS}

@@ -38,8 +38,8 @@ from threadpoolctl import threadpool_limits
 
 from dancebench.body import Body
 from dancebench.errors import InputError
+from dancebench.files import atomic_write
 from dancebench.motion.figures import (
-    atomic_write,
     fit_figures,
     load_figures,
     merge_repetitions,

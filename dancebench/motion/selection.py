@@ -44,7 +44,8 @@ import numpy as np
 
 from dancebench.body import GROUPS
 from dancebench.errors import InputError
-from dancebench.motion.figures import GroupHMM, atomic_write, group_features
+from dancebench.files import atomic_write
+from dancebench.motion.figures import GroupHMM, group_features
 
 #: State counts swept, as in the paper's Figure 4.
 STATE_RANGE = tuple(range(2, 20))

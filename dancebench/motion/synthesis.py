@@ -63,7 +63,8 @@ from scipy.interpolate import PchipInterpolator
 
 from dancebench.body import GROUPS
 from dancebench.errors import InputError
-from dancebench.motion.figures import atomic_write, heading, torso_absolute, yaw_matrix
+from dancebench.files import atomic_write
+from dancebench.motion.figures import heading, torso_absolute, yaw_matrix
 
 IDLE = "idle"
 UNKNOWN = "unknown"
