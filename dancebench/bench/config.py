@@ -72,7 +72,7 @@ class BenchPreset:
 #: The bench presets. ``smoke`` runs in CI; ``paper`` is two 5-minute performances.
 BENCH_PRESETS = {
     "smoke": BenchPreset("smoke", "smoke", train_s=9.0, test_s=7.0, track_s=20.0),
-    "default": BenchPreset("default", "default", train_s=30.0, test_s=20.0, track_s=60.0),
+    "default": BenchPreset("default", "default", train_s=20.0, test_s=20.0, track_s=60.0),
     "paper": BenchPreset("paper", "paper", train_s=300.0, test_s=60.0, track_s=120.0),
 }
 
