@@ -93,6 +93,7 @@ class CameraRenderer:
         self.scene = pyrender.Scene(bg_color=(*BACKGROUND_RGB, 1.0),
                                     ambient_light=(0.35, 0.35, 0.35))
         self.nodes, self.hidden = [], {}
+        self.floor = [g for g, geom in enumerate(geoms) if geom["type"] == "plane"]
         skin = None
         for g, geom in enumerate(geoms):
             mesh = self._trimesh(trimesh, geom)
@@ -147,6 +148,23 @@ class CameraRenderer:
         cam = self.camera_node.camera
         cam.fx, cam.fy, cam.cx, cam.cy = gl_intrinsics(camera)
         self.scene.set_pose(self.camera_node, gl_pose(camera))
+        self._backdrop = self._render_backdrop()
+
+    def _render_backdrop(self):
+        """The static floor and background seen by this camera, rendered once."""
+        shown = {n: n.mesh.is_visible for n in self.scene.mesh_nodes}
+        for node in shown:
+            node.mesh.is_visible = False
+        for g in self.floor:
+            self.nodes[g].mesh.is_visible = True
+        self.scene.bg_color = (*BACKGROUND_RGB, 1.0)
+        rgb, depth = self.renderer.render(self.scene)
+        for node, visible in shown.items():
+            node.mesh.is_visible = visible
+        for g in self.floor:
+            self.nodes[g].mesh.is_visible = False
+        self.scene.bg_color = (0.0, 0.0, 0.0, 0.0)
+        return rgb, depth
 
     def render(self, poses, *, dropped=None):
         """Render one frame.
@@ -175,7 +193,19 @@ class CameraRenderer:
             self.nodes[g].mesh.is_visible = not hide
             twin.is_visible = hide
             self.scene.set_pose(node, poses[g])
-        return self.renderer.render(self.scene)
+        rgba, depth = self.renderer.render(self.scene, flags=self._pyrender.RenderFlags.RGBA)
+        return self._composite(rgba, depth)
+
+    def _composite(self, rgba, depth):
+        """Lay the body (premultiplied by its coverage) over the backdrop."""
+        floor_rgb, floor_depth = self._backdrop
+        uncovered = cv2.cvtColor(255 - rgba[..., 3], cv2.COLOR_GRAY2RGB)
+        rgb = cv2.add(cv2.cvtColor(rgba, cv2.COLOR_RGBA2RGB),
+                      cv2.multiply(floor_rgb, uncovered, scale=1 / 255))
+        under_floor = (depth > 0) & (floor_depth > 0) & (floor_depth < depth)
+        np.copyto(rgb, floor_rgb, where=under_floor[..., None])
+        np.copyto(depth, floor_depth, where=under_floor | (depth == 0))
+        return rgb, depth
 
     def close(self):
         """Release the GL context."""

@@ -2,11 +2,20 @@ import cv2
 import numpy as np
 import pytest
 
+from dancebench.body import Body
 from dancebench.capture.cameras import CameraGroup
 from dancebench.errors import InputError
 from dancebench.io import load_take
 from dancebench.metrics.truth import load_truth
-from synth_data.render import DEPTH_TOLERANCE_M, marker_visibility, render_views
+from synth_data.bodies import default_body_spec
+from synth_data.humanoid import Humanoid
+from synth_data.render import (
+    BACKGROUND_RGB,
+    DEPTH_TOLERANCE_M,
+    CameraRenderer,
+    marker_visibility,
+    render_views,
+)
 from synth_data.rig import gl_intrinsics, gl_pose, look_at, make_rig
 from synth_data.scenarios import generate
 
@@ -151,3 +160,27 @@ def test_a_worker_error_reaches_the_caller(tmp_path):
     with pytest.raises(InputError, match="geom 'odd': type 'box' cannot be rendered"):
         render_views(geoms, poses, np.zeros((2, 0, 3)), rig, tmp_path, fps=30.0, marker_geoms=[],
                      radius_m=0.035, workers=2, progress=False)
+
+
+def test_body_over_the_prerendered_floor_matches_one_pass():
+    """The floor is rendered once per camera; the composite equals a one-pass render."""
+    body = Body(default_body_spec(), source="default")
+    humanoid = Humanoid(body)
+    angles = body.random_poses(2, rng=1)
+    angles[:, :3] = body.rest_pose()[:3]
+    _, _, poses = humanoid.kinematics(angles)
+    marker_geoms = [humanoid.geom_names.index(f"marker_{m.name}") for m in body.markers]
+    renderer = CameraRenderer(humanoid.geoms(), width=320, height=240, marker_geoms=marker_geoms)
+    try:
+        renderer.set_camera(make_rig(width=320, height=240)[0])
+        rgb, depth = renderer.render(poses[1])
+        for g in renderer.floor:
+            renderer.nodes[g].mesh.is_visible = True
+        renderer.scene.bg_color = (*BACKGROUND_RGB, 1.0)
+        ref_rgb, ref_depth = renderer.renderer.render(renderer.scene)
+    finally:
+        renderer.close()
+    diff = np.abs(rgb.astype(int) - ref_rgb).max(axis=2)
+    assert np.array_equal(depth, ref_depth)
+    assert np.mean(diff <= 2) > 0.9995  # rounding of the blend; a few foot-floor contacts
+    assert np.median(diff[diff > 0]) <= 1

@@ -3,8 +3,9 @@
 - ``render``: views/s of one renderer (one GL context, one core) at 640x480 and 320x240;
   target at least 25 views/s at 640x480. ``extra_info`` has ``views_per_cpu_s``, the
   rate per CPU-second, which stays meaningful on a shared, loaded machine.
-- ``render-workers``: six cameras x 30 frames at 640x480 through ``render_views`` with 1
-  and 2 worker processes (spawn and scene set-up included); target near-linear scaling.
+- ``render-workers``: six cameras x 90 frames at 640x480 through ``render_views`` with 1
+  and 2 worker processes (spawn and scene set-up included), llvmpipe single-threaded
+  (``LP_NUM_THREADS=0``) so that one worker is one core; target near-linear scaling.
 - ``generate``: wall time and peak memory (RSS summed over the process tree, sampled every
   0.1 s) of ``dancebench generate random`` for smoke and default; ``paper-30s`` is the
   paper preset cut to 30 s of its 300 s, to be extrapolated (x10 time; memory grows only
@@ -75,9 +76,11 @@ def test_views_per_second_one_renderer(benchmark, world, size):
 
 @pytest.mark.benchmark(group="render-workers")
 @pytest.mark.parametrize("workers", [1, 2])
-def test_render_views_scaling(benchmark, world, workers, tmp_path):
+def test_render_views_scaling(benchmark, world, workers, tmp_path, monkeypatch):
     _skip_if_disabled(benchmark)
+    monkeypatch.setenv("LP_NUM_THREADS", "0")
     humanoid, markers, poses, marker_geoms = world
+    markers, poses = np.tile(markers, (3, 1, 1)), np.tile(poses, (3, 1, 1, 1))
     rig = make_rig(n_cameras=6, width=640, height=480)
 
     def run():
@@ -86,8 +89,8 @@ def test_render_views_scaling(benchmark, world, workers, tmp_path):
                             progress=False)
 
     visible = benchmark.pedantic(run, rounds=1, iterations=1)
-    benchmark.extra_info["views_per_s"] = round(6 * N_FRAMES / benchmark.stats.stats.mean, 1)
-    assert visible.shape == (6, N_FRAMES, 15)
+    benchmark.extra_info["views_per_s"] = round(6 * len(poses) / benchmark.stats.stats.mean, 1)
+    assert visible.shape == (6, len(poses), 15)
 
 
 def _tree_rss(proc):
