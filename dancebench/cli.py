@@ -102,8 +102,14 @@ def _cmd_train(args):
     if len(args.take) != len(args.capture):
         raise InputError(f"{len(args.take)} --take but {len(args.capture)} --capture; give "
                          "one capture directory per take, in the same order")
+    music = []
+    for item in args.music:
+        genre, sep, path = item.partition("=")
+        if not sep or not genre or not path:
+            raise InputError(f"--music {item!r}: expected GENRE=AUDIO, e.g. salsa=song.wav")
+        music.append((genre, path))
     summary = train_model(list(zip(args.take, args.capture, strict=True)), args.out,
-                          states=range(args.min_states, args.max_states + 1),
+                          states=range(args.min_states, args.max_states + 1), music=music,
                           progress=None if args.quiet else print)
     for name, f in summary["figures"].items():
         print(f"{name} ({f['genre']}): {f['beats']} beats at {f['bpm']:.1f} BPM, states "
@@ -315,6 +321,9 @@ def _build_parser():
     p.add_argument("--take", action="append", required=True, help="take directory; repeatable")
     p.add_argument("--capture", action="append", required=True,
                    help="capture directory (angles.npy) of the preceding --take; repeatable")
+    p.add_argument("--music", action="append", default=[], metavar="GENRE=AUDIO",
+                   help="extra music of a take's genre for the genre models (WAV or FLAC); "
+                        "repeatable")
     p.add_argument("--out", required=True, help="model directory to write")
     p.add_argument("--min-states", type=int, default=2, help="state sweep start (default 2)")
     p.add_argument("--max-states", type=int, default=19, help="state sweep end (default 19)")

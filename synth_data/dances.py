@@ -20,6 +20,12 @@ Tracks (music only) for the synthesis demonstrations:
 - :func:`tempo_ramp_track` -- salsa slowed down, then sped up (``slow-fast`` curve);
 - :func:`unknown_track` -- rock or waltz, neither training genre (genre ``none``).
 
+And music to train the genre models on (a labelled music collection, as the paper's
+genre HMMs had): :func:`salsa_music_track` and :func:`belly_music_track`, one genre at
+its typical tempo, option ``index`` (0, 1, ...) picking one of a seed's independent
+tracks; their streams are derived with ``MUSIC_KEY``, so they never repeat the music of
+a take or of a test track of any seed.
+
 And :func:`bvh_take`, a take driven by a motion-capture clip (:mod:`synth_data.bvh`).
 
 The ``*_take`` and ``*_track`` functions here are the scenario factories
@@ -27,7 +33,8 @@ The ``*_take`` and ``*_track`` functions here are the scenario factories
 ``*-test`` takes draw from a stream derived from, and independent of, the training
 stream of the same seed. Options (``--set KEY=VALUE``) arrive as strings or JSON values
 and are converted and checked here: dance takes ``bpm``, ``variability``,
-``tempo_kind``; ``tempo-ramp`` ``depth``; ``unknown`` ``style``; ``bvh`` ``bvh`` (a file).
+``tempo_kind``; ``tempo-ramp`` ``depth``; ``unknown`` ``style``; ``bvh`` ``bvh`` (a file);
+``*-music`` ``index``.
 """
 
 from __future__ import annotations
@@ -53,6 +60,8 @@ RAMP_END = 1.1
 FIRST_BEAT_S = (0.2, 0.6)
 #: Spawn key of the held-out (``*-test``) streams.
 HELD_OUT_KEY = 7919
+#: Spawn key of the genre training music (``*-music``) streams.
+MUSIC_KEY = 7927
 #: Genres of the ``unknown`` track.
 UNKNOWN_GENRES = ("rock", "waltz")
 
@@ -152,10 +161,10 @@ def _no_more(options, scenario):
         raise InputError(f"scenario {scenario!r}: unknown options {sorted(options)}")
 
 
-def _held_out(rng):
-    """An independent stream derived from ``rng`` (for the held-out test takes)."""
+def _held_out(rng, *key):
+    """An independent stream derived from ``rng`` (default: for the held-out test takes)."""
     return np.random.default_rng(np.random.SeedSequence(int(rng.integers(2**63)),
-                                                        spawn_key=(HELD_OUT_KEY,)))
+                                                        spawn_key=key or (HELD_OUT_KEY,)))
 
 
 def performance(genre, preset, rng, *, scenario, bpm=None, variability=1.0,
@@ -294,6 +303,30 @@ def unknown_track(preset, rng, **options):
     track.genres = [(a, b, "none") for a, b, _ in track.genres]
     track.config["style"] = style
     return track
+
+
+def _music_factory(genre):
+    scenario = f"{genre}-music"
+
+    def factory(preset, rng, **options):
+        index = _float(options, "index", 0)
+        _no_more(options, scenario)
+        if index < 0 or index != int(index):
+            raise InputError(f"{scenario}: option index={index:g} must be a whole number >= 0")
+        stream = _held_out(rng, MUSIC_KEY, int(index))
+        parts = [(genre, "constant", _typical(genre, stream), 1.0)]
+        track = _sections(parts, preset, stream, scenario)
+        track.config["index"] = int(index)
+        return track
+
+    factory.__name__ = f"{genre}_music_track"
+    factory.__doc__ = (f"{genre.capitalize()} music alone, at its typical tempo, to train the "
+                       f"genre models on (option index).")
+    return factory
+
+
+salsa_music_track = _music_factory("salsa")
+belly_music_track = _music_factory("belly")
 
 
 # ---------------------------------------------------------------- real motion

@@ -10,6 +10,12 @@ term off them -- the output gamma would lift a zero channel by a few levels -- m
 balls are posed without rotation, their vertex normals point straight down, away from
 every light, and their surface is smooth (roughness 0.05), so the specular lobe is nil.
 
+The floor and background are static, so each camera renders them once (its backdrop);
+every frame then renders the body alone over a transparent background and lays it over
+the backdrop by its antialiased coverage (premultiplied "over"), with the floor's depth
+kept where it is nearer. This matches a one-pass render to within 2 grey levels on all
+but a few foot-floor contact pixels, and the depth exactly, at half the fragment work.
+
 Frames stream to one video per camera (``mp4v`` ``.mp4``, or lossless FFV1 ``.mkv``);
 no more than one frame per camera is held in memory. Cameras are rendered in parallel
 worker processes, one EGL context each (``spawn`` start method, ``LP_NUM_THREADS=0`` per

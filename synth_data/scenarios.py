@@ -301,5 +301,7 @@ for _name, _kind, _tags, _factory in (
         ("bvh", "take", ("dance", "real"), dances.bvh_take),
         ("mixed", "track", ("music", "demo", "paper"), dances.mixed_track),
         ("tempo-ramp", "track", ("music", "demo", "paper"), dances.tempo_ramp_track),
-        ("unknown", "track", ("music", "demo", "paper"), dances.unknown_track)):
+        ("unknown", "track", ("music", "demo", "paper"), dances.unknown_track),
+        ("salsa-music", "track", ("music", "train"), dances.salsa_music_track),
+        ("belly-music", "track", ("music", "train"), dances.belly_music_track)):
     register(_name, kind=_kind, tags=_tags)(_factory)

@@ -1,6 +1,7 @@
 import pytest
 
-from dancebench.bench.cache import StageCache, stage_key
+from dancebench.bench import cache as cache_module
+from dancebench.bench.cache import STAGE_CODE, StageCache, stage_key
 
 
 def _writer(text, calls):
@@ -17,6 +18,20 @@ def test_key_depends_on_every_part():
     assert base == stage_key("capture", config={"particles": 200}, take="abc")
     assert base != stage_key("capture", take="abc", config={"particles": 201})
     assert base != stage_key("audio", take="abc", config={"particles": 200})
+
+
+def test_editing_a_package_rekeys_only_the_stages_that_run_it(monkeypatch):
+    before = {stage: stage_key(stage, x=1) for stage in STAGE_CODE}
+    real = cache_module.code_fingerprint
+
+    def edited(sources):  # as if a file of dancebench/motion had changed
+        return real(sources) + ("!" if "dancebench/motion" in sources else "")
+
+    monkeypatch.setattr(cache_module, "code_fingerprint", edited)
+    changed = {stage for stage in STAGE_CODE if stage_key(stage, x=1) != before[stage]}
+    assert changed == {"train", "synthesize"}
+    with pytest.raises(KeyError, match="no code fingerprint"):
+        stage_key("dance", x=1)
 
 
 def test_hit_miss_corrupt_and_fresh(tmp_path):

@@ -59,7 +59,8 @@ def test_performance_shapes_limits_feet_and_travel(take, body):
     assert np.all(np.diff(perf.beats[:, 0]) > 0)
 
 
-@pytest.mark.parametrize("name", ["salsa-train", "belly-test", "mixed", "tempo-ramp", "unknown"])
+@pytest.mark.parametrize("name", ["salsa-train", "belly-test", "mixed", "tempo-ramp", "unknown",
+                                  "belly-music"])
 def test_same_seed_same_world_other_seed_differs(name):
     factory = scenarios.get(name).factory
     preset = PRESETS["smoke"]
@@ -111,11 +112,27 @@ def test_unknown_track_is_neither_genre():
         assert track.config["style"] == style
 
 
+@pytest.mark.parametrize("genre", ["salsa", "belly"])
+def test_music_tracks_are_one_genre_and_new_music_for_every_index(genre):
+    factory = scenarios.get(f"{genre}-music").factory
+    first, second = (factory(SHORT, np.random.default_rng(0), index=i) for i in (0, 1))
+    assert first.genres == [(0.0, pytest.approx(SHORT.duration_s), genre)]
+    assert not np.array_equal(first.audio, second.audio)
+    # never the music of a take, or of a test track, of the same seed
+    n = len(first.audio) // 3
+    mixed = dances.mixed_track(SHORT, np.random.default_rng(0))
+    take = scenarios.get(f"{genre}-train").factory(SHORT, np.random.default_rng(0))
+    for other in (mixed.audio[:n], mixed.audio[n:2 * n], take.audio[:n]):
+        assert abs(np.corrcoef(first.audio[:n], other[:n])[0, 1]) < 0.5
+    with pytest.raises(InputError, match="index"):
+        factory(SHORT, np.random.default_rng(0), index=-1)
+
+
 def test_registry_lists_the_paper_scenarios():
     assert {"salsa-train", "belly-train", "salsa-test", "belly-test", "bvh", "mixed",
             "tempo-ramp", "unknown"} <= set(scenarios.names())
     assert scenarios.get("mixed").kind == "track" and scenarios.get("salsa-test").kind == "take"
-    with pytest.raises(UnknownNameError, match="known: belly-test, belly-train, bvh"):
+    with pytest.raises(UnknownNameError, match="known: belly-music, belly-test, belly-train, bvh"):
         scenarios.get("tango")
 
 

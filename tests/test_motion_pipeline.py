@@ -12,6 +12,9 @@ from dancebench.motion.timing import figure_timing
 def test_train_needs_one_capture_per_take(capsys):
     assert main(["train", "--take", "a", "--take", "b", "--capture", "c", "--out", "m"]) == 2
     assert "2 --take but 1 --capture" in capsys.readouterr().err
+    assert main(["train", "--take", "a", "--capture", "c", "--music", "song.wav",
+                 "--out", "m"]) == 2
+    assert "expected GENRE=AUDIO" in capsys.readouterr().err
 
 
 def test_synthesize_names_a_missing_or_foreign_model(tmp_path, capsys):
@@ -86,6 +89,8 @@ def world_takes(tmp_path_factory):
         takes[genre] = (perf, root / f"{genre}.wav")
     mixed = get("mixed").factory(preset.replace(duration_s=10.0), np.random.default_rng(2))
     sf.write(root / "mixed.wav", mixed.audio, mixed.sample_rate, subtype="PCM_16")
+    music = get("belly-music").factory(preset.replace(duration_s=6.0), np.random.default_rng(0))
+    sf.write(root / "belly-music.wav", music.audio, music.sample_rate, subtype="PCM_16")
     return root, takes
 
 
@@ -109,8 +114,10 @@ def test_train_and_synthesize_end_to_end(world_takes, monkeypatch, tmp_path):
     model = tmp_path / "model"
     assert main(["train", "--take", "salsa", "--capture", str(root / "salsa-capture"),
                  "--take", "belly", "--capture", str(root / "belly-capture"),
+                 "--music", f"belly={root / 'belly-music.wav'}",
                  "--out", str(model), "--max-states", "5", "--quiet"]) == 0
     summary = json.loads((model / "model.json").read_text())
+    assert summary["music"] == [{"genre": "belly", "audio": str(root / "belly-music.wav")}]
     assert summary["figures"]["salsa"]["beats"] == 8 and summary["figures"]["belly"]["beats"] == 3
     assert abs(summary["figures"]["salsa"]["bpm"] / takes["salsa"][0].config["bpm"] - 1) < 0.02
     assert sorted(p.name for p in model.iterdir()) == [

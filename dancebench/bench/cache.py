@@ -28,15 +28,17 @@ import dancebench
 from dancebench.files import sha256_file
 
 MANIFEST = "manifest.json"
-#: Source that the world stage runs (relative to the folder holding the packages).
-WORLD_CODE = ("synth_data", "dancebench/body.py", "dancebench/capture/cameras.py",
-              "dancebench/files.py",
-              "dancebench/errors.py")
-#: Source that the system stages run: the system packages, not the report or the gates.
-SYSTEM_CODE = ("dancebench/body.py", "dancebench/io.py", "dancebench/errors.py",
-               "dancebench/files.py",
-               "dancebench/capture", "dancebench/audio", "dancebench/motion",
-               "dancebench/animate", "dancebench/bench/pipeline.py")
+_COMMON = ("dancebench/body.py", "dancebench/errors.py", "dancebench/files.py")
+_SYSTEM = (*_COMMON, "dancebench/io.py", "dancebench/bench/pipeline.py")
+#: Source each stage runs (relative to the folder holding the packages): editing a
+#: package re-runs only the stages that use it (a new HMM rule keeps the captures).
+STAGE_CODE = {
+    "generate": ("synth_data", *_COMMON, "dancebench/capture/cameras.py"),
+    "capture": (*_SYSTEM, "dancebench/capture"),
+    "train": (*_SYSTEM, "dancebench/audio", "dancebench/motion"),
+    "audio": (*_SYSTEM, "dancebench/audio"),
+    "synthesize": (*_SYSTEM, "dancebench/audio", "dancebench/motion", "dancebench/animate"),
+}
 
 
 def code_fingerprint(sources):
@@ -72,9 +74,11 @@ def stage_key(stage, **parts):
     -------
     key : str
         24 hex digits of the sha256 of the canonical JSON of stage, version, the code
-        fingerprint (:data:`WORLD_CODE` for ``generate``, else :data:`SYSTEM_CODE`) and parts.
+        fingerprint of the stage's source (:data:`STAGE_CODE`) and parts.
     """
-    code = code_fingerprint(WORLD_CODE if stage == "generate" else SYSTEM_CODE)
+    if stage not in STAGE_CODE:
+        raise KeyError(f"stage {stage!r} has no code fingerprint; known: {sorted(STAGE_CODE)}")
+    code = code_fingerprint(STAGE_CODE[stage])
     blob = json.dumps({"stage": stage, "version": dancebench.__version__, "code": code, **parts},
                       sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:24]

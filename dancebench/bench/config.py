@@ -44,6 +44,8 @@ AUDIO_KEYS = {"n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_ll
 MOTION_KEYS = {"n_states", "min_states", "max_states", "saturation_fraction", "switch"}
 TAKES = ("salsa-train", "belly-train", "salsa-test", "belly-test")
 TRACKS = ("mixed", "tempo-ramp", "unknown")
+#: Genre training music scenario of each training take's genre.
+MUSIC = {"salsa-train": "salsa-music", "belly-train": "belly-music"}
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,12 @@ class BenchPreset:
         The synth_data preset (resolution, fps, cameras, codec).
     train_s, test_s, track_s : float
         Length (s) of each training take, test take and music track.
+    music, music_s : int, float
+        Genre training music (``salsa-music``, ``belly-music``): tracks per genre, and
+        the length (s) of each. The genre models learn from these and the training
+        takes' audio; one take per genre is too little music (measured: held-out belly
+        windows 0-100 % right with one 20 s take, 100 % on every seed with three more
+        20 s tracks; ``dancebench.metrics.genre.measure``).
     """
 
     name: str
@@ -64,6 +72,8 @@ class BenchPreset:
     train_s: float
     test_s: float
     track_s: float
+    music: int = 3
+    music_s: float = 20.0
     takes: tuple = TAKES
     tracks: tuple = TRACKS
     trackers: tuple = ("apf", "triangulate")
@@ -71,9 +81,11 @@ class BenchPreset:
 
 #: The bench presets. ``smoke`` runs in CI; ``paper`` is two 5-minute performances.
 BENCH_PRESETS = {
-    "smoke": BenchPreset("smoke", "smoke", train_s=9.0, test_s=7.0, track_s=20.0),
+    "smoke": BenchPreset("smoke", "smoke", train_s=9.0, test_s=7.0, track_s=20.0, music=2,
+                         music_s=9.0),
     "default": BenchPreset("default", "default", train_s=20.0, test_s=20.0, track_s=60.0),
-    "paper": BenchPreset("paper", "paper", train_s=300.0, test_s=60.0, track_s=120.0),
+    "paper": BenchPreset("paper", "paper", train_s=300.0, test_s=60.0, track_s=120.0,
+                         music_s=60.0),
 }
 
 

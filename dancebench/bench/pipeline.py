@@ -2,11 +2,12 @@
 
 Stages, each cached under a key of its inputs and settings (:mod:`dancebench.bench.cache`):
 
-1. ``generate`` -- the world writes the training and test takes and the music tracks
-   (``synth_data.scenarios.generate``);
+1. ``generate`` -- the world writes the training and test takes, the music tracks and
+   the genre training music (``synth_data.scenarios.generate``);
 2. ``capture`` -- every take is tracked by every tracker from its videos alone;
 3. ``train`` -- figure HMMs and genre HMMs from the training takes' *APF-captured*
-   angles and *detected* beats (never the truth);
+   angles and *detected* beats (never the truth), the genre HMMs also from the genre
+   training music, labelled by the genre its scenario was made for;
 4. ``audio`` -- the test takes' and tracks' audio: onsets, tempo, beats, genre windows
    with the trained model, and librosa's beat tracker beside;
 5. ``synthesize`` -- the avatar dances to each music track;
@@ -33,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from dancebench.bench.cache import StageCache, stage_key
-from dancebench.bench.config import BenchConfig, get_bench_preset
+from dancebench.bench.config import MUSIC, BenchConfig, get_bench_preset
 from dancebench.bench.report import StageMonitor
 
 
@@ -66,7 +67,7 @@ def _capture_unit(args):
 
 
 def _train_unit(args):
-    cache_root, fresh, key, pairs, motion, audio = args
+    cache_root, fresh, key, pairs, music, motion, audio = args
     from dancebench.motion.pipeline import train_model
     from dancebench.motion.selection import SATURATION_FRACTION, STATE_RANGE
 
@@ -78,7 +79,8 @@ def _train_unit(args):
     fraction = float(motion.get("saturation_fraction", SATURATION_FRACTION))
 
     def build(d):
-        train_model(pairs, d / "model", states=states, fraction=fraction, genre_options=audio)
+        train_model(pairs, d / "model", states=states, fraction=fraction, genre_options=audio,
+                    music=music)
 
     return _run_unit(cache_root, fresh, "train", key, build)
 
@@ -146,6 +148,7 @@ class Pipeline:
         self.timings = {}
         self.keys = {}  # (stage, subject) -> cache key
         self.reused = {}  # stage -> units reused / units
+        self.recordings = {}  # subject -> directory, from generate
 
     def _map(self, stage, fn, subjects, units):
         """Run a stage's units; returns ``{subject: entry}``."""
@@ -163,15 +166,19 @@ class Pipeline:
         p = self.preset
         lengths = {s: p.train_s if s.endswith("-train") else p.test_s for s in p.takes}
         lengths |= {s: p.track_s for s in p.tracks}
+        jobs = {s: (s, {"duration_s": length}) for s, length in lengths.items()}
+        jobs |= {f"{music}.{i}": (music, {"duration_s": p.music_s, "index": i})
+                 for take, music in MUSIC.items() if take in p.takes for i in range(p.music)}
         units = []
-        for scenario, length in lengths.items():
-            options = {"duration_s": length, **self.config.world}
+        for scenario, options in jobs.values():
+            options = {**options, **self.config.world}
             key = stage_key("generate", scenario=scenario, world=p.world, seed=self.seed,
                             options=options)
             units.append((self.cache_root, self.fresh, key, scenario, p.world, self.seed,
                           options))
-        entries = self._map("generate", _generate_unit, list(lengths), units)
-        return {s: e / "data" for s, e in entries.items()}
+        entries = self._map("generate", _generate_unit, list(jobs), units)
+        self.recordings = {s: e / "data" for s, e in entries.items()}
+        return self.recordings
 
     def capture(self, takes):
         """Track every take with every tracker; returns ``{(scenario, tracker): directory}``."""
@@ -189,14 +196,20 @@ class Pipeline:
         """Train on the training takes' APF captures; returns the model directory."""
         train = [s for s in self.preset.takes if s.endswith("-train")]
         pairs = [(str(takes[s]), str(captures[s, "apf"])) for s in train]
+        music = [(MUSIC[s].removesuffix("-music"), f"{MUSIC[s]}.{i}")
+                 for s in train if s in MUSIC for i in range(self.preset.music)]
         key = stage_key("train", captures=[self.keys["capture", (s, "apf")] for s in train],
+                        music=[self.keys["generate", m] for _, m in music],
                         motion=self.config.motion, audio=self.config.audio)
-        unit = (self.cache_root, self.fresh, key, pairs, self.config.motion, self.config.audio)
+        music = [(genre, str(Path(self.recordings[m]) / "audio.wav")) for genre, m in music]
+        unit = (self.cache_root, self.fresh, key, pairs, music, self.config.motion,
+                self.config.audio)
         return self._map("train", _train_unit, ["model"], [unit])["model"] / "model"
 
     def audio(self, recordings, model):
         """Analyse the test takes' and the tracks' audio; returns ``{scenario: directory}``."""
-        subjects = [s for s in recordings if not s.endswith("-train")]
+        subjects = [s for s in recordings if s in self.preset.takes + self.preset.tracks
+                    and not s.endswith("-train")]
         units = [(self.cache_root, self.fresh,
                   stage_key("audio", source=self.keys["generate", s],
                             model=self.keys["train", "model"]),

@@ -6,7 +6,9 @@ Training reads, per take, ``segments.csv``, ``body.json`` and the audio through
 :func:`dancebench.io.load_take` (never ``truth/``) and the captured angles
 ``CAPTURE/angles.npy`` (T, n_dof). Repetitions whose captured angles are not finite
 are left out (and counted). The audio stage gives the beats for the figure timing; the
-genre classifier learns from the audio of each labelled genre run. The model folder
+genre classifier learns from the audio of each labelled genre run, and from any extra
+labelled music given as ``(genre, audio file)`` pairs (a music collection, as the paper's
+genre HMMs had: one take per genre is too little music to learn a genre from). The model folder
 (written aside, then renamed into place) holds::
 
     MODEL/
@@ -104,7 +106,7 @@ def _genre_runs(samples, sr, segments, fps):
 
 
 def train_model(pairs, out, *, states=STATE_RANGE, fraction=SATURATION_FRACTION,
-                genre_options=None, progress=None):
+                genre_options=None, music=(), progress=None):
     """Train figure HMMs, state sweeps, figure timing and the genre classifier.
 
     Parameters
@@ -119,6 +121,9 @@ def train_model(pairs, out, *, states=STATE_RANGE, fraction=SATURATION_FRACTION,
         Saturation rule parameter (:mod:`dancebench.motion.selection`).
     genre_options : dict, optional
         Keyword arguments of :class:`dancebench.audio.genre.GenreClassifier`.
+    music : sequence of (str, path)
+        Extra genre training music: ``(genre, audio file)``; each genre must be one of
+        the takes' genres.
     progress : callable, optional
         Called with a message string at each step.
 
@@ -131,10 +136,10 @@ def train_model(pairs, out, *, states=STATE_RANGE, fraction=SATURATION_FRACTION,
     # times slower when threads contend for the cores (measured: genre fit 103 s -> 13 s).
     with threadpool_limits(1):
         return _train_model(pairs, out, states=states, fraction=fraction,
-                            genre_options=genre_options, progress=progress)
+                            genre_options=genre_options, music=music, progress=progress)
 
 
-def _train_model(pairs, out, *, states, fraction, genre_options, progress):
+def _train_model(pairs, out, *, states, fraction, genre_options, music, progress):
     from dancebench.audio import analyze
     from dancebench.audio.genre import GenreClassifier
     from dancebench.io import load_audio, load_take
@@ -171,6 +176,12 @@ def _train_model(pairs, out, *, states, fraction, genre_options, progress):
         takes.append({"take": str(take_path), "capture": str(capture_path),
                       "repetitions": len(take.segments), "usable": len(finite),
                       "beats_detected": len(analysis.beats), "tempo_bpm": analysis.tempo_bpm})
+    for genre, path in music:
+        if genre not in labels:
+            raise InputError(f"{path}: genre {genre!r} is none of the takes' genres "
+                             f"({', '.join(sorted(set(labels)))}); a genre needs its figure")
+        audio.append(load_audio(path, SAMPLE_RATE)[0])
+        labels.append(genre)
     reps = merge_repetitions(per_take)
     timing = combine_timings(timings)
     chosen, curves = select_states(reps, body, states=states, fraction=fraction,
@@ -192,7 +203,9 @@ def _train_model(pairs, out, *, states, fraction, genre_options, progress):
             "selected": {f: {g: chosen[f, g] for (ff, g) in chosen if ff == f} for f in reps}})
         plot_sweeps(list(states), curves, chosen, tmp / "states.png")
         classifier.save(tmp / "genre")
-        summary = {"schema": MODEL_SCHEMA, "takes": takes, "train_seconds": 0.0,
+        summary = {"schema": MODEL_SCHEMA, "takes": takes,
+                   "music": [{"genre": g, "audio": str(a)} for g, a in music],
+                   "train_seconds": 0.0,
                    "figures": {f.name: {"genre": f.genre, "beats": f.beats, "bpm": f.bpm,
                                         "beat_counts": list(timing[f.name].beat_counts),
                                         "states": f.n_states, "repetitions": f.n_repetitions}
