@@ -53,6 +53,18 @@ def test_accented_half_tempo_is_not_preferred():
     assert abs(analyze(audio, SR).tempo_bpm / 185 - 1) < TEMPO_TOL
 
 
+def test_a_long_maqsum_is_not_followed_at_a_one_lag_subharmonic():
+    # 30 s of belly music (seed 0) once locked the free path at 2/5 of its 134.5 BPM beat
+    from synth_data.scenarios import get, get_preset
+
+    preset = get_preset("default").replace(duration_s=30.0)
+    scenario_seq, _ = np.random.SeedSequence(0).spawn(2)
+    take = get("belly-train").factory(preset, np.random.default_rng(scenario_seq))
+    result = analyze(take.audio, take.sample_rate)
+    assert result.reason is None
+    assert abs(result.tempo_bpm / take.config["bpm"] - 1) < TEMPO_TOL
+
+
 def test_ramp_stays_locked():
     ramp = lambda t: 100 + 4.0 * t  # noqa: E731 -- 100 to 148 BPM over 12 s
     audio, beats = click_train(ramp, 12.0)

@@ -39,7 +39,14 @@ squared jump in octaves between neighbours; a change faster than ``max_change``
 (20 % per second) costs a flat ``switch_cost`` (3, the score of several windows), so a
 cut from one piece to another is followed but an octave slip is not worth it (dynamic
 programming over the 60-200 BPM grid widened by ``margin``, 1.25, as a track sped up
-by 25 % from 185 BPM reaches 231 BPM). The curve is reported at the window
+by 25 % from 185 BPM reaches 231 BPM). A single autocorrelation lag outscores a comb's
+mean over several, so a free path can lock to a slow tempo whose window holds one
+harmonic only (a 30 s maqsum at 134 BPM was followed at 53.6 BPM, 2/5 of the beat,
+none of whose multiples is the beat: "no beat found"). A second path is therefore run
+on the tempi with at least ``MIN_PATH_HARMONICS`` (2) harmonics in the window, and the
+path whose best multiple has the higher mean comb score is kept (measured: belly and
+salsa takes of 30, 45 and 60 s, seeds 0-3: 45 -> 48 of 48 tempi right; the 20 s sweep
+and scenario tracks unchanged). The curve is reported at the window
 centres. :func:`global_tempo` gives the whole-track comb peak nearest a tempo (the
 median of the final local tempo).
 
@@ -60,6 +67,7 @@ import numpy as np
 from dancebench.errors import InputError
 
 N_HARMONICS = 4
+MIN_PATH_HARMONICS = 2
 OCTAVE_MULTIPLES = (1 / 4, 1 / 3, 1 / 2, 2 / 3, 1.0, 3 / 2, 2.0, 3.0, 4.0)
 
 
@@ -276,12 +284,28 @@ def tempo_curves(envelope, frame_rate, *, window_s=3.0, hop_s=0.25, smoothness=5
     starts = np.arange(0, len(envelope) - width + 1, hop)
     frames = np.lib.stride_tricks.sliding_window_view(envelope, width)[starts]
     bpm = tempo_grid(bpm_min / margin, bpm_max * margin, step=step)
-    score = np.maximum(periodicity(frames, frame_rate, bpm, max_lag_s=width / frame_rate / 2),
-                       0.0)
-    path = _viterbi(score, np.log2(bpm), smoothness, np.log2(1 + max_change) * hop_s,
-                    switch_cost)
-    windows = np.arange(len(starts))
+    max_lag_s = width / frame_rate / 2
+    score = np.maximum(periodicity(frames, frame_rate, bpm, max_lag_s=max_lag_s), 0.0)
+    octaves, max_step = np.log2(bpm), np.log2(1 + max_change) * hop_s
     times = (starts + width / 2) / frame_rate
+    best = _candidates(_viterbi(score, octaves, smoothness, max_step, switch_cost), score, bpm,
+                       times, bpm_min=bpm_min, bpm_max=bpm_max, step=step)
+    combed = np.where(60.0 / bpm * MIN_PATH_HARMONICS <= max_lag_s, score, 0.0)
+    if combed.any() and not np.array_equal(combed, score):
+        other = _candidates(_viterbi(combed, octaves, smoothness, max_step, switch_cost),
+                            score, bpm, times, bpm_min=bpm_min, bpm_max=bpm_max, step=step)
+        if _best_mean(other) > _best_mean(best):
+            best = other
+    return best
+
+
+def _best_mean(candidates):
+    return max((comb.mean() for _, comb in candidates.values()), default=0.0)
+
+
+def _candidates(path, score, bpm, times, *, bpm_min, bpm_max, step):
+    """The multiples of a path that stay in range: ``{multiple: (curve, comb)}``."""
+    windows = np.arange(len(path))
     candidates = {}
     for multiple in OCTAVE_MULTIPLES:
         shifted = path + int(round(np.log(multiple) / np.log(bpm[1] / bpm[0])))
