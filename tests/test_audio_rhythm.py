@@ -65,6 +65,17 @@ def test_a_long_maqsum_is_not_followed_at_a_one_lag_subharmonic():
     assert abs(result.tempo_bpm / take.config["bpm"] - 1) < TEMPO_TOL
 
 
+def test_each_part_of_a_mixed_track_finds_its_own_level():
+    # 60 s salsa-belly-salsa (seed 5): x2 of the path is needed in the salsa parts only
+    from synth_data.scenarios import get, get_preset
+
+    preset = get_preset("default").replace(duration_s=60.0)
+    scenario_seq, _ = np.random.SeedSequence(5).spawn(2)
+    track = get("mixed").factory(preset, np.random.default_rng(scenario_seq))
+    result = analyze(track.audio, track.sample_rate)
+    assert mir_eval.beat.f_measure(track.beats[:, 0], result.beats) >= MIN_F
+
+
 def test_ramp_stays_locked():
     ramp = lambda t: 100 + 4.0 * t  # noqa: E731 -- 100 to 148 BPM over 12 s
     audio, beats = click_train(ramp, 12.0)

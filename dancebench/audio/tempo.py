@@ -46,9 +46,13 @@ none of whose multiples is the beat: "no beat found"). A second path is therefor
 on the tempi with at least ``MIN_PATH_HARMONICS`` (2) harmonics in the window, and the
 path whose best multiple has the higher mean comb score is kept (measured: belly and
 salsa takes of 30, 45 and 60 s, seeds 0-3: 45 -> 48 of 48 tempi right; the 20 s sweep
-and scenario tracks unchanged). The curve is reported at the window
-centres. :func:`global_tempo` gives the whole-track comb peak nearest a tempo (the
-median of the final local tempo).
+and scenario tracks unchanged). A multiple is offered where it stays on the grid, if
+that is at least ``MIN_INSIDE`` (a quarter) of the track: salsa followed at half its
+185 BPM next to a maqsum followed at 134 BPM needs x2 in the salsa parts only, where
+x2 of the maqsum would leave the grid (a 60 s ``mixed`` track, seed 5, was tracked at
+half its salsa tempo, F = 0.65; 60 s tracks of seeds 0-7: 23 -> 24 of 24 at F >= 0.9).
+The curve is reported at the window centres. :func:`global_tempo` gives the
+whole-track comb peak nearest a tempo (the median of the final local tempo).
 
 No beat
 -------
@@ -68,6 +72,7 @@ from dancebench.errors import InputError
 
 N_HARMONICS = 4
 MIN_PATH_HARMONICS = 2
+MIN_INSIDE = 0.25
 OCTAVE_MULTIPLES = (1 / 4, 1 / 3, 1 / 2, 2 / 3, 1.0, 3 / 2, 2.0, 3.0, 4.0)
 
 
@@ -274,8 +279,8 @@ def tempo_curves(envelope, frame_rate, *, window_s=3.0, hop_s=0.25, smoothness=5
     -------
     candidates : dict
         ``{multiple: (curve, comb)}`` for each multiple of the best path (among
-        ``OCTAVE_MULTIPLES``) that stays in the widened range on 90 % of the windows and
-        whose median is in range; ``curve`` has
+        ``OCTAVE_MULTIPLES``) that stays in the widened range on ``MIN_INSIDE`` (a
+        quarter) of the windows and whose median is in range; ``curve`` has
         shape (W, 2), rows ``(time_s, bpm)`` at the window centres; ``comb`` (W,) is the
         comb score of each window at that tempo (0 where the multiple leaves the grid).
     """
@@ -310,7 +315,7 @@ def _candidates(path, score, bpm, times, *, bpm_min, bpm_max, step):
     for multiple in OCTAVE_MULTIPLES:
         shifted = path + int(round(np.log(multiple) / np.log(bpm[1] / bpm[0])))
         inside = (shifted >= 0) & (shifted < len(bpm))
-        if inside.mean() < 0.9:
+        if inside.mean() < MIN_INSIDE:
             continue
         shifted = [_climb(score[w], i) for w, i in
                    zip(windows, np.clip(shifted, 0, len(bpm) - 1), strict=True)]
