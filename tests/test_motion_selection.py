@@ -2,12 +2,39 @@ import numpy as np
 import pytest
 from motion_fixtures import FIGURES, default_body, make_take
 
+from dancebench.bench.config import bench_config_from_dict
+from dancebench.body import GROUPS
 from dancebench.errors import InputError
-from dancebench.motion.figures import merge_repetitions, repetitions
-from dancebench.motion.selection import plot_sweeps, saturation_point, select_states, sweep
+from dancebench.motion.figures import group_features, merge_repetitions, repetitions
+from dancebench.motion.selection import (
+    RULES,
+    count_holds,
+    mean_repetition,
+    plot_sweeps,
+    saturation_point,
+    select_states,
+    sweep,
+)
+from synth_data import figures as world_figures
+from synth_data.dances import dance
+from synth_data.tempo import tempo_curve
 
 #: The selected count must lie this close to the planted key-pose count (issue target).
 STATE_TOL = 2
+#: Captured-like angles: truth plus this Gaussian noise (rad; translations a tenth, in m),
+#: about the error of the APF tracker on the default rig.
+CAPTURE_NOISE_RAD = 0.03
+
+
+def held_poses(keys, n_frames, *, dwell=0.5):
+    """One repetition (n_frames, D) that holds each of the K key poses, then eases on."""
+    k = len(keys)
+    u = (np.arange(n_frames) / n_frames * k) % k
+    i = np.floor(u).astype(int)
+    w = np.clip((u - i - dwell) / (1.0 - dwell), 0.0, 1.0)
+    w = w * w * (3.0 - 2.0 * w)
+    nxt = np.roll(keys, -1, axis=0)
+    return keys[i] * (1.0 - w[:, None]) + nxt[i] * w[:, None]
 
 
 def test_saturation_rule_known_answer():
@@ -23,6 +50,49 @@ def test_saturation_rule_known_answer():
         saturation_point(states, np.full(6, np.nan))
 
 
+def test_mean_repetition_averages_over_phase():
+    # Repetitions of different lengths of one cycle average to the cycle at phases k / n.
+    reps = [np.sin(2 * np.pi * np.arange(t) / t)[:, None] * [1.0, 2.0] for t in (30, 40, 50)]
+    mean = mean_repetition(reps, 20)
+    truth = np.sin(2 * np.pi * np.arange(20) / 20)[:, None] * [1.0, 2.0]
+    assert mean.shape == (20, 2)
+    np.testing.assert_allclose(mean, truth, atol=0.01)  # linear interpolation error
+
+
+@pytest.mark.parametrize("k", [3, 6, 11])
+def test_count_holds_known_answer(k):
+    rng = np.random.default_rng(k)
+    keys = rng.uniform(-0.5, 0.5, (k, 4))
+    reps = [held_poses(keys + rng.normal(0, 0.02, keys.shape), n)
+            + rng.normal(0, 0.01, (n, 4)) for n in (70, 72, 75, 71, 73)]
+    assert count_holds(reps) == k
+
+
+def test_count_holds_edge_cases():
+    assert count_holds([np.zeros((20, 3)), np.zeros((22, 3))]) == 0  # a group that never moves
+    with pytest.raises(InputError, match="prominence 0 must be > 0"):
+        count_holds([np.zeros((20, 3))], prominence=0)
+    with pytest.raises(InputError, match="repetition of 1 frame"):
+        count_holds([np.zeros((1, 3)), np.zeros((5, 3))])
+
+
+@pytest.mark.parametrize("genre", ["salsa", "belly"])
+def test_holds_find_the_worlds_key_pose_counts(genre):
+    # A 20 s training take of the world's dancer (the default bench), captured with noise.
+    body = default_body()
+    figure = world_figures.default_figure(genre, body)
+    bpm = {"salsa": 185.0, "belly": 134.0}[genre]
+    angles, segments = dance(figure, body, tempo_curve("constant", bpm, 20.0), n_frames=600,
+                             fps=30.0, first_beat_s=0.3, rng=np.random.default_rng(3))
+    rng = np.random.default_rng(4)
+    noise = np.array([CAPTURE_NOISE_RAD / 10 if d.role == "translation" else CAPTURE_NOISE_RAD
+                      for d in body.dofs])
+    reps = repetitions(angles + noise * rng.standard_normal(angles.shape), segments)[genre][1]
+    for group in GROUPS:
+        holds = count_holds([group_features(r, body, group) for r in reps])
+        assert abs(holds - figure.n_keys(group)) <= STATE_TOL, group
+
+
 @pytest.mark.smoke
 def test_sweep_recovers_planted_key_pose_count(tmp_path):
     body = default_body()
@@ -30,12 +100,25 @@ def test_sweep_recovers_planted_key_pose_count(tmp_path):
     reps = merge_repetitions([(repetitions(angles, segments), "t")])
     states = range(2, 13)
     chosen, curves = select_states(reps, body, states=states)
-    planted = FIGURES["belly_hips"][3]["upper"]
-    assert abs(chosen["belly_hips", "upper"] - planted) <= STATE_TOL
+    planted = FIGURES["belly_hips"][3]
+    for group in GROUPS:
+        assert abs(chosen["belly_hips", group] - planted[group]) <= STATE_TOL, group
     curve = curves["belly_hips", "upper"]
     assert curve[-1] > curve[0]  # more states never fit the training data worse here
     plot_sweeps(list(states), curves, chosen, tmp_path / "sweep.png")
     assert (tmp_path / "sweep.png").stat().st_size > 1000
+
+
+def test_select_states_keeps_to_the_swept_counts():
+    body = default_body()
+    angles, segments, _ = make_take(body, figures=("belly_hips",), n_reps=3, noise=0.01)
+    reps = merge_repetitions([(repetitions(angles, segments), "t")])
+    chosen, curves = select_states(reps, body, states=(2, 3))  # 5..8 holds, at most 3 swept
+    assert set(chosen.values()) == {3}
+    saturated, _ = select_states(reps, body, states=(2, 3), rule="saturation")
+    assert saturated == {key: saturation_point((2, 3), c) for key, c in curves.items()}
+    with pytest.raises(InputError, match="state rule 'bic' is unknown; known: holds, saturation"):
+        select_states(reps, body, states=(2, 3), rule="bic")
 
 
 def test_sweep_skips_counts_above_the_shortest_repetition():
@@ -43,3 +126,10 @@ def test_sweep_skips_counts_above_the_shortest_repetition():
     seqs = [rng.normal(size=(4, 2)), rng.normal(size=(6, 2))]
     curve = sweep(seqs, states=(2, 3, 5))
     assert np.isfinite(curve[:2]).all() and np.isnan(curve[2])
+
+
+def test_bench_config_names_the_state_rules():
+    for rule in RULES:
+        assert bench_config_from_dict({"motion": {"state_rule": rule}}).motion["state_rule"] == rule
+    with pytest.raises(InputError, match="bench.toml \\[motion\\]: state_rule = 'bic', expected"):
+        bench_config_from_dict({"motion": {"state_rule": "bic"}}, source="bench.toml")

@@ -17,8 +17,9 @@ kind of recording; a bench config file overrides the stages' settings::
                               # reject_smoothing, seed)
 
     [motion]                  # figure HMMs: n_states (forced, skips the sweep) or
-    min_states = 2            # min_states/max_states of the sweep, saturation_fraction
-    max_states = 19           # of the state rule, switch ("beat" or "boundary")
+    min_states = 2            # min_states/max_states of the sweep, state_rule ("holds"
+    max_states = 19           # or "saturation"), saturation_fraction of the saturation
+                              # rule, switch ("beat" or "boundary")
 
 Unknown tables and keys are errors naming the file; the stage tables are validated by
 the stages' own parsers, so a key the stage does not know is refused here too.
@@ -41,7 +42,8 @@ from dancebench.files import read_toml
 WORLD_KEYS = {"n_cameras", "marker_dropout", "noise_sigma", "width", "height", "lossless"}
 AUDIO_KEYS = {"n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr",
               "reject_smoothing", "seed"}
-MOTION_KEYS = {"n_states", "min_states", "max_states", "saturation_fraction", "switch"}
+MOTION_KEYS = {"n_states", "min_states", "max_states", "state_rule", "saturation_fraction",
+               "switch"}
 TAKES = ("salsa-train", "belly-train", "salsa-test", "belly-test")
 TRACKS = ("mixed", "tempo-ramp", "unknown")
 #: Genre training music scenario of each training take's genre.
@@ -144,6 +146,9 @@ def bench_config_from_dict(data, *, source="config", name=None):
         raise InputError(f"{source} [motion]: state counts {states} must be integers in 1..40")
     if motion.get("min_states", 2) > motion.get("max_states", 19):
         raise InputError(f"{source} [motion]: min_states > max_states")
+    if motion.get("state_rule", "holds") not in ("holds", "saturation"):
+        raise InputError(f"{source} [motion]: state_rule = {motion['state_rule']!r}, expected "
+                         "'holds' or 'saturation' (dancebench.motion.selection.RULES)")
     if motion.get("switch", "beat") not in ("beat", "boundary"):
         raise InputError(f"{source} [motion]: switch = {motion['switch']!r}, expected "
                          "'beat' or 'boundary'")

@@ -69,7 +69,7 @@ def _capture_unit(args):
 def _train_unit(args):
     cache_root, fresh, key, pairs, music, motion, audio = args
     from dancebench.motion.pipeline import train_model
-    from dancebench.motion.selection import SATURATION_FRACTION, STATE_RANGE
+    from dancebench.motion.selection import RULES, SATURATION_FRACTION, STATE_RANGE
 
     if "n_states" in motion:
         states = range(int(motion["n_states"]), int(motion["n_states"]) + 1)
@@ -77,10 +77,11 @@ def _train_unit(args):
         states = range(int(motion.get("min_states", STATE_RANGE[0])),
                        int(motion.get("max_states", STATE_RANGE[-1])) + 1)
     fraction = float(motion.get("saturation_fraction", SATURATION_FRACTION))
+    rule = str(motion.get("state_rule", RULES[0]))
 
     def build(d):
-        train_model(pairs, d / "model", states=states, fraction=fraction, genre_options=audio,
-                    music=music)
+        train_model(pairs, d / "model", states=states, rule=rule, fraction=fraction,
+                    genre_options=audio, music=music)
 
     return _run_unit(cache_root, fresh, "train", key, build)
 

@@ -49,6 +49,8 @@ from dancebench.motion.figures import (
     save_figures,
 )
 from dancebench.motion.selection import (
+    HOLD_PROMINENCE,
+    RULES,
     SATURATION_FRACTION,
     STATE_RANGE,
     plot_sweeps,
@@ -105,7 +107,7 @@ def _genre_runs(samples, sr, segments, fps):
     return arrays, [g for g, _, _ in runs]
 
 
-def train_model(pairs, out, *, states=STATE_RANGE, fraction=SATURATION_FRACTION,
+def train_model(pairs, out, *, states=STATE_RANGE, rule=RULES[0], fraction=SATURATION_FRACTION,
                 genre_options=None, music=(), progress=None):
     """Train figure HMMs, state sweeps, figure timing and the genre classifier.
 
@@ -117,8 +119,10 @@ def train_model(pairs, out, *, states=STATE_RANGE, fraction=SATURATION_FRACTION,
         The model folder to write (replaced if it exists).
     states : sequence of int
         State counts swept.
+    rule : {"holds", "saturation"}
+        State rule (:mod:`dancebench.motion.selection`).
     fraction : float
-        Saturation rule parameter (:mod:`dancebench.motion.selection`).
+        Saturation rule parameter.
     genre_options : dict, optional
         Keyword arguments of :class:`dancebench.audio.genre.GenreClassifier`.
     music : sequence of (str, path)
@@ -135,11 +139,11 @@ def train_model(pairs, out, *, states=STATE_RANGE, fraction=SATURATION_FRACTION,
     # One BLAS thread: the many small matrix operations of hmmlearn and librosa run several
     # times slower when threads contend for the cores (measured: genre fit 103 s -> 13 s).
     with threadpool_limits(1):
-        return _train_model(pairs, out, states=states, fraction=fraction,
+        return _train_model(pairs, out, states=states, rule=rule, fraction=fraction,
                             genre_options=genre_options, music=music, progress=progress)
 
 
-def _train_model(pairs, out, *, states, fraction, genre_options, music, progress):
+def _train_model(pairs, out, *, states, rule, fraction, genre_options, music, progress):
     from dancebench.audio import analyze
     from dancebench.audio.genre import GenreClassifier
     from dancebench.io import load_audio, load_take
@@ -184,7 +188,7 @@ def _train_model(pairs, out, *, states, fraction, genre_options, music, progress
         labels.append(genre)
     reps = merge_repetitions(per_take)
     timing = combine_timings(timings)
-    chosen, curves = select_states(reps, body, states=states, fraction=fraction,
+    chosen, curves = select_states(reps, body, states=states, rule=rule, fraction=fraction,
                                    progress=lambda f, g: say(f"state sweep {f}/{g}"))
     say("fitting the figure HMMs")
     figures = fit_figures(reps, body, chosen, timing)
@@ -197,7 +201,9 @@ def _train_model(pairs, out, *, states, fraction, genre_options, music, progress
         save_figures(figures, body, tmp)
         _write_json(tmp / "body.json", body.to_dict())
         _write_json(tmp / "selection.json", {
-            "states": list(states), "rule": {"saturation_fraction": fraction},
+            "states": list(states),
+            "rule": {"name": rule, "saturation_fraction": fraction,
+                     "hold_prominence": HOLD_PROMINENCE},
             "curves": {f: {g: curves[f, g].tolist() for (ff, g) in curves if ff == f}
                        for f in reps},
             "selected": {f: {g: chosen[f, g] for (ff, g) in chosen if ff == f} for f in reps}})

@@ -41,6 +41,7 @@ This module offers :func:`sweep` (one curve), :func:`saturation_point` (the rule
 from __future__ import annotations
 
 import numpy as np
+from scipy.signal import find_peaks
 
 from dancebench.body import GROUPS
 from dancebench.errors import InputError
@@ -51,6 +52,12 @@ from dancebench.motion.figures import GroupHMM, group_features
 STATE_RANGE = tuple(range(2, 20))
 #: Share of the sweep's total likelihood gain the selected count must reach.
 SATURATION_FRACTION = 0.8
+#: A speed minimum of the mean repetition is a held pose when it lies at least this share
+#: of the median speed below the lower of its two neighbouring maxima (its prominence).
+HOLD_PROMINENCE = 0.5
+#: The state rules :func:`select_states` offers (see the module docstring); the first is
+#: the default.
+RULES = ("holds", "saturation")
 
 
 def sweep(sequences, *, states=STATE_RANGE, **hmm_options):
@@ -106,8 +113,66 @@ def saturation_point(states, loglik, *, fraction=SATURATION_FRACTION):
     return int(states[np.argmax(loglik >= loglik[0] + fraction * gain)])
 
 
-def select_states(reps, body, *, states=STATE_RANGE, fraction=SATURATION_FRACTION,
-                  progress=None, **hmm_options):
+def mean_repetition(sequences, n_frames):
+    """Average of the repetitions over figure phase.
+
+    Each repetition is resampled to ``n_frames`` points at phases ``k / n_frames`` by
+    linear interpolation that wraps from its last frame to its first (a repetition
+    ends where the next one starts), then the repetitions are averaged.
+
+    Parameters
+    ----------
+    sequences : list of np.ndarray [shape=(T_i, D)]
+    n_frames : int
+        Points of the mean repetition, at least 2.
+
+    Returns
+    -------
+    mean : np.ndarray [shape=(n_frames, D)]
+    """
+    phase = np.arange(n_frames) / n_frames
+    return np.mean([np.stack([np.interp(phase * len(s), np.arange(len(s)), col, period=len(s))
+                              for col in np.asarray(s, dtype=float).T], axis=1)
+                    for s in sequences], axis=0)
+
+
+def count_holds(sequences, *, prominence=HOLD_PROMINENCE):
+    """Number of held poses per repetition: prominent speed minima of the mean repetition.
+
+    Parameters
+    ----------
+    sequences : list of np.ndarray [shape=(T_i, D)]
+        Observation sequences of the repetitions of one figure and group (at least 2
+        frames each).
+    prominence : float
+        Minimum prominence of a speed minimum, as a share of the median speed (> 0).
+
+    Returns
+    -------
+    holds : int
+        Speed minima of the mean repetition (the shortest repetition's number of frames;
+        speed by central differences, wrapping round) whose prominence is at least
+        ``prominence`` times the median speed. 0 for a group that does not move.
+    """
+    if not prominence > 0:
+        raise InputError(f"hold prominence {prominence} must be > 0")
+    n_frames = min(len(s) for s in sequences)
+    if n_frames < 2:
+        raise InputError(f"a repetition of {n_frames} frame cannot show a held pose; "
+                         "are the segments empty?")
+    mean = mean_repetition(sequences, n_frames)
+    # Central differences: half the noise of forward ones at the same time resolution.
+    speed = np.linalg.norm(np.roll(mean, -1, axis=0) - np.roll(mean, 1, axis=0), axis=1) / 2
+    if not np.median(speed) > 0:
+        return 0
+    # Three periods side by side so minima near the seam get their full prominence.
+    minima, _ = find_peaks(-np.tile(speed, 3), prominence=prominence * np.median(speed))
+    return int(np.count_nonzero((minima >= n_frames) & (minima < 2 * n_frames)))
+
+
+def select_states(reps, body, *, states=STATE_RANGE, rule=RULES[0],
+                  fraction=SATURATION_FRACTION, prominence=HOLD_PROMINENCE, progress=None,
+                  **hmm_options):
     """Sweep and select the state count of every figure and group.
 
     Parameters
@@ -116,8 +181,13 @@ def select_states(reps, body, *, states=STATE_RANGE, fraction=SATURATION_FRACTIO
         ``figure -> (genre, [angles (T_i, n_dof), ...])``.
     body : dancebench.body.Body
     states : sequence of int
+    rule : {"holds", "saturation"}
+        ``holds``: the swept count nearest to :func:`count_holds` (of those that fit
+        the repetitions); ``saturation``: :func:`saturation_point` of the curve.
     fraction : float
         See :func:`saturation_point`.
+    prominence : float
+        See :func:`count_holds`.
     progress : callable, optional
         Called with ``(figure, group)`` before each sweep.
     **hmm_options
@@ -130,15 +200,25 @@ def select_states(reps, body, *, states=STATE_RANGE, fraction=SATURATION_FRACTIO
     curves : dict
         ``(figure, group) -> np.ndarray [shape=(len(states),)]``.
     """
+    if rule not in RULES:
+        raise InputError(f"state rule {rule!r} is unknown; known: {', '.join(RULES)}")
     chosen, curves = {}, {}
     for figure, (_, seqs) in reps.items():
         for group in GROUPS:
             if progress is not None:
                 progress(figure, group)
             feats = [group_features(s, body, group) for s in seqs]
-            curves[figure, group] = sweep(feats, states=states, **hmm_options)
-            chosen[figure, group] = saturation_point(states, curves[figure, group],
-                                                     fraction=fraction)
+            curve = curves[figure, group] = sweep(feats, states=states, **hmm_options)
+            if rule == "saturation":
+                chosen[figure, group] = saturation_point(states, curve, fraction=fraction)
+            else:
+                fitted = np.asarray(states)[np.isfinite(curve)]
+                if not len(fitted):
+                    raise InputError(f"figure {figure!r}, group {group!r}: repetitions of "
+                                     f"{min(len(s) for s in seqs)} frames are shorter than "
+                                     f"every swept state count {list(states)}")
+                n = count_holds(feats, prominence=prominence)
+                chosen[figure, group] = int(fitted[np.argmin(np.abs(fitted - n))])
     return chosen, curves
 
 
