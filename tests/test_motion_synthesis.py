@@ -9,8 +9,10 @@ from dancebench.motion.timing import figure_timing
 
 FPS = 30.0
 #: Largest frame-to-frame change of any DoF (rad or m) allowed for "no jumps": the
-#: training motion itself moves up to about this much per frame.
-MAX_STEP = 0.45
+#: world's dancers move up to 0.48 rad per frame at their own tempo (salsa-train seeds
+#: 0-2, holding each key pose for half its interval), and the test below dances the
+#: belly figure 19 % faster than it was learnt (160 vs 134 BPM): 0.48 * 1.19 = 0.57.
+MAX_STEP = 0.6
 
 
 @pytest.fixture(scope="module")

@@ -34,10 +34,24 @@ figure) for one beat and asks again at the next beat; the timeline shows figure
 Postures. The three group HMMs of a figure share one clock, the figure's beat phase,
 so torso, arms and legs stay in step. State ``i`` of a group occupies the beat-phase
 interval ``beats * phases_[i .. i+1]`` (its share of the figure measured on the
-training repetitions, so state durations scale with the beat period); its mean is a
-key frame at the middle of that interval. One monotone cubic (PCHIP) curve per DoF
-through all key frames of the track gives a C1 trajectory without jumps at state or
-figure boundaries and without overshoot. The torso key frames are mapped from the
+training repetitions, so state durations scale with the beat period). A state is a
+stationary segment (one Gaussian), so its mean is *held* over the middle ``HOLD_SHARE``
+(half) of its interval: two key frames with the mean, at the ends of that middle part.
+One monotone cubic (PCHIP) curve per DoF through all key frames of the track gives a C1
+trajectory without jumps at state or figure boundaries and without overshoot, still
+during each hold and moving in between. A figure cut short (a genre change on a beat)
+keeps the states whose intervals it completes. A move to *another* figure (or genre)
+goes between poses further apart than the states of one figure, so it is given
+``TRANSITION_BEATS`` (one beat): the key frames within half a beat of the boundary, on
+either side, are left out (on the 60 s ``mixed`` track the largest step between frames
+at a change of genre was 1.07 rad, 0.65 rad without holds; it is now below the
+dancers' own). The holds are where the motion's speed has its
+minima, the kinematic beats the Beat Align Score counts. Measured on a 60 s ``mixed``
+track (seed 5, the smoke bench's model), BAS harmonic mean by ``HOLD_SHARE``: 0 (one key
+frame per state, as before) 0.28, 0.3 0.41, 0.5 0.44, 0.7 0.45; the ground-truth motion
+of the training takes scores 0.39-0.46. Half is this project's choice: the generator's
+dancers also hold each key pose for half its interval, and longer holds buy little BAS
+for faster transitions. The torso key frames are mapped from the
 figure's own frame (:func:`~dancebench.motion.figures.torso_absolute`) with the
 origin carried from figure to figure by each figure's closing offset. With
 ``variability > 0`` each key frame is drawn from its state's Gaussian, scaled by
@@ -70,6 +84,11 @@ IDLE = "idle"
 UNKNOWN = "unknown"
 SWITCH_MODES = ("boundary", "beat")
 TIMELINE_COLUMNS = ["start_s", "end_s", "figure", "genre", "bpm"]
+#: Share of each state's interval over which its mean is held (module docstring).
+HOLD_SHARE = 0.5
+#: A change to another figure leaves the key frames within half this many beats of the
+#: boundary out on both sides (module docstring).
+TRANSITION_BEATS = 1.0
 #: Tempo ratio beyond which a figure is danced at half or double the detected beat rate.
 LEVEL_SWITCH = np.sqrt(2.0)
 
@@ -196,15 +215,17 @@ def _key_frames(fig, times, origin, rng, variability):
     out = {}
     for group in GROUPS:
         hmm = fig.groups[group]
-        centre = fig.beats * (hmm.phases_[:-1] + hmm.phases_[1:]) / 2
-        keep = centre < n_used
+        low, high = fig.beats * hmm.phases_[:-1], fig.beats * hmm.phases_[1:]
+        centre, half = (low + high) / 2, HOLD_SHARE * (high - low) / 2
+        keep = high <= n_used + 1e-9  # a cut figure keeps the states it completes
         keep[0] = True
         values = hmm.means_[keep].copy()
         if variability > 0:
             for k, cov in enumerate(hmm.covars_[keep]):
                 values[k] += variability * rng.multivariate_normal(np.zeros(len(cov)), cov)
-        t = np.interp(centre[keep], np.arange(n_used + 1), times)
-        out[group] = (t, values)
+        ends = np.column_stack([centre - half, np.minimum(centre + half, n_used)])[keep]
+        t = np.interp(ends.ravel(), np.arange(n_used + 1), times)
+        out[group] = (t, np.repeat(values, 2, axis=0))
     rel = out["torso"][1]
     out["torso"] = (out["torso"][0], torso_absolute(rel, origin))
     end = fig.closing if n_used == fig.beats else rel[-1]
@@ -264,17 +285,29 @@ def synthesize(figures, body, beat_times, windows, duration_s, *, fps=30.0,
     keys = {g: ([], []) for g in GROUPS}
     first, _ = _key_frames(figures[0], np.arange(figures[0].beats + 1.0), origin, rng, 0.0)
     hold = {g: first[g][1][0] for g in GROUPS}
+    previous = None
     for entry, fig, times in plan:
         if fig is None:
             for g in GROUPS:
                 keys[g][0].extend([entry.start_s, entry.end_s])
                 keys[g][1].extend([hold[g], hold[g]])
+            previous = None
             continue
         frames, origin = _key_frames(fig, times, origin, rng, variability)
+        reach = TRANSITION_BEATS / 2 * (times[1] - times[0])
         for g in GROUPS:
-            keys[g][0].extend(frames[g][0])
-            keys[g][1].extend(frames[g][1])
+            t, v = frames[g]
+            if previous is not None and previous is not fig:  # another figure: move slower
+                while len(keys[g][0]) > 1 and keys[g][0][-1] > entry.start_s - reach:
+                    keys[g][0].pop()
+                    keys[g][1].pop()
+                late = t >= entry.start_s + reach
+                late[-1] = True
+                t, v = t[late], v[late]
+            keys[g][0].extend(t)
+            keys[g][1].extend(v)
             hold[g] = frames[g][1][-1]
+        previous = fig
     n_frames = int(round(duration_s * fps))
     t = np.arange(n_frames) / fps
     motion = np.empty((n_frames, body.n_dof))
