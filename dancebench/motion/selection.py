@@ -1,41 +1,73 @@
-"""Number of HMM states by likelihood saturation (Ofli et al., ICASSP 2008, Figure 4).
+"""Number of HMM states per figure and group (Ofli et al., ICASSP 2008, Figure 4).
 
 For each figure and body group, a :class:`~dancebench.motion.figures.GroupHMM` is trained
 with every state count in ``2 .. 19`` on the labelled repetitions, and its average
-log-likelihood per frame on those repetitions is recorded. The curve rises and flattens;
-the paper reads the number of states off the point where it saturates.
+log-likelihood per frame on those repetitions is recorded (:func:`sweep`): the paper's
+Figure 4, plotted by :func:`plot_sweeps` with the selected counts circled. One of
+:data:`RULES` turns the sweep into a count (:func:`select_states`, ``rule=``):
 
-Saturation rule (this project's choice, documented so it can be compared): with ``L(n)``
-the curve and ``G = max L - L(n_min)`` the total gain of the sweep, the selected count
-is the smallest ``n`` with ``L(n) >= L(n_min) + SATURATION_FRACTION * G``, i.e. the
-first state count that achieves ``SATURATION_FRACTION`` of the attainable gain. A flat
-curve (``G`` below ``1e-9``) selects ``n_min``.
+- ``holds`` (default): one state per *held pose*. A dancer hits and holds each key pose
+  of a figure and moves between them, so the speed of the motion has one minimum per
+  key pose. The repetitions of one figure and group are resampled over figure phase to
+  the shortest one's number of frames and averaged (:func:`mean_repetition`; averaging
+  ``R`` repetitions divides the capture noise by ``sqrt(R)``). The speed of this mean
+  repetition is taken by central differences, wrapping from the last frame to the first
+  (a repetition ends in the pose the next one starts in), as the Euclidean norm over the
+  group's features (radians, and metres for the torso's translations: a metre counts as
+  a radian at one metre). :func:`count_holds` counts its minima whose prominence
+  (:func:`scipy.signal.find_peaks`) is at least :data:`HOLD_PROMINENCE` times the median
+  speed; noise ripples inside a hold or a move are shallower. The swept count nearest to
+  the number of holds is selected. This is segmentation at zero velocity (Fod, Mataric &
+  Jenkins, "Automated derivation of primitives for movement classification", Autonomous
+  Robots 12, 2002), applied to the average repetition; it does not read the curve, whose
+  saturation reflects how finely the moves *between* holds are modelled.
+- ``saturation``: with ``L(n)`` the curve and ``G = max L - L(n_min)`` the sweep's gain,
+  the smallest ``n`` with ``L(n) >= L(n_min) + SATURATION_FRACTION * G``
+  (:func:`saturation_point`; a flat curve, ``G`` below ``1e-9``, selects ``n_min``).
 
-Why this rule (measured on captured-like angles: truth + N(0, 0.03) of salsa and belly
-training takes, dancers holding their key poses for half of every key interval; hits =
-selected count within 2 of the figure's key-pose count, out of 12 HMMs: 2 seeds x 6,
-for 30 s and for 300 s takes):
+Measured (captured-like angles: truth of the world's ``salsa-train`` and ``belly-train``
+takes plus N(0, 0.03 rad) per frame on rotations and N(0, 3 mm) on translations, the
+world's dancers holding their key poses for half of every key interval; a hit is a
+selected count within 2 of the figure's key-pose count, truth 14/12/13 and 5/8/6 for
+torso/upper/lower; 20 s takes are the default bench, 300 s the paper preset):
 
-=============================================== ===== ======
-rule                                            30 s  300 s
-=============================================== ===== ======
-saturation, fraction 0.8 (this module)          6     2
-saturation, fraction 0.6 / 0.7                  4 / 2 6 / 2
-two-line knee fit ("L-method", Salvador & Chan) 6     6
-BIC (full covariance + self-transition / state) 5     0
-within 0.4 .. 1.0 nats/frame of the best        6-7   5-6
-=============================================== ===== ======
+================================================ ============== =========
+rule                                             20 s           300 s
+================================================ ============== =========
+holds, prominence 0.5 (this module's default)    120/120 (1)    18/18 (2)
+holds, noise 0.015 / 0.05 rad instead of 0.03    48/48 (3)      --
+saturation 0.8 over 2..19                        9/18 (4)       2/12 (5)
+Kneedle (Satopaa et al. 2011) over 2..19         9/18 (4)       --
+Kneedle over 2..T/2 (T frames per repetition)    15/18 (4)      (6)
+L-method two-line knee over 2..T/2               8/18 (4)       --
+saturation 0.6 over 2..T/2                       13/18 (4)      --
+held-out (3-fold over repetitions), best         1/6 (7)        --
+held-out, one-standard-error rule                1/6 (7)        --
+two-line knee over 2..19 (earlier)               6/12 at 30 s   6/12 (5)
+BIC, full covariance (earlier)                   5/12 at 30 s   0/12 (5)
+================================================ ============== =========
 
-No rule reaches the key-pose counts everywhere. The 0.8 saturation finds salsa on 30 s
-takes (12/11/13 for lower/upper/torso, truth 13/12/14) but not on 300 s ones (10/9/12)
-and over-counts belly (13-14/13/10, truth 6/8/5). The knee fit finds belly at both
-lengths (7-8/8/6) but puts salsa at about 7: many of salsa's neighbouring key poses
-differ by less than the noise. BIC's penalty grows slower than the data, so on long
-takes it picks the largest count. The saturation rule is kept: it is the paper's
-reading of its Figure 4 and the best at the bench's default length.
+(1) seeds 0-19, worst miss 2; (2) seeds 0-2, all exact; (3) seeds 0-7 each; (4) seeds
+0-2; (5) seeds 0-1, measured before this rule; (6) see below; (7) seed 0: salsa 4/5/4,
+belly 12/7/2.
 
-This module offers :func:`sweep` (one curve), :func:`saturation_point` (the rule),
-:func:`select_states` (all figures and groups) and :func:`plot_sweeps` (the six curves).
+The likelihood curves rise like a logarithm of the state count for both figures, salsa
+(77-frame repetitions) and belly (40 frames) alike: beyond the key-pose count more states
+keep paying off by splitting the moves between holds, so rules that read the curve land
+where its range puts them (salsa 7-13, belly 6-14 at 20 s) rather than at the key
+poses. Held-out likelihood peaks early (4-5 states for salsa at 20 s) because full
+covariances estimated from 4-5 training repetitions are overconfident. The hold count
+is consistent (more repetitions only sharpen the mean repetition) and depends on the
+holds: with the world's ``DWELL`` at 0 / 0.25 / 0.5 / 0.75 it hits 15 / 23 / 24 / 24 of
+24 HMMs at 20 s (seeds 0-3; belly stays exact even at 0, where the dancer stops at each
+key pose without holding it; salsa's small moves between similar key poses then blur).
+On the smoke bench's APF captures of the current world (9 s takes: 3 salsa and 6 belly
+repetitions, 3 takes each) it selects 14/12/12 and 5/8/6: 18/18 (truth angles of a
+take from before the dancers held their poses give 3/5/6 for belly).
+
+This module offers :func:`sweep` (one curve), :func:`saturation_point` and
+:func:`count_holds` (the rules), :func:`mean_repetition`, :func:`select_states` (all
+figures and groups) and :func:`plot_sweeps` (the six curves).
 """
 
 from __future__ import annotations
