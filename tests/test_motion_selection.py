@@ -119,6 +119,9 @@ def test_select_states_keeps_to_the_swept_counts():
     assert saturated == {key: saturation_point((2, 3), c) for key, c in curves.items()}
     with pytest.raises(InputError, match="state rule 'bic' is unknown; known: holds, saturation"):
         select_states(reps, body, states=(2, 3), rule="bic")
+    short = {"f": ("g", [np.zeros((2, body.n_dof)), np.zeros((3, body.n_dof))])}
+    with pytest.raises(InputError, match="repetitions of 2 frames are shorter than every swept"):
+        select_states(short, body, states=(3, 4))
 
 
 def test_sweep_skips_counts_above_the_shortest_repetition():
