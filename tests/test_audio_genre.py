@@ -5,7 +5,16 @@ import json
 import numpy as np
 import pytest
 
-from dancebench.audio.genre import UNKNOWN, GenreClassifier, _window_loglik, features
+from dancebench.audio.genre import (
+    FORMAT_VERSION,
+    UNKNOWN,
+    GenreClassifier,
+    _background_loglik,
+    _log_emissions,
+    _window_loglik,
+    _window_occupancy,
+    features,
+)
 from dancebench.errors import InputError, ModelError, NotFittedError
 from synth_data import music
 from synth_data.tempo import tempo_curve
@@ -17,6 +26,8 @@ MIN_ACCURACY = 0.9
 MIN_REJECTED = 0.5
 #: Vectorised forward pass against hmmlearn's score (nats per frame).
 LOGLIK_TOL = 1e-6
+#: Closed-form densities and occupancies against a direct computation.
+EXACT_TOL = 1e-9
 
 
 def _track(genre, seed, duration_s=8.0):
@@ -51,13 +62,48 @@ def test_held_out_seeds_are_classified(classifier, genre):
     assert start == 0.0 and end == pytest.approx(3.0) and set(logliks) == {"salsa", "belly"}
 
 
+def _with_settings(classifier, **settings):
+    other = GenreClassifier(n_iter=8, **settings)
+    other.__dict__.update({k: v for k, v in classifier.__dict__.items() if k.endswith("_")})
+    return other
+
+
+def _rejected(classifier, clip):
+    return np.mean([w[2] == UNKNOWN for w in classifier.predict_windows(clip, SR)])
+
+
 @pytest.mark.parametrize("genre", ["rock", "waltz"])
 def test_neither_genre_is_mostly_unknown(classifier, genre):
-    labels = [w[2] for w in classifier.predict_windows(_track(genre, 7), SR)]
-    assert np.mean([g == UNKNOWN for g in labels]) >= MIN_REJECTED
-    off = GenreClassifier(n_iter=8, reject_llr=-np.inf)
-    off.__dict__.update({k: v for k, v in classifier.__dict__.items() if k.endswith("_")})
-    assert UNKNOWN not in [w[2] for w in off.predict_windows(_track("rock", 7), SR)]
+    assert _rejected(classifier, _track(genre, 7)) >= MIN_REJECTED
+    off = _with_settings(classifier, reject_llr=-np.inf, reject_occupancy=np.inf)
+    assert _rejected(off, _track(genre, 7)) == 0.0
+
+
+def test_occupancy_alone_rejects_waltz(classifier):
+    # waltz is all plucked strings: salsa's pluck states fit it, so the margin over the
+    # background is not what gives it away, the states it never visits are
+    occupancy_only = _with_settings(classifier, reject_llr=-np.inf)
+    assert _rejected(occupancy_only, _track("waltz", 7)) >= MIN_REJECTED
+    assert _rejected(occupancy_only, _track("salsa", 7)) == 0.0
+
+
+def test_background_and_occupancy_known_answers(classifier):
+    feats = np.zeros((2, 39))
+    feats[1, 0] = 2.0
+    expected = -0.5 * 39 * np.log(2 * np.pi) - np.array([0.0, 2.0])
+    assert np.allclose(_background_loglik(feats), expected, atol=EXACT_TOL)
+    model = classifier.models_["salsa"]
+    clip = (features(_track("salsa", 3, 2.0)) - classifier.mean_) / classifier.scale_
+    log_b = _log_emissions(model, clip)
+    post = np.exp(log_b - log_b.max(axis=1, keepdims=True))
+    post /= post.sum(axis=1, keepdims=True)
+    occupancy = _window_occupancy(model, clip, np.array([0, 40]), [(0, 100), (10, 60)])
+    assert occupancy.shape == (2, 2, model.n_components)
+    assert np.allclose(occupancy.sum(axis=2), 1.0, atol=EXACT_TOL)
+    assert np.allclose(occupancy[1, 1], post[50:100].mean(axis=0), atol=EXACT_TOL)
+    mean, scale = classifier.occupancy_["salsa"]
+    assert mean.shape == scale.shape == (model.n_components,) and np.all(scale > 0)
+    assert mean.sum() == pytest.approx(1.0, abs=EXACT_TOL)
 
 
 def test_window_loglik_equals_hmmlearn(classifier):
@@ -102,7 +148,7 @@ def test_bad_use_raises(classifier, tmp_path):
         GenreClassifier().predict_windows(np.zeros(SR))
     with pytest.raises(InputError, match="one genre label per track"):
         GenreClassifier().fit([np.zeros(SR)], ["a", "b"])
-    with pytest.raises(InputError, match="reserved names"):
+    with pytest.raises(InputError, match="reserved name"):
         GenreClassifier().fit([np.zeros(SR)], ["unknown"])
     with pytest.raises(InputError, match="too few"):
         GenreClassifier(n_states=50).fit([_track("salsa", 0, 0.5)], ["salsa"])
@@ -118,10 +164,17 @@ def test_bad_use_raises(classifier, tmp_path):
     (tmp_path / "m" / "genre.json").write_text(json.dumps(meta))
     with pytest.raises(ModelError, match="format version 99"):
         GenreClassifier.load(tmp_path / "m")
-    meta["format_version"] = 1
+    meta["format_version"] = FORMAT_VERSION
     meta["genres"] = ["salsa", "tango"]
     (tmp_path / "m" / "genre.json").write_text(json.dumps(meta))
     with pytest.raises(ModelError, match="incomplete or inconsistent"):
+        GenreClassifier.load(tmp_path / "m")
+    classifier.save(tmp_path / "m")
+    with np.load(tmp_path / "m" / "genre.npz") as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays["belly.occupancy_scale"] = arrays["belly.occupancy_scale"][:-1]
+    np.savez(tmp_path / "m" / "genre.npz", **arrays)
+    with pytest.raises(ModelError, match="occupancy arrays do not match"):
         GenreClassifier.load(tmp_path / "m")
 
 

@@ -4,9 +4,19 @@ import numpy as np
 import pytest
 
 from dancebench.errors import InputError
-from dancebench.metrics.genre import change_delays, evaluate, unknown_rate, window_accuracy
+from dancebench.metrics.genre import (
+    change_delays,
+    evaluate,
+    measure,
+    unknown_rate,
+    window_accuracy,
+)
 
 MIXED = [(0.0, 10.0, "salsa"), (10.0, 20.0, "belly"), (20.0, 30.0, "salsa")]
+#: A held-out salsa take of the smoke bench, classifier of one take and one music track.
+MIN_MEASURED_ACCURACY = 0.9
+#: Its waltz track (a 20 s smoke track): at least this share of windows rejected.
+MIN_MEASURED_REJECTED = 0.5
 
 
 def _windows(labels, *, length=3.0, hop=0.5):
@@ -60,3 +70,19 @@ def test_evaluate_keys_and_degenerate_input():
         window_accuracy(MIXED, [])
     with pytest.raises(InputError, match="end_s > start_s"):
         window_accuracy([(5.0, 5.0, "salsa")], _truthful(MIXED))
+
+
+@pytest.mark.smoke
+def test_measure_trains_like_the_bench_and_scores_held_out_tracks():
+    rows = measure(train_seeds=(0,), test_offsets=(10,), bench="smoke", music=1,
+                   tests=(("salsa-test", {}), ("unknown", {"style": "waltz"})),
+                   options={"n_iter": 5})
+    assert [(r["name"], r["train_seed"], r["seed"]) for r in rows] == [
+        ("salsa-test", 0, 10), ("unknown:waltz", 0, 10)]
+    salsa, waltz = rows
+    assert salsa["window_accuracy"] >= MIN_MEASURED_ACCURACY
+    # music of neither genre expects "unknown": right windows are the rejected ones
+    assert waltz["window_accuracy"] == waltz["unknown_rate"] >= MIN_MEASURED_REJECTED
+    assert all(r["realtime_x"] > 0 for r in rows)
+    with pytest.raises(InputError, match="offset of 0 scores the training seed"):
+        measure(train_seeds=(0,), test_offsets=(0,), bench="smoke")

@@ -35,34 +35,76 @@ accuracy on ``mixed`` 0.943-0.971 -> 1.0 on every seed, change delay at most 0.4
 
 Rejection ("unknown")
 ---------------------
-Beyond the paper, for its third demonstration (music of neither genre). Raw
-likelihoods cannot reject: a plainer signal scores higher under every model. So the
-classifier also fits a *background* HMM on all genres pooled (as speaker verification
-normalises by a universal background model). A window's margin is its genre's score
-minus the background's (nats per frame) over the whole window, or, for a window
-straddling a change (above), the larger of its halves' margins (such a window fits
-neither genre model as a whole while the pooled model fits it well; one clean half is
-enough). The margins are averaged over ``reject_smoothing`` (9) neighbouring windows
-(+-2 s at the 0.5 s hop) and a window whose averaged margin is below ``reject_llr``
-(-1.5) is reported ``"unknown"`` (:data:`UNKNOWN`). Measured with
-:func:`dancebench.metrics.genre.measure` (train seeds 0-1, held-out seeds 10-15):
-median margins of held-out salsa and belly -0.9 to 4.7, of rock and waltz -4.3 to -1.0
-(they overlap: one salsa seed sits at -0.9). The previous rule (either half's raw
-margin at -1, no averaging) rejected 11-100 % (mean 70 %) of unknown windows and 20 %
-of one salsa seed; this one rejects 29-100 % (mean 80 %) and no salsa or belly window.
-A larger background (12 states) fits held-out salsa almost as well as salsa's model:
-at -1.5 it rejects 97 % of unknown windows but 80 % of salsa ones, and at thresholds
-that keep salsa and ``mixed`` (-3 to -3.5) it rejects only 30-52 % of unknown ones, so
-the background keeps ``n_states``. On another split (train seeds 2-3, held-out 20-25)
-the rule rejects 0-100 % (mean 74 %; the previous rule 57 %) and one belly seed's
-music is rejected on 40 % of its windows: two training takes per genre are few.
+Beyond the paper, for its third demonstration (music of neither genre); the rule is
+this project's. A window is reported ``"unknown"`` (:data:`UNKNOWN`) when either of two
+statistics of its genre's model, each averaged over ``reject_smoothing`` (9)
+neighbouring windows (+-2 s at the 0.5 s hop), is out of bounds:
+
+- *margin* below ``reject_llr`` (6.0 nats per frame): the window's genre score minus
+  that of a one-Gaussian *background*, the diagonal Gaussian of all training frames
+  (the standard normal of the standardised features, :func:`_background_loglik`).
+  Raw likelihoods cannot reject (a plainer signal scores higher under every model);
+  the background cancels the plainness and the margin is what the genre's states
+  explain beyond the overall spread of the training music.
+- *occupancy z-score* above ``reject_occupancy`` (2.5): each frame's posterior over
+  the genre model's states from its emissions alone, averaged over the window (the
+  share of time spent in each state, :func:`_window_occupancy`), against the mean and
+  deviation (plus ``OCCUPANCY_FLOOR`` = 0.01) of the same over the genre's sliding
+  training windows; the RMS over states of the z-scores. Music built from a subset of
+  a genre's sounds fits those states well but never visits the others: waltz (plucked
+  strings only) scores like salsa's bass and piano frames, margin and all.
+
+For a window straddling a change (above) both statistics are those of its better half
+(the larger margin, the smaller z-score): it fits neither genre model as a whole while
+one clean half is enough.
+
+Measured with :func:`dancebench.metrics.genre.measure` (the bench's setting: per
+genre one 20 s training take and three 20 s music tracks, one classifier per training
+seed 0-5, each scored on held-out seeds +10 and +20: 20 s test takes, 60 s ``mixed``,
+``tempo-ramp`` and ``unknown`` tracks, rock and waltz both). Window accuracy / share
+rejected, mean and worst of the 12 tracks each:
+
+=============  =====================  ===================================
+scenario       this rule              previous rule (pooled 6-state HMM
+                                      background, margin < -1.5)
+=============  =====================  ===================================
+salsa-test     1.000 / 0 (worst 1.0)  1.000 / 0
+belly-test     1.000 / 0 (worst 1.0)  1.000 / 0
+mixed          1.000 / 0, delay 0.46  1.000 / 0, delay 0.46 s
+tempo-ramp     1.000 / 0              1.000 / 0
+rock           rejected 0.94 (0.62)   rejected 0.70 (0.01)
+waltz          rejected 1.00 (1.00)   rejected 0.29 (0.00)
+=============  =====================  ===================================
+
+The statistics, smoothed, over those tracks: margins of known music >= 6.4 (belly),
+>= 6.7 (``tempo-ramp``), medians of rock 2.1-5.7 and waltz 4.3-10.1; occupancy z of
+known music <= 2.2 (``tempo-ramp``: a ramp visits the states in other proportions),
+medians of waltz 2.7-4.9 and rock 1.0-2.8. Each statistic alone: the margin at 6
+rejects rock 0.94 (worst 0.62) but waltz 0.15; the occupancy at 2.5 rejects waltz 1.00
+(worst 0.97) but rock 0.18. Sensitivity: margin 5.5 rejects rock 0.83 (worst 0.36),
+7 rejects 26 % of one belly take and 7 % of a ``tempo-ramp``; occupancy 2.0 rejects
+12 % of a ``tempo-ramp``. Adding the previous pooled-HMM margin (-1.5) as a third test
+moves rock's worst track from 0.62 to 0.71 and nothing else, so that model is no longer
+fitted. A per-genre margin threshold calibrated on held-out recordings (four folds,
+each leaving one recording per genre out) put belly's 2 % quantile at -2.2 to 9.6 nats
+on different seeds: trained on three recordings, some belly recordings fit poorly, so
+it is too loose to reject rock. More states with the same thresholds: 8 reject rock
+0.97 (worst 0.70) but waltz 0.85 (one track not at all), 10 reject rock 1.00 and waltz
+0.99 but 49 % of one belly take; ``n_states`` stays 6. On the ``smoke`` bench preset
+(9 s takes, two 9 s music tracks, 7 s test takes, 20 s tracks; training seeds 0-3):
+salsa-test, belly-test and ``tempo-ramp`` 1.000, rock rejected 0.98 (worst 0.83),
+waltz 1.00, ``mixed`` 0.961 (worst 0.686: seed 21, whose belly section scores higher
+under salsa; 0.80 with the previous rule, which rejects rock 0.89 (worst 0.14) and
+waltz 0.64 (worst 0.06) there). Prediction runs at 700-1300x real time on one core
+(CPU time; the one-Gaussian background costs less than the pooled HMM's forward pass).
 
 Storage
 -------
 :meth:`GenreClassifier.save` writes ``DIR/genre.json`` (settings, genres, format
 version) and ``DIR/genre.npz`` (feature ``mean`` and ``scale`` (39,); per model
 ``{g}.startprob`` (S,), ``{g}.transmat`` (S, S), ``{g}.means`` and ``{g}.covars``
-(S, 39), the background model under the name ``background``), never a pickle;
+(S, 39), ``{g}.occupancy_mean`` and ``{g}.occupancy_scale`` (S,)), never a pickle;
+format version 2 (version 1 held a pooled background HMM instead of the occupancies);
 :meth:`GenreClassifier.load` reads them back and checks them.
 
 Offers :func:`features`, :class:`GenreClassifier` and :data:`UNKNOWN`.
@@ -91,12 +133,12 @@ N_MFCC = 13
 N_FEATURES = 3 * N_MFCC
 FRAME_RATE = 100.0
 UNKNOWN = "unknown"
-BACKGROUND = "background"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 VOTE_S = 0.5
 VOTE_SMOOTH_S = 0.1
+OCCUPANCY_FLOOR = 0.01
 _SETTINGS = ("n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr",
-             "reject_smoothing", "seed")
+             "reject_occupancy", "reject_smoothing", "seed")
 
 
 def features(samples, sr=SAMPLE_RATE):
@@ -164,6 +206,29 @@ def _frame_loglik(model, feats):
     return peak + np.log(np.exp(log_b - peak[:, None]).sum(axis=1))
 
 
+def _background_loglik(feats):
+    """Log density of every standardised frame under the one-Gaussian background (T,).
+
+    The standard normal: the features are standardised by their training frames, so it
+    is the single diagonal Gaussian fitted to all training frames of every genre.
+    """
+    return -0.5 * (np.sum(feats ** 2, axis=1) + feats.shape[1] * np.log(2 * np.pi))
+
+
+def _window_occupancy(model, feats, starts, parts):
+    """Mean state responsibility of each frame alone over parts of each window.
+
+    Each frame's state posterior from its emissions only (uniform prior, no forward
+    pass), averaged over frames ``s + a`` to ``s + b`` for every ``(a, b)`` in ``parts``
+    and window start ``s`` in ``starts``: shape (W, len(parts), S), rows summing to 1.
+    """
+    log_b = _log_emissions(model, feats)
+    post = np.exp(log_b - log_b.max(axis=1, keepdims=True))
+    post /= post.sum(axis=1, keepdims=True)
+    cum = np.vstack([np.zeros(post.shape[1]), np.cumsum(post, axis=0)])
+    return np.stack([(cum[starts + b] - cum[starts + a]) / (b - a) for a, b in parts], axis=1)
+
+
 def _window_loglik(model, feats, starts, length, *, checkpoints=()):
     """Mean per-frame log-likelihood of ``model`` on each window, by one forward pass.
 
@@ -207,23 +272,29 @@ class GenreClassifier:
         Number of neighbouring windows whose scores are averaged before the decision
         (1 = none).
     reject_llr : float
-        Least margin (nats per frame) of the window's genre over the background model,
-        averaged over ``reject_smoothing`` neighbouring windows; a window below it is
-        ``"unknown"`` (``-inf`` disables rejection).
+        Least margin (nats per frame) of the window's genre over the one-Gaussian
+        background, averaged over ``reject_smoothing`` neighbouring windows; a window
+        below it is ``"unknown"`` (``-inf`` disables this test).
+    reject_occupancy : float
+        Largest RMS z-score of the window's state occupancy against its genre's training
+        windows, averaged likewise; a window above it is ``"unknown"`` (``inf``
+        disables this test).
     reject_smoothing : int
-        Number of neighbouring windows whose margins are averaged (odd, 1 = none).
+        Number of neighbouring windows whose rejection statistics are averaged (odd,
+        1 = none).
     seed : int
         Seed of the k-means initialisation.
     """
 
     def __init__(self, *, n_states=6, n_iter=15, window_s=3.0, hop_s=0.5, smoothing=1,
-                 reject_llr=-1.5, reject_smoothing=9, seed=0):
+                 reject_llr=6.0, reject_occupancy=2.5, reject_smoothing=9, seed=0):
         self.n_states = n_states
         self.n_iter = n_iter
         self.window_s = window_s
         self.hop_s = hop_s
         self.smoothing = smoothing
         self.reject_llr = reject_llr
+        self.reject_occupancy = reject_occupancy
         self.reject_smoothing = reject_smoothing
         self.seed = seed
 
@@ -260,14 +331,14 @@ class GenreClassifier:
         return model
 
     def fit(self, tracks, labels, sr=SAMPLE_RATE):
-        """Fit one HMM per genre and the background HMM.
+        """Fit one HMM per genre and its state occupancy on the training windows.
 
         Parameters
         ----------
         tracks : list of np.ndarray [shape=(N_i,)]
             Mono training clips at ``sr`` Hz.
         labels : list of str
-            Genre of each clip (``"unknown"`` and ``"background"`` are reserved).
+            Genre of each clip (``"unknown"`` is reserved).
         sr : int
             Sample rate of the clips in Hz.
 
@@ -280,23 +351,30 @@ class GenreClassifier:
         if len(tracks) != len(labels) or not tracks:
             raise InputError(f"fit needs one genre label per track, got {len(tracks)} tracks "
                              f"and {len(labels)} labels")
-        reserved = {UNKNOWN, BACKGROUND} & set(labels)
-        if reserved:
-            raise InputError(f"{sorted(reserved)} are reserved names and cannot be trained "
-                             "as genres")
+        if UNKNOWN in labels:
+            raise InputError(f"{UNKNOWN!r} is a reserved name and cannot be trained as a "
+                             "genre")
         feats = [features(t, sr) for t in tracks]
         stacked = np.concatenate(feats)
         self.mean_ = stacked.mean(axis=0)
         self.scale_ = np.maximum(stacked.std(axis=0), 1e-6)
         window = int(round(self.window_s * FRAME_RATE))
+        feats = [(f - self.mean_) / self.scale_ for f in feats]
         chunks = {g: [] for g in sorted(set(labels))}
         for f, g in zip(feats, labels, strict=True):
-            f = (f - self.mean_) / self.scale_
             chunks[g] += [f[s:s + window] for s in range(0, len(f), window)]
         self.genres_ = list(chunks)
         self.models_ = {g: self._fit_model(g, c, i) for i, (g, c) in enumerate(chunks.items())}
-        pooled = [c for g in self.genres_ for c in chunks[g]]
-        self.background_ = self._fit_model(BACKGROUND, pooled, len(self.genres_))
+        self.occupancy_ = {}
+        hop = max(1, int(round(self.hop_s * FRAME_RATE)))
+        for g, model in self.models_.items():
+            occupancy = []
+            for f in (f for f, label in zip(feats, labels, strict=True) if label == g):
+                length = min(window, len(f))
+                occupancy.append(_window_occupancy(model, f, _windows(len(f), length, hop),
+                                                   [(0, length)])[:, 0])
+            occupancy = np.concatenate(occupancy)
+            self.occupancy_[g] = (occupancy.mean(axis=0), occupancy.std(axis=0) + OCCUPANCY_FLOOR)
         return self
 
     # --------------------------------------------------------------- prediction
@@ -305,10 +383,13 @@ class GenreClassifier:
             raise NotFittedError("GenreClassifier is not fitted: call fit() or load() first")
 
     def _score(self, samples, sr):
-        """Spans (W, 2), window scores (W, G + 1) and quarter-window scores (W, 4, G + 1).
+        """Spans, window scores, quarter scores, votes and occupancy z-scores.
 
-        The quarters are the mean per-frame log-likelihood of each quarter of the window
-        given the frames before it in the window (one forward pass).
+        Shapes (W, 2), (W, G + 1), (W, 4, G + 1), (W,) and (W, 3, G). The background is
+        the last column of the scores. The quarters are the mean per-frame
+        log-likelihood of each quarter of the window given the frames before it in the
+        window (one forward pass). The z-scores are those of the whole window and of its
+        two halves under every genre's model (:meth:`_occupancy_z`).
         """
         self._check_fitted()
         feats = (features(samples, sr) - self.mean_) / self.scale_
@@ -316,15 +397,20 @@ class GenreClassifier:
         starts = _windows(len(feats), window, max(1, int(round(self.hop_s * FRAME_RATE))))
         bounds = np.unique(np.clip(np.round(window * np.arange(1, 5) / 4).astype(int), 1,
                                    window))
-        models = [self.models_[g] for g in self.genres_] + [self.background_]
+        models = [self.models_[g] for g in self.genres_]
         passes = [_window_loglik(m, feats, starts, window, checkpoints=tuple(bounds))
                   for m in models]
+        background = np.concatenate([[0.0], np.cumsum(_background_loglik(feats))])
+        passes.append((
+            (background[starts + window] - background[starts]) / window,
+            background[starts[:, None] + bounds[None, :]] - background[starts][:, None]))
         scores = np.stack([p[0] for p in passes], axis=1)
         sums = np.stack([np.diff(p[1], axis=1, prepend=0.0) for p in passes], axis=2)
         sizes = np.diff(bounds, prepend=0)
         quarters = sums / sizes[None, :, None]
         quarters = quarters[:, np.minimum(np.arange(4) * len(bounds) // 4, len(bounds) - 1)]
-        votes = self._centre_votes(feats, models[:-1], starts + window // 2)
+        votes = self._centre_votes(feats, models, starts + window // 2)
+        occupancy_z = self._occupancy_z(feats, starts, window)
         if self.smoothing > 1 and len(starts) > 1:
             kernel = np.ones(int(self.smoothing)) / int(self.smoothing)
             padded = np.pad(scores, ((len(kernel) // 2, (len(kernel) - 1) // 2), (0, 0)),
@@ -334,7 +420,23 @@ class GenreClassifier:
         duration = len(samples) / sr
         spans = np.column_stack([starts / FRAME_RATE,
                                  np.minimum((starts + window) / FRAME_RATE, duration)])
-        return spans, scores, quarters, votes
+        return spans, scores, quarters, votes, occupancy_z
+
+    def _occupancy_z(self, feats, starts, window):
+        """RMS z-score of the state occupancy against each genre's training windows.
+
+        Parts: the whole window and its halves; shape (W, 3, G). The z-score of a state is
+        the deviation of its occupancy from the mean over the genre's training windows
+        divided by their spread (plus ``OCCUPANCY_FLOOR``); the RMS runs over states.
+        """
+        half = max(1, window // 2)
+        parts = [(0, window), (0, half), (window - half, window)]
+        out = []
+        for g in self.genres_:
+            mean, scale = self.occupancy_[g]
+            occupancy = _window_occupancy(self.models_[g], feats, starts, parts)
+            out.append(np.sqrt(np.mean(((occupancy - mean) / scale) ** 2, axis=2)))
+        return np.stack(out, axis=2)
 
     @staticmethod
     def _centre_votes(feats, models, centres):
@@ -371,9 +473,10 @@ class GenreClassifier:
             ``(start_s, end_s)`` of each window.
         scores : np.ndarray [shape=(W, G + 1)]
             Log-likelihood per frame (nats), genres in the order of ``genres_`` and the
-            background model last, averaged over ``smoothing`` neighbouring windows.
+            one-Gaussian background last, averaged over ``smoothing`` neighbouring
+            windows.
         """
-        spans, scores, _, _ = self._score(samples, sr)
+        spans, scores = self._score(samples, sr)[:2]
         return spans, scores
 
     def predict_windows(self, samples, sr=SAMPLE_RATE):
@@ -391,9 +494,9 @@ class GenreClassifier:
         windows : list of tuple
             ``(start_s, end_s, genre, {genre: loglik})`` per window in time order;
             ``genre`` is :data:`UNKNOWN` when the rejection rule fires; log-likelihoods
-            are per frame, in nats (the background model is not listed).
+            are per frame, in nats (the background is not listed).
         """
-        spans, scores, quarters, votes = self._score(samples, sr)
+        spans, scores, quarters, votes, occupancy_z = self._score(samples, sr)
         halves = np.stack([quarters[:, :2].mean(axis=1), quarters[:, 2:].mean(axis=1)], axis=1)
         windows = np.arange(len(spans))
         best = np.argmax(scores[:, :-1], axis=1)
@@ -402,12 +505,16 @@ class GenreClassifier:
         margin = np.where(straddle,
                           np.max(halves[windows, :, best] - halves[:, :, -1], axis=1),
                           scores[windows, best] - scores[:, -1])
-        margin = uniform_filter1d(margin, int(self.reject_smoothing), mode="nearest")
+        z = occupancy_z[windows, :, best]
+        z = np.where(straddle, z[:, 1:].min(axis=1), z[:, 0])
+        width = int(self.reject_smoothing)
+        margin = uniform_filter1d(margin, width, mode="nearest")
+        z = uniform_filter1d(z, width, mode="nearest")
+        reject = (margin < self.reject_llr) | (z > self.reject_occupancy)
         return [(float(start), float(end),
                  UNKNOWN if low else self.genres_[g],
                  {name: float(v) for name, v in zip(self.genres_, row[:-1], strict=True)})
-                for (start, end), g, low, row in zip(spans, best, margin < self.reject_llr,
-                                                     scores, strict=True)]
+                for (start, end), g, low, row in zip(spans, best, reject, scores, strict=True)]
 
     # ------------------------------------------------------------------ storage
     def save(self, directory):
@@ -422,10 +529,12 @@ class GenreClassifier:
         directory = Path(directory)
         directory.parent.mkdir(parents=True, exist_ok=True)
         arrays = {"mean": self.mean_, "scale": self.scale_}
-        for g, m in {**self.models_, BACKGROUND: self.background_}.items():
+        for g, m in self.models_.items():
             arrays.update({f"{g}.startprob": m.startprob_, f"{g}.transmat": m.transmat_,
                            f"{g}.means": m.means_,
-                           f"{g}.covars": m.covars_.diagonal(axis1=1, axis2=2)})
+                           f"{g}.covars": m.covars_.diagonal(axis1=1, axis2=2),
+                           f"{g}.occupancy_mean": self.occupancy_[g][0],
+                           f"{g}.occupancy_scale": self.occupancy_[g][1]})
         meta = {"format_version": FORMAT_VERSION, "kind": "dancebench.audio.genre",
                 "genres": self.genres_, "settings": {k: getattr(self, k) for k in _SETTINGS}}
         tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
@@ -478,8 +587,8 @@ class GenreClassifier:
             self = cls(**meta["settings"])
             self.genres_ = list(meta["genres"])
             self.mean_, self.scale_ = arrays["mean"], arrays["scale"]
-            models = {}
-            for index, g in enumerate([*self.genres_, BACKGROUND]):
+            models, self.occupancy_ = {}, {}
+            for index, g in enumerate(self.genres_):
                 m = self._new_model(index)
                 m.n_features = N_FEATURES
                 m.startprob_ = arrays[f"{g}.startprob"]
@@ -488,7 +597,11 @@ class GenreClassifier:
                 m.covars_ = arrays[f"{g}.covars"]
                 m._check()
                 models[g] = m
-            self.background_ = models.pop(BACKGROUND)
+                self.occupancy_[g] = (arrays[f"{g}.occupancy_mean"],
+                                      arrays[f"{g}.occupancy_scale"])
+                if not all(a.shape == (m.n_components,) for a in self.occupancy_[g]):
+                    raise ValueError(f"{g}: occupancy arrays do not match its "
+                                     f"{m.n_components} states")
             self.models_ = models
         except (KeyError, TypeError, ValueError) as err:
             raise ModelError(f"{directory}: genre model is incomplete or inconsistent "
