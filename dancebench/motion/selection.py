@@ -36,20 +36,20 @@ rule                                             20 s           300 s
 ================================================ ============== =========
 holds, prominence 0.5 (this module's default)    120/120 (1)    18/18 (2)
 holds, noise 0.015 / 0.05 rad instead of 0.03    48/48 (3)      --
-saturation 0.8 over 2..19                        9/18 (4)       2/12 (5)
-Kneedle (Satopaa et al. 2011) over 2..19         9/18 (4)       --
-Kneedle over 2..T/2 (T frames per repetition)    15/18 (4)      (6)
-L-method two-line knee over 2..T/2               8/18 (4)       --
-saturation 0.6 over 2..T/2                       13/18 (4)      --
-held-out (3-fold over repetitions), best         1/6 (7)        --
-held-out, one-standard-error rule                1/6 (7)        --
-two-line knee over 2..19 (earlier)               6/12 at 30 s   6/12 (5)
-BIC, full covariance (earlier)                   5/12 at 30 s   0/12 (5)
+saturation 0.8 over 2..19                        15/30 (4)      0/6 (5)
+Kneedle (Satopaa et al. 2011) over 2..19         15/30 (4)      3/6 (5)
+Kneedle over 2..T/2 (T frames per repetition)    25/30 (4)      5/6 (5)
+L-method two-line knee over 2..T/2               13/30 (4)      3/6 (5)
+saturation 0.6 over 2..T/2                       21/30 (4)      3/6 (5)
+held-out (3-fold over repetitions), best         1/6 (6)        --
+held-out, one-standard-error rule                1/6 (6)        --
+BIC, full covariance (measured earlier, 2 seeds) 5/12 at 30 s   0/12
 ================================================ ============== =========
 
 (1) seeds 0-19, worst miss 2; (2) seeds 0-2, all exact; (3) seeds 0-7 each; (4) seeds
-0-2; (5) seeds 0-1, measured before this rule; (6) see below; (7) seed 0: salsa 4/5/4,
-belly 12/7/2.
+0-4; the knee over 2..T/2 misses salsa's torso three times (10-11 for 14), salsa's
+lower (8 for 13) and belly's torso (8 for 5) once each; (5) seed 0; (6) seed 0: salsa
+4/5/4, belly 12/7/2 (best), 3/4/3 and 4/5/2 (one standard error).
 
 The likelihood curves rise like a logarithm of the state count for both figures, salsa
 (77-frame repetitions) and belly (40 frames) alike: beyond the key-pose count more states
