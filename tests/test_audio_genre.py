@@ -11,6 +11,7 @@ from dancebench.audio.genre import (
     GenreClassifier,
     _background_loglik,
     _log_emissions,
+    _rival,
     _window_loglik,
     _window_occupancy,
     features,
@@ -79,12 +80,22 @@ def test_neither_genre_is_mostly_unknown(classifier, genre):
     assert _rejected(off, _track(genre, 7)) == 0.0
 
 
-def test_occupancy_alone_rejects_waltz(classifier):
-    # waltz is all plucked strings: salsa's pluck states fit it, so the margin over the
-    # background is not what gives it away, the states it never visits are
-    occupancy_only = _with_settings(classifier, reject_llr=-np.inf)
-    assert _rejected(occupancy_only, _track("waltz", 7)) >= MIN_REJECTED
-    assert _rejected(occupancy_only, _track("salsa", 7)) == 0.0
+@pytest.mark.parametrize(("genre", "settings"), [
+    ("rock", {"reject_occupancy": np.inf}),  # drums and plucks: fits both genres alike
+    ("waltz", {"reject_llr": -np.inf}),      # plucks only: salsa's states, not all of them
+])
+def test_each_statistic_catches_its_own_music(classifier, genre, settings):
+    one_test = _with_settings(classifier, **settings)
+    assert _rejected(one_test, _track(genre, 7)) >= MIN_REJECTED
+    assert _rejected(one_test, _track("salsa", 7)) == 0.0
+
+
+def test_rival_is_the_best_other_genre_or_the_background():
+    scores = np.array([[1.0, 5.0, 3.0, -9.0], [7.0, 2.0, 4.0, -9.0]])
+    assert np.array_equal(_rival(scores, np.array([1, 0])), [3.0, 4.0])
+    halves = np.stack([scores, scores + 1.0], axis=1)
+    assert np.array_equal(_rival(halves, np.array([1, 0])), [[3.0, 4.0], [4.0, 5.0]])
+    assert np.array_equal(_rival(np.array([[1.0, -9.0]]), np.array([0])), [-9.0])
 
 
 def test_background_and_occupancy_known_answers(classifier):

@@ -13,7 +13,7 @@ from dancebench.metrics.genre import (
 )
 
 MIXED = [(0.0, 10.0, "salsa"), (10.0, 20.0, "belly"), (20.0, 30.0, "salsa")]
-#: A held-out salsa take of the smoke bench, classifier of one take and one music track.
+#: A held-out salsa take of the smoke bench (a classifier of one take, two music tracks).
 MIN_MEASURED_ACCURACY = 0.9
 #: Its waltz track (a 20 s smoke track): at least this share of windows rejected.
 MIN_MEASURED_REJECTED = 0.5
@@ -74,7 +74,8 @@ def test_evaluate_keys_and_degenerate_input():
 
 @pytest.mark.smoke
 def test_measure_trains_like_the_bench_and_scores_held_out_tracks():
-    rows = measure(train_seeds=(0,), test_offsets=(10,), bench="smoke", music=1,
+    # the smoke preset's two music tracks per genre (music=None)
+    rows = measure(train_seeds=(0,), test_offsets=(10,), bench="smoke",
                    tests=(("salsa-test", {}), ("unknown", {"style": "waltz"})),
                    options={"n_iter": 5})
     assert [(r["name"], r["train_seed"], r["seed"]) for r in rows] == [

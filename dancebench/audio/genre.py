@@ -37,22 +37,23 @@ Rejection ("unknown")
 ---------------------
 Beyond the paper, for its third demonstration (music of neither genre); the rule is
 this project's. A window is reported ``"unknown"`` (:data:`UNKNOWN`) when either of two
-statistics of its genre's model, each averaged over ``reject_smoothing`` (9)
-neighbouring windows (+-2 s at the 0.5 s hop), is out of bounds:
+statistics of its genre's model, each averaged over ``reject_smoothing`` (13)
+neighbouring windows (+-3 s at the 0.5 s hop), is out of bounds:
 
-- *margin* below ``reject_llr`` (6.0 nats per frame): the window's genre score minus
-  that of a one-Gaussian *background*, the diagonal Gaussian of all training frames
-  (the standard normal of the standardised features, :func:`_background_loglik`).
-  Raw likelihoods cannot reject (a plainer signal scores higher under every model);
-  the background cancels the plainness and the margin is what the genre's states
-  explain beyond the overall spread of the training music.
+- *margin* below ``reject_llr`` (7.0 nats per frame): the window's genre score minus
+  that of the best other genre (:func:`_rival`; cohort normalisation, as in speaker
+  verification). A genre's own music fits its model far better than the other
+  genre's; music of neither fits both about equally badly (rock's drums are belly's
+  kind of sound, its bass and chords salsa's). With a single genre the rival is the
+  one-Gaussian *background*, the diagonal Gaussian of all training frames (the
+  standard normal of the standardised features, :func:`_background_loglik`).
 - *occupancy z-score* above ``reject_occupancy`` (2.5): each frame's posterior over
   the genre model's states from its emissions alone, averaged over the window (the
   share of time spent in each state, :func:`_window_occupancy`), against the mean and
   deviation (plus ``OCCUPANCY_FLOOR`` = 0.01) of the same over the genre's sliding
   training windows; the RMS over states of the z-scores. Music built from a subset of
   a genre's sounds fits those states well but never visits the others: waltz (plucked
-  strings only) scores like salsa's bass and piano frames, margin and all.
+  strings only) fits salsa's bass and piano states, far better than belly's.
 
 For a window straddling a change (above) both statistics are those of its better half
 (the larger margin, the smaller z-score): it fits neither genre model as a whole while
@@ -60,43 +61,60 @@ one clean half is enough.
 
 Measured with :func:`dancebench.metrics.genre.measure` (the bench's setting: per
 genre one 20 s training take and three 20 s music tracks, one classifier per training
-seed 0-5, each scored on held-out seeds +10 and +20: 20 s test takes, 60 s ``mixed``,
-``tempo-ramp`` and ``unknown`` tracks, rock and waltz both). Window accuracy / share
-rejected, mean and worst of the 12 tracks each:
+seed 0-9, each scored on held-out seeds +10 and +20: 20 s test takes, 60 s ``mixed``,
+``tempo-ramp`` and ``unknown`` tracks, rock and waltz both). Window accuracy (right
+genre, or ``unknown`` for rock and waltz), mean and worst of the 20 tracks each:
 
-=============  =====================  ===================================
-scenario       this rule              previous rule (pooled 6-state HMM
-                                      background, margin < -1.5)
-=============  =====================  ===================================
-salsa-test     1.000 / 0 (worst 1.0)  1.000 / 0
-belly-test     1.000 / 0 (worst 1.0)  1.000 / 0
-mixed          1.000 / 0, delay 0.46  1.000 / 0, delay 0.46 s
-tempo-ramp     1.000 / 0              1.000 / 0
-rock           rejected 0.94 (0.62)   rejected 0.70 (0.01)
-waltz          rejected 1.00 (1.00)   rejected 0.29 (0.00)
-=============  =====================  ===================================
+=============  ===============  ====================  ====================
+scenario       this rule        background margin     pooled HMM
+                                >= 6, occupancy       background,
+                                <= 2.5, 9 windows     margin >= -1.5
+=============  ===============  ====================  ====================
+salsa-test     1.000 (1.000)    1.000 (1.000)         1.000 (1.000)
+belly-test     0.999 (0.971)    0.994 (0.886)         0.999 (0.971)
+mixed          0.997 (0.957)    0.996 (0.930)         0.997 (0.957)
+tempo-ramp     1.000 (1.000)    0.993 (0.870)         1.000 (1.000)
+rock           1.000 (1.000)    0.842 (0.148)         0.777 (0.009)
+waltz          1.000 (1.000)    0.997 (0.957)         0.262 (0.000)
+=============  ===============  ====================  ====================
 
-The statistics, smoothed, over those tracks: margins of known music >= 6.4 (belly),
->= 6.7 (``tempo-ramp``), medians of rock 2.1-5.7 and waltz 4.3-10.1; occupancy z of
-known music <= 2.2 (``tempo-ramp``: a ramp visits the states in other proportions),
-medians of waltz 2.7-4.9 and rock 1.0-2.8. Each statistic alone: the margin at 6
-rejects rock 0.94 (worst 0.62) but waltz 0.15; the occupancy at 2.5 rejects waltz 1.00
-(worst 0.97) but rock 0.18. Sensitivity: margin 5.5 rejects rock 0.83 (worst 0.36),
-7 rejects 26 % of one belly take and 7 % of a ``tempo-ramp``; occupancy 2.0 rejects
-12 % of a ``tempo-ramp``. Adding the previous pooled-HMM margin (-1.5) as a third test
-moves rock's worst track from 0.62 to 0.71 and nothing else, so that model is no longer
-fitted. A per-genre margin threshold calibrated on held-out recordings (four folds,
-each leaving one recording per genre out) put belly's 2 % quantile at -2.2 to 9.6 nats
-on different seeds: trained on three recordings, some belly recordings fit poorly, so
-it is too loose to reject rock. More states with the same thresholds: 8 reject rock
-0.97 (worst 0.70) but waltz 0.85 (one track not at all), 10 reject rock 1.00 and waltz
-0.99 but 49 % of one belly take; ``n_states`` stays 6. On the ``smoke`` bench preset
-(9 s takes, two 9 s music tracks, 7 s test takes, 20 s tracks; training seeds 0-3):
-salsa-test, belly-test and ``tempo-ramp`` 1.000, rock rejected 0.98 (worst 0.83),
-waltz 1.00, ``mixed`` 0.961 (worst 0.686: seed 21, whose belly section scores higher
-under salsa; 0.80 with the previous rule, which rejects rock 0.89 (worst 0.14) and
-waltz 0.64 (worst 0.06) there). Prediction runs at 700-1300x real time on one core
-(CPU time; the one-Gaussian background costs less than the pooled HMM's forward pass).
+No salsa, belly or ``tempo-ramp`` window is rejected by this rule (the few belly and
+``mixed`` windows wrong are called the other genre, as under the previous rule);
+genre changes on ``mixed`` are found within 0.50 s. The statistics, smoothed, over
+those tracks: margins of known music >= 8.3 (held-out belly takes; ``mixed`` >= 10.5),
+of rock at most 5.4 (90 % quantile of its windows, worst track); occupancy z of known
+music at most 2.18 (``tempo-ramp``: a ramp visits the states in other proportions), of
+waltz at least 2.57 (10 % quantile, worst track). Each statistic alone: the margin
+rejects rock 1.000 but waltz 0.058 (it fits salsa far better than belly); the
+occupancy rejects waltz 1.000 (worst 0.99) but rock 0.207. Margin thresholds 6 to 8
+and occupancy 2.2 give the same table; occupancy 2.8 lets waltz through (0.860, worst
+0.03); 9 windows of smoothing instead of 13 reject waltz 0.996 (worst 0.96). The
+middle column (the first version of this rule) normalised by the one-Gaussian
+background instead of the rival genre: its margins of held-out belly takes (5.6 on one
+seed) overlap those of rock (up to 6.7). Also measured and not kept: a per-genre
+threshold calibrated on held-out recordings (four folds, each leaving one recording
+per genre out) put the background margin's 2 % quantile for belly at -2.2 to 9.6 nats
+on different seeds (trained on three recordings, some belly recordings fit poorly),
+too loose to reject rock; 8 or 10 states per genre (with the background-margin rule on
+seeds 0-5: 8 reject rock 0.97 but waltz 0.85, one track not at all; 10 reject 49 % of
+one belly take).
+
+The thresholds were chosen on those seeds; on training seeds 10-13 (held-out +10 and
++20, not looked at before) rock and waltz are rejected 1.000 on every track, salsa-test
+and ``tempo-ramp`` 1.000, but belly-test 0.950 (worst 0.600) and ``mixed`` 0.937 (worst
+0.652, a change found after 2.41 s): the belly models of training seeds 12 and 13 fit
+some held-out belly music poorly, and its windows are called salsa or, with low
+margins, ``unknown`` (the previous rule: belly-test 0.932 (0.514), ``mixed`` 0.935
+(0.635, one change never found), rock 0.796 (0.035), waltz 0.459 (0.000)). That is
+the genre models' coverage of belly music (four 20 s recordings), not the rejection
+rule. On the ``smoke`` bench preset (9 s takes, two 9 s music tracks, 7 s test takes,
+20 s tracks; training seeds 0-3): rock and waltz rejected 1.000, salsa-test,
+belly-test and ``tempo-ramp`` 1.000, ``mixed`` 0.975 (worst 0.800 on seed 21, whose
+belly section scores higher under salsa, as with the previous rule). On the ``paper``
+preset (300 s takes, three 60 s music tracks, 60 s test takes, 120 s tracks; training
+seeds 0-1): salsa-test, belly-test and ``tempo-ramp`` 1.000, ``mixed`` 0.999, rock
+rejected 1.000, waltz 0.927 (worst 0.706).
+Prediction runs at 750-1300x real time on one core (CPU time).
 
 Storage
 -------
@@ -256,6 +274,20 @@ def _window_loglik(model, feats, starts, length, *, checkpoints=()):
     return total / length if not checkpoints else (total / length, partial)
 
 
+def _rival(scores, best):
+    """Score of the best model other than genre ``best`` per window (..., G + 1) -> (...).
+
+    The other genres' best, or the background (last column) when there is one genre.
+    ``best`` indexes the first axis; the genres are the last axis but its last entry.
+    """
+    if scores.shape[-1] == 2:
+        return scores[..., -1]
+    others = scores[..., :-1].copy()
+    index = np.arange(len(best))
+    others[index, ..., best] = -np.inf
+    return others.max(axis=-1)
+
+
 class GenreClassifier:
     """One HMM per genre over 39-D MFCC features, classifying sliding windows.
 
@@ -272,9 +304,10 @@ class GenreClassifier:
         Number of neighbouring windows whose scores are averaged before the decision
         (1 = none).
     reject_llr : float
-        Least margin (nats per frame) of the window's genre over the one-Gaussian
-        background, averaged over ``reject_smoothing`` neighbouring windows; a window
-        below it is ``"unknown"`` (``-inf`` disables this test).
+        Least margin (nats per frame) of the window's genre over the best other genre
+        (over the one-Gaussian background when there is one genre), averaged over
+        ``reject_smoothing`` neighbouring windows; a window below it is ``"unknown"``
+        (``-inf`` disables this test).
     reject_occupancy : float
         Largest RMS z-score of the window's state occupancy against its genre's training
         windows, averaged likewise; a window above it is ``"unknown"`` (``inf``
@@ -287,7 +320,7 @@ class GenreClassifier:
     """
 
     def __init__(self, *, n_states=6, n_iter=15, window_s=3.0, hop_s=0.5, smoothing=1,
-                 reject_llr=6.0, reject_occupancy=2.5, reject_smoothing=9, seed=0):
+                 reject_llr=7.0, reject_occupancy=2.5, reject_smoothing=13, seed=0):
         self.n_states = n_states
         self.n_iter = n_iter
         self.window_s = window_s
@@ -503,8 +536,8 @@ class GenreClassifier:
         straddle = np.argmax(halves[:, 0, :-1], axis=1) != np.argmax(halves[:, 1, :-1], axis=1)
         best = np.where(straddle, votes, best)
         margin = np.where(straddle,
-                          np.max(halves[windows, :, best] - halves[:, :, -1], axis=1),
-                          scores[windows, best] - scores[:, -1])
+                          np.max(halves[windows, :, best] - _rival(halves, best), axis=1),
+                          scores[windows, best] - _rival(scores, best))
         z = occupancy_z[windows, :, best]
         z = np.where(straddle, z[:, 1:].min(axis=1), z[:, 0])
         width = int(self.reject_smoothing)
