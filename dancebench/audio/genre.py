@@ -28,10 +28,10 @@ averaged over ``VOTE_SMOOTH_S`` = 0.1 s; the vote over ``VOTE_S`` = 0.5 s either
 the centre). Frames, not nats: a window's mean log-likelihood is ruled by the genre
 that fits the *other* genre's frames least badly (belly's model scores salsa frames
 ~36 nats below salsa's, salsa's scores belly frames ~22 below belly's), so a window
-whose centre is just inside the belly part was called salsa. Measured with
-:func:`dancebench.metrics.genre.measure` (train seeds 0-1, held-out seeds 10-15): window
-accuracy on ``mixed`` 0.943-0.971 -> 1.0 on every seed, change delay at most 0.44 s
-(was 0.71 s).
+whose centre is just inside the belly part was called salsa. Measured when the
+classifier learnt from the training takes alone (one classifier on train seeds 0-1,
+held-out seeds 10-15): window accuracy on ``mixed`` 0.943-0.971 -> 1.0 on every seed,
+change delay at most 0.44 s (was 0.71 s).
 
 Rejection ("unknown")
 ---------------------
