@@ -62,8 +62,10 @@ holds: with the world's ``DWELL`` at 0 / 0.25 / 0.5 / 0.75 it hits 15 / 23 / 24 
 24 HMMs at 20 s (seeds 0-3; belly stays exact even at 0, where the dancer stops at each
 key pose without holding it; salsa's small moves between similar key poses then blur).
 On APF captures (the default tracker and rig) it hits every HMM: on the default preset's
-20 s takes of seed 0 it selects 14/12/11 and 5/8/6 (saturation 0.8 on the same
-curves: 12/13/13 and 10/13/13), on the smoke bench's 9 s takes (3 salsa and 6 belly
+20 s takes of seeds 0 and 1 it selects 14/12/11 and 5/8/6 both times (saturation 0.8 on
+the same curves: 12/13/13 and 10/13/13, 12/13/14 and 11/12/12; salsa's lower body,
+where the tracker is least precise, sits at the edge of the target), on the smoke
+bench's 9 s takes (3 salsa and 6 belly
 repetitions, 3 takes each) 14/12/12 and 5/8/6 (truth angles of a take from before the
 world's dancers held their poses give 3/5/6 for belly).
 
