@@ -65,9 +65,9 @@ On APF captures (the default tracker and rig) it hits every HMM: on the default 
 20 s takes of seeds 0 and 1 it selects 14/12/11 and 5/8/6 both times (saturation 0.8 on
 the same curves: 12/13/13 and 10/13/13, 12/13/14 and 11/12/12; salsa's lower body,
 where the tracker is least precise, sits at the edge of the target), on the smoke
-bench's 9 s takes (3 salsa and 6 belly
-repetitions, 3 takes each) 14/12/12 and 5/8/6 (truth angles of a take from before the
-world's dancers held their poses give 3/5/6 for belly).
+bench's 9 s takes (3 salsa and 6 belly repetitions, 3 takes each) 14/12/12 and 5/8/6
+(truth angles of a take from before the world's dancers held their poses give 3/5/6
+for belly).
 
 This module offers :func:`sweep` (one curve), :func:`saturation_point` and
 :func:`count_holds` (the rules), :func:`mean_repetition`, :func:`select_states` (all
