@@ -184,9 +184,13 @@ def score_motion(takes, captures, model, out):
     fidelity, fidelity_table, pngs = _figure5(takes, captures, model, out)
     metrics.update(fidelity)
     figures += pngs
-    text = ("Three left-to-right HMMs per figure (torso, upper, lower), states chosen where "
-            "the average log-likelihood per frame saturates over 2..19 states (Figure 4), "
-            "trained on the APF-captured angles; figure tempo and beats from the detected "
+    rule = json.loads((Path(model) / "selection.json").read_text())["rule"]["name"]
+    chosen = {"holds": "one state per pose the dancer holds (speed minima of the mean "
+                       "repetition)",
+              "saturation": "where the average log-likelihood per frame saturates"}[rule]
+    text = ("Three left-to-right HMMs per figure (torso, upper, lower), trained on the "
+            "APF-captured angles; the sweep over 2..19 states is Figure 4, the count "
+            f"chosen {chosen} (rule {rule!r}); figure tempo and beats from the detected "
             "beats. Beside the paper's numbers and the generator's key-pose counts.")
     return metrics, speed, Section("Motion models (paper reproduction)", text,
                                    [table, fidelity_table], figures)
