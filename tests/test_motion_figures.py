@@ -24,6 +24,8 @@ from synth_data.bodies import default_body_spec
 
 #: Planted state means are recovered to this many noise standard deviations.
 MEAN_TOL_SIGMA = 0.5
+#: State middles land within this share of a key interval of the key poses.
+KEY_TOL_BEATS = 0.3
 
 
 @pytest.fixture(scope="module")
@@ -117,7 +119,7 @@ def test_model_of_another_body_layout_is_refused(take, body, tmp_path):
     doc = json.loads((tmp_path / "figures.json").read_text())
     doc["schema"] = 99
     (tmp_path / "figures.json").write_text(json.dumps(doc))
-    with pytest.raises(ModelError, match="schema 99, expected 1"):
+    with pytest.raises(ModelError, match="schema 99, expected 2"):
         load_figures(tmp_path)
     with pytest.raises(ModelError, match="not found; is .* a model"):
         load_figures(tmp_path / "nowhere")
@@ -155,3 +157,24 @@ def test_group_hmm_errors():
         GroupHMM(3).fit([np.zeros((2, 2)), np.zeros((5, 2))])
     with pytest.raises(InputError, match="at least 2"):
         GroupHMM(1).fit([np.zeros((5, 2))])
+
+
+def test_states_hold_the_key_poses_of_a_dancer_who_holds_them(body):
+    """Repetitions start mid-hold; the clock offset puts each state's middle on a key pose."""
+    from synth_data.scenarios import get, get_preset
+
+    preset = get_preset("smoke").replace(duration_s=12.0)
+    perf = get("belly-train").factory(preset, np.random.default_rng(0))
+    noisy = perf.angles + np.random.default_rng(1).normal(0.0, 0.01, perf.angles.shape)
+    reps = merge_repetitions([(repetitions(noisy, perf.segments), "belly")])
+    (truth,) = perf.keyposes.values()
+    counts = {(name, g): truth[g] for name in reps for g in ("torso", "upper", "lower")}
+    timing = {name: type("T", (), {"beats": truth["beats"], "bpm": 134.0})() for name in reps}
+    (fig,) = fit_figures(reps, body, counts, timing)
+    for group in ("torso", "upper", "lower"):
+        hmm, k = fig.groups[group], truth[group]
+        assert abs(abs(hmm.offset_) - 0.5 / k) < 0.05  # mid-move, half a key interval off
+        centres = fig.beats * (hmm.offset_ + (hmm.phases_[:-1] + hmm.phases_[1:]) / 2)
+        spacing = fig.beats / k  # key poses at 0, spacing, 2 * spacing, ...
+        off_key = np.abs((centres / spacing + 0.5) % 1 - 0.5) * spacing
+        assert np.max(off_key) < KEY_TOL_BEATS * spacing

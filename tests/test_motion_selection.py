@@ -5,11 +5,15 @@ from motion_fixtures import FIGURES, default_body, make_take
 from dancebench.bench.config import bench_config_from_dict
 from dancebench.body import GROUPS
 from dancebench.errors import InputError
-from dancebench.motion.figures import group_features, merge_repetitions, repetitions
+from dancebench.motion.figures import (
+    group_features,
+    mean_repetition,
+    merge_repetitions,
+    repetitions,
+)
 from dancebench.motion.selection import (
     RULES,
     count_holds,
-    mean_repetition,
     plot_sweeps,
     saturation_point,
     select_states,

@@ -14,6 +14,18 @@ left-to-right HMM with one full-covariance Gaussian per state (hmmlearn
   :func:`torso_features` and :func:`torso_absolute` convert both ways;
 - ``upper`` (8) and ``lower`` (8): the joint angles as they are (exp maps and hinges).
 
+Where the HMM's clock starts. A segment starts on the figure's first beat, where a
+dancer is usually *holding* a pose: a left-to-right HMM over such repetitions puts each
+state from one held pose to the next, so its mean is a pose between two key poses and
+the state's middle falls in a move (measured: belly lower-body state centres at 0.21,
+0.67, 1.22, ... beats against key poses at 0, 0.5, 1.0, ...). Each group's repetitions
+are therefore rotated (cyclically; a repetition ends in the pose the next one starts
+in) to start at :func:`move_phase`, the speed maximum of their mean repetition
+(:func:`mean_repetition`) nearest the figure's start, in the middle of a move: then each
+state holds one pose. The group's clock offset (``GroupHMM.offset_``, a share of the
+figure in ``(-0.5, 0.5]``) is stored with it and synthesis plays state ``i`` over figure
+phases ``offset_ + phases_[i .. i+1]``.
+
 Every repetition starts in state 0 and may only stay or move to the next state
 (``startprob_`` and ``transmat_`` set by hand, ``init_params=""``; SETUP-NOTES). Means
 and covariances start from a uniform split of every repetition into ``n`` segments,
@@ -27,6 +39,7 @@ loading checks integrity and, when a body is given, that the layout matches.
 
 This module offers :class:`GroupHMM`, :class:`FigureModel`, :func:`repetitions`
 (validated segments to per-figure repetitions), :func:`group_features`,
+:func:`mean_repetition`, :func:`move_phase`,
 :func:`fit_figures`, :func:`save_figures`, :func:`load_figures`, :func:`torso_features`,
 :func:`torso_absolute`, :func:`heading` and :func:`yaw_matrix`.
 """
@@ -41,13 +54,14 @@ from pathlib import Path
 
 import numpy as np
 from hmmlearn.hmm import GaussianHMM
+from scipy.signal import find_peaks
 from threadpoolctl import threadpool_limits
 
 from dancebench.body import GROUPS, expmap_to_matrix, matrix_to_expmap
 from dancebench.errors import InputError, ModelError, NotFittedError
 from dancebench.files import atomic_write, sha256_file
 
-MODEL_SCHEMA = 1
+MODEL_SCHEMA = 2
 #: Variance floor added to every state covariance (m^2 or rad^2): 3 mm or 0.2 degrees.
 MIN_COVAR = 1e-5
 
@@ -153,6 +167,76 @@ def group_features(angles, body, group):
     return angles[:, body.group_indices(group)]
 
 
+def mean_repetition(sequences, n_frames):
+    """Average of the repetitions over figure phase.
+
+    Each repetition is resampled to ``n_frames`` points at phases ``k / n_frames`` by
+    linear interpolation that wraps from its last frame to its first (a repetition
+    ends where the next one starts), then the repetitions are averaged.
+
+    Parameters
+    ----------
+    sequences : list of np.ndarray [shape=(T_i, D)]
+    n_frames : int
+        Points of the mean repetition, at least 2.
+
+    Returns
+    -------
+    mean : np.ndarray [shape=(n_frames, D)]
+    """
+    phase = np.arange(n_frames) / n_frames
+    return np.mean([np.stack([np.interp(phase * len(s), np.arange(len(s)), col, period=len(s))
+                              for col in np.asarray(s, dtype=float).T], axis=1)
+                    for s in sequences], axis=0)
+
+
+def phase_speed(sequences):
+    """Speed of the mean repetition over phase, by central differences wrapping round.
+
+    Returns
+    -------
+    speed : np.ndarray [shape=(N,)]
+        ``N`` is the shortest repetition's number of frames.
+    """
+    n_frames = min(len(s) for s in sequences)
+    if n_frames < 2:
+        raise InputError(f"a repetition of {n_frames} frame has no speed; are the segments "
+                         "empty?")
+    mean = mean_repetition(sequences, n_frames)
+    # Central differences: half the noise of forward ones at the same time resolution.
+    return np.linalg.norm(np.roll(mean, -1, axis=0) - np.roll(mean, 1, axis=0), axis=1) / 2
+
+
+def move_phase(sequences):
+    """Figure phase of the move nearest the start: where the HMM clock starts.
+
+    Parameters
+    ----------
+    sequences : list of np.ndarray [shape=(T_i, D)]
+        Observation sequences of the repetitions of one figure and group.
+
+    Returns
+    -------
+    offset : float
+        Phase in ``(-0.5, 0.5]`` of the speed maximum of the mean repetition nearest
+        phase 0 (cyclically); 0 for a group that does not move.
+    """
+    speed = phase_speed(sequences)
+    n = len(speed)
+    peaks, _ = find_peaks(np.tile(speed, 3), prominence=0.5 * np.median(speed))
+    peaks = peaks[(peaks >= n) & (peaks < 2 * n)] - n
+    if not np.median(speed) > 0 or len(peaks) == 0:
+        return 0.0
+    phases = peaks / n
+    phases = np.where(phases > 0.5, phases - 1.0, phases)
+    return float(phases[np.argmin(np.abs(phases))])
+
+
+def _rotate(sequence, offset):
+    """The repetition started at figure phase ``offset`` (cyclically)."""
+    return np.roll(sequence, -int(round(offset * len(sequence))), axis=0)
+
+
 # ---------------------------------------------------------------------- one HMM
 class GroupHMM:
     """Left-to-right HMM, one full-covariance Gaussian per state, for one body group.
@@ -230,6 +314,7 @@ class GroupHMM:
                 hmm.fit(X, [len(s) for s in sequences])
                 self._set_fitted(hmm.startprob_, hmm.transmat_, hmm.means_, hmm.covars_)
                 self.phases_ = self._phases(sequences)
+                self.offset_ = 0.0
         finally:
             log.setLevel(level)
         return self
@@ -273,8 +358,8 @@ class GroupHMM:
     def to_arrays(self, prefix):
         """Fitted parameters as named arrays (keys ``prefix + name``)."""
         self._check_fitted()
-        return {prefix + k: getattr(self, k + "_")
-                for k in ("startprob", "transmat", "means", "covars", "phases")}
+        return {prefix + k: np.asarray(getattr(self, k + "_"))
+                for k in ("startprob", "transmat", "means", "covars", "phases", "offset")}
 
     @classmethod
     def from_arrays(cls, arrays, prefix):
@@ -283,6 +368,7 @@ class GroupHMM:
         hmm._set_fitted(*(arrays[prefix + k] for k in ("startprob", "transmat", "means",
                                                        "covars")))
         hmm.phases_ = np.asarray(arrays[prefix + "phases"], dtype=float)
+        hmm.offset_ = float(arrays[prefix + "offset"])
         return hmm
 
 
@@ -417,7 +503,10 @@ def fit_figures(reps, body, n_states, timing, **hmm_options):
         groups = {}
         for group in GROUPS:
             feats = [group_features(s, body, group) for s in seqs]
-            groups[group] = GroupHMM(n_states[name, group], **hmm_options).fit(feats)
+            offset = move_phase(feats)
+            hmm = GroupHMM(n_states[name, group], **hmm_options)
+            groups[group] = hmm.fit([_rotate(f, offset) for f in feats])
+            hmm.offset_ = offset
         closing = np.mean([group_features(s, body, "torso")[-1] for s in seqs], axis=0)
         figures.append(FigureModel(name, genre, groups, int(timing[name].beats),
                                    float(timing[name].bpm), closing, len(seqs)))

@@ -9,9 +9,10 @@ Figure 4, plotted by :func:`plot_sweeps` with the selected counts circled. One o
 - ``holds`` (default): one state per *held pose*. A dancer hits and holds each key pose
   of a figure and moves between them, so the speed of the motion has one minimum per
   key pose. The repetitions of one figure and group are resampled over figure phase to
-  the shortest one's number of frames and averaged (:func:`mean_repetition`; averaging
-  ``R`` repetitions divides the capture noise by ``sqrt(R)``). The speed of this mean
-  repetition is taken by central differences, wrapping from the last frame to the first
+  the shortest one's number of frames and averaged
+  (:func:`~dancebench.motion.figures.mean_repetition`; averaging ``R`` repetitions
+  divides the capture noise by ``sqrt(R)``). The speed of this mean repetition is taken
+  by central differences, wrapping from the last frame to the first
   (a repetition ends in the pose the next one starts in), as the Euclidean norm over the
   group's features (radians, and metres for the torso's translations: a metre counts as
   a radian at one metre). :func:`count_holds` counts its minima whose prominence
@@ -70,7 +71,7 @@ bench's 9 s takes (3 salsa and 6 belly repetitions, 3 takes each) 14/12/12 and 5
 for belly).
 
 This module offers :func:`sweep` (one curve), :func:`saturation_point` and
-:func:`count_holds` (the rules), :func:`mean_repetition`, :func:`select_states` (all
+:func:`count_holds` (the rules), :func:`select_states` (all
 figures and groups) and :func:`plot_sweeps` (the six curves).
 """
 
@@ -82,7 +83,7 @@ from scipy.signal import find_peaks
 from dancebench.body import GROUPS
 from dancebench.errors import InputError
 from dancebench.files import atomic_write
-from dancebench.motion.figures import GroupHMM, group_features
+from dancebench.motion.figures import GroupHMM, group_features, phase_speed
 
 #: State counts swept, as in the paper's Figure 4.
 STATE_RANGE = tuple(range(2, 20))
@@ -149,29 +150,6 @@ def saturation_point(states, loglik, *, fraction=SATURATION_FRACTION):
     return int(states[np.argmax(loglik >= loglik[0] + fraction * gain)])
 
 
-def mean_repetition(sequences, n_frames):
-    """Average of the repetitions over figure phase.
-
-    Each repetition is resampled to ``n_frames`` points at phases ``k / n_frames`` by
-    linear interpolation that wraps from its last frame to its first (a repetition
-    ends where the next one starts), then the repetitions are averaged.
-
-    Parameters
-    ----------
-    sequences : list of np.ndarray [shape=(T_i, D)]
-    n_frames : int
-        Points of the mean repetition, at least 2.
-
-    Returns
-    -------
-    mean : np.ndarray [shape=(n_frames, D)]
-    """
-    phase = np.arange(n_frames) / n_frames
-    return np.mean([np.stack([np.interp(phase * len(s), np.arange(len(s)), col, period=len(s))
-                              for col in np.asarray(s, dtype=float).T], axis=1)
-                    for s in sequences], axis=0)
-
-
 def count_holds(sequences, *, prominence=HOLD_PROMINENCE):
     """Number of held poses per repetition: prominent speed minima of the mean repetition.
 
@@ -192,13 +170,8 @@ def count_holds(sequences, *, prominence=HOLD_PROMINENCE):
     """
     if not prominence > 0:
         raise InputError(f"hold prominence {prominence} must be > 0")
-    n_frames = min(len(s) for s in sequences)
-    if n_frames < 2:
-        raise InputError(f"a repetition of {n_frames} frame cannot show a held pose; "
-                         "are the segments empty?")
-    mean = mean_repetition(sequences, n_frames)
-    # Central differences: half the noise of forward ones at the same time resolution.
-    speed = np.linalg.norm(np.roll(mean, -1, axis=0) - np.roll(mean, 1, axis=0), axis=1) / 2
+    speed = phase_speed(sequences)
+    n_frames = len(speed)
     if not np.median(speed) > 0:
         return 0
     # Three periods side by side so minima near the seam get their full prominence.

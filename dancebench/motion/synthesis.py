@@ -33,8 +33,10 @@ figure) for one beat and asks again at the next beat; the timeline shows figure
 
 Postures. The three group HMMs of a figure share one clock, the figure's beat phase,
 so torso, arms and legs stay in step. State ``i`` of a group occupies the beat-phase
-interval ``beats * phases_[i .. i+1]`` (its share of the figure measured on the
-training repetitions, so state durations scale with the beat period). A state is a
+interval ``beats * (offset_ + phases_[i .. i+1])`` (its share of the figure measured on
+the training repetitions, so state durations scale with the beat period; ``offset_`` is
+where the group's clock starts, :mod:`dancebench.motion.figures`, so the last states
+of a figure run on into the next beat span). A state is a
 stationary segment (one Gaussian), so its mean is *held* over the middle ``HOLD_SHARE``
 (half) of its interval: two key frames with the mean, at the ends of that middle part.
 One monotone cubic (PCHIP) curve per DoF through all key frames of the track gives a C1
@@ -215,16 +217,19 @@ def _key_frames(fig, times, origin, rng, variability):
     out = {}
     for group in GROUPS:
         hmm = fig.groups[group]
-        low, high = fig.beats * hmm.phases_[:-1], fig.beats * hmm.phases_[1:]
+        low, high = (fig.beats * (hmm.offset_ + hmm.phases_[i]) for i in (np.s_[:-1], np.s_[1:]))
         centre, half = (low + high) / 2, HOLD_SHARE * (high - low) / 2
-        keep = high <= n_used + 1e-9  # a cut figure keeps the states it completes
+        # a cut figure keeps the states it completes; a whole one runs on by its offset
+        keep = high <= n_used + 1e-9 if n_used < fig.beats else np.ones(len(low), bool)
         keep[0] = True
         values = hmm.means_[keep].copy()
         if variability > 0:
             for k, cov in enumerate(hmm.covars_[keep]):
                 values[k] += variability * rng.multivariate_normal(np.zeros(len(cov)), cov)
-        ends = np.column_stack([centre - half, np.minimum(centre + half, n_used)])[keep]
-        t = np.interp(ends.ravel(), np.arange(n_used + 1), times)
+        ends = np.column_stack([centre - half, centre + half])[keep]
+        if n_used < fig.beats:
+            ends = np.minimum(ends, n_used)
+        t = _time_at(np.asarray(times, dtype=float), ends.ravel())
         out[group] = (t, np.repeat(values, 2, axis=0))
     rel = out["torso"][1]
     out["torso"] = (out["torso"][0], torso_absolute(rel, origin))
@@ -289,6 +294,9 @@ def synthesize(figures, body, beat_times, windows, duration_s, *, fps=30.0,
     for entry, fig, times in plan:
         if fig is None:
             for g in GROUPS:
+                while len(keys[g][0]) > 1 and keys[g][0][-1] > entry.start_s:
+                    keys[g][0].pop()
+                    keys[g][1].pop()
                 keys[g][0].extend([entry.start_s, entry.end_s])
                 keys[g][1].extend([hold[g], hold[g]])
             previous = None
@@ -341,9 +349,13 @@ def figure_trajectory(fig, body, *, fps=30.0, bpm=None):
     """
     period = 60.0 / (bpm or fig.bpm)
     duration = fig.beats * period
-    beats = np.arange(fig.beats) * period
-    return synthesize([fig], body, beats, [(0.0, duration, fig.genre)], duration,
-                      fps=fps).motion
+    beats = np.arange(2 * fig.beats) * period
+    # The second of two repetitions: its start carries the first one's run-on (the
+    # states' clock offset), as in a dance.
+    motion = synthesize([fig], body, beats, [(0.0, 2 * duration, fig.genre)], 2 * duration,
+                        fps=fps).motion
+    n = int(round(duration * fps))
+    return motion[len(motion) - n:]
 
 
 def write_timeline(path, timeline):
