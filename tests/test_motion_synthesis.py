@@ -100,6 +100,22 @@ def test_motion_is_smooth_beat_scaled_and_in_limits(figures, body):
     assert np.isclose(fast[0][0].end_s - fast[0][0].start_s, 8 * 50 / 160)
 
 
+def test_clock_offsets_and_idle_holds_keep_the_dance_in_time_order(figures, body):
+    import copy
+
+    shifted = copy.deepcopy(figures)
+    for fig, offsets in zip(shifted, [(-0.3, 0.2, -0.1), (0.3, -0.25, 0.1)], strict=True):
+        for hmm, offset in zip(fig.groups.values(), offsets, strict=True):
+            hmm.offset_ = offset
+    beats = np.arange(0.2, 30.0, 60 / 160)
+    windows = _windows([(0, "salsa"), (6, "unknown"), (9, "belly"), (14, "salsa"),
+                        (15, "unknown"), (17, "belly")], 30.0)
+    syn = synthesize(shifted, body, beats, windows, 30.0, fps=FPS)
+    assert {e.figure for e in syn.timeline} >= {IDLE, "salsa_basic", "belly_hips"}
+    assert np.all(np.isfinite(syn.motion))
+    assert np.abs(np.diff(syn.motion, axis=0)).max() < MAX_STEP
+
+
 def test_same_seed_same_dance(figures, body):
     beats = np.arange(0.0, 12.0, 0.4)
     windows = _windows([(0, "belly")], 12.0)

@@ -27,9 +27,10 @@ classifier's windows) the default dances the right genre in 97.5 % of the window
 against 92.5 % when switching at figure boundaries (a salsa figure lasts 2.6 s).
 
 Unknown music. When the genre at a beat is ``"unknown"`` or has no figure, the
-avatar holds its last posture (before any figure: the opening posture of the first
-figure) for one beat and asks again at the next beat; the timeline shows figure
-``"idle"``. Fewer than two detected beats make the whole track idle.
+avatar holds the posture it has reached at that beat (a figure's run-on is cut there;
+before any figure, the opening posture of the first figure) for one beat and asks again
+at the next beat; a figure after an idle beat moves into its poses over half a beat;
+the timeline shows figure ``"idle"``. Fewer than two detected beats make the whole track idle.
 
 Postures. The three group HMMs of a figure share one clock, the figure's beat phase,
 so torso, arms and legs stay in step. State ``i`` of a group occupies the beat-phase
@@ -239,6 +240,14 @@ def _key_frames(fig, times, origin, rng, variability):
     return out, (float(xy[0]), float(xy[1]), float(psi0 + heading(end[3:])))
 
 
+def _drop_after(group_keys, time_s):
+    """Remove the trailing key frames later than ``time_s`` (keeping at least one)."""
+    times, values = group_keys
+    while len(times) > 1 and times[-1] > time_s:
+        times.pop()
+        values.pop()
+
+
 def _continuous_expmaps(v):
     """Flip each exp map to the equivalent closest to its predecessor (rows of (K, 3))."""
     v = v.copy()
@@ -292,26 +301,28 @@ def synthesize(figures, body, beat_times, windows, duration_s, *, fps=30.0,
     hold = {g: first[g][1][0] for g in GROUPS}
     previous = None
     for entry, fig, times in plan:
-        if fig is None:
+        if fig is None:  # hold the pose reached by the start of the idle beat
             for g in GROUPS:
-                while len(keys[g][0]) > 1 and keys[g][0][-1] > entry.start_s:
-                    keys[g][0].pop()
-                    keys[g][1].pop()
+                _drop_after(keys[g], entry.start_s)
+                if keys[g][0]:
+                    hold[g] = keys[g][1][-1]
                 keys[g][0].extend([entry.start_s, entry.end_s])
                 keys[g][1].extend([hold[g], hold[g]])
-            previous = None
+            previous = IDLE
             continue
         frames, origin = _key_frames(fig, times, origin, rng, variability)
         reach = TRANSITION_BEATS / 2 * (times[1] - times[0])
         for g in GROUPS:
             t, v = frames[g]
             if previous is not None and previous is not fig:  # another figure: move slower
-                while len(keys[g][0]) > 1 and keys[g][0][-1] > entry.start_s - reach:
-                    keys[g][0].pop()
-                    keys[g][1].pop()
+                if previous is not IDLE:
+                    _drop_after(keys[g], entry.start_s - reach)
                 late = t >= entry.start_s + reach
                 late[-1] = True
                 t, v = t[late], v[late]
+            if keys[g][0]:  # a run-on of clock offsets: keys stay in time order
+                later = t > keys[g][0][-1] + 1e-3
+                t, v = t[later], v[later]
             keys[g][0].extend(t)
             keys[g][1].extend(v)
             hold[g] = frames[g][1][-1]
