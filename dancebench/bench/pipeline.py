@@ -149,7 +149,6 @@ class Pipeline:
         self.timings = {}
         self.keys = {}  # (stage, subject) -> cache key
         self.reused = {}  # stage -> units reused / units
-        self.recordings = {}  # subject -> directory, from generate
 
     def _map(self, stage, fn, subjects, units):
         """Run a stage's units; returns ``{subject: entry}``."""
@@ -178,8 +177,7 @@ class Pipeline:
             units.append((self.cache_root, self.fresh, key, scenario, p.world, self.seed,
                           options))
         entries = self._map("generate", _generate_unit, list(jobs), units)
-        self.recordings = {s: e / "data" for s, e in entries.items()}
-        return self.recordings
+        return {s: e / "data" for s, e in entries.items()}
 
     def capture(self, takes):
         """Track every take with every tracker; returns ``{(scenario, tracker): directory}``."""
@@ -193,16 +191,19 @@ class Pipeline:
                 units.append((self.cache_root, self.fresh, key, str(takes[scenario]), config))
         return self._map("capture", _capture_unit, subjects, units)
 
-    def train(self, takes, captures):
-        """Train on the training takes' APF captures; returns the model directory."""
+    def train(self, recordings, captures):
+        """Train on the training takes' APF captures and the genre training music.
+
+        Returns the model directory.
+        """
         train = [s for s in self.preset.takes if s.endswith("-train")]
-        pairs = [(str(takes[s]), str(captures[s, "apf"])) for s in train]
+        pairs = [(str(recordings[s]), str(captures[s, "apf"])) for s in train]
         music = [(MUSIC[s].removesuffix("-music"), f"{MUSIC[s]}.{i}")
                  for s in train if s in MUSIC for i in range(self.preset.music)]
         key = stage_key("train", captures=[self.keys["capture", (s, "apf")] for s in train],
                         music=[self.keys["generate", m] for _, m in music],
                         motion=self.config.motion, audio=self.config.audio)
-        music = [(genre, str(Path(self.recordings[m]) / "audio.wav")) for genre, m in music]
+        music = [(genre, str(Path(recordings[m]) / "audio.wav")) for genre, m in music]
         unit = (self.cache_root, self.fresh, key, pairs, music, self.config.motion,
                 self.config.audio)
         return self._map("train", _train_unit, ["model"], [unit])["model"] / "model"
@@ -261,7 +262,7 @@ def run_bench(preset, seed, out, *, config=None, cache_root=".cache/bench", fres
     say("2/6 capturing the takes from their videos")
     captures = pipe.capture(takes)
     say("3/6 training figure and genre models on the captured training takes")
-    model = pipe.train(takes, captures)
+    model = pipe.train(recordings, captures)
     say("4/6 analysing the audio")
     audio = pipe.audio(recordings, model)
     say("5/6 synthesising dances to the music tracks")

@@ -39,7 +39,7 @@ loading checks integrity and, when a body is given, that the layout matches.
 
 This module offers :class:`GroupHMM`, :class:`FigureModel`, :func:`repetitions`
 (validated segments to per-figure repetitions), :func:`group_features`,
-:func:`mean_repetition`, :func:`move_phase`,
+:func:`mean_repetition`, :func:`phase_speed`, :func:`cyclic_peaks`, :func:`move_phase`,
 :func:`fit_figures`, :func:`save_figures`, :func:`load_figures`, :func:`torso_features`,
 :func:`torso_absolute`, :func:`heading` and :func:`yaw_matrix`.
 """
@@ -222,14 +222,24 @@ def move_phase(sequences):
         phase 0 (cyclically); 0 for a group that does not move.
     """
     speed = phase_speed(sequences)
-    n = len(speed)
-    peaks, _ = find_peaks(np.tile(speed, 3), prominence=0.5 * np.median(speed))
-    peaks = peaks[(peaks >= n) & (peaks < 2 * n)] - n
-    if not np.median(speed) > 0 or len(peaks) == 0:
+    if not np.median(speed) > 0:
         return 0.0
-    phases = peaks / n
+    peaks = cyclic_peaks(speed, 0.5 * np.median(speed))
+    if len(peaks) == 0:
+        return 0.0
+    phases = peaks / len(speed)
     phases = np.where(phases > 0.5, phases - 1.0, phases)
     return float(phases[np.argmin(np.abs(phases))])
+
+
+def cyclic_peaks(signal, prominence):
+    """Indices of the peaks of a periodic signal whose prominence reaches ``prominence``.
+
+    Three periods side by side, so peaks near the seam get their full prominence.
+    """
+    n = len(signal)
+    peaks, _ = find_peaks(np.tile(signal, 3), prominence=prominence)
+    return peaks[(peaks >= n) & (peaks < 2 * n)] - n
 
 
 def _rotate(sequence, offset):

@@ -78,12 +78,11 @@ figures and groups) and :func:`plot_sweeps` (the six curves).
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import find_peaks
 
 from dancebench.body import GROUPS
 from dancebench.errors import InputError
 from dancebench.files import atomic_write
-from dancebench.motion.figures import GroupHMM, group_features, phase_speed
+from dancebench.motion.figures import GroupHMM, cyclic_peaks, group_features, phase_speed
 
 #: State counts swept, as in the paper's Figure 4.
 STATE_RANGE = tuple(range(2, 20))
@@ -171,12 +170,9 @@ def count_holds(sequences, *, prominence=HOLD_PROMINENCE):
     if not prominence > 0:
         raise InputError(f"hold prominence {prominence} must be > 0")
     speed = phase_speed(sequences)
-    n_frames = len(speed)
     if not np.median(speed) > 0:
         return 0
-    # Three periods side by side so minima near the seam get their full prominence.
-    minima, _ = find_peaks(-np.tile(speed, 3), prominence=prominence * np.median(speed))
-    return int(np.count_nonzero((minima >= n_frames) & (minima < 2 * n_frames)))
+    return len(cyclic_peaks(-speed, prominence * np.median(speed)))
 
 
 def select_states(reps, body, *, states=STATE_RANGE, rule=RULES[0],
