@@ -6,6 +6,7 @@ import pytest
 
 from dancebench.audio import analyze
 from dancebench.audio.beats import beat_presence, beat_tempo_curve, librosa_beats, track_beats
+from dancebench.audio.harmony import bass_chroma, chord_novelty, harmonic_period
 from dancebench.audio.onsets import spectral_flux, validate_samples
 from dancebench.audio.tempo import parabolic_offset, periodicity, tempo_curves, tempo_grid
 from dancebench.errors import InputError
@@ -218,3 +219,47 @@ def test_level_follows_a_change_of_music():
     assert mir_eval.beat.f_measure(beats, result.beats) >= 0.9
     truth = np.where(result.window_curve[:, 0] < 7.0, 185.0, 134.0)
     assert np.mean(np.abs(result.window_curve[:, 1] / truth - 1) < 0.04) >= 0.75
+
+
+@pytest.mark.parametrize("bpm", [60, 90])
+def test_rock_sounding_every_eighth_is_tracked_at_its_beat(bpm):
+    # eighth hi-hats and bass pass the presence test at twice the tempo too; the chords,
+    # changing every bar, tell the beat (20 s, the sweep's seed 1, once tracked at 2x)
+    from synth_data import music
+    from synth_data.tempo import tempo_curve
+
+    audio, beats = music.render("rock", tempo_curve("constant", float(bpm), 20.0),
+                                duration_s=20.0, rng=[1, bpm, 4])
+    result = analyze(audio, SR)
+    assert abs(result.tempo_bpm / bpm - 1) < TEMPO_TOL
+    assert mir_eval.beat.f_measure(beats[:, 0], result.beats) >= MIN_F
+
+
+def _chord_track(bar_s, n_bars, *, roots=(0, 5, 7, 5), drone=False):
+    """Bass notes (110 Hz = A2 times a root in semitones) changing every bar, or a drone."""
+    t = np.arange(int(bar_s * n_bars * SR)) / SR
+    bar = np.minimum((t // bar_s).astype(int), n_bars - 1)
+    semitones = np.zeros(n_bars) if drone else np.resize(roots, n_bars)
+    return 0.5 * np.sin(2 * np.pi * np.cumsum(110.0 * 2.0 ** (semitones[bar] / 12)) / SR)
+
+
+def test_bass_chroma_names_the_pitch_class():
+    t = np.arange(SR) / SR
+    chroma, rate = bass_chroma(np.sin(2 * np.pi * 110.0 * t), SR)  # A2
+    assert rate == pytest.approx(SR / 4 / 256)
+    assert np.argmax(chroma.sum(axis=0)) == 0  # pitch class 0 is A
+    assert np.argmax(bass_chroma(np.sin(2 * np.pi * 146.83 * t), SR)[0].sum(axis=0)) == 5  # D
+
+
+def test_harmonic_period_counts_the_beats_per_chord():
+    # chords every 2 s: beats every 0.5 s see a change every 4, eighths every 8
+    audio = _chord_track(2.0, 12)
+    beats = np.arange(0.0, 24.0, 0.5)
+    chroma = bass_chroma(audio, SR)
+    assert harmonic_period(chord_novelty(*chroma, beats)) == 4
+    assert harmonic_period(chord_novelty(*chroma, np.arange(0.0, 24.0, 0.25))) == 8
+    # no chord change (a drone): no evidence
+    assert harmonic_period(chord_novelty(*bass_chroma(_chord_track(2.0, 12, drone=True), SR),
+                                         beats)) is None
+    # fewer beats than two cycles of any period: no evidence
+    assert harmonic_period(chord_novelty(*chroma, beats[:10])) is None

@@ -7,6 +7,8 @@ The audio half of Ofli et al. (ICASSP 2008). Modules:
   octave-error remedy, local tempo curve;
 - :mod:`~dancebench.audio.beats` -- pulse-train phase and tempo-following beats, and
   librosa's tracker for comparison;
+- :mod:`~dancebench.audio.harmony` -- chord changes in the bass, a cue to the metrical
+  level;
 - :mod:`~dancebench.audio.genre` -- 39-D MFCC features and the per-genre HMM classifier.
 
 The entry point is :func:`analyze`, which runs the three rhythm stages on samples at
@@ -28,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dancebench.audio.beats import beat_tempo_curve, choose_level, librosa_beats
+from dancebench.audio.harmony import bass_chroma
 from dancebench.audio.onsets import spectral_flux, validate_samples
 from dancebench.audio.tempo import global_tempo, tempo_curves
 from dancebench.errors import InputError
@@ -135,6 +138,7 @@ def analyze(samples, sr, *, bpm_min=60.0, bpm_max=200.0, compare=False, onset_op
                       f"{bpm_min:g}-{bpm_max:g} BPM (noise, or no rhythm)")
     if reason is None:
         window_curve, beats = choose_level(envelope, frame_rate, candidates,
+                                           chroma=bass_chroma(samples, sr),
                                            **(beat_options or {}))
         if len(beats) < 3:
             reason = "no beat found: fewer than three beats could be tracked"

@@ -33,7 +33,15 @@ Method (Alonso, David & Richard, ISMIR 2004, extended to a varying tempo)
    neither tempo). Then each stretch is tracked on its own (its phase found afresh; the
    tempo rows of windows reaching over its ends left out) at the fastest level whose
    mean comb is within ``octave_ratio`` of the best and whose beats pass the presence
-   test. Neighbouring stretches at the same level, or an octave apart on an unchanged
+   test, unless its beats meet a chord change only every ``SUBDIVIDED_PERIOD`` (8)
+   beats (:func:`~dancebench.audio.harmony.harmonic_period` of the bass chroma): then
+   they count the eighths of 4/4 bars (rock at 60 and 90 BPM, whose eighth hi-hats and
+   bass pass the presence test at twice its tempo) and the level at half the tempo is
+   taken if it competes and passes the presence test too; without chord changes (a
+   drone) the level stays. Measured on the 20 s sweep (60-200 BPM, four genres, seeds
+   0-5): Acc1 0.924 -> 0.993, beat F 0.967 -> 0.990, all 24 rock tracks at their
+   tempo; the scenario tracks and 60 s ``mixed`` and ``unknown`` tracks unchanged.
+   Neighbouring stretches at the same level, or an octave apart on an unchanged
    path (one piece heard at two levels), are merged and tracked again, so a track of
    one tempo is tracked whole, as by a global level choice. Measured on the ``mixed``
    track (salsa ~185, belly ~134, salsa; ``default`` preset, seeds 0-5): beat F 1.0 and
@@ -52,9 +60,11 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import maximum_filter1d
 
+from dancebench.audio.harmony import chord_novelty, harmonic_period
 from dancebench.audio.tempo import parabolic_offset
 
 LEVEL_MULTIPLES = (1 / 3, 1 / 2, 1.0, 2.0, 3.0)
+SUBDIVIDED_PERIOD = 8
 MAX_DISAGREEMENT = 0.1
 MIN_STRETCH_COMB = 0.4
 MIN_STRETCH_PASS = 0.5
@@ -291,8 +301,8 @@ def _segment_beats(envelope, frame_rate, curve, start_s, end_s, *, clear_s, **op
     return track_beats(envelope[low:high], frame_rate, local, **options) + low / frame_rate
 
 
-def choose_level(envelope, frame_rate, candidates, *, octave_ratio=0.75, min_presence=0.18,
-                 window_s=3.0, switch_s=1.5, **options):
+def choose_level(envelope, frame_rate, candidates, *, chroma=None, octave_ratio=0.75,
+                 min_presence=0.18, window_s=3.0, switch_s=1.5, **options):
     """The metrical level of the beat, window by window, among octave multiples of a path.
 
     In each window (of ``window_s`` around each row of the curves) the levels whose comb
@@ -316,6 +326,11 @@ def choose_level(envelope, frame_rate, candidates, *, octave_ratio=0.75, min_pre
     candidates : dict
         ``{multiple: (curve, comb)}`` from :func:`dancebench.audio.tempo.tempo_curves`
         (curves on the same window centres, ``comb`` per window).
+    chroma : tuple or None
+        ``(chroma, frame_rate)``, the bass chromagram of the same audio from
+        :func:`dancebench.audio.harmony.bass_chroma`: a stretch whose beats meet a chord
+        change every ``SUBDIVIDED_PERIOD`` (8) beats is tracked at half that tempo if
+        that level competes too and is sounded. ``None``: no harmonic cue.
     octave_ratio : float
         A level competes in a window if its comb score reaches this fraction of the best ...
     min_presence : float
@@ -338,6 +353,7 @@ def choose_level(envelope, frame_rate, candidates, *, octave_ratio=0.75, min_pre
     curves = np.stack([candidates[m][0] for m in multiples])
     combs = np.stack([candidates[m][1] for m in multiples])
     centres = curves[0, :, 0]
+    slower = {i: multiples.index(m / 2) for i, m in enumerate(multiples) if m / 2 in multiples}
     competing = combs >= octave_ratio * combs.max(axis=0)
     choice = np.argmax(combs, axis=0)
     passed = np.zeros_like(competing)
@@ -354,8 +370,9 @@ def choose_level(envelope, frame_rate, candidates, *, octave_ratio=0.75, min_pre
     while True:
         edges = [0.0, *times, len(envelope) / frame_rate]
         stretches = [_stretch_level(envelope, frame_rate, curves, combs, start_s, end_s,
-                                    octave_ratio=octave_ratio, min_presence=min_presence,
-                                    clear_s=window_s / 2, **options)
+                                    slower=slower, chroma=chroma, octave_ratio=octave_ratio,
+                                    min_presence=min_presence, clear_s=window_s / 2,
+                                    **options)
                      for start_s, end_s in zip(edges[:-1], edges[1:], strict=True)]
         paths = [np.median(curves[level, (centres >= a) & (centres < b), 1]
                            if np.any((centres >= a) & (centres < b)) else curves[level, :, 1])
@@ -393,13 +410,15 @@ def _same_music(level_a, level_b, path_ratio):
         MAX_DISAGREEMENT / 2))
 
 
-def _stretch_level(envelope, frame_rate, curves, combs, start_s, end_s, *, octave_ratio,
-                   min_presence, clear_s, **options):
+def _stretch_level(envelope, frame_rate, curves, combs, start_s, end_s, *, slower, chroma,
+                   octave_ratio, min_presence, clear_s, **options):
     """Level (index into ``curves``) and beats of the stretch ``[start_s, end_s)``.
 
     The fastest level whose mean comb score over the stretch is within ``octave_ratio``
     of the best and whose beats, tracked on the stretch alone, have a presence of at
-    least ``min_presence``; else the best scoring level.
+    least ``min_presence``; else the best scoring level. A level whose beats meet chord
+    changes every ``SUBDIVIDED_PERIOD`` beats yields to its ``slower`` level (index at
+    half the tempo) when that one competes and passes the presence test too.
     """
     centres = curves[0, :, 0]
     inside = (centres >= start_s) & (centres < end_s)
@@ -408,13 +427,33 @@ def _stretch_level(envelope, frame_rate, curves, combs, start_s, end_s, *, octav
     inside = clear if clear.any() else inside if inside.any() else np.ones_like(inside)
     means = combs[:, inside].mean(axis=1)
     best = int(np.argmax(means))
-    for level in np.flatnonzero(means >= octave_ratio * means[best]):
+    competing = means >= octave_ratio * means[best]
+
+    def sounded(level):
         beats = _segment_beats(envelope, frame_rate, curves[level], start_s, end_s,
                                clear_s=clear_s, **options)
-        if beat_presence(envelope, frame_rate, beats) >= min_presence:
-            return int(level), beats
-    return best, _segment_beats(envelope, frame_rate, curves[best], start_s, end_s,
-                                clear_s=clear_s, **options)
+        return beats, beat_presence(envelope, frame_rate, beats) >= min_presence
+
+    for level in np.flatnonzero(competing):
+        beats, passed = sounded(level)
+        if not passed:
+            continue
+        half = slower.get(int(level))
+        if half is not None and competing[half] and _counts_eighths(chroma, beats):
+            half_beats, half_passed = sounded(half)
+            if half_passed:
+                return half, half_beats
+        return int(level), beats
+    return best, sounded(best)[0]
+
+
+def _counts_eighths(chroma, beats):
+    """Whether ``beats`` meet a chord change only every ``SUBDIVIDED_PERIOD`` beats.
+
+    ``chroma`` is ``(bass chromagram, frame_rate)`` or ``None`` (no harmonic cue: no).
+    """
+    return chroma is not None and harmonic_period(
+        chord_novelty(*chroma, beats)) == SUBDIVIDED_PERIOD
 
 
 def _window_presence(envelope, frame_rate, curve, half_width_s, *, n_phases=32):

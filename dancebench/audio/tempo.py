@@ -24,10 +24,15 @@ x3, x4, those in range; x3/2 because a maqsum's dotted rhythm can lock the path 
 :func:`dancebench.audio.beats.choose_level` with a second test, that the beat is
 *sounded*: beats tracked at the true level meet an onset nearly every time, beats at
 twice the tempo find silence on some off-beats. The fastest level passing both tests
-wins, stretch by stretch of music. Measured with :func:`dancebench.metrics.beats.measure`
-on this project's music (20 s, 60-200 BPM, four genres, three seeds): right level on
-all 54 salsa, belly and waltz tracks and on 13 of 18 rock tracks (rock at 60 and 90 BPM
-is counted in its hi-hat eighths).
+wins, stretch by stretch of music. Music that sounds every eighth (rock at 60 and 90 BPM:
+eighth hi-hats and an eighth-note bass) passes both at twice its tempo; there a third
+test, the harmonic rhythm (:mod:`dancebench.audio.harmony`), settles it: chords
+changing only every eighth counted beat mark eighths, and the level at half the tempo
+wins if it passes both tests too. Measured with :func:`dancebench.metrics.beats.measure`
+on this project's music (20 s, 60-200 BPM, four genres): right level on all 72 tracks
+of seeds 0-2 and on 71 of 72 of seeds 3-5 (before the harmonic test 67 and 66: rock at
+60 and 90 BPM counted in its eighths; still open: salsa at 200 BPM of seed 3, counted
+at 100, whose 200 BPM beats fall just short of the presence test, 0.176 for 0.18).
 
 Local tempo
 -----------
