@@ -221,15 +221,17 @@ def test_level_follows_a_change_of_music():
     assert np.mean(np.abs(result.window_curve[:, 1] / truth - 1) < 0.04) >= 0.75
 
 
-@pytest.mark.parametrize("bpm", [60, 90])
-def test_rock_sounding_every_eighth_is_tracked_at_its_beat(bpm):
-    # eighth hi-hats and bass pass the presence test at twice the tempo too; the chords,
-    # changing every bar, tell the beat (20 s, the sweep's seed 1, once tracked at 2x)
+@pytest.mark.parametrize(("genre", "bpm", "seed"), [("rock", 60, 1), ("rock", 90, 1),
+                                                    ("salsa", 200, 3)])
+def test_the_chords_settle_the_level_of_the_beat(genre, bpm, seed):
+    # rock: eighth hi-hats and bass pass the presence test at twice the tempo too (once
+    # tracked at 2x); salsa at 200 BPM fell just short of it (once tracked at 1/2x); the
+    # chords, changing every bar, tell the beat (20 s sweep tracks of world_tracks)
     from synth_data import music
     from synth_data.tempo import tempo_curve
 
-    audio, beats = music.render("rock", tempo_curve("constant", float(bpm), 20.0),
-                                duration_s=20.0, rng=[1, bpm, 4])
+    audio, beats = music.render(genre, tempo_curve("constant", float(bpm), 20.0),
+                                duration_s=20.0, rng=[seed, bpm, len(genre)])
     result = analyze(audio, SR)
     assert abs(result.tempo_bpm / bpm - 1) < TEMPO_TOL
     assert mir_eval.beat.f_measure(beats[:, 0], result.beats) >= MIN_F

@@ -25,14 +25,15 @@ x3, x4, those in range; x3/2 because a maqsum's dotted rhythm can lock the path 
 *sounded*: beats tracked at the true level meet an onset nearly every time, beats at
 twice the tempo find silence on some off-beats. The fastest level passing both tests
 wins, stretch by stretch of music. Music that sounds every eighth (rock at 60 and 90 BPM:
-eighth hi-hats and an eighth-note bass) passes both at twice its tempo; there a third
-test, the harmonic rhythm (:mod:`dancebench.audio.harmony`), settles it: chords
-changing only every eighth counted beat mark eighths, and the level at half the tempo
-wins if it passes both tests too. Measured with :func:`dancebench.metrics.beats.measure`
-on this project's music (20 s, 60-200 BPM, four genres): right level on all 72 tracks
-of seeds 0-2 and on 71 of 72 of seeds 3-5 (before the harmonic test 67 and 66: rock at
-60 and 90 BPM counted in its eighths; still open: salsa at 200 BPM of seed 3, counted
-at 100, whose 200 BPM beats fall just short of the presence test, 0.176 for 0.18).
+eighth hi-hats and an eighth-note bass) passes both at twice its tempo, and fast music
+can fail the second at its tempo (salsa at 200 BPM); there a third test, the harmonic
+rhythm (:mod:`dancebench.audio.harmony`), settles it: chords change every few beats,
+so a level meeting them only every eighth counted beat counts eighths, and one meeting
+them every second counts half notes. Measured with
+:func:`dancebench.metrics.beats.measure` on this project's music (20 s, 60-200 BPM, four
+genres): right level on all 72 tracks of seeds 0-2 and all 72 of seeds 3-5 (before the
+harmonic test 67 and 66: rock at 60 and 90 BPM counted in its eighths, and salsa at 200
+BPM of seed 3 counted at 100).
 
 Local tempo
 -----------
