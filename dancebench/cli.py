@@ -122,7 +122,8 @@ def _cmd_synthesize(args):
 
     syn, seconds = synthesize_audio(args.audio, args.model, args.out, fps=args.fps,
                                     switch=args.switch, variability=args.variability,
-                                    seed=args.seed, video=not args.no_video,
+                                    align=not args.no_align, seed=args.seed,
+                                    video=not args.no_video,
                                     view={"azimuth_deg": args.azimuth,
                                           "elevation_deg": args.elevation},
                                     progress=None if args.quiet else print)
@@ -341,6 +342,8 @@ def _build_parser():
                         "next figure boundary (the paper)")
     p.add_argument("--variability", type=float, default=0.0,
                    help="draws around the state means (0 = the means)")
+    p.add_argument("--no-align", action="store_true",
+                   help="do not time-warp the motion's kinematic beats onto the beats")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-video", action="store_true", help="skip animation.mp4")
     p.add_argument("--azimuth", type=float, default=20.0,

@@ -26,6 +26,7 @@ def test_config_file_overrides_stage_settings(tmp_path):
     ({"motion": {"n_states": 0}}, r"state counts \[0\] must be integers in 1..40"),
     ({"motion": {"covariance": "diag"}}, r"\[motion\]: unknown keys \['covariance'\]"),
     ({"audio": {"states": 3}}, r"\[audio\]: unknown keys \['states'\]"),
+    ({"motion": {"align": "yes"}}, r"\[motion\]: align = 'yes', expected true or false"),
 ])
 def test_bad_config_is_refused(data, message):
     with pytest.raises(InputError, match=message):

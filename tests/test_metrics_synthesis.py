@@ -10,15 +10,13 @@ from dancebench.metrics.synthesis import (
     evaluate,
     figure_accuracy,
     figure_reproduction,
-    motion_beats,
+    measure_beat_alignment,
     reproduction_table,
     tempo_following,
 )
 from dancebench.motion.synthesis import Entry
 
 FPS = 30.0
-#: Kinematic beats of a clean sinusoid are found within one frame.
-BEAT_TOL_S = 1 / FPS
 #: The state-mean trajectory of the test figure (fast moves between random key poses,
 #: which state means flatten) must cut the error of standing still by 40 % (measured: 47 %).
 FIDELITY_GAIN = 0.6
@@ -63,20 +61,6 @@ def test_beat_align_score_known_answers():
     assert both["motion_to_music"] == 1.0
     assert np.isclose(both["music_to_motion"], 0.5, atol=1e-3)
     assert np.isclose(both["harmonic_mean"], 2 * 0.5 / 1.5, atol=1e-3)
-
-
-def test_motion_beats_of_a_sinusoid():
-    t = np.arange(int(6 * FPS)) / FPS
-    f = 1.0  # Hz: speed minima at the turning points t = 0.25 + k / 2
-    positions = np.zeros((len(t), 2, 3))
-    positions[:, :, 0] = np.sin(2 * np.pi * f * t)[:, None] * [1.0, 0.5]
-    beats = motion_beats(positions, FPS)
-    expected = 0.25 + np.arange(12) / 2
-    expected = expected[(expected > 0.1) & (expected < 5.9)]
-    assert len(beats) == len(expected)
-    assert np.abs(beats - expected).max() <= BEAT_TOL_S
-    with pytest.raises(InputError, match="not \\(T >= 3, J, 3\\)"):
-        motion_beats(np.zeros((10, 3)), FPS)
 
 
 def test_tempo_following():
@@ -163,3 +147,13 @@ def test_figure_fidelity_against_held_out_repetitions():
     assert scores["model_rms_deg"] < FIDELITY_GAIN * baseline["model_rms_deg"]
     with pytest.raises(InputError, match="no repetition of figure 'belly_hips'"):
         figure_fidelity(fig, body, held, [])
+
+
+def test_beat_alignment_raises_the_beat_align_score_on_world_takes():
+    aligned = measure_beat_alignment(seeds=[0])
+    free = measure_beat_alignment(seeds=[0], align=False)
+    assert [r["genre"] for r in aligned] == ["salsa", "belly"]
+    for a, f in zip(aligned, free, strict=True):
+        assert a["truth"] == f["truth"] and 0.2 < a["truth"] < 0.7
+        assert a["synthesis"] > f["synthesis"] + 0.02
+        assert a["max_step"] < 0.48  # the world's dancers' largest step between frames

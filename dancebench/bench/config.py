@@ -19,7 +19,8 @@ kind of recording; a bench config file overrides the stages' settings::
     [motion]                  # figure HMMs: n_states (forced, skips the sweep) or
     min_states = 2            # min_states/max_states of the sweep, state_rule ("holds"
     max_states = 19           # or "saturation"), saturation_fraction of the saturation
-                              # rule, switch ("beat" or "boundary")
+                              # rule, switch ("beat" or "boundary"), align
+                              # (true: kinematic beats onto the beats)
 
 Unknown tables and keys are errors naming the file; the stage tables are validated by
 the stages' own parsers, so a key the stage does not know is refused here too.
@@ -43,7 +44,7 @@ WORLD_KEYS = {"n_cameras", "marker_dropout", "noise_sigma", "width", "height", "
 AUDIO_KEYS = {"n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr",
               "reject_occupancy", "reject_smoothing", "seed"}
 MOTION_KEYS = {"n_states", "min_states", "max_states", "state_rule", "saturation_fraction",
-               "switch"}
+               "switch", "align"}
 TAKES = ("salsa-train", "belly-train", "salsa-test", "belly-test")
 TRACKS = ("mixed", "tempo-ramp", "unknown")
 #: Genre training music scenario of each training take's genre.
@@ -152,6 +153,9 @@ def bench_config_from_dict(data, *, source="config", name=None):
     if motion.get("switch", "beat") not in ("beat", "boundary"):
         raise InputError(f"{source} [motion]: switch = {motion['switch']!r}, expected "
                          "'beat' or 'boundary'")
+    if not isinstance(motion.get("align", True), bool):
+        raise InputError(f"{source} [motion]: align = {motion['align']!r}, expected true or "
+                         "false")
     capture = config_from_dict(data.get("capture", {}), source=f"{source} [capture]")
     return BenchConfig(name=data.get("name", name or "default"), world=dict(world),
                        capture=capture, audio=dict(data.get("audio", {})),

@@ -113,11 +113,11 @@ def _audio_unit(args):
 
 
 def _synthesize_unit(args):
-    cache_root, fresh, key, track_dir, model, switch = args
+    cache_root, fresh, key, track_dir, model, switch, align = args
     from dancebench.motion.pipeline import synthesize_audio
 
     def build(d):
-        synthesize_audio(Path(track_dir) / "audio.wav", model, d, switch=switch)
+        synthesize_audio(Path(track_dir) / "audio.wav", model, d, switch=switch, align=align)
 
     return _run_unit(cache_root, fresh, "synthesize", key, build)
 
@@ -221,10 +221,11 @@ class Pipeline:
     def synthesize(self, tracks, model):
         """Dance to every music track; returns ``{scenario: directory}``."""
         switch = self.config.motion.get("switch", "beat")
+        align = self.config.motion.get("align", True)
         units = [(self.cache_root, self.fresh,
                   stage_key("synthesize", track=self.keys["generate", s],
-                            model=self.keys["train", "model"], switch=switch),
-                  str(tracks[s]), str(model), switch) for s in self.preset.tracks]
+                            model=self.keys["train", "model"], switch=switch, align=align),
+                  str(tracks[s]), str(model), switch, align) for s in self.preset.tracks]
         return self._map("synthesize", _synthesize_unit, list(self.preset.tracks), units)
 
 

@@ -23,6 +23,7 @@ from dancebench.body import Body
 from dancebench.metrics import synthesis as synth_metrics
 from dancebench.metrics import tracking
 from dancebench.metrics.truth import load_truth
+from dancebench.motion.kinematics import motion_beats
 
 TRACKING_COLUMNS = ("mpjpe_mm", "mpjpe_max_mm", "frames_over_50mm", "root_translation_mm",
                     "angle_error_deg", "angle_error_deg_torso", "angle_error_deg_upper",
@@ -211,7 +212,7 @@ def _truth_beat_align(takes):
         if scenario.endswith("-train"):
             truth = load_truth(take)
             fps = float(json.loads((Path(take) / "take.json").read_text())["fps"])
-            kinematic = synth_metrics.motion_beats(truth["joints3d"], fps)
+            kinematic = motion_beats(truth["joints3d"], fps)
             for k, v in synth_metrics.beat_align(truth["beats"][:, 0], kinematic).items():
                 out[f"synthesis.{scenario}-truth.beat_align_{k}"] = float(v)
     return out

@@ -9,8 +9,9 @@ the avatar holds still). The functions are pure and validate their input.
   figure belongs to the true genre; where the true genre has no trained figure the
   right answer is to idle. Windows outside the timeline are not scored.
 - :func:`boundary_offsets_ms` -- distance of every figure start to the nearest true beat.
-- :func:`motion_beats` -- kinematic beats: local minima of the mean joint speed after
-  Gaussian smoothing (``smooth_s``), as in AIST++/FACT.
+- kinematic beats: local minima of the mean joint speed after Gaussian smoothing, as
+  in AIST++/FACT (:func:`dancebench.motion.kinematics.motion_beats`, shared with the
+  synthesis, which aligns them to the detected beats).
 - :func:`beat_align_score` -- ``mean_e exp(-min_t (e - t)^2 / (2 sigma^2))`` over events
   ``e``, ``sigma = 50 ms``. FACT (Li et al., ICCV 2021) averages over motion beats
   (motion-to-music); Bailando (Siyao et al., CVPR 2022) over music beats
@@ -30,6 +31,8 @@ the avatar holds still). The functions are pure and validate their input.
 - :func:`evaluate` -- all timeline and beat scores as an ordered mapping.
 - :func:`reproduction_table` -- the paper's numbers (:data:`PAPER`), the generator's
   truth and the trained model side by side (issue 6, requirement 7).
+- :func:`measure_beat_alignment` -- Beat Align Score of synthesis against the dancers'
+  own on world takes without rendering (the table in :mod:`dancebench.motion.synthesis`).
 """
 
 from __future__ import annotations
@@ -38,17 +41,14 @@ from collections import OrderedDict
 from itertools import combinations
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
-from scipy.signal import argrelextrema
 
 from dancebench.errors import InputError
 from dancebench.motion.figures import group_features
+from dancebench.motion.kinematics import motion_beats
 from dancebench.motion.synthesis import IDLE, UNKNOWN, figure_trajectory
 
 #: Width of the Beat Align Score kernel (s).
 SIGMA_S = 0.05
-#: Gaussian smoothing of the joint speed before picking minima (s): FACT's 5 frames at 60 fps.
-SMOOTH_S = 5 / 60
 #: Ofli et al. 2008: states per group (Figure 4), beats per figure and mean tempo (BPM).
 PAPER = {"salsa": {"lower": 13, "upper": 12, "torso": 14, "beats": 8, "bpm": 185.0},
          "belly": {"lower": 6, "upper": 8, "torso": 5, "beats": 3, "bpm": 134.0}}
@@ -113,30 +113,6 @@ def boundary_offsets_ms(boundaries_s, reference_beats):
         raise InputError("no reference beats to align figure boundaries with")
     b = _times(boundaries_s, "figure boundaries")
     return 1000.0 * np.min(np.abs(b[:, None] - beats[None, :]), axis=1)
-
-
-def motion_beats(positions, fps, *, smooth_s=SMOOTH_S):
-    """Kinematic beats: local minima of the smoothed mean joint speed.
-
-    Parameters
-    ----------
-    positions : np.ndarray [shape=(T, J, 3)]
-        Joint positions (m) per frame.
-    fps : float
-    smooth_s : float
-        Standard deviation of the Gaussian smoothing of the speed (s).
-
-    Returns
-    -------
-    times : np.ndarray [shape=(K,)]
-        Seconds; the speed between frames ``k`` and ``k + 1`` is dated ``(k + 0.5) / fps``.
-    """
-    positions = np.asarray(positions, dtype=float)
-    if positions.ndim != 3 or positions.shape[2] != 3 or len(positions) < 3:
-        raise InputError(f"positions of shape {positions.shape} are not (T >= 3, J, 3)")
-    speed = np.linalg.norm(np.diff(positions, axis=0), axis=2).mean(axis=1) * fps
-    speed = gaussian_filter1d(speed, smooth_s * fps, mode="nearest")
-    return (argrelextrema(speed, np.less)[0] + 0.5) / fps
 
 
 def beat_align_score(events, targets, *, sigma_s=SIGMA_S):
@@ -355,4 +331,67 @@ def reproduction_table(model_summary, keyposes, true_bpm=None):
             rows.append(OrderedDict(figure=name, quantity=q if q in ("beats", "bpm")
                                     else f"{q} states", paper=paper.get(q), truth=ref,
                                     model=model, ok=ok))
+    return rows
+
+
+def measure_beat_alignment(*, seeds=range(8), preset="default", angle_noise=0.02, align=True):
+    """Beat Align Score of synthesis beside the dancers' own, on world takes and tracks.
+
+    For each seed and genre, figures are learnt (:func:`~dancebench.motion.figures.fit_figures`,
+    the paper's state counts, :data:`PAPER`) from the ``{genre}-train`` take's angles plus
+    Gaussian noise of ``angle_noise`` rad or m (a stand-in for capture, so that no video
+    needs rendering) and its true beats; the avatar then dances to the ``{genre}-test``
+    track's true beats. Scenarios are built in memory as ``dancebench generate`` seeds them.
+
+    Parameters
+    ----------
+    seeds : sequence of int
+        Root seeds.
+    preset : str
+        World preset of the takes.
+    angle_noise : float
+        Standard deviation of the noise added to the training angles.
+    align : bool
+        Beat alignment of the synthesis (:func:`~dancebench.motion.synthesis.synthesize`).
+
+    Returns
+    -------
+    rows : list of OrderedDict
+        Per seed and genre: ``genre``, ``seed``, the harmonic-mean BAS of the training
+        take's true motion (``truth``) and of the synthesis (``synthesis``), and the
+        largest frame-to-frame step of the synthesis (rad or m).
+    """
+    from dancebench.body import GROUPS, Body
+    from dancebench.motion.figures import fit_figures, merge_repetitions, repetitions
+    from dancebench.motion.synthesis import synthesize
+    from dancebench.motion.timing import figure_timing
+    from synth_data import scenarios as registry
+    from synth_data.bodies import default_body_spec
+
+    body = Body(default_body_spec(), source="default body")
+    world = registry.get_preset(preset)
+    rows = []
+    for seed in seeds:
+        for genre in ("salsa", "belly"):
+            made = {}
+            for split in ("train", "test"):
+                stream, _ = np.random.SeedSequence(int(seed)).spawn(2)
+                made[split] = registry.get(f"{genre}-{split}").factory(
+                    world, np.random.default_rng(stream))
+            take, track = made["train"], made["test"]
+            noise = np.random.default_rng([int(seed), 1]).normal(0.0, angle_noise,
+                                                                 take.angles.shape)
+            reps = merge_repetitions([(repetitions(take.angles + noise, take.segments), "take")])
+            name = take.segments[0][0]
+            figures = fit_figures(reps, body, {(name, g): PAPER[genre][g] for g in GROUPS},
+                                  figure_timing(take.beats[:, 0], take.segments, take.fps))
+            duration = track.n_frames / track.fps
+            syn = synthesize(figures, body, track.beats[:, 0], [(0.0, duration, genre)],
+                             duration, fps=track.fps, align=align)
+            truth = beat_align(take.beats[:, 0], motion_beats(body.fk(take.angles), take.fps))
+            ours = beat_align(track.beats[:, 0], motion_beats(body.fk(syn.motion), track.fps))
+            rows.append(OrderedDict([
+                ("genre", genre), ("seed", int(seed)), ("truth", truth["harmonic_mean"]),
+                ("synthesis", ours["harmonic_mean"]),
+                ("max_step", float(np.abs(np.diff(syn.motion, axis=0)).max()))]))
     return rows

@@ -23,8 +23,13 @@ are therefore rotated (cyclically; a repetition ends in the pose the next one st
 in) to start at :func:`move_phase`, the speed maximum of their mean repetition
 (:func:`mean_repetition`) nearest the figure's start, in the middle of a move: then each
 state holds one pose. The group's clock offset (``GroupHMM.offset_``, a share of the
-figure in ``(-0.5, 0.5]``) is stored with it and synthesis plays state ``i`` over figure
-phases ``offset_ + phases_[i .. i+1]``.
+figure) is stored with it and synthesis plays state ``i`` over figure phases
+``offset_ + phases_[i .. i+1]``. A frame stands for the ``1 / T`` of the figure centred
+on its time, so the clock starts half a frame before the first frame of the rotated
+repetitions: dating states by their frames' indices alone put every state half a frame
+late (measured on truth + N(0, 0.02) angles of default-preset takes: salsa state
+middles 0.03-0.07 beats after their key poses, belly 0.03-0.04; now within +-0.03 for
+the legs and arms, the torso's within +-0.1 either way).
 
 Every repetition starts in state 0 and may only stay or move to the next state
 (``startprob_`` and ``transmat_`` set by hand, ``init_params=""``; SETUP-NOTES). Means
@@ -240,11 +245,6 @@ def cyclic_peaks(signal, prominence):
     n = len(signal)
     peaks, _ = find_peaks(np.tile(signal, 3), prominence=prominence)
     return peaks[(peaks >= n) & (peaks < 2 * n)] - n
-
-
-def _rotate(sequence, offset):
-    """The repetition started at figure phase ``offset`` (cyclically)."""
-    return np.roll(sequence, -int(round(offset * len(sequence))), axis=0)
 
 
 # ---------------------------------------------------------------------- one HMM
@@ -514,9 +514,13 @@ def fit_figures(reps, body, n_states, timing, **hmm_options):
         for group in GROUPS:
             feats = [group_features(s, body, group) for s in seqs]
             offset = move_phase(feats)
+            shifts = [int(round(offset * len(f))) for f in feats]
             hmm = GroupHMM(n_states[name, group], **hmm_options)
-            groups[group] = hmm.fit([_rotate(f, offset) for f in feats])
-            hmm.offset_ = offset
+            groups[group] = hmm.fit([np.roll(f, -k, axis=0)
+                                     for f, k in zip(feats, shifts, strict=True)])
+            # the clock starts where the first frame's share of the figure starts
+            hmm.offset_ = float(np.mean([(k - 0.5) / len(f)
+                                         for f, k in zip(feats, shifts, strict=True)]))
         closing = np.mean([group_features(s, body, "torso")[-1] for s in seqs], axis=0)
         figures.append(FigureModel(name, genre, groups, int(timing[name].beats),
                                    float(timing[name].bpm), closing, len(seqs)))

@@ -226,7 +226,8 @@ def _train_model(pairs, out, *, states, rule, fraction, genre_options, music, pr
 
 
 def synthesize_audio(audio_path, model_dir, out_dir, *, fps=30.0, switch="beat",
-                     variability=0.0, seed=0, video=True, view=None, progress=None):
+                     variability=0.0, align=True, seed=0, video=True, view=None,
+                     progress=None):
     """Dance to a music file with a trained model; writes the outputs of the module docstring.
 
     Parameters
@@ -242,6 +243,8 @@ def synthesize_audio(audio_path, model_dir, out_dir, *, fps=30.0, switch="beat",
         ``"boundary"`` or ``"beat"`` (:mod:`dancebench.motion.synthesis`).
     variability : float
         Draws around the state means, 0 = the means.
+    align : bool
+        Move the motion's kinematic beats near a beat onto it (:mod:`dancebench.motion.synthesis`).
     seed : int
         Root seed of those draws.
     video : bool
@@ -259,12 +262,12 @@ def synthesize_audio(audio_path, model_dir, out_dir, *, fps=30.0, switch="beat",
     """
     with threadpool_limits(1):  # see train_model
         return _synthesize_audio(audio_path, model_dir, out_dir, fps=fps, switch=switch,
-                                 variability=variability, seed=seed, video=video,
+                                 variability=variability, align=align, seed=seed, video=video,
                                  view=view or {}, progress=progress)
 
 
-def _synthesize_audio(audio_path, model_dir, out_dir, *, fps, switch, variability, seed, video,
-                      view, progress):
+def _synthesize_audio(audio_path, model_dir, out_dir, *, fps, switch, variability, align, seed,
+                      video, view, progress):
     from dancebench.animate.bvh import write_bvh
     from dancebench.animate.stick import write_animation
     from dancebench.audio import analyze
@@ -284,7 +287,7 @@ def _synthesize_audio(audio_path, model_dir, out_dir, *, fps, switch, variabilit
     t1 = time.perf_counter()
     say(f"{len(analysis.beats)} beats, {len(windows)} genre windows")
     syn = synthesize(figures, body, analysis.beats, windows, len(samples) / sr, fps=fps,
-                     switch=switch, variability=variability, rng=seed)
+                     switch=switch, variability=variability, align=align, rng=seed)
     t2 = time.perf_counter()
     out_dir.mkdir(parents=True, exist_ok=True)
 

@@ -40,22 +40,54 @@ where the group's clock starts, :mod:`dancebench.motion.figures`, so the last st
 of a figure run on into the next beat span). A state is a
 stationary segment (one Gaussian), so its mean is *held* over the middle ``HOLD_SHARE``
 (half) of its interval: two key frames with the mean, at the ends of that middle part.
-One monotone cubic (PCHIP) curve per DoF through all key frames of the track gives a C1
-trajectory without jumps at state or figure boundaries and without overshoot, still
-during each hold and moving in between. A figure cut short (a genre change on a beat)
+Between holds the body moves along a path and on a timing, as animators separate them:
+the path is one C2 cubic spline per DoF through the held poses (a knot at each hold's
+middle), and each move from one hold to the next eases in and out along it (a
+smoothstep in time). The speed is zero at every hold, so the motion is C1 whatever the
+path's tangents, still during each hold and moving in between. Where a spline segment
+would swing out of the range of its two poses by more than ``OVERSHOOT`` (a quarter) of
+their difference, or ``MIN_OVERSHOOT`` (0.02 rad) for poses nearly alike, that DoF moves
+straight between them instead: large pose changes do not make the spline ring (on the
+tests' figures of random key poses the largest step between frames was 1.69 rad
+without this, 0.64 with it). Why a spline and not a monotone curve: the dancers' own
+motion passes through its key poses on smooth curves, and the moves between holds are
+what the kinematic beats are made of. Measured on truth + N(0, 0.02) angles of
+default-preset training takes, danced on the take's own beats (seeds 0-3): RMS angle
+error to the dancer's motion 0.80-1.13 deg for salsa and 1.13-1.42 for belly, against
+1.06-1.30 and 1.47-1.82 with the monotone (PCHIP) curve through the hold key frames of
+earlier versions.
+
+Beat alignment (``align``, on by default; Kim, Park & Shin, SIGGRAPH 2003). The
+motion's kinematic beats (speed minima, :func:`dancebench.motion.kinematics.motion_beats`)
+that fall within a quarter of a beat of a detected beat are moved onto it by a monotone
+time warp (:func:`dancebench.motion.kinematics.beat_warp`: never more than 1.5 times
+faster or slower than the figure's own timing). The timeline is unchanged. Beat Align
+Score (harmonic mean) of 20 s default-preset test tracks danced with figures learnt from
+truth + N(0, 0.02) angles of the training takes, seeds 0-7, mean (worst)
+(:func:`dancebench.metrics.synthesis.measure_beat_alignment`; straight moves are
+``OVERSHOOT = MIN_OVERSHOOT = 0``, close to the PCHIP curve of earlier versions):
+
+========================== ============= =============
+synthesis                  salsa         belly
+========================== ============= =============
+straight moves             0.33 (0.20)   0.48 (0.42)
+spline path                0.41 (0.28)   0.44 (0.40)
+straight moves, aligned    0.37 (0.24)   0.62 (0.52)
+spline path, aligned       0.45 (0.32)   0.57 (0.49)
+the training takes' truth  0.42 (0.39)   0.47 (0.44)
+========================== ============= =============
+
+The largest step between frames stayed at 0.33 rad in all of them (the dancers': 0.48).
+
+A figure cut short (a genre change on a beat)
 keeps the states whose intervals it completes. A move to *another* figure (or genre)
 goes between poses further apart than the states of one figure, so it is given
 ``TRANSITION_BEATS`` (one beat): the key frames within half a beat of the boundary, on
 either side, are left out (on the 60 s ``mixed`` track the largest step between frames
 at a change of genre was 1.07 rad, 0.65 rad without holds; it is now below the
-dancers' own). The holds are where the motion's speed has its
-minima, the kinematic beats the Beat Align Score counts. Measured on a 60 s ``mixed``
-track (seed 5, the smoke bench's model), BAS harmonic mean by ``HOLD_SHARE``: 0 (one key
-frame per state, as before) 0.28, 0.3 0.41, 0.5 0.44, 0.7 0.45; the ground-truth motion
-of the training takes scores 0.39-0.46. Half is this project's choice: the generator's
-dancers also hold each key pose for half its interval, and longer holds buy little BAS
-for faster transitions. The torso key frames are mapped from the
-figure's own frame (:func:`~dancebench.motion.figures.torso_absolute`) with the
+dancers' own). Half a state's interval held is this project's choice: the generator's
+dancers also hold each key pose for half its interval. The torso key frames are mapped
+from the figure's own frame (:func:`~dancebench.motion.figures.torso_absolute`) with the
 origin carried from figure to figure by each figure's closing offset. With
 ``variability > 0`` each key frame is drawn from its state's Gaussian, scaled by
 ``variability``, from ``rng``; ``variability=0`` plays the state means.
@@ -76,12 +108,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
+from scipy.interpolate import CubicSpline
 
 from dancebench.body import GROUPS
 from dancebench.errors import InputError
 from dancebench.files import atomic_write
 from dancebench.motion.figures import heading, torso_absolute, yaw_matrix
+from dancebench.motion.kinematics import beat_warp, motion_beats
 
 IDLE = "idle"
 UNKNOWN = "unknown"
@@ -89,6 +122,10 @@ SWITCH_MODES = ("boundary", "beat")
 TIMELINE_COLUMNS = ["start_s", "end_s", "figure", "genre", "bpm"]
 #: Share of each state's interval over which its mean is held (module docstring).
 HOLD_SHARE = 0.5
+#: A spline segment may swing out of its two poses' range by this share of their
+#: difference, or this much (rad or m), before that DoF moves straight (module docstring).
+OVERSHOOT = 0.25
+MIN_OVERSHOOT = 0.02
 #: A change to another figure leaves the key frames within half this many beats of the
 #: boundary out on both sides (module docstring).
 TRANSITION_BEATS = 1.0
@@ -240,6 +277,42 @@ def _key_frames(fig, times, origin, rng, variability):
     return out, (float(xy[0]), float(xy[1]), float(psi0 + heading(end[3:])))
 
 
+def _eased_spline(times, values, t):
+    """Poses at times ``t`` from key frames: a spline path timed by holds and eases.
+
+    Runs of equal key frames are holds. The path is one C2 cubic spline through the held
+    poses, a knot at each hold's middle; it is travelled so that each hold is still and
+    each move between two holds eases in and out (a smoothstep in time): C1 motion.
+    """
+    new = np.r_[True, np.any(np.diff(values, axis=0) != 0, axis=1)]
+    starts = times[new]
+    ends = times[np.r_[np.flatnonzero(new)[1:] - 1, len(times) - 1]]
+    poses = values[new]
+    if len(poses) == 1:
+        return np.repeat(poses, len(t), axis=0)
+    knots = (starts + ends) / 2
+    t = np.clip(t, starts[0], ends[-1])
+    k = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(poses) - 2)
+    u = np.clip((t - ends[k]) / (starts[k + 1] - ends[k]), 0.0, 1.0)
+    ease = (u * u * (3 - 2 * u))[:, None]
+    spline = CubicSpline(knots, poses)
+    gaps = np.diff(knots)
+    along = spline(knots[:-1, None] + np.linspace(0.0, 1.0, 17) * gaps[:, None])
+    low, high = np.minimum(poses[:-1], poses[1:]), np.maximum(poses[:-1], poses[1:])
+    room = np.maximum(OVERSHOOT * (high - low), MIN_OVERSHOOT)
+    curved = (along.min(axis=1) >= low - room) & (along.max(axis=1) <= high + room)
+    return np.where(curved[k], spline(knots[k] + ease[:, 0] * gaps[k]),
+                    poses[k] + ease * (poses[k + 1] - poses[k]))
+
+
+def _evaluate(curves, index, n_dof, t):
+    """Motion ``(len(t), n_dof)`` from the key frames ``{group: (times, values)}``."""
+    motion = np.empty((len(t), n_dof))
+    for g, (kt, kv) in curves.items():
+        motion[:, index[g]] = _eased_spline(kt, kv, t)
+    return motion
+
+
 def _drop_after(group_keys, time_s):
     """Remove the trailing key frames later than ``time_s`` (keeping at least one)."""
     times, values = group_keys
@@ -261,7 +334,7 @@ def _continuous_expmaps(v):
 
 
 def synthesize(figures, body, beat_times, windows, duration_s, *, fps=30.0,
-               switch="beat", variability=0.0, rng=None):
+               switch="beat", variability=0.0, align=True, rng=None):
     """Dance to a track.
 
     Parameters
@@ -280,6 +353,9 @@ def synthesize(figures, body, beat_times, windows, duration_s, *, fps=30.0,
         ``"boundary"`` or ``"beat"`` (module docstring).
     variability : float
         Scale of the per-key-frame draws from the state Gaussians, >= 0.
+    align : bool
+        Time-warp the motion so that its kinematic beats near a beat fall on it
+        (:func:`dancebench.motion.kinematics.beat_warp`).
     rng : None, int or np.random.Generator
 
     Returns
@@ -329,16 +405,18 @@ def synthesize(figures, body, beat_times, windows, duration_s, *, fps=30.0,
         previous = fig
     n_frames = int(round(duration_s * fps))
     t = np.arange(n_frames) / fps
-    motion = np.empty((n_frames, body.n_dof))
+    curves = {}
     for g in GROUPS:
         kt, kv = np.asarray(keys[g][0]), np.asarray(keys[g][1])
         kt = np.maximum.accumulate(kt + 1e-6 * np.arange(len(kt)))
         if g == "torso":
             kv[:, 3:] = _continuous_expmaps(kv[:, 3:])
-        if len(kt) == 1:
-            motion[:, index[g]] = kv[0]
-        else:
-            motion[:, index[g]] = PchipInterpolator(kt, kv)(np.clip(t, kt[0], kt[-1]))
+        curves[g] = (kt, kv)
+    motion = _evaluate(curves, index, body.n_dof, t)
+    if align:
+        kinematic = motion_beats(body.fk(body.clip(motion)), fps)
+        warp = beat_warp(kinematic, np.asarray(beat_times, dtype=float), duration_s)
+        motion = _evaluate(curves, index, body.n_dof, warp(t))
     return Synthesis(body.clip(motion), float(fps), [e for e, _, _ in plan])
 
 
@@ -364,7 +442,7 @@ def figure_trajectory(fig, body, *, fps=30.0, bpm=None):
     # The second of two repetitions: its start carries the first one's run-on (the
     # states' clock offset), as in a dance.
     motion = synthesize([fig], body, beats, [(0.0, 2 * duration, fig.genre)], 2 * duration,
-                        fps=fps).motion
+                        fps=fps, align=False).motion
     n = int(round(duration * fps))
     return motion[len(motion) - n:]
 
