@@ -10,6 +10,7 @@ likely, the cause.
 - :class:`ModelError` -- a stored model is missing, tampered with or incompatible.
 - :class:`NotFittedError` -- an estimator was used before ``fit``.
 - :class:`UnknownNameError` -- a registry lookup failed; the message lists the known names.
+- :class:`WorkerError` -- a worker process of a parallel stage died (killed or crashed).
 """
 
 
@@ -42,3 +43,7 @@ class UnknownNameError(InputError, KeyError):
 
     def __str__(self):
         return self.args[0]
+
+
+class WorkerError(DancebenchError, RuntimeError):
+    """A worker process died mid-unit: killed by the system (memory) or a native crash."""

@@ -1,13 +1,20 @@
+import os
+
 import numpy as np
 import pytest
 
 from dancebench.bench.executor import Executor, make_executor
-from dancebench.errors import InputError
+from dancebench.errors import InputError, WorkerError
 
 
 def _seeded_sum(seed):
     """A unit of work whose result depends only on its own seed."""
     return float(np.random.default_rng(seed).normal(size=1000).sum())
+
+
+def _dies(code):
+    """A unit of work whose process dies, as one killed for memory does."""
+    os._exit(code)
 
 
 def test_local_pool_matches_serial():
@@ -61,3 +68,9 @@ def test_dask_runs_bench_units_like_the_local_pool(tmp_path):
             results[name] = ((take / "data" / "truth" / "angles.npy").read_bytes(),
                              (entry / "angles.npy").read_bytes())
     assert results["local"] == results["dask"]
+
+
+def test_a_dying_worker_is_a_clear_error():
+    with make_executor("local", workers=1, progress=False) as ex:
+        with pytest.raises(WorkerError, match="worker process died during capture"):
+            ex.map(_dies, [3], desc="capture")

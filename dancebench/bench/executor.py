@@ -19,7 +19,7 @@ import os
 
 from tqdm import tqdm
 
-from dancebench.errors import InputError
+from dancebench.errors import InputError, WorkerError
 
 
 class Executor:
@@ -63,7 +63,8 @@ class Executor:
         """Apply ``fn`` to every item; results in item order.
 
         The first failure is re-raised after the other units have finished or been
-        cancelled, so nothing is left running.
+        cancelled, so nothing is left running; a worker process that dies raises
+        :class:`~dancebench.errors.WorkerError`.
         """
         items = list(items)
         bar = tqdm(total=len(items), desc=desc, disable=not self.progress or not items,
@@ -77,9 +78,16 @@ class Executor:
                 return out
             if self.kind == "local":
                 futures = [self._pool.submit(fn, item) for item in items]
-                for _ in cf.as_completed(futures):
-                    bar.update()
-                return [f.result() for f in futures]
+                try:
+                    for _ in cf.as_completed(futures):
+                        bar.update()
+                    return [f.result() for f in futures]
+                except cf.process.BrokenProcessPool:
+                    raise WorkerError(
+                        f"a worker process died during {desc or 'a unit of work'} (killed by "
+                        "the system, e.g. out of memory, or crashed in a native library); "
+                        "finished units are kept, so the same command resumes; --workers 1 "
+                        "needs the least memory") from None
             from distributed import as_completed
 
             futures = self._client.map(fn, items, pure=False)

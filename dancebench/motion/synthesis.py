@@ -53,9 +53,10 @@ without this, 0.64 with it). Why a spline and not a monotone curve: the dancers'
 motion passes through its key poses on smooth curves, and the moves between holds are
 what the kinematic beats are made of. Measured on truth + N(0, 0.02) angles of
 default-preset training takes, danced on the take's own beats (seeds 0-3): RMS angle
-error to the dancer's motion 0.80-1.13 deg for salsa and 1.13-1.42 for belly, against
-1.06-1.30 and 1.47-1.82 with the monotone (PCHIP) curve through the hold key frames of
-earlier versions.
+error to the dancer's motion (without alignment) 0.87-1.16 deg for salsa and 1.13-1.42
+for belly, against 0.97-1.22 and 1.31-1.74 for straight moves and 1.06-1.30 and
+1.47-1.82 for the monotone (PCHIP) curve through the hold key frames of earlier
+versions.
 
 Beat alignment (``align``, on by default; Kim, Park & Shin, SIGGRAPH 2003). The
 motion's kinematic beats (speed minima, :func:`dancebench.motion.kinematics.motion_beats`)
