@@ -1,4 +1,6 @@
 import os
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +17,16 @@ def _seeded_sum(seed):
 def _dies(code):
     """A unit of work whose process dies, as one killed for memory does."""
     os._exit(code)
+
+
+def _after_first(args):
+    """Unit 0 leaves a mark when it ends; the others report whether it already had."""
+    mark, i = args
+    if i == 0:
+        time.sleep(0.3)
+        Path(mark).touch()
+        return True
+    return Path(mark).exists()
 
 
 def test_local_pool_matches_serial():
@@ -74,3 +86,9 @@ def test_a_dying_worker_is_a_clear_error():
     with make_executor("local", workers=1, progress=False) as ex:
         with pytest.raises(WorkerError, match="worker process died during capture"):
             ex.map(_dies, [3], desc="capture")
+
+
+def test_first_alone_finishes_the_first_unit_before_the_others_start(tmp_path):
+    mark = str(tmp_path / "first-done")
+    with make_executor("local", workers=2, progress=False) as ex:
+        assert ex.map(_after_first, [(mark, i) for i in range(4)], first_alone=True) == [True] * 4

@@ -133,7 +133,7 @@ def run_compare(configs, *, seeds, preset, out, executor, cache_root=".cache/ben
         raise InputError(f"configuration names must differ to be compared: {names}")
     units = [(preset, seed, cfg, str(out / cfg.name / f"seed{seed}"), str(cache_root))
              for cfg in configs for seed in seeds]
-    flat = executor.map(_bench_unit, units, desc="compare")
+    flat = executor.map(_bench_unit, units, desc="compare", first_alone=True)
     k = len(seeds)
     runs = [flat[i * k:(i + 1) * k] for i in range(len(configs))]
     table = compare_table(names, runs)

@@ -59,14 +59,19 @@ class Executor:
         elif kind != "serial":
             raise InputError(f"executor kind {kind!r} not one of 'serial', 'local', 'dask'")
 
-    def map(self, fn, items, *, desc=None):
+    def map(self, fn, items, *, desc=None, first_alone=False):
         """Apply ``fn`` to every item; results in item order.
 
         The first failure is re-raised after the other units have finished or been
         cancelled, so nothing is left running; a worker process that dies raises
-        :class:`~dancebench.errors.WorkerError`.
+        :class:`~dancebench.errors.WorkerError`. With ``first_alone`` the first item runs
+        before the others start: numba's on-disk cache of compiled kernels is not safe
+        for concurrent writers (two workers compiling the same kernels at once left an
+        index whose next load segfaulted), so one unit compiles what the rest then load.
         """
         items = list(items)
+        if first_alone and len(items) > 1 and self.kind != "serial":
+            return self.map(fn, items[:1], desc=desc) + self.map(fn, items[1:], desc=desc)
         bar = tqdm(total=len(items), desc=desc, disable=not self.progress or not items,
                    leave=False)
         try:

@@ -37,6 +37,9 @@ from dancebench.bench.cache import StageCache, stage_key
 from dancebench.bench.config import MUSIC, BenchConfig, get_bench_preset
 from dancebench.bench.report import StageMonitor
 
+#: Stages whose units run numba kernels cached on disk (capture, librosa, the genre HMMs).
+COMPILING_STAGES = {"capture", "train", "audio", "synthesize"}
+
 
 def _run_unit(cache_root, fresh, stage, key, build):
     """Build or reuse one cache entry; returns ``(entry, reused)``."""
@@ -151,10 +154,19 @@ class Pipeline:
         self.reused = {}  # stage -> units reused / units
 
     def _map(self, stage, fn, subjects, units):
-        """Run a stage's units; returns ``{subject: entry}``."""
+        """Run a stage's units; returns ``{subject: entry}``.
+
+        In a stage that runs compiled kernels the first unit still to build runs alone
+        (:meth:`~dancebench.bench.executor.Executor.map`, ``first_alone``).
+        """
         monitor = StageMonitor()
+        cache = StageCache(self.cache_root)
+        todo = [self.fresh or not cache.path(stage, u[2]).exists() for u in units]
+        order = sorted(range(len(units)), key=lambda i: not todo[i])
         with monitor:
-            done = self.executor.map(fn, units, desc=stage)
+            ran = self.executor.map(fn, [units[i] for i in order], desc=stage,
+                                    first_alone=stage in COMPILING_STAGES)
+        done = [r for _, r in sorted(zip(order, ran, strict=True), key=lambda p: p[0])]
         self.timings[stage] = monitor
         self.reused[stage] = f"{sum(r for _, r in done)}/{len(done)}"
         for subject, unit in zip(subjects, units, strict=True):
