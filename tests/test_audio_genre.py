@@ -12,6 +12,7 @@ from dancebench.audio.genre import (
     _background_loglik,
     _log_emissions,
     _rival,
+    _transposed,
     _window_loglik,
     _window_occupancy,
     features,
@@ -112,9 +113,35 @@ def test_background_and_occupancy_known_answers(classifier):
     assert occupancy.shape == (2, 2, model.n_components)
     assert np.allclose(occupancy.sum(axis=2), 1.0, atol=EXACT_TOL)
     assert np.allclose(occupancy[1, 1], post[50:100].mean(axis=0), atol=EXACT_TOL)
-    mean, scale = classifier.occupancy_["salsa"]
-    assert mean.shape == scale.shape == (model.n_components,) and np.all(scale > 0)
+    reference, mean, scale = classifier.occupancy_["salsa"]
+    assert reference is not model
+    assert mean.shape == scale.shape == (reference.n_components,) and np.all(scale > 0)
     assert mean.sum() == pytest.approx(1.0, abs=EXACT_TOL)
+
+
+def test_transposition_scales_pitch_and_tempo():
+    t = np.arange(SR) / SR
+    up = _transposed(np.sin(2 * np.pi * 440.0 * t), SR, 12.0)
+    assert len(up) == SR // 2
+    spectrum = np.abs(np.fft.rfft(up * np.hanning(len(up))))
+    assert np.argmax(spectrum) * SR / len(up) == pytest.approx(880.0, abs=2.0)
+
+
+def test_held_out_music_in_another_key_is_recognised(classifier):
+    # belly music 3 semitones below its training clips: the models of the clips alone
+    # reject it (its melody and drone sit where no training clip had them); models that
+    # also learnt from the clips 2 semitones up and down recognise it
+    lower = _transposed(_track("belly", 7), SR, -3.0)
+    windows = classifier.predict_windows(lower, SR)
+    assert np.mean([w[2] == "belly" for w in windows]) >= MIN_ACCURACY
+    tracks = [_track(g, s) for g in ("salsa", "belly") for s in (0, 1)]
+    alone = GenreClassifier(n_iter=8, transpose_semitones=()).fit(
+        tracks, ["salsa", "salsa", "belly", "belly"])
+    assert np.mean([w[2] == "belly" for w in alone.predict_windows(lower, SR)]) < 0.5
+    # the occupancy test keeps the models of the clips alone
+    for g in ("salsa", "belly"):
+        assert alone.occupancy_[g][0] is alone.models_[g]
+        assert np.array_equal(classifier.occupancy_[g][0].means_, alone.models_[g].means_)
 
 
 def test_window_loglik_equals_hmmlearn(classifier):
@@ -167,6 +194,8 @@ def test_bad_use_raises(classifier, tmp_path):
         GenreClassifier(hop_s=0).fit([np.zeros(SR)], ["a"])
     with pytest.raises(InputError, match="reject_smoothing >= 1"):
         GenreClassifier(reject_smoothing=0).fit([np.zeros(SR)], ["a"])
+    with pytest.raises(InputError, match="transpose_semitones must be"):
+        GenreClassifier(transpose_semitones=(0.0, 2.0)).fit([np.zeros(SR)], ["a"])
     with pytest.raises(ModelError, match="cannot read a genre model"):
         GenreClassifier.load(tmp_path / "missing")
     classifier.save(tmp_path / "m")

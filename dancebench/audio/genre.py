@@ -14,30 +14,57 @@ Classifier
 ``n_states`` states with diagonal covariances; means initialised by k-means++ from
 ``seed`` via scipy, covariances from the global spread, uniform start and transition
 probabilities, then ``n_iter`` Baum-Welch iterations) on the training tracks of that
-genre, cut into windows of ``window_s``. A test track is cut into windows of
-``window_s`` every ``hop_s``; each window scores the mean per-frame log-likelihood
-under every genre model (a forward pass over all windows at once; it equals hmmlearn's
-``score``), optionally averaged over ``smoothing`` neighbouring windows, and takes the
-genre of the highest score.
+genre and their transposed copies (below), cut into windows of ``window_s``. A test
+track is cut into windows of ``window_s`` every ``hop_s``; each window scores the mean
+per-frame log-likelihood under every genre model (a forward pass over all windows at
+once; it equals hmmlearn's ``score``), optionally averaged over ``smoothing``
+neighbouring windows, and takes the genre of the highest score.
 
-A window straddling a change of genre is scored against the change, not as a whole:
-when the best genre of its first half (given the pass so far) differs from that of its
-second half, the window takes the genre most frames near its centre vote for (each
-frame's winner under the per-frame state mixture of every model, :func:`_frame_loglik`,
-averaged over ``VOTE_SMOOTH_S`` = 0.1 s; the vote over ``VOTE_S`` = 0.5 s either side of
-the centre). Frames, not nats: a window's mean log-likelihood is ruled by the genre
-that fits the *other* genre's frames least badly (belly's model scores salsa frames
-~36 nats below salsa's, salsa's scores belly frames ~22 below belly's), so a window
-whose centre is just inside the belly part was called salsa. Measured when the
-classifier learnt from the training takes alone (one classifier on train seeds 0-1,
-held-out seeds 10-15): window accuracy on ``mixed`` 0.943-0.971 -> 1.0 on every seed,
-change delay at most 0.44 s (was 0.71 s).
+A window straddling a change of genre is scored against the change, not as a whole: when
+the best genre of its first half (given the pass so far) differs from that of its second
+half, the window takes the genre most frames near its centre vote for (each frame's
+winner under the per-frame state mixture of every model, :func:`_frame_loglik`, averaged
+over ``VOTE_SMOOTH_S`` = 0.1 s; the vote over ``VOTE_S`` = 0.5 s either side of the
+centre). Frames, not nats: a window's mean log-likelihood is ruled by the genre that
+fits the *other* genre's frames least badly (belly's model scores salsa frames ~36 nats
+below salsa's, salsa's scores belly frames ~22 below belly's), so a window whose centre
+is just inside the belly part was called salsa. Measured when the classifier learnt from
+the training takes alone (one classifier on train seeds 0-1, held-out seeds 10-15):
+window accuracy on ``mixed`` 0.943-0.971 -> 1.0 on every seed, change delay at most 0.44
+s (was 0.71 s).
+
+Transposed training copies
+--------------------------
+Beyond the paper. The genre models learn from every training clip and from its copies
+played ``transpose_semitones`` (-2 and +2) semitones away, like a tape run slower or
+faster (:func:`_transposed`: resampled, so every pitch and the tempo scale by 2^(k/12)
+and the attacks stay sharp). MFCCs of pitched sound follow the pitch: the high
+coefficients (c8-c12) say which mel bands the harmonics of a melody or a drone fall in.
+A seed's few recordings of a genre play in few of the world's twelve keys, and belly's
+melody walks an octave from its key, so held-out belly music can play where no training
+clip did: training seed 13 (belly keys MIDI 56-61), held-out seed 23 plays its melody at
+MIDI 67-74; there the median frame scored -64 nats under belly's model, below the 1 %
+quantile of its training frames (-63; c11 alone 2.3 deviations off), and windows were
+called salsa, or ``unknown`` by a margin below ``reject_llr`` (belly-test 0.600). Six
+training music tracks per genre instead of three did not help (0.343, then rejected by
+the occupancy test); the copies do (1.000). Not kept (each on training seeds 12-13
+unless said): a variance floor on the states (0.1 or 0.3 of the feature's variance:
+belly-test 0.600, 0.514); phase-vocoder pitch shifts (librosa ``pitch_shift``, tempo
+kept), whose smeared attacks let waltz fit salsa (waltz rejected 0.196, against 1.000
+with resampled copies); copies at +-3 or at +-2 and +-4 semitones (no better: ``mixed``
+0.902, 0.900 against 0.896); transposing the test audio's spectrum instead, each window
+taking the best of -2, 0 and +2 semitones (belly-test 0.657). The occupancy test keeps
+models of the clips alone (next section): the occupancy of the transposed models tells
+waltz from salsa less well (waltz rejected 0.864 on training seeds 0-9 and 0.733 on
+10-19, worst 0.000; 0.970 with the occupancy statistics of the clips alone under the
+transposed models, worst 0.391 on training seeds 0-19, and a ``tempo-ramp`` track at
+0.948). Fitting takes about three times as long; prediction is unchanged.
 
 Rejection ("unknown")
 ---------------------
 Beyond the paper, for its third demonstration (music of neither genre); the rule is
 this project's. A window is reported ``"unknown"`` (:data:`UNKNOWN`) when either of two
-statistics of its genre's model, each averaged over ``reject_smoothing`` (13)
+statistics of its genre, each averaged over ``reject_smoothing`` (13)
 neighbouring windows (+-3 s at the 0.5 s hop), is out of bounds:
 
 - *margin* below ``reject_llr`` (7.0 nats per frame): the window's genre score minus
@@ -48,12 +75,15 @@ neighbouring windows (+-3 s at the 0.5 s hop), is out of bounds:
   one-Gaussian *background*, the diagonal Gaussian of all training frames (the
   standard normal of the standardised features, :func:`_background_loglik`).
 - *occupancy z-score* above ``reject_occupancy`` (2.5): each frame's posterior over
-  the genre model's states from its emissions alone, averaged over the window (the
-  share of time spent in each state, :func:`_window_occupancy`), against the mean and
+  the states of the genre's *occupancy model* (fitted as the genre model is, on the
+  training clips alone) from its emissions alone, averaged over the window (the share
+  of time spent in each state, :func:`_window_occupancy`), against the mean and
   deviation (plus ``OCCUPANCY_FLOOR`` = 0.01) of the same over the genre's sliding
   training windows; the RMS over states of the z-scores. Music built from a subset of
   a genre's sounds fits those states well but never visits the others: waltz (plucked
-  strings only) fits salsa's bass and piano states, far better than belly's.
+  strings only) fits salsa's bass and piano states, far better than belly's. Models of
+  the clips alone keep their states apart (a transposed copy's plucks land in other
+  states); without transpositions the occupancy model is the genre model.
 
 For a window straddling a change (above) both statistics are those of its better half
 (the larger margin, the smaller z-score): it fits neither genre model as a whole while
@@ -61,59 +91,65 @@ one clean half is enough.
 
 Measured with :func:`dancebench.metrics.genre.measure` (the bench's setting: per
 genre one 20 s training take and three 20 s music tracks, one classifier per training
-seed 0-9, each scored on held-out seeds +10 and +20: 20 s test takes, 60 s ``mixed``,
+seed, each scored on held-out seeds +10 and +20: 20 s test takes, 60 s ``mixed``,
 ``tempo-ramp`` and ``unknown`` tracks, rock and waltz both). Window accuracy (right
-genre, or ``unknown`` for rock and waltz), mean and worst of the 20 tracks each:
+genre, or ``unknown`` for rock and waltz), mean and worst of the 20 tracks of training
+seeds 0-9 each; "clips alone" is this rule without the transposed copies (format 2);
+the last two columns were measured without them too:
 
-=============  ===============  ====================  ====================
-scenario       this rule        background margin     pooled HMM
-                                >= 6, occupancy       background,
-                                <= 2.5, 9 windows     margin >= -1.5
-=============  ===============  ====================  ====================
-salsa-test     1.000 (1.000)    1.000 (1.000)         1.000 (1.000)
-belly-test     0.999 (0.971)    0.994 (0.886)         0.999 (0.971)
-mixed          0.997 (0.957)    0.996 (0.930)         0.997 (0.957)
-tempo-ramp     1.000 (1.000)    0.993 (0.870)         1.000 (1.000)
-rock           1.000 (1.000)    0.842 (0.148)         0.777 (0.009)
-waltz          1.000 (1.000)    0.997 (0.957)         0.262 (0.000)
-=============  ===============  ====================  ====================
+=============  =============  =============  ================  ================
+scenario       this rule      clips alone    background        pooled HMM
+                                             margin >= 6,      background,
+                                             occupancy <=      margin >= -1.5
+                                             2.5, 9 windows
+=============  =============  =============  ================  ================
+salsa-test     1.000 (1.000)  1.000 (1.000)  1.000 (1.000)     1.000 (1.000)
+belly-test     1.000 (1.000)  0.999 (0.971)  0.994 (0.886)     0.999 (0.971)
+mixed          1.000 (0.991)  0.997 (0.957)  0.996 (0.930)     0.997 (0.957)
+tempo-ramp     1.000 (1.000)  1.000 (1.000)  0.993 (0.870)     1.000 (1.000)
+rock           1.000 (1.000)  1.000 (1.000)  0.842 (0.148)     0.777 (0.009)
+waltz          1.000 (1.000)  1.000 (1.000)  0.997 (0.957)     0.262 (0.000)
+=============  =============  =============  ================  ================
 
-No salsa, belly or ``tempo-ramp`` window is rejected by this rule (the few belly and
-``mixed`` windows wrong are called the other genre, as under the previous rule);
-genre changes on ``mixed`` are found within 0.50 s. The statistics, smoothed, over
-those tracks: margins of known music >= 8.3 (held-out belly takes; ``mixed`` >= 10.5),
-of rock at most 5.4 (90 % quantile of its windows, worst track); occupancy z of known
-music at most 2.18 (``tempo-ramp``: a ramp visits the states in other proportions), of
-waltz at least 2.57 (10 % quantile, worst track). Each statistic alone: the margin
-rejects rock 1.000 but waltz 0.058 (it fits salsa far better than belly); the
-occupancy rejects waltz 1.000 (worst 0.99) but rock 0.207. Margin thresholds 6 to 8
-and occupancy 2.2 give the same table; occupancy 2.8 lets waltz through (0.860, worst
-0.03); 9 windows of smoothing instead of 13 reject waltz 0.996 (worst 0.96). The
-middle column (the first version of this rule) normalised by the one-Gaussian
-background instead of the rival genre: its margins of held-out belly takes (5.6 on one
-seed) overlap those of rock (up to 6.7). Also measured and not kept: a per-genre
-threshold calibrated on held-out recordings (four folds, each leaving one recording
-per genre out) put the background margin's 2 % quantile for belly at -2.2 to 9.6 nats
-on different seeds (trained on three recordings, some belly recordings fit poorly),
-too loose to reject rock; 8 or 10 states per genre (with the background-margin rule on
-seeds 0-5: 8 reject rock 0.97 but waltz 0.85, one track not at all; 10 reject 49 % of
-one belly take).
+No salsa, belly or ``tempo-ramp`` window is rejected by this rule; genre changes on
+``mixed`` are found within 0.50 s. The statistics, smoothed, over those tracks:
+margins of known music >= 10.2 (``tempo-ramp``; held-out belly takes >= 10.6,
+``mixed`` >= 10.4), of rock at most 6.8 (90 % quantile of its windows, worst track;
+5.4 with the clips alone); occupancy z of known music at most 2.18 (``tempo-ramp``: a
+ramp visits the states in other proportions), of waltz at least 2.41 (10 % quantile,
+worst track). A margin threshold of 8 instead of 7 changes nothing there but rejects
+more of ``mixed`` on training seed 13 (0.878 against 0.904).
 
-The thresholds were chosen on those seeds; on training seeds 10-13 (held-out +10 and
-+20, not looked at before) rock and waltz are rejected 1.000 on every track, salsa-test
-and ``tempo-ramp`` 1.000, but belly-test 0.950 (worst 0.600) and ``mixed`` 0.937 (worst
-0.652, a change found after 2.41 s): the belly models of training seeds 12 and 13 fit
-some held-out belly music poorly, and its windows are called salsa or, with low
-margins, ``unknown`` (the previous rule: belly-test 0.932 (0.514), ``mixed`` 0.935
-(0.635, one change never found), rock 0.796 (0.035), waltz 0.459 (0.000)). That is
-the genre models' coverage of belly music (four 20 s recordings), not the rejection
-rule. On the ``smoke`` bench preset (9 s takes, two 9 s music tracks, 7 s test takes,
-20 s tracks; training seeds 0-3): rock and waltz rejected 1.000, salsa-test,
-belly-test and ``tempo-ramp`` 1.000, ``mixed`` 0.975 (worst 0.800 on seed 21, whose
-belly section scores higher under salsa, as with the previous rule). On the ``paper``
-preset (300 s takes, three 60 s music tracks, 60 s test takes, 120 s tracks; training
-seeds 0-1): salsa-test, belly-test and ``tempo-ramp`` 1.000, ``mixed`` 0.999, rock
-rejected 1.000, waltz 0.927 (worst 0.706).
+Measured with the clips alone: each statistic alone, the margin rejects rock 1.000 but
+waltz 0.058 (it fits salsa far better than belly); the occupancy rejects waltz 1.000
+(worst 0.99) but rock 0.207. Margin thresholds 6 to 8 and occupancy 2.2 give the same
+table; occupancy 2.8 lets waltz through (0.860, worst 0.03); 9 windows of smoothing
+instead of 13 reject waltz 0.996 (worst 0.96). The background-margin column (the first
+version of this rule) normalised by the one-Gaussian background instead of the rival
+genre: its margins of held-out belly takes (5.6 on one seed) overlap those of rock (up
+to 6.7). Also not kept: a per-genre threshold calibrated on held-out recordings (four
+folds, each leaving one recording per genre out) put the background margin's 2 %
+quantile for belly at -2.2 to 9.6 nats on different seeds, too loose to reject rock; 8
+or 10 states per genre (with the background-margin rule on seeds 0-5: 8 reject rock
+0.97 but waltz 0.85, one track not at all; 10 reject 49 % of one belly take).
+
+The thresholds were chosen on training seeds 0-9. On training seeds 10-19 (held-out +10
+and +20; 10-13 were first looked at with the clips alone) salsa-test, belly-test,
+``tempo-ramp``, rock and waltz are 1.000 on every track, ``mixed`` 0.978 (worst 0.678,
+changes found within 0.50 s). With the clips alone: belly-test 0.980 (worst 0.600, the
+track above) and ``mixed`` 0.974 (worst 0.652, a change found after 2.41 s), the rest
+1.000. What remains wrong is the belly part of ``mixed`` on training seeds 12 and 13
+(0.678, 0.904): played in key 66, three semitones above every belly clip of seed 12
+(60-63) and five above seed 13's, it is called belly now, but with smoothed margins of
+4-7 nats and, on seed 12, an occupancy z of 2.8-4.0 (it visits the states of the
+occupancy model in other proportions), so ``unknown``. On the ``smoke`` bench preset (9
+s takes, two 9 s music tracks, 7 s test takes, 20 s tracks; training seeds 0-3): rock
+and waltz rejected 1.000, salsa-test, belly-test and ``tempo-ramp`` 1.000, ``mixed``
+0.971 (worst 0.771 on seed 21, whose belly section scores higher under salsa; 0.975 and
+0.800 with the clips alone). On the ``paper`` preset (300 s takes, three 60 s music
+tracks, 60 s test takes, 120 s tracks; training seeds 0-1): salsa-test, belly-test,
+``tempo-ramp`` and ``mixed`` 1.000 (0.999 with the clips alone), rock rejected 1.000,
+waltz 0.927 (worst 0.706, as with the clips alone).
 Prediction runs at 750-1300x real time on one core (CPU time).
 
 Storage
@@ -121,8 +157,10 @@ Storage
 :meth:`GenreClassifier.save` writes ``DIR/genre.json`` (settings, genres, format
 version) and ``DIR/genre.npz`` (feature ``mean`` and ``scale`` (39,); per model
 ``{g}.startprob`` (S,), ``{g}.transmat`` (S, S), ``{g}.means`` and ``{g}.covars``
-(S, 39), ``{g}.occupancy_mean`` and ``{g}.occupancy_scale`` (S,)), never a pickle;
-format version 2 (version 1 held a pooled background HMM instead of the occupancies);
+(S, 39), the occupancy model's the same under ``{g}.occupancy.*``, and
+``{g}.occupancy_mean`` and ``{g}.occupancy_scale`` (S,)), never a pickle; format
+version 3 (version 2 had no occupancy model: its genre models learnt from the clips
+alone; version 1 held a pooled background HMM instead of the occupancies);
 :meth:`GenreClassifier.load` reads them back and checks them.
 
 Offers :func:`features`, :class:`GenreClassifier` and :data:`UNKNOWN`.
@@ -151,12 +189,12 @@ N_MFCC = 13
 N_FEATURES = 3 * N_MFCC
 FRAME_RATE = 100.0
 UNKNOWN = "unknown"
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 VOTE_S = 0.5
 VOTE_SMOOTH_S = 0.1
 OCCUPANCY_FLOOR = 0.01
 _SETTINGS = ("n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr",
-             "reject_occupancy", "reject_smoothing", "seed")
+             "reject_occupancy", "reject_smoothing", "transpose_semitones", "seed")
 
 
 def features(samples, sr=SAMPLE_RATE):
@@ -195,6 +233,16 @@ def features(samples, sr=SAMPLE_RATE):
         deltas = np.vstack([librosa.feature.delta(mfcc, width=width, order=1, mode="nearest"),
                             librosa.feature.delta(mfcc, width=width, order=2, mode="nearest")])
     return np.vstack([mfcc, deltas]).T.astype(np.float64)
+
+
+def _transposed(samples, sr, semitones):
+    """The clip played ``semitones`` higher and as much faster, like a tape (N', ).
+
+    Resampled to ``sr * 2 ** (-semitones / 12)`` Hz and read at ``sr``: every pitch and
+    the tempo scale by ``2 ** (semitones / 12)``, the sounds keep their attacks.
+    """
+    return librosa.resample(validate_samples(samples), orig_sr=int(sr),
+                            target_sr=sr * 2.0 ** (-semitones / 12.0), res_type="soxr_hq")
 
 
 def _windows(n_frames, window, hop):
@@ -274,6 +322,12 @@ def _window_loglik(model, feats, starts, length, *, checkpoints=()):
     return total / length if not checkpoints else (total / length, partial)
 
 
+def _chunks(feats, labels, genre, window):
+    """The clips of ``genre`` cut into consecutive pieces of ``window`` frames."""
+    return [f[s:s + window] for f, g in zip(feats, labels, strict=True) if g == genre
+            for s in range(0, len(f), window)]
+
+
 def _rival(scores, best):
     """Score of the best model other than genre ``best`` per window (..., G + 1) -> (...).
 
@@ -315,12 +369,17 @@ class GenreClassifier:
     reject_smoothing : int
         Number of neighbouring windows whose rejection statistics are averaged (odd,
         1 = none).
+    transpose_semitones : sequence of float
+        Transpositions (semitones, not 0) of every training clip that the genre models
+        learn from too (:func:`_transposed`); empty: the clips alone. The occupancy test
+        keeps models of the clips alone.
     seed : int
         Seed of the k-means initialisation.
     """
 
     def __init__(self, *, n_states=6, n_iter=15, window_s=3.0, hop_s=0.5, smoothing=1,
-                 reject_llr=7.0, reject_occupancy=2.5, reject_smoothing=13, seed=0):
+                 reject_llr=7.0, reject_occupancy=2.5, reject_smoothing=13,
+                 transpose_semitones=(-2.0, 2.0), seed=0):
         self.n_states = n_states
         self.n_iter = n_iter
         self.window_s = window_s
@@ -329,6 +388,7 @@ class GenreClassifier:
         self.reject_llr = reject_llr
         self.reject_occupancy = reject_occupancy
         self.reject_smoothing = reject_smoothing
+        self.transpose_semitones = transpose_semitones
         self.seed = seed
 
     # ------------------------------------------------------------------ fitting
@@ -341,6 +401,10 @@ class GenreClassifier:
             raise InputError(f"window_s and hop_s must be > 0 s, smoothing and "
                              f"reject_smoothing >= 1, got {self.window_s}, {self.hop_s}, "
                              f"{self.smoothing}, {self.reject_smoothing}")
+        shifts = np.asarray(self.transpose_semitones, dtype=float)
+        if shifts.ndim != 1 or not np.all(np.isfinite(shifts) & (shifts != 0)):
+            raise InputError(f"transpose_semitones must be a sequence of finite, non-zero "
+                             f"semitones, got {self.transpose_semitones!r}")
 
     def _new_model(self, seed_offset):
         return GaussianHMM(n_components=int(self.n_states), covariance_type="diag",
@@ -364,7 +428,11 @@ class GenreClassifier:
         return model
 
     def fit(self, tracks, labels, sr=SAMPLE_RATE):
-        """Fit one HMM per genre and its state occupancy on the training windows.
+        """Fit one HMM per genre, and its occupancy model and statistics.
+
+        The genre models learn from the clips and their transposed copies
+        (``transpose_semitones``); the occupancy models and statistics from the clips
+        alone. All features are standardised by the statistics of the clips.
 
         Parameters
         ----------
@@ -393,21 +461,28 @@ class GenreClassifier:
         self.scale_ = np.maximum(stacked.std(axis=0), 1e-6)
         window = int(round(self.window_s * FRAME_RATE))
         feats = [(f - self.mean_) / self.scale_ for f in feats]
-        chunks = {g: [] for g in sorted(set(labels))}
-        for f, g in zip(feats, labels, strict=True):
-            chunks[g] += [f[s:s + window] for s in range(0, len(f), window)]
-        self.genres_ = list(chunks)
-        self.models_ = {g: self._fit_model(g, c, i) for i, (g, c) in enumerate(chunks.items())}
+        self.genres_ = sorted(set(labels))
+        references = {g: self._fit_model(g, _chunks(feats, labels, g, window), i)
+                      for i, g in enumerate(self.genres_)}
+        self.models_ = references
+        if len(self.transpose_semitones):
+            copies = [(features(_transposed(t, sr, k), sr) - self.mean_) / self.scale_
+                      for t in tracks for k in self.transpose_semitones]
+            copy_labels = [g for g in labels for _ in self.transpose_semitones]
+            self.models_ = {g: self._fit_model(g, _chunks(feats + copies,
+                                                          labels + copy_labels, g, window), i)
+                            for i, g in enumerate(self.genres_)}
         self.occupancy_ = {}
         hop = max(1, int(round(self.hop_s * FRAME_RATE)))
-        for g, model in self.models_.items():
+        for g, model in references.items():
             occupancy = []
             for f in (f for f, label in zip(feats, labels, strict=True) if label == g):
                 length = min(window, len(f))
                 occupancy.append(_window_occupancy(model, f, _windows(len(f), length, hop),
                                                    [(0, length)])[:, 0])
             occupancy = np.concatenate(occupancy)
-            self.occupancy_[g] = (occupancy.mean(axis=0), occupancy.std(axis=0) + OCCUPANCY_FLOOR)
+            self.occupancy_[g] = (model, occupancy.mean(axis=0),
+                                  occupancy.std(axis=0) + OCCUPANCY_FLOOR)
         return self
 
     # --------------------------------------------------------------- prediction
@@ -466,8 +541,8 @@ class GenreClassifier:
         parts = [(0, window), (0, half), (window - half, window)]
         out = []
         for g in self.genres_:
-            mean, scale = self.occupancy_[g]
-            occupancy = _window_occupancy(self.models_[g], feats, starts, parts)
+            model, mean, scale = self.occupancy_[g]
+            occupancy = _window_occupancy(model, feats, starts, parts)
             out.append(np.sqrt(np.mean(((occupancy - mean) / scale) ** 2, axis=2)))
         return np.stack(out, axis=2)
 
@@ -563,11 +638,13 @@ class GenreClassifier:
         directory.parent.mkdir(parents=True, exist_ok=True)
         arrays = {"mean": self.mean_, "scale": self.scale_}
         for g, m in self.models_.items():
-            arrays.update({f"{g}.startprob": m.startprob_, f"{g}.transmat": m.transmat_,
-                           f"{g}.means": m.means_,
-                           f"{g}.covars": m.covars_.diagonal(axis1=1, axis2=2),
-                           f"{g}.occupancy_mean": self.occupancy_[g][0],
-                           f"{g}.occupancy_scale": self.occupancy_[g][1]})
+            reference, mean, scale = self.occupancy_[g]
+            for prefix, model in ((g, m), (f"{g}.occupancy", reference)):
+                arrays.update({f"{prefix}.startprob": model.startprob_,
+                               f"{prefix}.transmat": model.transmat_,
+                               f"{prefix}.means": model.means_,
+                               f"{prefix}.covars": model.covars_.diagonal(axis1=1, axis2=2)})
+            arrays.update({f"{g}.occupancy_mean": mean, f"{g}.occupancy_scale": scale})
         meta = {"format_version": FORMAT_VERSION, "kind": "dancebench.audio.genre",
                 "genres": self.genres_, "settings": {k: getattr(self, k) for k in _SETTINGS}}
         tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
@@ -584,6 +661,17 @@ class GenreClassifier:
                 os.replace(tmp, directory)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
+
+    def _stored_model(self, arrays, prefix, index):
+        """The HMM saved under ``prefix`` in ``arrays``, checked by hmmlearn."""
+        m = self._new_model(index)
+        m.n_features = N_FEATURES
+        m.startprob_ = arrays[f"{prefix}.startprob"]
+        m.transmat_ = arrays[f"{prefix}.transmat"]
+        m.means_ = arrays[f"{prefix}.means"]
+        m.covars_ = arrays[f"{prefix}.covars"]
+        m._check()
+        return m
 
     @classmethod
     def load(cls, directory):
@@ -622,19 +710,14 @@ class GenreClassifier:
             self.mean_, self.scale_ = arrays["mean"], arrays["scale"]
             models, self.occupancy_ = {}, {}
             for index, g in enumerate(self.genres_):
-                m = self._new_model(index)
-                m.n_features = N_FEATURES
-                m.startprob_ = arrays[f"{g}.startprob"]
-                m.transmat_ = arrays[f"{g}.transmat"]
-                m.means_ = arrays[f"{g}.means"]
-                m.covars_ = arrays[f"{g}.covars"]
-                m._check()
+                m, reference = (self._stored_model(arrays, prefix, index)
+                                for prefix in (g, f"{g}.occupancy"))
                 models[g] = m
-                self.occupancy_[g] = (arrays[f"{g}.occupancy_mean"],
-                                      arrays[f"{g}.occupancy_scale"])
-                if not all(a.shape == (m.n_components,) for a in self.occupancy_[g]):
+                occupancy = (arrays[f"{g}.occupancy_mean"], arrays[f"{g}.occupancy_scale"])
+                if not all(a.shape == (reference.n_components,) for a in occupancy):
                     raise ValueError(f"{g}: occupancy arrays do not match its "
-                                     f"{m.n_components} states")
+                                     f"{reference.n_components} states")
+                self.occupancy_[g] = (reference, *occupancy)
             self.models_ = models
         except (KeyError, TypeError, ValueError) as err:
             raise ModelError(f"{directory}: genre model is incomplete or inconsistent "

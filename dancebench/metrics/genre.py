@@ -19,7 +19,7 @@ Offers those, and :func:`measure`, which trains classifiers as the bench does (e
 training seed's takes and genre music, at a bench preset's lengths) and scores them on
 held-out tracks (:data:`TEST_TRACKS`: the test takes, ``mixed``, ``tempo-ramp`` and
 ``unknown`` as rock and as waltz). The numbers in :mod:`dancebench.audio.genre` come
-from ``measure(train_seeds=range(10))``.
+from ``measure(train_seeds=range(10))`` and ``measure(train_seeds=range(10, 20))``.
 """
 
 from __future__ import annotations
