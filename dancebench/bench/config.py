@@ -14,7 +14,8 @@ kind of recording; a bench config file overrides the stages' settings::
 
     [audio]                   # dancebench.audio.genre.GenreClassifier keywords
     n_states = 6              # (n_states, n_iter, window_s, hop_s, smoothing, reject_llr,
-                              # reject_occupancy, reject_smoothing, seed)
+                              # reject_occupancy, reject_smoothing, transpose_semitones
+                              # (e.g. [-2.0, 2.0]; [] learns from the clips alone), seed)
 
     [motion]                  # figure HMMs: n_states (forced, skips the sweep) or
     min_states = 2            # min_states/max_states of the sweep, state_rule ("holds"
@@ -42,7 +43,7 @@ from dancebench.files import read_toml
 
 WORLD_KEYS = {"n_cameras", "marker_dropout", "noise_sigma", "width", "height", "lossless"}
 AUDIO_KEYS = {"n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr",
-              "reject_occupancy", "reject_smoothing", "seed"}
+              "reject_occupancy", "reject_smoothing", "transpose_semitones", "seed"}
 MOTION_KEYS = {"n_states", "min_states", "max_states", "state_rule", "saturation_fraction",
                "switch", "align"}
 TAKES = ("salsa-train", "belly-train", "salsa-test", "belly-test")
