@@ -43,9 +43,12 @@ GATE_RULES = (
     ("motion.*.beats_per_figure_error", "max", 0.0, 0.0),
     ("motion.*.bpm_rel_error", "max", 0.5, 0.005),
     ("synthesis.*.figure_accuracy", "min", 0.05, 0.02),
+    ("synthesis.*.tempo_following_share", "min", 0.05, 0.02),
+    ("synthesis.*.beat_align_harmonic_mean", "min", 0.15, 0.03),
 )
-#: Metrics never gated though a rule matches: the librosa comparison (not our system).
-NOT_GATED = ("*.librosa.*",)
+#: Metrics never gated though a rule matches: the librosa comparison and the training
+#: takes' true motion (not our system).
+NOT_GATED = ("*.librosa.*", "*-truth.*")
 
 
 def _read_metrics_file(path):
