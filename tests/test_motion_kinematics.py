@@ -26,9 +26,13 @@ def test_motion_beats_of_a_sinusoid():
 def test_beat_warp_moves_near_kinematic_beats_onto_the_beats_only():
     music = np.arange(0.5, 10.0, 0.5)  # 120 BPM
     near = music[::2] + 0.06           # within a quarter beat (0.125 s): moved
-    off_beat = music[1::2] + 0.25      # half a beat off: left alone
-    warp = beat_warp(np.sort(np.r_[near, off_beat]), music, 10.0)
+    off_beat = music[1::2] + 0.2       # 0.4 beat off: left alone at reach 0.25 ...
+    kinematic = np.sort(np.r_[near, off_beat])
+    warp = beat_warp(kinematic, music, 10.0, reach=0.25)
     assert np.allclose(warp(music[::2]), near)  # the motion at a beat is that of its kin. beat
+    assert not np.isclose(warp(music[1::2]), off_beat).any()
+    # ... and moved onto its beat at the default, half a beat
+    assert np.allclose(beat_warp(kinematic, music, 10.0)(music[1::2]), off_beat)
     t = np.linspace(0.0, 10.0, 2001)
     assert warp(0.0) == 0.0 and np.isclose(warp(10.0), 10.0)
     rate = np.diff(warp(t)) / np.diff(t)

@@ -7,13 +7,14 @@ what the Beat Align Score (:mod:`dancebench.metrics.synthesis`) compares with th
 music's beats.
 
 Beat alignment (after Kim et al. 2003, who time-warp captured motion so that its
-kinematic beats meet the music's): :func:`beat_warp` anchors each kinematic beat within
-``reach`` (a quarter) of a beat period of a music beat to that beat, in time order, and
+kinematic beats meet the music's): :func:`beat_warp` anchors, for each music beat in
+turn, the kinematic beat nearest it, if within ``reach`` (half) of a beat period, and
 joins the anchors, the start and the end of the track by a monotone cubic (PCHIP), so
-the motion is played a little faster or slower between anchors but never backwards.
-An anchor that would play the stretch before it more than ``max_rate`` (1.5) times
-faster or slower than recorded is left out, so no move becomes a jump. Kinematic beats
-half a beat from the music (the off-beat holds of a figure) are not moved.
+the motion is played faster or slower between anchors but never backwards. An anchor
+that would play the stretch before it more than ``max_rate`` (1.5) times faster or
+slower than recorded is left out, so no move becomes a jump. With half a period every
+kinematic beat may go to its nearest beat; a quarter moves only those already near one
+(measured in :mod:`dancebench.motion.synthesis`).
 
 This module offers :data:`SMOOTH_S`, :func:`motion_beats` and :func:`beat_warp`.
 """
@@ -30,7 +31,7 @@ from dancebench.errors import InputError
 #: Gaussian smoothing of the joint speed before picking minima (s): FACT's 5 frames at 60 fps.
 SMOOTH_S = 5 / 60
 #: A kinematic beat is moved onto a music beat within this share of a beat period ...
-REACH = 0.25
+REACH = 0.5
 #: ... unless the stretch before it would be played more than this much faster or slower.
 MAX_RATE = 1.5
 

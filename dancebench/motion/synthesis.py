@@ -60,25 +60,33 @@ versions.
 
 Beat alignment (``align``, on by default; Kim, Park & Shin, SIGGRAPH 2003). The
 motion's kinematic beats (speed minima, :func:`dancebench.motion.kinematics.motion_beats`)
-that fall within a quarter of a beat of a detected beat are moved onto it by a monotone
-time warp (:func:`dancebench.motion.kinematics.beat_warp`: never more than 1.5 times
-faster or slower than the figure's own timing). The timeline is unchanged. Beat Align
-Score (harmonic mean) of 20 s default-preset test tracks danced with figures learnt from
-truth + N(0, 0.02) angles of the training takes, seeds 0-7, mean (worst)
+are moved onto the nearest detected beat by a monotone time warp
+(:func:`dancebench.motion.kinematics.beat_warp`: never more than 1.5 times faster or
+slower than the figure's own timing, so some stay where they are). The poses and the
+timeline are unchanged; the timing within a figure is not the dancer's any more.
+Beat Align Score (harmonic mean) of 20 s default-preset test tracks danced with figures
+learnt from truth + N(0, 0.02) angles of the training takes, seeds 0-7, mean (worst)
 (:func:`dancebench.metrics.synthesis.measure_beat_alignment`; straight moves are
 ``OVERSHOOT = MIN_OVERSHOOT = 0``, close to the PCHIP curve of earlier versions):
 
-========================== ============= =============
-synthesis                  salsa         belly
-========================== ============= =============
-straight moves             0.33 (0.20)   0.48 (0.42)
-spline path                0.41 (0.28)   0.44 (0.40)
-straight moves, aligned    0.37 (0.24)   0.62 (0.52)
-spline path, aligned       0.45 (0.32)   0.57 (0.49)
-the training takes' truth  0.42 (0.39)   0.47 (0.44)
-========================== ============= =============
+=================================== ============= =============
+synthesis                           salsa         belly
+=================================== ============= =============
+straight moves                      0.33 (0.20)   0.48 (0.42)
+spline path                         0.41 (0.28)   0.44 (0.40)
+spline path, aligned within 1/4     0.45 (0.32)   0.57 (0.49)
+straight moves, aligned             0.56 (0.48)   0.63 (0.52)
+spline path, aligned (the default)  0.56 (0.47)   0.59 (0.49)
+the training takes' truth           0.42 (0.39)   0.47 (0.44)
+=================================== ============= =============
 
-The largest step between frames stayed at 0.33 rad in all of them (the dancers': 0.48).
+Aligned, every seed dances above its own training take's truth in both genres (within
+a quarter beat only: 3 of 8 salsa seeds below). The largest step between frames was
+0.43 rad aligned and 0.33 without (the dancers': 0.48). The price is the dancer's
+timing: danced on the training take's own beats, the frame-by-frame RMS angle
+difference to the dancer grows from 0.9-1.4 deg to 4-7 deg (2-5 deg within a quarter
+beat); the paper's Figure 5 (:func:`figure_trajectory`, DTW-aligned) is measured
+without alignment.
 
 A figure cut short (a genre change on a beat)
 keeps the states whose intervals it completes. A move to *another* figure (or genre)
