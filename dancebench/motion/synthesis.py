@@ -290,8 +290,10 @@ def _eased_spline(times, values, t):
     """Poses at times ``t`` from key frames: a spline path timed by holds and eases.
 
     Runs of equal key frames are holds. The path is one C2 cubic spline through the held
-    poses, a knot at each hold's middle; it is travelled so that each hold is still and
-    each move between two holds eases in and out (a smoothstep in time): C1 motion.
+    poses, a knot at each hold's middle, except that a DoF moves straight between two
+    poses where the spline would overshoot them (``OVERSHOOT``, ``MIN_OVERSHOOT``); it is
+    travelled so that each hold is still and each move between two holds eases in and
+    out (a smoothstep in time): C1 motion.
     """
     new = np.r_[True, np.any(np.diff(values, axis=0) != 0, axis=1)]
     starts = times[new]
@@ -422,7 +424,7 @@ def synthesize(figures, body, beat_times, windows, duration_s, *, fps=30.0,
             kv[:, 3:] = _continuous_expmaps(kv[:, 3:])
         curves[g] = (kt, kv)
     motion = _evaluate(curves, index, body.n_dof, t)
-    if align:
+    if align and n_frames >= 3:
         kinematic = motion_beats(body.fk(body.clip(motion)), fps)
         warp = beat_warp(kinematic, np.asarray(beat_times, dtype=float), duration_s)
         motion = _evaluate(curves, index, body.n_dof, warp(t))
