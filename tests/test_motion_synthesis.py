@@ -135,3 +135,8 @@ def test_synthesis_errors(figures, body):
         synthesize(figures, body, [0, 1], [], 0)
     with pytest.raises(InputError, match="variability must be >= 0"):
         synthesize(figures, body, [0, 1], [], 2.0, variability=-1)
+
+
+def test_a_track_of_two_frames_is_danced_without_beat_alignment(figures, body):
+    syn = synthesize(figures, body, [0.0, 0.03, 0.06], _windows([(0, "salsa")], 2.0), 0.05)
+    assert syn.motion.shape == (2, 22) and np.all(np.isfinite(syn.motion))
