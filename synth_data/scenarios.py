@@ -20,7 +20,8 @@ be overridden per call (``generate(..., width=160)``, CLI ``--set width=160``); 
 remaining options go to the factory. Everything used is recorded in ``take.json``.
 
 This module offers :func:`register`, :func:`get`, :func:`names`, :class:`Preset`,
-:data:`PRESETS`, :func:`get_preset` and :func:`generate`.
+:data:`PRESETS`, :func:`get_preset`, :func:`generate` and :func:`build` (the same
+scenario in memory, without rendering).
 """
 
 from __future__ import annotations
@@ -212,17 +213,34 @@ def generate(name, *, preset, seed, out, force=False, workers=None, progress=Tru
     """
     from synth_data import take  # the writer imports the renderer; keep the registry light
 
-    entry = get(name)
+    made, preset, studio_seq = _made(name, preset, seed, options)
+    if get(name).kind == "track":
+        return take.write_track(made, out, preset=preset, seed=seed, force=force)
+    return take.write_take(made, out, preset=preset, seed=seed, force=force, workers=workers,
+                           rng=np.random.default_rng(studio_seq), progress=progress)
+
+
+def build(name, *, preset, seed, **options):
+    """A scenario made in memory exactly as :func:`generate` seeds it, without the studio.
+
+    Parameters are those of :func:`generate`; nothing is rendered or written.
+
+    Returns
+    -------
+    made : synth_data.performance.Track or synth_data.performance.Performance
+    """
+    return _made(name, preset, seed, options)[0]
+
+
+def _made(name, preset, seed, options):
+    """The scenario, its preset and the studio's seed stream, from ``generate``'s options."""
     fields = {f.name for f in dataclasses.fields(Preset)} - {"name"}
     preset = get_preset(preset).replace(**{k: v for k, v in options.items() if k in fields})
     factory_options = {k: v for k, v in options.items() if k not in fields}
     scenario_seq, studio_seq = np.random.SeedSequence(int(seed)).spawn(2)
-    made = entry.factory(preset, np.random.default_rng(scenario_seq), **factory_options)
+    made = get(name).factory(preset, np.random.default_rng(scenario_seq), **factory_options)
     made.config = {**made.config, **factory_options}
-    if entry.kind == "track":
-        return take.write_track(made, out, preset=preset, seed=seed, force=force)
-    return take.write_take(made, out, preset=preset, seed=seed, force=force, workers=workers,
-                           rng=np.random.default_rng(studio_seq), progress=progress)
+    return made, preset, studio_seq
 
 
 # ---------------------------------------------------------------------- scenarios

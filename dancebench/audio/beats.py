@@ -439,28 +439,29 @@ def _stretch_level(envelope, frame_rate, curves, combs, start_s, end_s, *, slowe
     best = int(np.argmax(means))
     competing = means >= octave_ratio * means[best]
 
-    def sounded(level):
+    def tracked(level):
+        """The stretch's beats at a level and their presence."""
         beats = _segment_beats(envelope, frame_rate, curves[level], start_s, end_s,
                                clear_s=clear_s, **options)
-        return beats, beat_presence(envelope, frame_rate, beats) >= min_presence
+        return beats, beat_presence(envelope, frame_rate, beats)
 
     for level in np.flatnonzero(competing):
-        beats, passed = sounded(level)
-        if not passed:
+        beats, presence = tracked(level)
+        if presence < min_presence:
             continue
         period = _chord_period(chroma, beats)
         half, double = slower.get(int(level)), faster.get(int(level))
         if period == 2 * BAR_PERIOD and half is not None and competing[half]:
-            half_beats, half_passed = sounded(half)
-            if half_passed:
+            half_beats, half_presence = tracked(half)
+            if half_presence >= min_presence:
                 return half, half_beats
         if period == BAR_PERIOD // 2 and double is not None and competing[double]:
-            double_beats, _ = sounded(double)
-            if _chord_period(chroma, double_beats) == BAR_PERIOD and beat_presence(
-                    envelope, frame_rate, double_beats) >= min_presence / 2:
+            double_beats, double_presence = tracked(double)
+            if (_chord_period(chroma, double_beats) == BAR_PERIOD
+                    and double_presence >= min_presence / 2):
                 return double, double_beats
         return int(level), beats
-    return best, sounded(best)[0]
+    return best, tracked(best)[0]
 
 
 def _chord_period(chroma, beats):

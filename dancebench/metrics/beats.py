@@ -238,9 +238,7 @@ def world_tracks(*, scenarios=("salsa-test", "belly-test", "tempo-ramp", "mixed"
 
     for seed in seeds:
         for name in scenarios:
-            entry = registry.get(name)
-            scenario_seq, _ = np.random.SeedSequence(int(seed)).spawn(2)
-            made = entry.factory(registry.get_preset(preset), np.random.default_rng(scenario_seq))
+            made = registry.build(name, preset=preset, seed=seed)
             yield {"name": name, "seed": seed, "audio": made.audio, "sr": made.sample_rate,
                    "beats": made.beats[:, 0], "tempo": made.tempo, "genres": made.genres}
         for genre in sweep_genres:

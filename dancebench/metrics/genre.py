@@ -157,11 +157,9 @@ TEST_TRACKS = (("salsa-test", {}), ("belly-test", {}), ("mixed", {}), ("tempo-ra
 
 def _scenario_audio(name, seed, world, duration_s, **options):
     """Audio of a scenario built in memory as ``dancebench generate`` seeds it (N,)."""
-    from synth_data import scenarios as registry
+    from synth_data.scenarios import build
 
-    preset = registry.get_preset(world).replace(duration_s=float(duration_s))
-    scenario_seq, _ = np.random.SeedSequence(int(seed)).spawn(2)
-    made = registry.get(name).factory(preset, np.random.default_rng(scenario_seq), **options)
+    made = build(name, preset=world, seed=seed, duration_s=float(duration_s), **options)
     return made.audio, made.sample_rate, made.genres
 
 

@@ -365,20 +365,15 @@ def measure_beat_alignment(*, seeds=range(8), preset="default", angle_noise=0.02
     from dancebench.motion.figures import fit_figures, merge_repetitions, repetitions
     from dancebench.motion.synthesis import synthesize
     from dancebench.motion.timing import figure_timing
-    from synth_data import scenarios as registry
     from synth_data.bodies import default_body_spec
+    from synth_data.scenarios import build
 
     body = Body(default_body_spec(), source="default body")
-    world = registry.get_preset(preset)
     rows = []
     for seed in seeds:
         for genre in ("salsa", "belly"):
-            made = {}
-            for split in ("train", "test"):
-                stream, _ = np.random.SeedSequence(int(seed)).spawn(2)
-                made[split] = registry.get(f"{genre}-{split}").factory(
-                    world, np.random.default_rng(stream))
-            take, track = made["train"], made["test"]
+            take, track = (build(f"{genre}-{split}", preset=preset, seed=seed)
+                           for split in ("train", "test"))
             noise = np.random.default_rng([int(seed), 1]).normal(0.0, angle_noise,
                                                                  take.angles.shape)
             reps = merge_repetitions([(repetitions(take.angles + noise, take.segments), "take")])
