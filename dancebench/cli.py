@@ -10,6 +10,7 @@ import argparse
 import sys
 
 from dancebench.errors import DancebenchError, InputError
+from synth_data.errors import WorldError
 
 
 def _parse_overrides(pairs):
@@ -365,7 +366,7 @@ def main(argv=None):
         args.out = f"reports/{args.preset}"
     try:
         return int(args.func(args) or 0)
-    except DancebenchError as err:
+    except (DancebenchError, WorldError) as err:
         print(f"dancebench {args.command}: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

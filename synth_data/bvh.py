@@ -53,7 +53,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from dancebench.body import matrix_to_expmap
-from dancebench.errors import InputError
+from synth_data.errors import InputError
 
 #: Body joint -> BVH joints of its chain (see the module docstring).
 BVH_MAPPING = {

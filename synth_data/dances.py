@@ -44,10 +44,10 @@ from pathlib import Path
 import numpy as np
 
 from dancebench.body import Body
-from dancebench.errors import InputError
 from synth_data import figures, music
 from synth_data.bodies import default_body_spec
 from synth_data.bvh import load_bvh, resample, retarget
+from synth_data.errors import InputError
 from synth_data.performance import Performance, Track
 from synth_data.tempo import phase_to_time, tempo_curve, time_to_phase
 

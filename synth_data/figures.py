@@ -56,7 +56,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from dancebench.body import GROUPS
-from dancebench.errors import InputError
+from synth_data.errors import InputError
 
 #: Per-repetition variation at ``variability = 1``: key-time jitter (fraction of the key
 #: spacing, clipped to +-MAX_JITTER), relative amplitude, pose noise (rad, and m for

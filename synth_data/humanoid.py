@@ -29,8 +29,8 @@ import xml.etree.ElementTree as ET
 import mujoco
 import numpy as np
 
-from dancebench.errors import InputError
 from synth_data.bodies import limb_radii
+from synth_data.errors import InputError
 
 SKIN_RGBA = (0.62, 0.60, 0.58, 1.0)
 FLOOR_RGBA = (0.45, 0.45, 0.47, 1.0)

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from dancebench.errors import InputError
+from synth_data.errors import InputError
 
 
 def random_motion(body, n_frames, *, fps, rng, knot_interval_s=1.0, amplitude=0.5,

@@ -38,7 +38,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.signal import butter, sosfilt
 
-from dancebench.errors import InputError
+from synth_data.errors import InputError
 from synth_data.tempo import beat_times, phase_to_time, time_to_phase, validate_tempo
 
 #: Beats per bar and the typical tempo (BPM) of each genre.

@@ -46,7 +46,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from dancebench.errors import DancebenchError, InputError
+from synth_data.errors import InputError, WorldError
 from synth_data.rig import gl_intrinsics, gl_pose
 
 BACKGROUND_RGB = (0.80, 0.82, 0.86)
@@ -74,7 +74,7 @@ def _import_pyrender():
         import pyrender
         import trimesh
     except ImportError as err:
-        raise DancebenchError(f"cannot import pyrender ({err}); set PYOPENGL_PLATFORM=egl "
+        raise WorldError(f"cannot import pyrender ({err}); set PYOPENGL_PLATFORM=egl "
                               "and install the Debian packages libegl1 libegl-mesa0 libgl1 "
                               "libgl1-mesa-dri libopengl0 (make setup does)") from None
     return pyrender, trimesh
@@ -278,7 +278,7 @@ def _render_camera(job):
     fourcc = cv2.VideoWriter_fourcc(*("FFV1" if job["lossless"] else "mp4v"))
     writer = cv2.VideoWriter(str(job["path"]), fourcc, float(job["fps"]), tuple(camera.size))
     if not writer.isOpened():
-        raise DancebenchError(f"{job['path']}: OpenCV cannot open a video writer "
+        raise WorldError(f"{job['path']}: OpenCV cannot open a video writer "
                               f"({'FFV1' if job['lossless'] else 'mp4v'})")
     renderer.set_camera(camera)
     visible = np.zeros(dropped.shape, dtype=bool)

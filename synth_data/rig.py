@@ -23,7 +23,7 @@ import cv2
 import numpy as np
 
 from dancebench.capture.cameras import Camera, CameraGroup
-from dancebench.errors import InputError
+from synth_data.errors import InputError
 
 DEFAULT_TARGET = (0.0, 0.0, 1.05)
 DEFAULT_HEIGHTS_M = (1.3, 2.4, 1.8)

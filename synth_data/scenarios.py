@@ -32,9 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from dancebench.body import Body
-from dancebench.errors import InputError, UnknownNameError
 from synth_data import dances
 from synth_data.bodies import default_body_spec
+from synth_data.errors import InputError, UnknownNameError
 from synth_data.motion import random_motion
 from synth_data.performance import Performance
 

@@ -42,9 +42,9 @@ import soundfile as sf
 
 import synth_data
 from dancebench.body import Body
-from dancebench.errors import DancebenchError, InputError
 from dancebench.files import sha256_file
 from synth_data.bodies import default_body_spec
+from synth_data.errors import InputError, WorldError
 from synth_data.humanoid import Humanoid
 from synth_data.render import render_views, video_name
 from synth_data.rig import make_rig
@@ -78,7 +78,7 @@ def _atomic_dir(out, *, force):
             os.replace(partial, out)
     except OSError as err:
         shutil.rmtree(partial, ignore_errors=True)
-        raise DancebenchError(f"writing {out} failed ({err}); nothing was kept "
+        raise WorldError(f"writing {out} failed ({err}); nothing was kept "
                               "(is the disk full?)") from err
     except BaseException:
         shutil.rmtree(partial, ignore_errors=True)
@@ -143,7 +143,7 @@ def _check_videos(folder, rig, n_frames, *, lossless):
         count = int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) if capture.isOpened() else 0
         capture.release()
         if count != n_frames:
-            raise DancebenchError(f"{path}: {count} frames written, expected {n_frames} "
+            raise WorldError(f"{path}: {count} frames written, expected {n_frames} "
                                   "(is the disk full?)")
 
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dancebench.errors import InputError
+from synth_data.errors import InputError
 
 #: Tempi accepted anywhere in the world (BPM).
 BPM_RANGE = (40.0, 300.0)

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from dancebench.body import Body
-from dancebench.errors import InputError
 from synth_data.bodies import default_body_spec
 from synth_data.bvh import body_frame, load_bvh, parse_bvh, resample, retarget
+from synth_data.errors import InputError
 
 REALDATA = Path(__file__).resolve().parents[1].parent / "shared" / "realdata"
 REAL_CLIPS = ["cmu_60_01_salsa_lead_scaled.bvh", "cmu_61_01_salsa_follow_scaled.bvh"]

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from dancebench.body import Body
-from dancebench.errors import InputError, UnknownNameError
 from synth_data import dances, scenarios
 from synth_data.bodies import default_body_spec
+from synth_data.errors import InputError, UnknownNameError
 from synth_data.figures import default_figure
 from synth_data.scenarios import PRESETS, Preset
 from synth_data.tempo import tempo_curve

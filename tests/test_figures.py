@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from dancebench.body import Body
-from dancebench.errors import InputError
 from synth_data.bodies import default_body_spec
+from synth_data.errors import InputError
 from synth_data.figures import default_figure, motion, realise
 
 #: Velocity continuity across a repetition boundary, rad (or m) per beat, with h = 1e-4 beat.

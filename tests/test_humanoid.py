@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from dancebench.body import Body, expmap_to_matrix
-from dancebench.errors import InputError
 from synth_data.bodies import default_body_spec
+from synth_data.errors import InputError
 from synth_data.humanoid import MARKER_GAP_M, Humanoid, build_mjcf, expmap_to_quat
 from synth_data.motion import random_motion
 

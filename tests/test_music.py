@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from dancebench.errors import InputError
+from synth_data.errors import InputError
 from synth_data.music import GENRES, render
 from synth_data.tempo import beat_times, phase_to_time, tempo_curve, time_to_phase, validate_tempo
 

@@ -4,10 +4,10 @@ import pytest
 
 from dancebench.body import Body
 from dancebench.capture.cameras import CameraGroup
-from dancebench.errors import InputError
 from dancebench.io import load_take
 from dancebench.metrics.truth import load_truth
 from synth_data.bodies import default_body_spec
+from synth_data.errors import InputError
 from synth_data.humanoid import Humanoid
 from synth_data.render import (
     BACKGROUND_RGB,

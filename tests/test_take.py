@@ -9,10 +9,10 @@ import pytest
 import soundfile as sf
 
 from dancebench.cli import main
-from dancebench.errors import DancebenchError, InputError, UnknownNameError
 from dancebench.io import load_take
 from dancebench.metrics.truth import load_truth
 from synth_data import scenarios, take
+from synth_data.errors import InputError, UnknownNameError, WorldError
 from synth_data.performance import Track
 from synth_data.scenarios import Preset, generate, get_preset
 
@@ -118,7 +118,7 @@ def test_interrupted_or_full_disk_leaves_nothing_behind(failure, tmp_path, monke
         raise failure
 
     monkeypatch.setattr(take, "render_views", broken_render)
-    expected = KeyboardInterrupt if isinstance(failure, KeyboardInterrupt) else DancebenchError
+    expected = KeyboardInterrupt if isinstance(failure, KeyboardInterrupt) else WorldError
     with pytest.raises(expected, match=None if expected is KeyboardInterrupt else "disk full"):
         generate("random", seed=2, out=old, force=True, **TINY)
     with pytest.raises(expected):
@@ -206,6 +206,6 @@ def test_a_silently_short_video_is_caught(tmp_path, monkeypatch):
         return np.zeros((len(cameras),) + markers.shape[:2], dtype=bool)
 
     monkeypatch.setattr(take, "render_views", short_render)
-    with pytest.raises(DancebenchError, match="cam00.mp4: 1 frames written, expected 6"):
+    with pytest.raises(WorldError, match="cam00.mp4: 1 frames written, expected 6"):
         generate("random", seed=1, out=tmp_path / "t", **TINY)
     assert not (tmp_path / "t").exists() and _leftovers(tmp_path) == []
