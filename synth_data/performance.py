@@ -9,7 +9,11 @@ These two dataclasses are the interface between the choreography and music code
 - ``beats`` : (B, 2) rows of ``(time_s, bar_position)``, 1 = downbeat;
 - ``tempo`` : (K, 2) rows of ``(time_s, bpm)``, the tempo curve;
 - ``genres`` : list of ``(start_s, end_s, genre)``;
-- ``keyposes`` : JSON-ready dict, key-pose counts per figure and group and beats per figure.
+- ``keyposes`` : JSON-ready dict, key-pose counts per figure and group and beats per figure;
+- ``body_spec`` : the dancer's ``body.json`` dict (``None``: the default body);
+- ``rig_options`` : keyword arguments of :func:`synth_data.rig.make_rig` for this take's
+  studio (``None``: the preset's rig);
+- ``card`` : JSON-ready dict, the world drawn for this seed (written to ``truth/world.json``).
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ class Track:
     tempo: np.ndarray
     genres: list
     config: dict = field(default_factory=dict)
+    card: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -40,6 +45,8 @@ class Performance(Track):
     fps: float = 30.0
     segments: list = field(default_factory=list)
     keyposes: dict = field(default_factory=dict)
+    body_spec: dict = None
+    rig_options: dict = None
 
     @property
     def n_frames(self):
