@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from dancebench.bench.seeds import REPORT_FIRST
 from dancebench.errors import DancebenchError, InputError
 from synth_data.errors import WorldError
 
@@ -194,16 +195,32 @@ def _cmd_score_audio(args):
     return 0
 
 
+def _seeds(args, n):
+    """The seeds of ``n`` worlds from ``--seed``; development seeds only with ``--dev``."""
+    from dancebench.bench.seeds import check_report_seeds
+
+    seeds = list(range(args.seed, args.seed + n)) if n >= 1 else []
+    if not seeds:
+        raise InputError(f"--worlds/--seeds {n}: expected a whole number >= 1")
+    check_report_seeds(seeds, allow_dev=args.dev)
+    return seeds
+
+
 def _cmd_bench(args):
-    from dancebench.bench.config import BenchConfig, load_bench_config
+    from dancebench.bench.config import BenchConfig, get_bench_preset, load_bench_config
     from dancebench.bench.executor import make_executor
     from dancebench.bench.pipeline import run_bench
 
     config = load_bench_config(args.config) if args.config else BenchConfig()
+    preset = get_bench_preset(args.preset)
+    seeds = _seeds(args, preset.worlds if args.worlds is None else args.worlds)
+    if args.dev:
+        print("development seeds, not a report")
     with make_executor(args.scheduler, workers=args.workers) as executor:
-        metrics = run_bench(args.preset, args.seed, args.out, config=config,
-                            cache_root=args.cache, fresh=args.fresh, executor=executor)
-    print(f"wrote {args.out}/report.md, report.html and metrics.json ({len(metrics)} metrics)")
+        metrics = run_bench(preset, seeds, args.out, config=config, cache_root=args.cache,
+                            fresh=args.fresh, executor=executor, dev=args.dev)
+    print(f"wrote {args.out}/report.md, report.html and metrics.json ({len(metrics)} metrics, "
+          f"{len(seeds)} worlds)")
     return 0
 
 
@@ -213,10 +230,10 @@ def _cmd_compare(args):
     from dancebench.bench.executor import make_executor
 
     configs = [load_bench_config(path) for path in args.configs]
+    seeds = _seeds(args, args.seeds)
     with make_executor(args.scheduler, workers=args.workers) as executor:
-        table = run_compare(configs, seeds=range(args.seed, args.seed + args.seeds),
-                            preset=args.preset, out=args.out, executor=executor,
-                            cache_root=args.cache)
+        table = run_compare(configs, seeds=seeds, preset=args.preset, out=args.out,
+                            executor=executor, cache_root=args.cache, dev=args.dev)
     print(table)
     print(f"wrote {args.out}/compare.md")
     return 0
@@ -229,6 +246,12 @@ def _add_run_options(p):
                    help="Dask scheduler address (tcp://host:8786); default a local process "
                         "pool; 'serial' runs in-process")
     p.add_argument("--workers", type=int, default=None, help="local pool size (default: cores)")
+    p.add_argument("--seed", type=int, default=REPORT_FIRST,
+                   help=f"first report seed (default {REPORT_FIRST}); worlds use consecutive "
+                        "seeds")
+    p.add_argument("--dev", action="store_true",
+                   help=f"allow development seeds (< {REPORT_FIRST}) for a study; the report "
+                        "then says it is not a report")
 
 
 def _build_parser():
@@ -288,7 +311,9 @@ def _build_parser():
 
     p = sub.add_parser("bench", help="run the whole pipeline on a preset and write the report")
     _add_run_options(p)
-    p.add_argument("--seed", type=int, default=0, help="root seed of the world")
+    p.add_argument("--worlds", type=int, default=None,
+                   help="worlds of the family (default: the preset's, smoke 3, default 8, "
+                        "paper 2)")
     p.add_argument("--out", default=None, help="report folder (default reports/PRESET)")
     p.add_argument("--config", default=None, help="bench config TOML (see dancebench/configs)")
     p.add_argument("--fresh", action="store_true", help="ignore the cache, rebuild every stage")
@@ -299,7 +324,6 @@ def _build_parser():
                                               "reference")
     _add_run_options(p)
     p.add_argument("--seeds", type=int, default=3, help="number of seeds (K)")
-    p.add_argument("--seed", type=int, default=0, help="first seed")
     p.add_argument("--out", default="reports/compare", help="folder of the comparison")
     p.set_defaults(func=_cmd_compare)
 

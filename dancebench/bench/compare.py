@@ -1,11 +1,12 @@
 """Compare settings over seeds: means with 95 % intervals and paired differences.
 
-Each configuration is run on the same K seeds, so configuration B is compared with the
-reference A (the first one) seed by seed: the paired difference ``B - A`` has a mean,
-a Student-t 95 % interval and a two-sided paired t-test p-value; the difference is
-called significant when the interval excludes zero (equivalently p < 0.05). With one
-seed no interval exists and none is printed. Identical values on every seed give a
-zero-width interval and are reported as not significant.
+Each configuration is run on the same K worlds (report seeds,
+:mod:`dancebench.bench.seeds`; one world of the preset's card per seed), so configuration
+B is compared with the reference A (the first one) seed by seed: the paired difference
+``B - A`` has a mean, a Student-t 95 % interval and a two-sided paired t-test p-value;
+the difference is called significant when the interval excludes zero (equivalently
+p < 0.05). With one seed no interval exists and none is printed. Identical values on
+every seed give a zero-width interval and are reported as not significant.
 
 - :func:`summarise` -- mean and interval of one metric over seeds.
 - :func:`paired` -- paired difference of two configurations on one metric.
@@ -93,16 +94,17 @@ def compare_table(names, runs):
 
 def _bench_unit(args):
     """One (configuration, seed) bench run in a worker; returns its flat metrics."""
-    preset, seed, config, out, cache_root = args
+    preset, seed, config, out, cache_root, dev = args
     from dancebench.bench.executor import Executor
     from dancebench.bench.pipeline import run_bench
 
     with Executor("serial", progress=False) as serial:
-        return run_bench(preset, seed, out, config=config, cache_root=cache_root,
-                         executor=serial, say=lambda msg: None)
+        return run_bench(preset, [seed], out, config=config, cache_root=cache_root,
+                         executor=serial, say=lambda msg: None, paper=False, dev=dev)
 
 
-def run_compare(configs, *, seeds, preset, out, executor, cache_root=".cache/bench"):
+def run_compare(configs, *, seeds, preset, out, executor, cache_root=".cache/bench",
+                dev=False):
     """Run every configuration on the same seeds and tabulate the metrics.
 
     Parameters
@@ -110,6 +112,7 @@ def run_compare(configs, *, seeds, preset, out, executor, cache_root=".cache/ben
     configs : list of BenchConfig
         The first is the reference of the paired differences.
     seeds : sequence of int
+        Report seeds, one world each (development seeds only with ``dev``).
     preset : str
     out : path-like
         Folder for the per-run reports and ``compare.md``.
@@ -117,6 +120,8 @@ def run_compare(configs, *, seeds, preset, out, executor, cache_root=".cache/ben
         Runs the (configuration, seed) units.
     cache_root : path-like
         Shared stage cache: configurations with equal world settings share the takes.
+    dev : bool
+        Accept development seeds (a study while tuning, never a report).
 
     Returns
     -------
@@ -125,19 +130,23 @@ def run_compare(configs, *, seeds, preset, out, executor, cache_root=".cache/ben
     """
     from pathlib import Path
 
+    from dancebench.bench.seeds import check_report_seeds
+
+    check_report_seeds(seeds, allow_dev=dev)
     out = Path(out)
     names = [c.name for c in configs]
     if len(set(names)) != len(names):
         from dancebench.errors import InputError
 
         raise InputError(f"configuration names must differ to be compared: {names}")
-    units = [(preset, seed, cfg, str(out / cfg.name / f"seed{seed}"), str(cache_root))
+    units = [(preset, seed, cfg, str(out / cfg.name / f"seed{seed}"), str(cache_root), dev)
              for cfg in configs for seed in seeds]
     flat = executor.map(_bench_unit, units, desc="compare", first_alone=True)
     k = len(seeds)
     runs = [flat[i * k:(i + 1) * k] for i in range(len(configs))]
     table = compare_table(names, runs)
-    head = (f"# dancebench compare: preset {preset}, seeds {list(seeds)}\n\n"
+    what = "development seeds, not a report" if dev else "report seeds"
+    head = (f"# dancebench compare: preset {preset}, seeds {list(seeds)} ({what})\n\n"
             f"Mean ± 95 % t-interval half-width over seeds; differences are paired by seed "
             f"against {names[0]}; * marks p < 0.05 (paired t-test).\n\n")
     (out / "compare.md").write_text(head + table + "\n")

@@ -1,7 +1,9 @@
 """Benchmark settings: the system-side presets and the TOML files that ``compare`` takes.
 
-A bench preset (:data:`BENCH_PRESETS`) names the world preset and the length of each
-kind of recording; a bench config file overrides the stages' settings::
+A bench preset (:data:`BENCH_PRESETS`) names the world preset, the length of each kind of
+recording, how many worlds of the family one bench draws (each a full pipeline run on its
+own report seed, :mod:`dancebench.bench.seeds`) and whether the paper's own world (the
+``paper`` card) is run beside them; a bench config file overrides the stages' settings::
 
     name = "apf-400"          # label in comparison tables (default: the file name)
 
@@ -69,6 +71,16 @@ class BenchPreset:
         takes' audio; one take per genre is too little music (measured: held-out belly
         windows 0-100 % right with one 20 s take, 100 % on every seed with three more
         20 s tracks; ``dancebench.metrics.genre.measure``).
+    worlds : int
+        Worlds of the family per bench (consecutive report seeds): the report gives every
+        metric's distribution over them.
+    card : str or None
+        The world card of those worlds (scenario option ``card``): ``"family"`` draws each
+        world from the family, ``"paper"`` is the paper's world; ``None`` passes no card
+        (the world's own default).
+    paper_card : bool
+        Also run one world of the ``paper`` card on the first seed, reported beside the
+        family.
     """
 
     name: str
@@ -81,20 +93,26 @@ class BenchPreset:
     takes: tuple = TAKES
     tracks: tuple = TRACKS
     trackers: tuple = ("apf", "triangulate")
+    worlds: int = 8
+    card: str | None = "family"
+    paper_card: bool = True
 
 
-#: The bench presets. ``smoke`` runs in CI; ``paper`` is two 5-minute performances.
+#: The bench presets. ``smoke`` runs in CI (three worlds, no paper world, for time);
+#: ``paper`` is two worlds of two 5-minute performances each.
 BENCH_PRESETS = {
     "smoke": BenchPreset("smoke", "smoke", train_s=9.0, test_s=7.0, track_s=20.0, music=2,
-                         music_s=9.0),
+                         music_s=9.0, worlds=3, paper_card=False),
     "default": BenchPreset("default", "default", train_s=20.0, test_s=20.0, track_s=60.0),
     "paper": BenchPreset("paper", "paper", train_s=300.0, test_s=60.0, track_s=120.0,
-                         music_s=60.0),
+                         music_s=60.0, worlds=2),
 }
 
 
 def get_bench_preset(name):
-    """A bench preset by name."""
+    """A bench preset by name (a :class:`BenchPreset` is returned as it is)."""
+    if isinstance(name, BenchPreset):
+        return name
     try:
         return BENCH_PRESETS[name]
     except KeyError:

@@ -1,6 +1,9 @@
-"""The end-to-end benchmark pipeline on one preset and seed.
+"""The end-to-end benchmark pipeline on one preset over N worlds of a family.
 
-Stages, each cached under a key of its inputs and settings (:mod:`dancebench.bench.cache`):
+A bench draws ``N`` worlds, one per report seed (:mod:`dancebench.bench.seeds`), and runs
+the whole pipeline on each; the default and paper presets add one world of the paper's
+own card beside them. Stages, each cached under a key of its inputs and settings
+(:mod:`dancebench.bench.cache`):
 
 1. ``generate`` -- the world writes the training and test takes, the music tracks and
    the genre training music (``synth_data.scenarios.generate``);
@@ -13,12 +16,17 @@ Stages, each cached under a key of its inputs and settings (:mod:`dancebench.ben
 5. ``synthesize`` -- the avatar dances to each music track;
 6. ``score`` -- every output against the world's truth (:mod:`dancebench.bench.scoring`).
 
-Independent units of a stage run on the executor (a local process pool, or Dask).
+A stage runs at once for every world: the units of all worlds go to the executor
+together (a local process pool, or Dask), so the cores stay busy while one world trains.
 Every unit carries its own seed, so results do not depend on the executor. The run
 records wall time and peak memory per stage. Metric names are dotted paths
 ``STAGE.SUBJECT[.VARIANT].METRIC``, for example ``tracking.salsa-test.apf.mpjpe_mm``.
 
-This module offers :class:`Pipeline` and :func:`run_bench`.
+The report (:mod:`dancebench.bench.report`) gives every metric's distribution over the
+worlds (:mod:`dancebench.bench.stats`) beside the paper card world, with each world's own
+report below.
+
+This module offers :class:`World`, :class:`Pipeline` and :func:`run_bench`.
 """
 
 from __future__ import annotations
@@ -36,6 +44,8 @@ import numpy as np
 from dancebench.bench.cache import StageCache, stage_key
 from dancebench.bench.config import MUSIC, BenchConfig, get_bench_preset
 from dancebench.bench.report import StageMonitor
+from dancebench.bench.seeds import check_report_seeds
+from dancebench.errors import InputError
 
 #: Stages whose units run numba kernels cached on disk (capture, librosa, the genre HMMs).
 COMPILING_STAGES = {"capture", "train", "audio", "synthesize"}
@@ -125,15 +135,36 @@ def _synthesize_unit(args):
     return _run_unit(cache_root, fresh, "synthesize", key, build)
 
 
+@dataclasses.dataclass(frozen=True)
+class World:
+    """One world of a bench: its seed and card.
+
+    Attributes
+    ----------
+    seed : int
+        Root seed of the world (the scenarios' seed).
+    card : str or None
+        Scenario option ``card`` (``"family"``, ``"paper"``), or ``None`` to pass none.
+    label : str
+        Its name in ``metrics.json`` and the report: the seed, or ``"paper"``.
+    """
+
+    seed: int
+    card: str | None
+    label: str
+
+
 class Pipeline:
-    """One bench run, stage by stage.
+    """One bench run over several worlds, stage by stage.
+
+    Each stage builds the units of every world and maps them all through the executor in
+    one call; entries are ``{world label: {subject: directory}}``.
 
     Parameters
     ----------
-    preset : str
+    preset : str or BenchPreset
         A bench preset (``smoke``, ``default``, ``paper``).
-    seed : int
-        Root seed of the world; the system's seeds come from its config.
+    worlds : sequence of World
     config : BenchConfig, optional
     cache_root : path-like
     fresh : bool
@@ -141,22 +172,26 @@ class Pipeline:
     executor : dancebench.bench.executor.Executor
     """
 
-    def __init__(self, preset, seed, *, config=None, cache_root=".cache/bench", fresh=False,
+    def __init__(self, preset, worlds, *, config=None, cache_root=".cache/bench", fresh=False,
                  executor):
         self.preset = get_bench_preset(preset)
-        self.seed = int(seed)
+        self.worlds = list(worlds)
+        if not self.worlds or len({w.label for w in self.worlds}) != len(self.worlds):
+            raise InputError(f"worlds {self.worlds}: expected at least one, with distinct "
+                             "labels")
         self.config = config or BenchConfig()
         self.cache_root = str(cache_root)
         self.fresh = fresh
         self.executor = executor
         self.timings = {}
-        self.keys = {}  # (stage, subject) -> cache key
+        self.keys = {}  # (stage, world label, subject) -> cache key
         self.reused = {}  # stage -> units reused / units
 
     def _map(self, stage, fn, subjects, units):
-        """Run a stage's units; returns ``{subject: entry}``.
+        """Run a stage's units; ``subjects`` are ``(world label, subject)`` pairs.
 
-        In a stage that runs compiled kernels the first unit still to build runs alone
+        Returns ``{label: {subject: entry}}``. In a stage that runs compiled kernels the
+        first unit still to build runs alone
         (:meth:`~dancebench.bench.executor.Executor.map`, ``first_alone``).
         """
         monitor = StageMonitor()
@@ -169,86 +204,142 @@ class Pipeline:
         done = [r for _, r in sorted(zip(order, ran, strict=True), key=lambda p: p[0])]
         self.timings[stage] = monitor
         self.reused[stage] = f"{sum(r for _, r in done)}/{len(done)}"
-        for subject, unit in zip(subjects, units, strict=True):
-            self.keys[stage, subject] = unit[2]
-        return {s: Path(entry) for s, (entry, _) in zip(subjects, done, strict=True)}
+        out = {w.label: {} for w in self.worlds}
+        for (label, subject), unit, (entry, _) in zip(subjects, units, done, strict=True):
+            self.keys[stage, label, subject] = unit[2]
+            out[label][subject] = Path(entry)
+        return out
 
     def generate(self):
-        """Write every take and track; returns ``{scenario: directory}``."""
+        """Write every take and track of every world; returns ``{label: {scenario: dir}}``."""
         p = self.preset
         lengths = {s: p.train_s if s.endswith("-train") else p.test_s for s in p.takes}
         lengths |= {s: p.track_s for s in p.tracks}
         jobs = {s: (s, {"duration_s": length}) for s, length in lengths.items()}
         jobs |= {f"{music}.{i}": (music, {"duration_s": p.music_s, "index": i})
                  for take, music in MUSIC.items() if take in p.takes for i in range(p.music)}
-        units = []
-        for scenario, options in jobs.values():
-            options = {**options, **self.config.world}
-            key = stage_key("generate", scenario=scenario, world=p.world, seed=self.seed,
-                            options=options)
-            units.append((self.cache_root, self.fresh, key, scenario, p.world, self.seed,
-                          options))
-        entries = self._map("generate", _generate_unit, list(jobs), units)
-        return {s: e / "data" for s, e in entries.items()}
-
-    def capture(self, takes):
-        """Track every take with every tracker; returns ``{(scenario, tracker): directory}``."""
         subjects, units = [], []
-        for scenario in self.preset.takes:
-            for tracker in self.preset.trackers:
-                config = dataclasses.replace(self.config.capture, tracker=tracker)
-                key = stage_key("capture", take=self.keys["generate", scenario],
-                                config=config.to_dict())
-                subjects.append((scenario, tracker))
-                units.append((self.cache_root, self.fresh, key, str(takes[scenario]), config))
+        for world in self.worlds:
+            card = {} if world.card is None else {"card": world.card}
+            for subject, (scenario, options) in jobs.items():
+                options = {**options, **self.config.world, **card}
+                key = stage_key("generate", scenario=scenario, world=p.world, seed=world.seed,
+                                options=options)
+                subjects.append((world.label, subject))
+                units.append((self.cache_root, self.fresh, key, scenario, p.world, world.seed,
+                              options))
+        entries = self._map("generate", _generate_unit, subjects, units)
+        return {w: {s: e / "data" for s, e in d.items()} for w, d in entries.items()}
+
+    def capture(self, recordings):
+        """Track every take with every tracker; returns ``{label: {(scenario, tracker): dir}}``."""
+        subjects, units = [], []
+        for world in self.worlds:
+            for scenario in self.preset.takes:
+                for tracker in self.preset.trackers:
+                    config = dataclasses.replace(self.config.capture, tracker=tracker)
+                    key = stage_key("capture",
+                                    take=self.keys["generate", world.label, scenario],
+                                    config=config.to_dict())
+                    subjects.append((world.label, (scenario, tracker)))
+                    units.append((self.cache_root, self.fresh, key,
+                                  str(recordings[world.label][scenario]), config))
         return self._map("capture", _capture_unit, subjects, units)
 
     def train(self, recordings, captures):
-        """Train on the training takes' APF captures and the genre training music.
+        """Train each world on its training takes' APF captures and genre training music.
 
-        Returns the model directory.
+        Returns ``{label: model directory}``.
         """
         train = [s for s in self.preset.takes if s.endswith("-train")]
-        pairs = [(str(recordings[s]), str(captures[s, "apf"])) for s in train]
-        music = [(MUSIC[s].removesuffix("-music"), f"{MUSIC[s]}.{i}")
-                 for s in train if s in MUSIC for i in range(self.preset.music)]
-        key = stage_key("train", captures=[self.keys["capture", (s, "apf")] for s in train],
-                        music=[self.keys["generate", m] for _, m in music],
-                        motion=self.config.motion, audio=self.config.audio)
-        music = [(genre, str(Path(recordings[m]) / "audio.wav")) for genre, m in music]
-        unit = (self.cache_root, self.fresh, key, pairs, music, self.config.motion,
-                self.config.audio)
-        return self._map("train", _train_unit, ["model"], [unit])["model"] / "model"
+        subjects, units = [], []
+        for world in self.worlds:
+            label, rec = world.label, recordings[world.label]
+            pairs = [(str(rec[s]), str(captures[label][s, "apf"])) for s in train]
+            music = [(MUSIC[s].removesuffix("-music"), f"{MUSIC[s]}.{i}")
+                     for s in train if s in MUSIC for i in range(self.preset.music)]
+            key = stage_key("train",
+                            captures=[self.keys["capture", label, (s, "apf")] for s in train],
+                            music=[self.keys["generate", label, m] for _, m in music],
+                            motion=self.config.motion, audio=self.config.audio)
+            music = [(genre, str(Path(rec[m]) / "audio.wav")) for genre, m in music]
+            subjects.append((label, "model"))
+            units.append((self.cache_root, self.fresh, key, pairs, music, self.config.motion,
+                          self.config.audio))
+        entries = self._map("train", _train_unit, subjects, units)
+        return {label: d["model"] / "model" for label, d in entries.items()}
 
-    def audio(self, recordings, model):
-        """Analyse the test takes' and the tracks' audio; returns ``{scenario: directory}``."""
-        subjects = [s for s in recordings if s in self.preset.takes + self.preset.tracks
-                    and not s.endswith("-train")]
-        units = [(self.cache_root, self.fresh,
-                  stage_key("audio", source=self.keys["generate", s],
-                            model=self.keys["train", "model"]),
-                  str(Path(recordings[s]) / "audio.wav"), str(model)) for s in subjects]
+    def audio(self, recordings, models):
+        """Analyse the test takes' and the tracks' audio; returns ``{label: {scenario: dir}}``."""
+        subjects, units = [], []
+        for world in self.worlds:
+            label = world.label
+            for s in recordings[label]:
+                if s in self.preset.takes + self.preset.tracks and not s.endswith("-train"):
+                    key = stage_key("audio", source=self.keys["generate", label, s],
+                                    model=self.keys["train", label, "model"])
+                    subjects.append((label, s))
+                    units.append((self.cache_root, self.fresh, key,
+                                  str(Path(recordings[label][s]) / "audio.wav"),
+                                  str(models[label])))
         return self._map("audio", _audio_unit, subjects, units)
 
-    def synthesize(self, tracks, model):
-        """Dance to every music track; returns ``{scenario: directory}``."""
+    def synthesize(self, recordings, models):
+        """Dance to every music track; returns ``{label: {scenario: dir}}``."""
         switch = self.config.motion.get("switch", "beat")
         align = self.config.motion.get("align", True)
-        units = [(self.cache_root, self.fresh,
-                  stage_key("synthesize", track=self.keys["generate", s],
-                            model=self.keys["train", "model"], switch=switch, align=align),
-                  str(tracks[s]), str(model), switch, align) for s in self.preset.tracks]
-        return self._map("synthesize", _synthesize_unit, list(self.preset.tracks), units)
+        subjects, units = [], []
+        for world in self.worlds:
+            label = world.label
+            for s in self.preset.tracks:
+                key = stage_key("synthesize", track=self.keys["generate", label, s],
+                                model=self.keys["train", label, "model"], switch=switch,
+                                align=align)
+                subjects.append((label, s))
+                units.append((self.cache_root, self.fresh, key, str(recordings[label][s]),
+                              str(models[label]), switch, align))
+        return self._map("synthesize", _synthesize_unit, subjects, units)
 
 
-def run_bench(preset, seed, out, *, config=None, cache_root=".cache/bench", fresh=False,
-              executor, say=print):
-    """Run the whole pipeline and write the report into ``out``.
+def bench_worlds(preset, seeds, *, paper=None, dev=False):
+    """The worlds of a bench: one per seed of the preset's card, and the paper world.
 
     Parameters
     ----------
-    preset : str
-    seed : int
+    preset : str or BenchPreset
+    seeds : sequence of int
+        Report seeds (development seeds only with ``dev``).
+    paper : bool, optional
+        Add a world of the ``paper`` card on the first seed (default: the preset's
+        ``paper_card``; never when the preset's card is ``None`` or already ``"paper"``).
+    dev : bool
+        Accept development seeds (a study, never a report).
+
+    Returns
+    -------
+    list of World
+    """
+    preset = get_bench_preset(preset)
+    seeds = [int(s) for s in seeds]
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise InputError(f"seeds {seeds}: expected at least one, each once")
+    check_report_seeds(seeds, allow_dev=dev)
+    worlds = [World(s, preset.card, str(s)) for s in seeds]
+    paper = preset.paper_card if paper is None else paper
+    if paper and preset.card not in (None, "paper"):
+        worlds.append(World(seeds[0], "paper", "paper"))
+    return worlds
+
+
+def run_bench(preset, seeds, out, *, config=None, cache_root=".cache/bench", fresh=False,
+              executor, say=print, paper=None, dev=False):
+    """Run the whole pipeline on every world and write the report into ``out``.
+
+    Parameters
+    ----------
+    preset : str or BenchPreset
+    seeds : sequence of int
+        One world per seed (:func:`dancebench.bench.seeds.report_seeds`).
     out : path-like
         Report directory (created; its report files are replaced).
     config : BenchConfig, optional
@@ -257,36 +348,39 @@ def run_bench(preset, seed, out, *, config=None, cache_root=".cache/bench", fres
     executor : dancebench.bench.executor.Executor
     say : callable
         Progress messages.
+    paper : bool, optional
+        Run the paper card world too (default: the preset's ``paper_card``).
+    dev : bool
+        Accept development seeds; the report then says it is not a report.
 
     Returns
     -------
     metrics : dict
-        The flat metrics written to ``metrics.json``.
+        The flat metrics written to ``metrics.json`` (each the mean over the worlds).
     """
-    pipe = Pipeline(preset, seed, config=config, cache_root=cache_root, fresh=fresh,
+    worlds = bench_worlds(preset, seeds, paper=paper, dev=dev)
+    pipe = Pipeline(preset, worlds, config=config, cache_root=cache_root, fresh=fresh,
                     executor=executor)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     began = time.perf_counter()
-    say(f"bench {preset}, seed {seed}: 1/6 generating the world")
+    names = ", ".join(w.label for w in worlds)
+    say(f"bench {pipe.preset.name}, worlds {names}: 1/6 generating the worlds")
     recordings = pipe.generate()
-    takes = {s: recordings[s] for s in pipe.preset.takes}
-    tracks = {s: recordings[s] for s in pipe.preset.tracks}
     say("2/6 capturing the takes from their videos")
-    captures = pipe.capture(takes)
+    captures = pipe.capture(recordings)
     say("3/6 training figure and genre models on the captured training takes")
-    model = pipe.train(recordings, captures)
+    models = pipe.train(recordings, captures)
     say("4/6 analysing the audio")
-    audio = pipe.audio(recordings, model)
+    audio = pipe.audio(recordings, models)
     say("5/6 synthesising dances to the music tracks")
-    synths = pipe.synthesize(tracks, model)
+    synths = pipe.synthesize(recordings, models)
     say("6/6 scoring")
     # The report is built aside and swapped in whole: a failed run leaves the old one intact.
     build = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.tmp-"))
     os.chmod(build, 0o755)
     try:
-        _report(pipe, build, takes, tracks, recordings, captures, model, audio, synths,
-                began=began)
+        _report(pipe, build, recordings, captures, models, audio, synths, began=began, dev=dev)
         _swap_dir(build, out)
     finally:
         shutil.rmtree(build, ignore_errors=True)
@@ -302,29 +396,50 @@ def _swap_dir(new, out):
     shutil.rmtree(old, ignore_errors=True)
 
 
-def _report(pipe, out, takes, tracks, recordings, captures, model, audio, synths, *, began):
-    """Score every stage into the folder ``out`` and write the report there."""
+def _score_unit(args):
+    """Score one world into its report folder; returns ``(metrics, speed, sections)``."""
     from dancebench.bench import scoring
-    from dancebench.bench.report import environment, write_report
 
+    out, takes, tracks, recordings, captures, model, audio, synths = args
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    metrics, speed, sections = {}, {}, []
+    for m, v, s in (scoring.score_tracking(takes, captures, out),
+                    scoring.score_audio(recordings, audio, model, out),
+                    scoring.score_motion(takes, captures, model, out),
+                    scoring.score_synthesis(takes, tracks, synths, model, out)):
+        metrics.update(m)
+        speed.update(v)
+        sections.append(s)
+    return metrics, speed, sections
+
+
+def _report(pipe, out, recordings, captures, models, audio, synths, *, began, dev):
+    """Score every world (on the executor) into ``out`` and write the report there."""
+    from dancebench.bench.report import environment, write_bench_report
+
+    units = []
+    for world in pipe.worlds:
+        w, rec = world.label, recordings[world.label]
+        units.append((str(out / "worlds" / w), {s: rec[s] for s in pipe.preset.takes},
+                      {s: rec[s] for s in pipe.preset.tracks}, rec, captures[w], models[w],
+                      audio[w], synths[w]))
     monitor = StageMonitor()
     with monitor:
-        metrics, speed, sections = {}, {}, []
-        for m, v, s in (scoring.score_tracking(takes, captures, out),
-                        scoring.score_audio(recordings, audio, model, out),
-                        scoring.score_motion(takes, captures, model, out),
-                        scoring.score_synthesis(takes, tracks, synths, model, out)):
-            metrics.update(m)
-            speed.update(v)
-            sections.append(s)
+        scored = pipe.executor.map(_score_unit, units, desc="score", first_alone=True)
     pipe.timings["score"] = monitor
-    env = environment(seed=pipe.seed, config_hash=pipe.config.hash)
-    env |= {"preset": pipe.preset.name, "config": pipe.config.name,
+    seeds = [w.seed for w in pipe.worlds if w.label != "paper"]
+    env = environment(seed=seeds, config_hash=pipe.config.hash)
+    env |= {"preset": pipe.preset.name, "config": pipe.config.name, "card": pipe.preset.card,
+            "worlds": [w.label for w in pipe.worlds], "development_seeds": dev,
             "wall_s_total": round(time.perf_counter() - began, 1),
+            "peak_mb": round(max(m.peak_mb for m in pipe.timings.values())),
             "stages": {name: {"wall_s": round(m.wall_s, 1), "peak_mb": round(m.peak_mb),
                               "reused": pipe.reused.get(name, "-")}
                        for name, m in pipe.timings.items()},
-            "speed": speed}
-    write_report(out, sections, metrics,
-                 title=f"dancebench {pipe.preset.name} (seed {pipe.seed})",
-                 preset=pipe.preset.name, seed=pipe.seed, env=env)
+            "speed": {w.label: speed for w, (_, speed, _) in zip(pipe.worlds, scored,
+                                                                  strict=True)}}
+    worlds = {w.label: (w, metrics, sections)
+              for w, (metrics, _, sections) in zip(pipe.worlds, scored, strict=True)}
+    write_bench_report(out, worlds, preset=pipe.preset.name, card=pipe.preset.card,
+                       config=pipe.config.name, env=env, dev=dev)

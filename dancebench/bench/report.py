@@ -3,13 +3,26 @@
 A report is a list of :class:`Section` (a heading, prose, tables as rows, figures as
 PNG files) plus the flat metrics and an environment record. The Markdown links the
 figures beside it; the HTML embeds them (base64), so the one file can be mailed or
-attached to a CI run. ``metrics.json`` is ``{"schema", "preset", "seed", "metrics":
-{name: number}}`` with every number of the tables.
+attached to a CI run.
+
+A bench over N worlds (:func:`write_bench_report`) writes each world's own report into
+``worlds/LABEL/`` and, at the top, every metric's distribution over the worlds (mean,
+95 % interval, 5th percentile from the worse end, worst; :mod:`dancebench.bench.stats`)
+beside the paper card world, then each world's tables folded. Its ``metrics.json``
+(schema :data:`BENCH_SCHEMA`) is::
+
+    {"schema": 2, "preset": "smoke", "card": "family", "config": "reference",
+     "seeds": [10000, 10001, 10002],
+     "metrics": {name: mean over the worlds},
+     "worlds": {"10000": {name: value}, ...},
+     "paper": {name: value}}                  # only when the paper card world ran
 
 - :class:`Section`, :class:`Table` -- the report's content.
 - :class:`StageMonitor` -- wall time and peak memory (process + children) of a stage.
 - :func:`environment` -- versions, machine, seed and config hash.
-- :func:`write_report` -- write the three files atomically.
+- :func:`write_report` -- one world's three files, written atomically.
+- :func:`bench_metrics` -- the schema-2 ``metrics.json`` content of a bench.
+- :func:`write_bench_report` -- the report of a bench over N worlds.
 """
 
 from __future__ import annotations
@@ -17,6 +30,7 @@ from __future__ import annotations
 import base64
 import html
 import json
+import math
 import os
 import platform
 import threading
@@ -30,6 +44,7 @@ import psutil
 from dancebench.files import atomic_write
 
 METRICS_SCHEMA = 1
+BENCH_SCHEMA = 2
 PACKAGES = ("numpy", "scipy", "mujoco", "pyrender", "opencv-contrib-python-headless",
             "hmmlearn", "librosa", "mir_eval", "dask", "distributed")
 
@@ -51,6 +66,7 @@ class Section:
     text: str = ""
     tables: list = field(default_factory=list)
     figures: list = field(default_factory=list)  # paths of PNG files inside the report dir
+    folded: bool = False  # shown collapsed (HTML <details>)
 
 
 def _fmt(cell):
@@ -63,6 +79,8 @@ def _markdown(sections, title):
     out = [f"# {title}", ""]
     for s in sections:
         out += [f"## {s.title}", ""]
+        if s.folded:
+            out += ["<details><summary>tables</summary>", ""]
         if s.text:
             out += [s.text, ""]
         for t in s.tables:
@@ -74,6 +92,8 @@ def _markdown(sections, title):
             out.append("")
         for f in s.figures:
             out += [f"![{Path(f).stem}]({Path(f).name})", ""]
+        if s.folded:
+            out += ["</details>", ""]
     return "\n".join(out)
 
 
@@ -86,6 +106,8 @@ def _html(sections, title, root):
            "pre{background:#f6f6f6;padding:1em}</style></head><body>", f"<h1>{esc(title)}</h1>"]
     for s in sections:
         out.append(f"<h2>{esc(s.title)}</h2>")
+        if s.folded:
+            out.append("<details><summary>tables</summary>")
         if s.text:
             out.append(f"<pre>{esc(s.text)}</pre>")
         for t in s.tables:
@@ -99,6 +121,8 @@ def _html(sections, title, root):
         for f in s.figures:
             data = base64.b64encode((root / Path(f).name).read_bytes()).decode()
             out.append(f"<p><img alt='{esc(Path(f).stem)}' src='data:image/png;base64,{data}'></p>")
+        if s.folded:
+            out.append("</details>")
     out.append("</body></html>")
     return "\n".join(out)
 
@@ -127,6 +151,130 @@ def write_report(out, sections, metrics, *, title, preset, seed, env):
         {"schema": METRICS_SCHEMA, "preset": preset, "seed": seed,
          "metrics": dict(sorted(metrics.items()))}, indent=1, allow_nan=True))
     atomic_write(out / "environment.json", json.dumps(env, indent=1, default=str))
+    atomic_write(out / "report.md", _markdown(sections, title))
+    atomic_write(out / "report.html", _html(sections, title, out))
+
+
+def bench_metrics(worlds, *, preset, card, config):
+    """The ``metrics.json`` content of a bench over N worlds (schema :data:`BENCH_SCHEMA`).
+
+    Parameters
+    ----------
+    worlds : dict
+        ``{label: flat metrics}`` in seed order; the label ``"paper"`` is the paper card
+        world, kept apart from the family.
+    preset, card, config : str
+        Bench preset, world card of the family, bench config name.
+
+    Returns
+    -------
+    dict
+        ``metrics`` holds each metric's mean over the family's worlds with a finite value
+        (NaN where none has one), ``worlds`` every family world's own metrics, ``paper``
+        the paper card world's (absent when it did not run).
+    """
+    family = {w: m for w, m in worlds.items() if w != "paper"}
+    names = sorted({n for m in family.values() for n in m})
+    mean = {}
+    for name in names:
+        values = [float(m[name]) for m in family.values() if _finite(m.get(name))]
+        mean[name] = sum(values) / len(values) if values else float("nan")
+    doc = {"schema": BENCH_SCHEMA, "preset": preset, "card": card, "config": config,
+           "seeds": [int(w) for w in family], "metrics": mean,
+           "worlds": {w: dict(sorted(m.items())) for w, m in family.items()}}
+    if "paper" in worlds:
+        doc["paper"] = dict(sorted(worlds["paper"].items()))
+    return doc
+
+
+def _finite(v):
+    return isinstance(v, int | float) and math.isfinite(v)
+
+
+def _distribution_sections(doc):
+    """One table per stage: every metric's distribution over the worlds."""
+    from dancebench.bench.stats import direction, summarise
+
+    paper = doc.get("paper")
+    header = ["metric", "worlds", "mean", "95 % interval", "p5 (worse end)", "worst", "best"]
+    header += ["paper card"] if paper is not None else []
+    tables = {}
+    for name in doc["metrics"]:
+        values = [m[name] for m in doc["worlds"].values() if _finite(m.get(name))]
+        which = direction(name)
+        if values:
+            st = summarise(values, which)
+            best = st["max"] if which == "higher" else st["min"] if which == "lower" else "-"
+            row = [name, st["n"], st["mean"], f"{_fmt(st['lo'])} - {_fmt(st['hi'])}",
+                   "-" if st["p5"] is None else st["p5"],
+                   "-" if st["worst"] is None else st["worst"], best]
+        else:
+            row = [name, 0, "n/a", "-", "-", "-", "-"]
+        if paper is not None:
+            row.append(paper.get(name, "-"))
+        tables.setdefault(name.split(".")[0], []).append(row)
+    return [Table(header, rows, f"{stage} metrics") for stage, rows in tables.items()]
+
+
+def write_bench_report(out, worlds, *, preset, card, config, env, dev=False):
+    """Write the report of a bench over N worlds into ``out``.
+
+    Each world's report (with its figures) goes to ``out/worlds/LABEL/report.md`` and
+    ``report.html``; the top report gives every metric's distribution over the family's
+    worlds beside the paper card value, then each world's tables folded. Figures named by
+    a world's sections must already be in its folder.
+
+    Parameters
+    ----------
+    out : path-like
+    worlds : dict
+        ``{label: (world, metrics, sections)}`` in seed order, the paper card world under
+        ``"paper"``; ``world`` has ``seed`` and ``card``.
+    preset, card, config : str
+    env : dict
+        The environment record.
+    dev : bool
+        Development seeds: the title says this is not a report.
+    """
+    out = Path(out)
+    doc = bench_metrics({w: m for w, (_, m, _) in worlds.items()}, preset=preset, card=card,
+                        config=config)
+    seeds = doc["seeds"]
+    span = f"seed {seeds[0]}" if len(seeds) == 1 else f"seeds {seeds[0]}-{seeds[-1]}"
+    what = "development seeds, not a report" if dev else "report seeds"
+    title = f"dancebench {preset}: {len(seeds)} worlds of the {card} card ({span}, {what})"
+    folded = []
+    for label, (world, _, sections) in worlds.items():
+        name = "the paper card" if label == "paper" else f"seed {world.seed}"
+        wtitle = f"dancebench {preset}, world {label} ({world.card} card, seed {world.seed})"
+        _write_pages(out / "worlds" / label, sections, wtitle)
+        tables = [Table(t.header, t.rows, f"{s.title}: {t.caption}" if t.caption else s.title)
+                  for s in sections for t in s.tables]
+        folded.append(Section(f"World {label} ({name})",
+                              f"Full report with figures: worlds/{label}/report.html",
+                              tables, folded=True))
+    paper_note = (" The paper card column is the paper's own world (seed "
+                  f"{worlds['paper'][0].seed}), not part of the distribution."
+                  if "paper" in worlds else "")
+    intro = Section(
+        "Distributions over the worlds",
+        f"Every metric over the {len(seeds)} worlds of the family ({span}): the mean with "
+        "its 95 % t-interval, the 5th percentile from the worse end, the worst and the best "
+        "world; p5 and worst are '-' for a count with no better end "
+        "(dancebench.bench.stats)." + paper_note,
+        _distribution_sections(doc))
+    env_section = Section("Environment", tables=[Table(["key", "value"],
+                                                       [[k, v] for k, v in _flatten(env)])])
+    sections = [intro, *folded, env_section]
+    atomic_write(out / "metrics.json", json.dumps(doc, indent=1, allow_nan=True))
+    atomic_write(out / "environment.json", json.dumps(env, indent=1, default=str))
+    atomic_write(out / "report.md", _markdown(sections, title))
+    atomic_write(out / "report.html", _html(sections, title, out))
+
+
+def _write_pages(out, sections, title):
+    """``report.md`` and ``report.html`` of sections whose figures are in ``out``."""
+    out = Path(out)
     atomic_write(out / "report.md", _markdown(sections, title))
     atomic_write(out / "report.html", _html(sections, title, out))
 
