@@ -211,9 +211,9 @@ def _cmd_bench(args):
     from dancebench.bench.executor import make_executor
     from dancebench.bench.pipeline import run_bench
 
-    config = load_bench_config(args.config) if args.config else BenchConfig()
     preset = get_bench_preset(args.preset)
     seeds = _seeds(args, preset.worlds if args.worlds is None else args.worlds)
+    config = load_bench_config(args.config) if args.config else BenchConfig()
     if args.dev:
         print("development seeds, not a report")
     with make_executor(args.scheduler, workers=args.workers) as executor:
@@ -229,8 +229,8 @@ def _cmd_compare(args):
     from dancebench.bench.config import load_bench_config
     from dancebench.bench.executor import make_executor
 
-    configs = [load_bench_config(path) for path in args.configs]
     seeds = _seeds(args, args.seeds)
+    configs = [load_bench_config(path) for path in args.configs]
     with make_executor(args.scheduler, workers=args.workers) as executor:
         table = run_compare(configs, seeds=seeds, preset=args.preset, out=args.out,
                             executor=executor, cache_root=args.cache, dev=args.dev)

@@ -33,6 +33,46 @@ def test_bad_config_is_refused(data, message):
         bench_config_from_dict(data, source="x.toml")
 
 
+def test_presets_draw_worlds_of_the_family_beside_the_paper_card():
+    smoke, default, paper = (get_bench_preset(n) for n in ("smoke", "default", "paper"))
+    assert (smoke.worlds, default.worlds, paper.worlds) == (3, 8, 2)
+    assert smoke.card == default.card == paper.card == "family"
+    assert not smoke.paper_card and default.paper_card and paper.paper_card
+    assert paper.train_s == 300.0  # the paper's two 5-minute performances stay
+    assert get_bench_preset(smoke) is smoke
+
+
+def test_bench_worlds_add_the_paper_world_and_refuse_development_seeds():
+    import dataclasses
+
+    from dancebench.bench.pipeline import World, bench_worlds
+
+    assert bench_worlds("default", [10000, 10001]) == [
+        World(10000, "family", "10000"), World(10001, "family", "10001"),
+        World(10000, "paper", "paper")]
+    assert bench_worlds("smoke", [10003]) == [World(10003, "family", "10003")]
+    assert bench_worlds("default", [10000], paper=False) == [World(10000, "family", "10000")]
+    bare = dataclasses.replace(get_bench_preset("default"), card=None)
+    assert bench_worlds(bare, [10000]) == [World(10000, None, "10000")]  # no card, no paper
+    with pytest.raises(InputError, match="seed 3 is a development seed"):
+        bench_worlds("smoke", [3])
+    assert bench_worlds("smoke", [3], dev=True) == [World(3, "family", "3")]
+    with pytest.raises(InputError, match="each once"):
+        bench_worlds("smoke", [10000, 10000])
+
+
+def test_bench_command_refuses_development_seeds(capsys):
+    from dancebench.cli import main
+
+    assert main(["bench", "--preset", "smoke", "--seed", "0", "--out", "unused"]) == 2
+    err = capsys.readouterr().err
+    assert "seed 0 is a development seed" in err and "--dev" in err
+    assert main(["compare", "a.toml", "--seed", "17"]) == 2
+    assert "seed 17 is a development seed" in capsys.readouterr().err
+    assert main(["bench", "--preset", "smoke", "--worlds", "0", "--out", "unused"]) == 2
+    assert "--worlds/--seeds 0: expected a whole number >= 1" in capsys.readouterr().err
+
+
 def test_unknown_preset_lists_known():
     with pytest.raises(UnknownNameError, match="known: default, paper, smoke"):
         get_bench_preset("huge")

@@ -29,3 +29,17 @@ def test_compare_table_marks_significant_difference():
     assert table.splitlines()[0] == "| metric | A | B | B - A |"
     row = table.splitlines()[2]
     assert row.startswith("| x | 1 ± ") and row.endswith(" * |")
+
+
+def test_compare_refuses_development_seeds_before_running(tmp_path):
+    from dancebench.bench.compare import run_compare
+    from dancebench.bench.config import BenchConfig
+    from dancebench.errors import InputError
+
+    class NoExecutor:
+        def map(self, *args, **kwargs):
+            raise AssertionError("nothing may run on development seeds")
+
+    with pytest.raises(InputError, match="seed 0 is a development seed"):
+        run_compare([BenchConfig()], seeds=[0, 1], preset="smoke", out=tmp_path,
+                    executor=NoExecutor())

@@ -136,7 +136,14 @@ def stills(out, frames, *, labels):
     out : path-like
     frames : list of np.ndarray [shape=(H, W, 3), dtype=uint8]
     labels : list of str
+
+    With no frames (a dance too short to start a figure) the image says so.
     """
+    if not frames:
+        fig, ax = plt.subplots(figsize=(2.6, 2.4))
+        ax.text(0.5, 0.5, "no figure danced", ha="center", va="center")
+        ax.axis("off")
+        return _save(fig, out)
     fig, axes = plt.subplots(1, len(frames), figsize=(2.6 * len(frames), 2.4), squeeze=False)
     for ax, frame, label in zip(axes[0], frames, labels, strict=True):
         ax.imshow(frame)

@@ -242,11 +242,13 @@ def write_bench_report(out, worlds, *, preset, card, config, env, dev=False):
     seeds = doc["seeds"]
     span = f"seed {seeds[0]}" if len(seeds) == 1 else f"seeds {seeds[0]}-{seeds[-1]}"
     what = "development seeds, not a report" if dev else "report seeds"
-    title = f"dancebench {preset}: {len(seeds)} worlds of the {card} card ({span}, {what})"
+    family = f"the {card} card" if card else "the world's default card"
+    title = f"dancebench {preset}: {len(seeds)} worlds of {family} ({span}, {what})"
     folded = []
     for label, (world, _, sections) in worlds.items():
         name = "the paper card" if label == "paper" else f"seed {world.seed}"
-        wtitle = f"dancebench {preset}, world {label} ({world.card} card, seed {world.seed})"
+        wtitle = f"dancebench {preset}, world {label} ({world.card or 'default'} card, seed " \
+                 f"{world.seed})"
         _write_pages(out / "worlds" / label, sections, wtitle)
         tables = [Table(t.header, t.rows, f"{s.title}: {t.caption}" if t.caption else s.title)
                   for s in sections for t in s.tables]
@@ -258,7 +260,7 @@ def write_bench_report(out, worlds, *, preset, card, config, env, dev=False):
                   if "paper" in worlds else "")
     intro = Section(
         "Distributions over the worlds",
-        f"Every metric over the {len(seeds)} worlds of the family ({span}): the mean with "
+        f"Every metric over the {len(seeds)} worlds of {family} ({span}): the mean with "
         "its 95 % t-interval, the 5th percentile from the worse end, the worst and the best "
         "world; p5 and worst are '-' for a count with no better end "
         "(dancebench.bench.stats)." + paper_note,
@@ -275,6 +277,7 @@ def write_bench_report(out, worlds, *, preset, card, config, env, dev=False):
 def _write_pages(out, sections, title):
     """``report.md`` and ``report.html`` of sections whose figures are in ``out``."""
     out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     atomic_write(out / "report.md", _markdown(sections, title))
     atomic_write(out / "report.html", _html(sections, title, out))
 
