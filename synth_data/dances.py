@@ -18,7 +18,8 @@ Tracks (music only) for the synthesis demonstrations:
 
 - :func:`mixed_track` -- salsa, then belly, then salsa, with the genre intervals;
 - :func:`tempo_ramp_track` -- salsa slowed down, then sped up (``slow-fast`` curve);
-- :func:`unknown_track` -- rock or waltz, neither training genre (genre ``none``).
+- :func:`unknown_track` -- music of neither training genre (genre ``none``): the card's
+  unknown style, one no rule was designed against (card ``paper``: rock or waltz).
 
 And music to train the genre models on (a labelled music collection, as the paper's
 genre HMMs had): :func:`salsa_music_track` and :func:`belly_music_track`, one genre at
@@ -28,13 +29,20 @@ a take or of a test track of any seed.
 
 And :func:`bvh_take`, a take driven by a motion-capture clip (:mod:`synth_data.bvh`).
 
+Every dance take and track is made from a *world card* (:mod:`synth_data.family`), the
+world all scenarios of one seed share: its figure per genre (beats, key poses, hold
+share), its music (typical tempo, spread, style, drift), the unknown style, the rig and
+whether the dancer is drawn (:func:`synth_data.bodies.draw_body_spec`, per take, from the
+take's stream) or the default body. Without a card a factory uses the paper's.
+
 The ``*_take`` and ``*_track`` functions here are the scenario factories
-``factory(preset, rng, **options)`` registered in :mod:`synth_data.scenarios`; held-out
-``*-test`` takes draw from a stream derived from, and independent of, the training
-stream of the same seed. Options (``--set KEY=VALUE``) arrive as strings or JSON values
-and are converted and checked here: dance takes ``bpm``, ``variability``,
-``tempo_kind``; ``tempo-ramp`` ``depth``; ``unknown`` ``style``; ``bvh`` ``bvh`` (a file);
-``*-music`` ``index``.
+``factory(preset, rng, *, card=None, **options)`` registered in
+:mod:`synth_data.scenarios`, which draws ``card`` from the seed; held-out ``*-test`` takes
+draw from a stream derived from, and independent of, the training stream of the same
+seed. Options (``--set KEY=VALUE``) arrive as strings or JSON values and are converted
+and checked here: dance takes ``bpm``, ``variability``, ``tempo_kind`` (default: ``drift``
+when the card's music drifts, else ``constant``); ``tempo-ramp`` ``depth``; ``unknown``
+``style``; ``bvh`` ``bvh`` (a file); ``*-music`` ``index``.
 """
 
 from __future__ import annotations
@@ -44,16 +52,13 @@ from pathlib import Path
 import numpy as np
 
 from dancebench.body import Body
-from synth_data import figures, music
-from synth_data.bodies import default_body_spec
+from synth_data import family, figures, music
+from synth_data.bodies import default_body_spec, draw_body_spec
 from synth_data.bvh import load_bvh, resample, retarget
 from synth_data.errors import InputError
 from synth_data.performance import Performance, Track
 from synth_data.tempo import phase_to_time, tempo_curve, time_to_phase
 
-#: Typical tempo (BPM) of each dance genre is the music's; per take it is drawn within
-#: this relative range around it.
-TEMPO_SPREAD = 0.03
 #: A ``ramp`` tempo curve of a performance ends this many times faster than it starts.
 RAMP_END = 1.1
 #: The first beat falls within this interval (s) after the start of the audio.
@@ -62,12 +67,25 @@ FIRST_BEAT_S = (0.2, 0.6)
 HELD_OUT_KEY = 7919
 #: Spawn key of the genre training music (``*-music``) streams.
 MUSIC_KEY = 7927
-#: Genres of the ``unknown`` track.
+#: Genres of the ``unknown`` track of the paper's card.
 UNKNOWN_GENRES = ("rock", "waltz")
+#: Tempo (BPM) of an unknown style that has no typical tempo of its own in the paper's card.
+UNKNOWN_BPM = 120.0
 
 
-def _body():
-    return Body(default_body_spec(), source="default body")
+def _body(spec=None):
+    return Body(spec or default_body_spec(), source="dancer" if spec else "default body")
+
+
+def _card(card):
+    """The world card a factory was given: a card dict, ``"paper"`` or None (the paper's)."""
+    if card is None or card == "paper":
+        return family.world_card(None, "paper")
+    if isinstance(card, str):
+        raise InputError(f"option card={card!r}: a factory needs the drawn card of a seed "
+                         f"(synth_data.family.world_card(seed, {card!r})), or 'paper'; "
+                         f"scenarios.generate and build draw it from the seed")
+    return family.check_card(card)
 
 
 def plant_feet(body, angles):
@@ -167,8 +185,15 @@ def _held_out(rng, *key):
                                                         spawn_key=key or (HELD_OUT_KEY,)))
 
 
-def performance(genre, preset, rng, *, scenario, bpm=None, variability=1.0,
-                tempo_kind="constant"):
+def _tempo(kind, bpm, duration_s, entry):
+    """The tempo curve of a take or section: ``kind``, with the card's drift depth."""
+    if kind == "drift":
+        return tempo_curve("drift", bpm, duration_s, depth=entry["drift"])
+    return tempo_curve(kind, bpm, duration_s, end_bpm=RAMP_END * bpm)
+
+
+def performance(genre, preset, rng, *, scenario, card=None, bpm=None, variability=1.0,
+                tempo_kind=None):
     """A dancer performing the genre's figure to synthesised music.
 
     Parameters
@@ -179,28 +204,38 @@ def performance(genre, preset, rng, *, scenario, bpm=None, variability=1.0,
     rng : np.random.Generator
     scenario : str
         Name recorded in the performance.
+    card : dict, optional
+        The world card (default: the paper's): figure, music, rig and dancer.
     bpm : float, optional
-        Tempo; drawn within ``TEMPO_SPREAD`` of the genre's typical tempo when omitted.
+        Tempo; drawn within the card's spread of its typical tempo when omitted.
     variability : float
         Per-repetition variation of the dancer.
-    tempo_kind : {"constant", "ramp", "slow-fast"}
-        Shape of the tempo curve (a ramp ends ``RAMP_END`` times faster).
+    tempo_kind : {"constant", "ramp", "slow-fast", "drift"}, optional
+        Shape of the tempo curve (a ramp ends ``RAMP_END`` times faster; a drift has the
+        card's depth). Default: ``drift`` if the card's music drifts, else ``constant``.
 
     Returns
     -------
     Performance
+        With the card, the dancer's ``body_spec`` (None: the default body) and the
+        card's rig as ``rig_options``.
     """
-    body = _body()
-    figure = figures.default_figure(genre, body)
+    card = _card(card)
+    entry = card["genres"][genre]
     tempo_rng, music_rng, motion_rng = rng.spawn(3)
-    typical = music.GENRES[genre]["bpm"]
-    bpm = typical * (1 + tempo_rng.uniform(-TEMPO_SPREAD, TEMPO_SPREAD)) if bpm is None else bpm
+    spec = draw_body_spec(rng.spawn(1)[0]) if card["dancer"] == "family" else None
+    body = _body(spec)
+    figure = figures.card_figure(genre, entry, body)
+    spread = entry["tempo_spread"]
+    bpm = entry["bpm"] * (1 + tempo_rng.uniform(-spread, spread)) if bpm is None else bpm
     duration = preset.n_frames / preset.fps
     first_beat = float(tempo_rng.uniform(*FIRST_BEAT_S))
-    tempo = tempo_curve(tempo_kind, bpm, duration, end_bpm=RAMP_END * bpm)
+    if tempo_kind is None:
+        tempo_kind = "drift" if entry["drift"] > 0 else "constant"
+    tempo = _tempo(tempo_kind, bpm, duration, entry)
     audio, beats = music.render(genre, tempo, duration_s=duration,
                                 sample_rate=preset.sample_rate, first_beat_s=first_beat,
-                                rng=music_rng)
+                                rng=music_rng, style=entry["style"])
     angles, segments = dance(figure, body, tempo, n_frames=preset.n_frames, fps=preset.fps,
                              first_beat_s=first_beat, variability=variability, rng=motion_rng)
     return Performance(
@@ -209,24 +244,26 @@ def performance(genre, preset, rng, *, scenario, bpm=None, variability=1.0,
         segments=segments, keyposes={figure.name: figure.keypose_truth()},
         config={"genre": genre, "bpm": float(bpm), "tempo_kind": tempo_kind,
                 "variability": float(variability), "first_beat_s": first_beat,
-                "repetitions": len(segments)})
+                "repetitions": len(segments)},
+        card=card, body_spec=spec, rig_options=card["rig"])
 
 
 def _dance_factory(genre, split):
     scenario = f"{genre}-{split}"
 
-    def factory(preset, rng, **options):
+    def factory(preset, rng, *, card=None, **options):
         bpm = _float(options, "bpm", None) if "bpm" in options else None
         variability = _float(options, "variability", 1.0)
-        tempo_kind = str(options.pop("tempo_kind", "constant"))
+        tempo_kind = options.pop("tempo_kind", None)
         _no_more(options, scenario)
         stream = _held_out(rng) if split == "test" else rng
-        return performance(genre, preset, stream, scenario=scenario, variability=variability,
-                           bpm=bpm, tempo_kind=tempo_kind)
+        return performance(genre, preset, stream, scenario=scenario, card=card,
+                           variability=variability, bpm=bpm,
+                           tempo_kind=None if tempo_kind is None else str(tempo_kind))
 
     factory.__name__ = f"{genre}_{split}_take"
     factory.__doc__ = (f"{genre.capitalize()} {split} take: the {genre} figure repeated to "
-                       f"{genre} music (options: bpm, variability, tempo_kind).")
+                       f"{genre} music (options: card, bpm, variability, tempo_kind).")
     return factory
 
 
@@ -237,10 +274,12 @@ belly_test_take = _dance_factory("belly", "test")
 
 
 # ---------------------------------------------------------------- tracks
-def _sections(parts, preset, rng, scenario):
+def _sections(parts, preset, rng, scenario, card):
     """Music sections back to back, each ending on its own next beat.
 
-    ``parts`` lists ``(genre, tempo_kind, bpm, fraction of the duration)``. Returns a Track.
+    ``parts`` lists ``(genre, tempo_kind, bpm, fraction of the duration)``; a dance
+    genre plays in the card's style, and a ``constant`` section drifts as the card says.
+    Returns a Track.
     """
     total = preset.n_frames / preset.fps
     audio, beats, tempo, genres, start = [], [], [], [], 0.0
@@ -248,14 +287,18 @@ def _sections(parts, preset, rng, scenario):
             zip(parts, rng.spawn(len(parts)), strict=True)):
         first = float(part_rng.uniform(*FIRST_BEAT_S)) if i == 0 else 0.0
         want = total - start if i == len(parts) - 1 else share * total
-        curve = tempo_curve(kind, bpm, want)
+        entry = card["genres"].get(genre, {"style": None, "drift": 0.0})
+        if kind == "constant" and entry["drift"] > 0:
+            kind = "drift"
+        curve = _tempo(kind, bpm, want, entry)
         if i < len(parts) - 1:  # end on the beat after the wanted length
             n = np.ceil(time_to_phase(curve, [want], first_beat_s=first)[0])
             want = float(phase_to_time(curve, [n], first_beat_s=first)[0])
         samples = int(round((start + want) * preset.sample_rate)) - \
             int(round(start * preset.sample_rate))
         a, b = music.render(genre, curve, duration_s=samples / preset.sample_rate,
-                            sample_rate=preset.sample_rate, first_beat_s=first, rng=part_rng)
+                            sample_rate=preset.sample_rate, first_beat_s=first, rng=part_rng,
+                            style=entry["style"])
         audio.append(a)
         beats.append(b[b[:, 0] < want - 1e-9] + [start, 0.0])  # the next section's first beat
         tempo.append(curve + [start, 0.0])
@@ -264,42 +307,62 @@ def _sections(parts, preset, rng, scenario):
     return Track(scenario=scenario, audio=np.concatenate(audio)[:int(round(
         total * preset.sample_rate))], sample_rate=preset.sample_rate,
         beats=np.concatenate(beats), tempo=np.concatenate(tempo), genres=genres,
-        config={"sections": [list(p) for p in parts]})
+        config={"sections": [list(p) for p in parts]}, card=card)
 
 
-def _typical(genre, rng):
-    return music.GENRES[genre]["bpm"] * (1 + rng.uniform(-TEMPO_SPREAD, TEMPO_SPREAD))
+def _typical(genre, rng, card):
+    """A take's tempo of a dance genre: the card's typical tempo within its spread."""
+    entry = card["genres"][genre]
+    spread = entry["tempo_spread"]
+    return entry["bpm"] * (1 + rng.uniform(-spread, spread))
 
 
-def mixed_track(preset, rng, **options):
+def mixed_track(preset, rng, *, card=None, **options):
     """Salsa, then belly dance, then salsa (each about a third); genre intervals in truth."""
     _no_more(options, "mixed")
-    parts = [(g, "constant", _typical(g, rng), 1 / 3) for g in ("salsa", "belly", "salsa")]
-    return _sections(parts, preset, rng, "mixed")
+    card = _card(card)
+    parts = [(g, "constant", _typical(g, rng, card), 1 / 3) for g in ("salsa", "belly", "salsa")]
+    return _sections(parts, preset, rng, "mixed", card)
 
 
-def tempo_ramp_track(preset, rng, **options):
+def tempo_ramp_track(preset, rng, *, card=None, **options):
     """Salsa slowed down, then sped up (option ``depth``, default 0.25 of the tempo)."""
     depth = _float(options, "depth", 0.25)
     _no_more(options, "tempo-ramp")
+    card = _card(card)
     total = preset.n_frames / preset.fps
-    bpm = _typical("salsa", rng)
+    bpm = _typical("salsa", rng, card)
     first = float(rng.uniform(*FIRST_BEAT_S))
     curve = tempo_curve("slow-fast", bpm, total, depth=depth)
     audio, beats = music.render("salsa", curve, duration_s=total,
-                                sample_rate=preset.sample_rate, first_beat_s=first, rng=rng)
+                                sample_rate=preset.sample_rate, first_beat_s=first, rng=rng,
+                                style=card["genres"]["salsa"]["style"])
     return Track(scenario="tempo-ramp", audio=audio, sample_rate=preset.sample_rate,
                  beats=beats, tempo=curve, genres=[(0.0, total, "salsa")],
-                 config={"bpm": float(bpm), "depth": depth, "first_beat_s": first})
+                 config={"bpm": float(bpm), "depth": depth, "first_beat_s": first}, card=card)
 
 
-def unknown_track(preset, rng, **options):
-    """Music of neither training genre: rock or waltz (option ``style``); genre ``none``."""
-    style = options.pop("style", None) or UNKNOWN_GENRES[int(rng.integers(len(UNKNOWN_GENRES)))]
+def unknown_track(preset, rng, *, card=None, **options):
+    """Music of neither training genre (genre ``none``): the card's unknown style.
+
+    Option ``style`` picks one of the paper's (rock, waltz) or of the styles no rule
+    saw (:data:`synth_data.music.UNKNOWN_STYLES`). Without it the paper's card draws rock
+    or waltz from ``rng``. The tempo is the card's unknown tempo, or (paper) the style's
+    typical tempo within the paper's spread.
+    """
+    card = _card(card)
+    known = UNKNOWN_GENRES + tuple(music.UNKNOWN_STYLES)
+    style = options.pop("style", None) or card["unknown"]["style"] or \
+        UNKNOWN_GENRES[int(rng.integers(len(UNKNOWN_GENRES)))]
     _no_more(options, "unknown")
-    if style not in UNKNOWN_GENRES:
-        raise InputError(f"unknown: style {style!r} not one of {UNKNOWN_GENRES}")
-    track = _sections([(style, "constant", _typical(style, rng), 1.0)], preset, rng, "unknown")
+    if style not in known:
+        raise InputError(f"unknown: style {style!r} not one of {known}")
+    if card["unknown"]["bpm"] is not None:
+        bpm = card["unknown"]["bpm"]
+    else:
+        typical = music.GENRES[style]["bpm"] if style in music.GENRES else UNKNOWN_BPM
+        bpm = typical * (1 + rng.uniform(-family.TEMPO_SPREAD, family.TEMPO_SPREAD))
+    track = _sections([(style, "constant", bpm, 1.0)], preset, rng, "unknown", card)
     track.genres = [(a, b, "none") for a, b, _ in track.genres]
     track.config["style"] = style
     return track
@@ -308,20 +371,21 @@ def unknown_track(preset, rng, **options):
 def _music_factory(genre):
     scenario = f"{genre}-music"
 
-    def factory(preset, rng, **options):
+    def factory(preset, rng, *, card=None, **options):
         index = _float(options, "index", 0)
         _no_more(options, scenario)
         if index < 0 or index != int(index):
             raise InputError(f"{scenario}: option index={index:g} must be a whole number >= 0")
+        card = _card(card)
         stream = _held_out(rng, MUSIC_KEY, int(index))
-        parts = [(genre, "constant", _typical(genre, stream), 1.0)]
-        track = _sections(parts, preset, stream, scenario)
+        parts = [(genre, "constant", _typical(genre, stream, card), 1.0)]
+        track = _sections(parts, preset, stream, scenario, card)
         track.config["index"] = int(index)
         return track
 
     factory.__name__ = f"{genre}_music_track"
-    factory.__doc__ = (f"{genre.capitalize()} music alone, at its typical tempo, to train the "
-                       f"genre models on (option index).")
+    factory.__doc__ = (f"{genre.capitalize()} music alone, at the card's typical tempo and in "
+                       f"its style, to train the genre models on (options: card, index).")
     return factory
 
 
@@ -330,14 +394,15 @@ belly_music_track = _music_factory("belly")
 
 
 # ---------------------------------------------------------------- real motion
-def bvh_take(preset, rng, **options):
+def bvh_take(preset, rng, *, card=None, **options):
     """A take driven by a motion-capture clip (option ``bvh=FILE``), to salsa music.
 
     The clip is resampled to the preset's fps, retargeted onto the default body
     (:func:`synth_data.bvh.retarget`), its feet planted, and cut or held at its last
     frame to the preset's length. The music is synthesised salsa at the typical tempo;
     the motion is not locked to it, so there are no figure segments (one ``bvh``
-    segment spans the take) and no key-pose truth.
+    segment spans the take) and no key-pose truth. The clip is its own world: a
+    ``card`` is accepted and ignored.
     """
     path = options.pop("bvh", None)
     _no_more(options, "bvh")
@@ -350,7 +415,7 @@ def bvh_take(preset, rng, **options):
     angles = angles[np.minimum(np.arange(n), len(angles) - 1)]
     duration = n / preset.fps
     first = float(rng.uniform(*FIRST_BEAT_S))
-    tempo = tempo_curve("constant", _typical("salsa", rng), duration)
+    tempo = tempo_curve("constant", _typical("salsa", rng, _card(None)), duration)
     audio, beats = music.render("salsa", tempo, duration_s=duration,
                                 sample_rate=preset.sample_rate, first_beat_s=first, rng=rng)
     return Performance(

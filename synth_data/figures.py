@@ -4,7 +4,7 @@ A figure (the paper's "dance figure", Ofli et al., ICASSP 2008) spans a fixed nu
 beats. For each body group (``torso``, ``upper``, ``lower``; the DoF groups of
 ``body.json``) it holds a cyclic sequence of ``K_g`` key poses at key phases
 ``k / K_g`` of the figure, ``k = 0 .. K_g - 1``: key 0 falls on the figure's first beat.
-The defaults mirror the paper's state counts:
+The paper's figures (card ``paper``, :func:`default_figure`) mirror its state counts:
 
 ====== ===== ===== ===== =====
 figure beats lower upper torso
@@ -25,6 +25,16 @@ the figure's beats (units: metres and radians, DoF order of the body):
   roll and tilt), knees alternating (each bends once per beat), arms raised sideways in waves
   (shoulder and elbow in opposite phase on the two sides).
 
+Figures of the world family (card ``family``, :func:`family_figure`) are procedural:
+any beats and key-pose counts, key poses sampled from random smooth periodic curves
+around a dance posture, built like the designs above (the weight moves between the feet
+and the knee of the free leg bends, the feet step forward and back, the pelvis shifts,
+rolls and twists with the weight, both arms swing, raise and bend), all amplitudes
+drawn within ranges that stay well inside the joint limits (:data:`FAMILY_POSTURE`). A
+group's curves have at most ``K_g // 3`` harmonics (at least 1, at most
+:data:`MAX_HARMONICS`) per figure, so the key poses sample them at least six times per
+period: neighbouring key poses differ, and the motion between them is smooth.
+
 A *realisation* repeats the figure back to back over beat phase (beats since the first
 beat) and varies it per repetition like a person does: key times jitter, the excursion
 from the figure's mean pose is scaled, and each key pose gets Gaussian noise, all scaled
@@ -33,7 +43,8 @@ repetitions are joined by one cubic spline per group over beat phase, evaluated 
 time warp that makes the dancer *hit and hold* each key pose, as dancers do: the motion
 eases into the key pose (velocity falling smoothly to zero), holds it for a share
 ``dwell`` of the key interval (half before, half after the key time) and eases out
-towards the next one. Motion is C1 everywhere, across repetition boundaries too (no
+towards the next one; a figure with hold share 0 does not stop at all, the spline
+passes through its key poses. Motion is C1 everywhere, across repetition boundaries too (no
 velocity jumps). The holds give the figure countable poses: a left-to-right HMM of one
 repetition needs one state per held pose (plus one: a repetition starts and ends in the
 hold of key 0), and more states only model the short moves between holds (see
@@ -43,13 +54,17 @@ hold of key 0), and more states only model the short moves between holds (see
 This module offers
 
 - :class:`Figure` -- name, genre, beats and the key poses of each group;
-- :func:`default_figure`, :data:`FIGURE_GENRES` -- the figure of each genre;
+- :func:`default_figure`, :data:`FIGURE_GENRES`, :data:`PAPER_FIGURES` -- the paper's
+  figure of each genre;
+- :func:`family_figure` -- a procedural figure from a world card's genre entry
+  (:mod:`synth_data.family`), and :func:`card_figure`, either one as the card says;
 - :func:`realise` -- the key poses of ``n`` varied repetitions over beat phase;
 - :func:`motion` -- angles ``(T, n_dof)`` at given beat phases.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -93,20 +108,28 @@ class Figure:
     key_poses : dict of str to np.ndarray [shape=(K_g, n_g)]
         Per group, the ``K_g`` key poses over the group's DoF (order of
         ``Body.group_indices(group)``), key ``k`` at figure phase ``k / K_g``.
+    hold_share : float
+        Share of every key interval the dancer holds the key poses (see :func:`motion`).
     """
 
     name: str
     genre: str
     beats: int
     key_poses: dict
+    hold_share: float = None
+
+    def __post_init__(self):
+        if self.hold_share is None:
+            object.__setattr__(self, "hold_share", DWELL)
 
     def n_keys(self, group):
         """Number of key poses of one group."""
         return len(self.key_poses[group])
 
     def keypose_truth(self):
-        """The JSON-ready ``keyposes.json`` entry: beats and key-pose count per group."""
-        return {"beats": self.beats, **{g: self.n_keys(g) for g in GROUPS}}
+        """The JSON-ready ``keyposes.json`` entry: beats, key poses per group, hold share."""
+        return {"beats": self.beats, **{g: self.n_keys(g) for g in GROUPS},
+                "hold_share": float(self.hold_share)}
 
 
 # ---------------------------------------------------------------- design curves
@@ -187,7 +210,7 @@ def _belly_design(b):
     }
 
 
-def _figure(name, genre, beats, design, counts, body):
+def _figure(name, genre, beats, design, counts, body, hold_share=DWELL):
     key_poses = {}
     for group in GROUPS:
         k = counts[group]
@@ -200,8 +223,8 @@ def _figure(name, genre, beats, design, counts, body):
         pose = np.empty((k, len(idx)))
         for j, i in enumerate(idx):
             pose[:, j] = np.broadcast_to(values.get(body.dof_names[i], rest[i]), (k,))
-        key_poses[group] = pose
-    return Figure(name, genre, beats, key_poses)
+        key_poses[group] = np.clip(pose, body.lower[idx], body.upper[idx])
+    return Figure(name, genre, beats, key_poses, float(hold_share))
 
 
 #: Beats, design and default key-pose counts (the paper's) of each genre's figure.
@@ -211,6 +234,8 @@ _FIGURES = {
 }
 #: Genres that have a figure.
 FIGURE_GENRES = tuple(_FIGURES)
+#: The paper's figures: beats and key poses per group of each genre.
+PAPER_FIGURES = {g: (beats, dict(counts)) for g, (beats, _, counts) in _FIGURES.items()}
 
 
 def default_figure(genre, body, **counts):
@@ -237,6 +262,146 @@ def default_figure(genre, body, **counts):
     if unknown:
         raise InputError(f"figure {genre!r}: unknown groups {sorted(unknown)}; known: {GROUPS}")
     return _figure(genre, genre, beats, design, {**defaults, **counts}, body)
+
+
+#: Ranges (uniform) of the family's dance posture and movement amplitudes: rad, and m
+#: for steps and root translations. ``*_base`` is the mean over a figure, ``*_swing``
+#: the amplitude of the curve around it; arm ranges are for the left side (the right is
+#: mirrored).
+FAMILY_POSTURE = {
+    "step_m": (0.03, 0.22), "knee_base": (0.05, 0.25), "knee_bend": (0.1, 0.45),
+    "hip_abduction": (0.0, 0.08), "hip_turn": (0.0, 0.12),
+    "shift_m": (0.01, 0.05), "travel_m": (0.0, 0.06), "roll": (0.02, 0.10),
+    "tilt_base": (-0.02, 0.08), "tilt": (0.0, 0.06), "twist": (0.03, 0.20),
+    "arm_raise_base": (0.2, 1.4), "arm_raise": (0.15, 0.6),
+    "arm_forward_base": (-0.9, 0.0), "arm_forward": (0.1, 0.6), "arm_turn": (0.0, 0.4),
+    "elbow_base": (0.4, 1.6), "elbow": (0.2, 0.7),
+}
+#: Most harmonics per figure of a family figure's curves.
+MAX_HARMONICS = 4
+#: Leg length the step sizes are converted to hip angles with (m).
+_LEG_M = 0.85
+
+
+class _Waves:
+    """Random smooth periodic curves over a figure: ``curve(group)`` -> ``f(b)`` in [-1, 1].
+
+    Each curve is a sum of cosines with harmonics ``1 .. H_g`` of the figure period,
+    amplitudes uniform on [0.3, 1] divided by the harmonic number, random phases, scaled
+    so its largest absolute value over a period is 1.
+    """
+
+    def __init__(self, beats, counts, rng):
+        self.beats, self.rng = beats, rng
+        self.harmonics = {g: int(np.clip(counts[g] // 3, 1, MAX_HARMONICS)) for g in GROUPS}
+
+    def curve(self, group):
+        h = np.arange(1, self.harmonics[group] + 1)
+        amp = self.rng.uniform(0.3, 1.0, size=len(h)) / h
+        phase = self.rng.uniform(0.0, 2 * np.pi, size=len(h))
+        grid = np.linspace(0.0, self.beats, 256, endpoint=False)
+        peak = np.abs(self._eval(grid, h, amp, phase)).max()
+        return lambda b: self._eval(b, h, amp, phase) / peak
+
+    def _eval(self, b, h, amp, phase):
+        x = 2 * np.pi * np.asarray(b, dtype=float)[..., None] * h / self.beats
+        return (amp * np.cos(x + phase)).sum(axis=-1)
+
+
+def _family_design(beats, counts, rng):
+    """A procedural figure: DoF name -> values at beats ``b``, drawn from ``rng``."""
+    waves = _Waves(beats, counts, rng)
+
+    def draw(key):
+        return float(rng.uniform(*FAMILY_POSTURE[key]))
+
+    weight = waves.curve("lower")                     # weight share on the left foot, 2w - 1
+    steps = {side: (draw("step_m"), waves.curve("lower")) for side in "lr"}
+    knee_base, knee_bend = draw("knee_base"), draw("knee_bend")
+    hip = {side: (draw("hip_abduction"), draw("hip_turn"), waves.curve("lower"))
+           for side in "lr"}
+    torso = {"shift": draw("shift_m"), "travel": (draw("travel_m"), waves.curve("torso")),
+             "roll": (draw("roll"), waves.curve("torso")),
+             "tilt": (draw("tilt_base"), draw("tilt"), waves.curve("torso")),
+             "twist": (draw("twist"), waves.curve("torso"))}
+    arms = {side: {k: (draw(f"{k}_base") if f"{k}_base" in FAMILY_POSTURE else 0.0, draw(k),
+                       waves.curve("upper"))
+                   for k in ("arm_raise", "arm_forward", "arm_turn", "elbow")}
+            for side in "lr"}
+
+    def design(b):
+        side = weight(b)                              # +1 weight on the left foot, -1 right
+        w_l = 0.5 * (1.0 + side)
+        fwd = {s: amp * curve(b) for s, (amp, curve) in steps.items()}
+        knee = {"l": knee_base + knee_bend * (1.0 - w_l), "r": knee_base + knee_bend * w_l}
+        out = {"root_tx": 0.6 * (w_l * fwd["l"] + (1.0 - w_l) * fwd["r"])
+               + torso["travel"][0] * torso["travel"][1](b),
+               "root_ty": torso["shift"] * side,
+               "root_rx": torso["roll"][0] * (0.6 * side + 0.4 * torso["roll"][1](b)),
+               "root_ry": torso["tilt"][0] + torso["tilt"][1] * torso["tilt"][2](b),
+               "root_rz": torso["twist"][0] * torso["twist"][1](b)}
+        for s, sign in (("l", 1.0), ("r", -1.0)):
+            abduction, turn, turn_curve = hip[s]
+            out[f"{s}_hip_rx"] = sign * 0.03 + abduction * side
+            out[f"{s}_hip_ry"] = -np.arcsin(fwd[s] / _LEG_M) - 0.5 * knee[s]
+            out[f"{s}_hip_rz"] = sign * (0.05 + turn * turn_curve(b))
+            out[f"{s}_knee"] = knee[s]
+            arm = {k: base + amp * curve(b) for k, (base, amp, curve) in arms[s].items()}
+            out[f"{s}_shoulder_rx"] = sign * arm["arm_raise"]
+            out[f"{s}_shoulder_ry"] = arm["arm_forward"]
+            out[f"{s}_shoulder_rz"] = sign * arm["arm_turn"]
+            out[f"{s}_elbow"] = arm["elbow"]
+        return out
+
+    return design
+
+
+def family_figure(genre, entry, body):
+    """A procedural figure of the world family, from a world card's genre entry.
+
+    Parameters
+    ----------
+    genre : str
+        Name and genre of the figure.
+    entry : dict
+        The card's entry of the genre (:func:`synth_data.family.world_card`): ``beats``,
+        ``key_poses`` (per group), ``hold_share`` and ``figure_seed``, the seed of the
+        key poses (the same entry gives the same figure on every body).
+    body : dancebench.body.Body
+        The subject; key poses are clipped to its joint limits.
+
+    Returns
+    -------
+    figure : Figure
+    """
+    rng = np.random.default_rng(entry["figure_seed"])
+    design = _family_design(entry["beats"], entry["key_poses"], rng)
+    return _figure(genre, genre, entry["beats"], design, entry["key_poses"], body,
+                   entry["hold_share"])
+
+
+def card_figure(genre, entry, body):
+    """The figure a card's genre entry describes: the paper's design or a family figure.
+
+    Parameters
+    ----------
+    genre : {"salsa", "belly"}
+    entry : dict
+        The card's genre entry; ``figure_seed`` None means the paper's designed figure
+        with the entry's key-pose counts.
+    body : dancebench.body.Body
+
+    Returns
+    -------
+    figure : Figure
+    """
+    if entry["figure_seed"] is not None:
+        return family_figure(genre, entry, body)
+    figure = default_figure(genre, body, **entry["key_poses"])
+    if entry["beats"] != figure.beats:
+        raise InputError(f"card {genre}.beats={entry['beats']}: the paper's designed "
+                         f"{genre} figure has {figure.beats} beats")
+    return dataclasses.replace(figure, hold_share=float(entry["hold_share"]))
 
 
 # ---------------------------------------------------------------- realisation
@@ -292,7 +457,7 @@ def realise(figure, body, n_repetitions, *, first_repetition=0, variability=1.0,
     return knots
 
 
-def motion(figure, body, beat_phase, *, variability=1.0, dwell=DWELL, rng=None):
+def motion(figure, body, beat_phase, *, variability=1.0, dwell=None, rng=None):
     """Joint angles of the figure danced back to back, at the given beat phases.
 
     Repetition ``r`` spans beats ``[r * beats, (r + 1) * beats)``; phases before 0 are a
@@ -307,13 +472,15 @@ def motion(figure, body, beat_phase, *, variability=1.0, dwell=DWELL, rng=None):
         Beat phase of every frame (see :func:`synth_data.tempo.time_to_phase`).
     variability : float
         See :func:`realise`.
-    dwell : float
-        Share of every key interval spent holding key poses, in [0, 1). With ``u`` in
+    dwell : float, optional
+        Share of every key interval spent holding key poses, in [0, 1) (default: the
+        figure's ``hold_share``). With ``u`` in
         [0, 1] across the interval between two key times, the spline is evaluated at the
         warped time ``smoothstep((u - dwell / 2) / (1 - dwell))`` (clipped to [0, 1]):
         the key pose is held for ``u < dwell / 2`` and ``u > 1 - dwell / 2``, and the
-        move between has zero velocity at both ends (ease out, ease in). 0 still stops
-        at every key pose but does not hold it.
+        move between has zero velocity at both ends (ease out, ease in). 0 is smooth
+        motion: the spline is evaluated at the beat phase itself and passes through the
+        key poses without stopping.
     rng : None, int or np.random.Generator
 
     Returns
@@ -321,6 +488,7 @@ def motion(figure, body, beat_phase, *, variability=1.0, dwell=DWELL, rng=None):
     angles : np.ndarray [shape=(T, n_dof)]
         DoF values within the joint limits; the root height is the rest height.
     """
+    dwell = figure.hold_share if dwell is None else dwell
     if not 0.0 <= dwell < 1.0:
         raise InputError(f"dwell must be in [0, 1), got {dwell}")
     beat_phase = np.asarray(beat_phase, dtype=float)
@@ -330,10 +498,14 @@ def motion(figure, body, beat_phase, *, variability=1.0, dwell=DWELL, rng=None):
                     variability=variability, rng=rng)
     angles = np.broadcast_to(body.rest_pose(), (len(beat_phase), body.n_dof)).copy()
     for group, (times, poses) in knots.items():
-        i = np.clip(np.searchsorted(times, beat_phase, side="right") - 1, 0, len(times) - 2)
-        span = times[i + 1] - times[i]
-        u = np.clip((beat_phase - times[i]) / span, 0.0, 1.0)
-        v = np.clip((u - dwell / 2) / (1.0 - dwell), 0.0, 1.0)
-        warped = times[i] + span * v * v * (3.0 - 2.0 * v)
+        if dwell == 0.0:  # smooth: through the key poses without stopping
+            warped = beat_phase
+        else:
+            i = np.clip(np.searchsorted(times, beat_phase, side="right") - 1, 0,
+                        len(times) - 2)
+            span = times[i + 1] - times[i]
+            u = np.clip((beat_phase - times[i]) / span, 0.0, 1.0)
+            v = np.clip((u - dwell / 2) / (1.0 - dwell), 0.0, 1.0)
+            warped = times[i] + span * v * v * (3.0 - 2.0 * v)
         angles[:, body.group_indices(group)] = CubicSpline(times, poses)(warped)
     return body.clip(angles)

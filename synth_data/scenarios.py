@@ -3,7 +3,7 @@
 A *scenario* is a small registered factory (dm_control ``suite`` style)::
 
     @register("random", kind="take", tags=("smoke",))
-    def random_take(preset, rng, **options) -> Performance
+    def random_take(preset, rng, *, card=None, **options) -> Performance
 
 ``kind="take"`` factories return a :class:`~synth_data.performance.Performance` (motion,
 music, labels, truth), which :func:`generate` renders into a take directory;
@@ -11,6 +11,11 @@ music, labels, truth), which :func:`generate` renders into a take directory;
 written as a track directory. Factories draw all randomness from ``rng`` and produce
 ``round(preset.duration_s * preset.fps)`` frames of motion and audio at
 ``preset.sample_rate``.
+
+Every scenario of one seed lives in one world: :func:`generate` and :func:`build` draw
+the *world card* of the seed (:func:`synth_data.family.world_card`; option ``card``,
+``family`` by default or ``paper``) and hand it to the factory as ``card``. Dance takes
+and music tracks are made from it; ``random`` and ``bvh`` ignore it.
 
 A :class:`Preset` fixes the scale of a take (length, frame rate, resolution, number of
 cameras, codec) and the studio's degradations (``marker_dropout``, ``noise_sigma``).
@@ -32,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dancebench.body import Body
-from synth_data import dances
+from synth_data import dances, family
 from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError, UnknownNameError
 from synth_data.motion import random_motion
@@ -203,8 +208,9 @@ def generate(name, *, preset, seed, out, force=False, workers=None, progress=Tru
     progress : bool
         Show a progress bar while rendering.
     **options
-        Preset field overrides (``width=160``, ``marker_dropout=0.1``, ...); the rest
-        are passed to the scenario factory.
+        Preset field overrides (``width=160``, ``marker_dropout=0.1``, ...); ``card``
+        (``family`` or ``paper``) names the world card drawn from ``seed``; the rest are
+        passed to the scenario factory.
 
     Returns
     -------
@@ -237,8 +243,10 @@ def _made(name, preset, seed, options):
     fields = {f.name for f in dataclasses.fields(Preset)} - {"name"}
     preset = get_preset(preset).replace(**{k: v for k, v in options.items() if k in fields})
     factory_options = {k: v for k, v in options.items() if k not in fields}
+    card = family.world_card(seed, str(factory_options.pop("card", "family")))
     scenario_seq, studio_seq = np.random.SeedSequence(int(seed)).spawn(2)
-    made = get(name).factory(preset, np.random.default_rng(scenario_seq), **factory_options)
+    made = get(name).factory(preset, np.random.default_rng(scenario_seq), card=card,
+                             **factory_options)
     made.config = {**made.config, **factory_options}
     return made, preset, studio_seq
 
@@ -276,13 +284,16 @@ def click_track(beat_times_s, n_samples, sample_rate, *, downbeat_every=4, rng=N
 
 
 @register("random", kind="take", tags=("smoke", "studio"))
-def random_take(preset, rng, *, tempo_bpm=None, knot_interval_s=1.0):
+def random_take(preset, rng, *, card=None, tempo_bpm=None, knot_interval_s=1.0):
     """Smooth random motion within the joint limits to a click track.
 
     Parameters
     ----------
     preset : Preset
     rng : np.random.Generator
+    card : dict, optional
+        Ignored: the random dancer, its clicks and the preset's rig are not drawn from
+        the world card.
     tempo_bpm : float, optional
         Click tempo; drawn from 60-200 BPM when omitted.
     knot_interval_s : float
