@@ -7,7 +7,7 @@ angles in degrees), ``End Site`` leaves, then ``MOTION`` with ``Frames: F``,
 product of its rotation channels in file order (``Zrotation Xrotation Yrotation`` gives
 ``Rz @ Rx @ Ry``, scipy's intrinsic ``"ZXY"``); its local translation is its offset plus
 its position channels. Truncated files, frame lines whose value count differs from the
-declared channels, and malformed numbers raise :class:`~dancebench.errors.InputError`
+declared channels, and malformed numbers raise :class:`~synth_data.errors.InputError`
 naming the file and line.
 
 **Resampling** (:func:`resample`): rotations by spherical linear interpolation per joint,
@@ -52,7 +52,6 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from dancebench.body import matrix_to_expmap
 from synth_data.errors import InputError
 
 #: Body joint -> BVH joints of its chain (see the module docstring).
@@ -358,7 +357,7 @@ def retarget(clip, body, *, mapping=None):
     ----------
     clip : BvhClip
         Usually resampled to the take's fps first.
-    body : dancebench.body.Body
+    body : synth_data.skeleton.Skeleton
         The default body (or one with the same joint names).
     mapping : dict, optional
         Body joint -> BVH chain; default :data:`BVH_MAPPING`.
@@ -389,7 +388,7 @@ def retarget(clip, body, *, mapping=None):
     trans[:, :2] -= trans[:, :2].mean(axis=0)
     sl = body.dof_slices[0]
     angles[:, sl.start:sl.start + 3] = trans
-    angles[:, sl.start + 3:sl.stop] = matrix_to_expmap(root_rot)
+    angles[:, sl.start + 3:sl.stop] = Rotation.from_matrix(root_rot).as_rotvec()
     limbs = (("l_shoulder", "l_elbow", 1.0), ("r_shoulder", "r_elbow", 1.0),
              ("l_hip", "l_knee", -1.0), ("r_hip", "r_knee", -1.0))
     for joint, hinge, bend_sign in limbs:
@@ -397,7 +396,8 @@ def retarget(clip, body, *, mapping=None):
         bone, child = _unit(pos[:, b] - pos[:, a]), _unit(pos[:, c] - pos[:, b])
         world = _limb_frame(bone, child, forward[:, a], bend_sign)
         local = np.swapaxes(root_rot, -1, -2) @ world
-        angles[:, body.dof_slices[body.joint_index(joint)]] = matrix_to_expmap(local)
+        local_v = Rotation.from_matrix(local).as_rotvec()
+        angles[:, body.dof_slices[body.joint_index(joint)]] = local_v
         bend = np.arccos(np.clip(np.sum(bone * child, axis=-1), -1.0, 1.0))
         angles[:, body.dof_slices[body.joint_index(hinge)]] = bend[:, None]
     return body.clip(angles)

@@ -43,12 +43,13 @@ from pathlib import Path
 
 import numpy as np
 
-from dancebench.body import Body
 from synth_data import figures, music
 from synth_data.bodies import default_body_spec
 from synth_data.bvh import load_bvh, resample, retarget
 from synth_data.errors import InputError
+from synth_data.humanoid import Humanoid
 from synth_data.performance import Performance, Track
+from synth_data.skeleton import Skeleton
 from synth_data.tempo import phase_to_time, tempo_curve, time_to_phase
 
 #: Typical tempo (BPM) of each dance genre is the music's; per take it is drawn within
@@ -67,15 +68,15 @@ UNKNOWN_GENRES = ("rock", "waltz")
 
 
 def _body():
-    return Body(default_body_spec(), source="default body")
+    return Skeleton(default_body_spec(), source="default body")
 
 
 def plant_feet(body, angles):
-    """Set the root height so the lower ankle stays at its rest height.
+    """Set the root height so the lower ankle stays at its rest height (MuJoCo kinematics).
 
     Parameters
     ----------
-    body : dancebench.body.Body
+    body : synth_data.skeleton.Skeleton
         A body with ``root_tz``, ``l_ankle`` and ``r_ankle``.
     angles : np.ndarray [shape=(T, n_dof)]
 
@@ -87,9 +88,9 @@ def plant_feet(body, angles):
     angles = np.array(angles, dtype=float)
     tz = body.dof_names.index("root_tz")
     ankles = [body.joint_index("l_ankle"), body.joint_index("r_ankle")]
-    rest = body.rest_pose()
-    rest_height = body.fk(rest)[ankles, 2].min()
-    low = body.fk(angles)[:, ankles, 2].min(axis=1)
+    humanoid = Humanoid(body)
+    rest_height = humanoid.positions(body.rest_pose()[None])[0][0, ankles, 2].min()
+    low = humanoid.positions(angles)[0][:, ankles, 2].min(axis=1)
     angles[:, tz] += rest_height - low
     return body.clip(angles)
 
@@ -100,7 +101,7 @@ def dance(figure, body, tempo, *, n_frames, fps, first_beat_s, variability=1.0, 
     Parameters
     ----------
     figure : synth_data.figures.Figure
-    body : dancebench.body.Body
+    body : synth_data.skeleton.Skeleton
     tempo : np.ndarray [shape=(K, 2)]
         The music's tempo curve, rows of ``(time_s, bpm)``.
     n_frames : int

@@ -55,8 +55,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from dancebench.body import GROUPS
 from synth_data.errors import InputError
+from synth_data.skeleton import GROUPS
 
 #: Per-repetition variation at ``variability = 1``: key-time jitter (fraction of the key
 #: spacing, clipped to +-MAX_JITTER), relative amplitude, pose noise (rad, and m for
@@ -219,7 +219,7 @@ def default_figure(genre, body, **counts):
     Parameters
     ----------
     genre : {"salsa", "belly"}
-    body : dancebench.body.Body
+    body : synth_data.skeleton.Skeleton
         The subject; DoF the design does not move stay at the rest pose.
     **counts : int
         Key poses per group (``lower``, ``upper``, ``torso``) overriding the paper's.
@@ -249,7 +249,7 @@ def realise(figure, body, n_repetitions, *, first_repetition=0, variability=1.0,
     Parameters
     ----------
     figure : Figure
-    body : dancebench.body.Body
+    body : synth_data.skeleton.Skeleton
     n_repetitions : int
         Number of repetitions, >= 1.
     first_repetition : int
@@ -302,7 +302,7 @@ def motion(figure, body, beat_phase, *, variability=1.0, dwell=DWELL, rng=None):
     Parameters
     ----------
     figure : Figure
-    body : dancebench.body.Body
+    body : synth_data.skeleton.Skeleton
     beat_phase : np.ndarray [shape=(T,)]
         Beat phase of every frame (see :func:`synth_data.tempo.time_to_phase`).
     variability : float

@@ -1,8 +1,10 @@
 """The MuJoCo humanoid: an MJCF model built from ``body.json``, the world's kinematics.
 
-The ground truth of every take comes from MuJoCo, independently of
-:mod:`dancebench.body`'s NumPy forward kinematics (a test shows both agree to 1e-9 m).
-One MuJoCo body per joint, placed at the joint's offset in its parent, with
+The ground truth of every take comes from MuJoCo: the world has no forward kinematics
+of its own, and shares none with the system's NumPy exp-map kinematics
+(:mod:`dancebench.body`); a test checks that both agree on the same ``body.json``.
+The body is read by :class:`synth_data.skeleton.Skeleton`. One MuJoCo body per joint,
+placed at the joint's offset in its parent, with
 
 - the root as a free joint: ``qpos = (x, y, z) + offset, quaternion``;
 - ball joints: a unit quaternion ``(w, x, y, z)`` converted exactly from the exp-map
@@ -19,7 +21,8 @@ hidden only by other limbs. Segments too short for that have no capsule. Capsule
 come from :func:`synth_data.bodies.limb_radii` by joint-name suffix. A grey floor plane
 lies at z = 0.
 
-This module offers :func:`build_mjcf` and :class:`Humanoid` (``qpos``, ``kinematics``).
+This module offers :func:`build_mjcf` and :class:`Humanoid` (``qpos``, ``positions``,
+``kinematics``, ``geoms``).
 """
 
 from __future__ import annotations
@@ -71,7 +74,7 @@ def build_mjcf(body):
 
     Parameters
     ----------
-    body : dancebench.body.Body
+    body : synth_data.skeleton.Skeleton
 
     Returns
     -------
@@ -133,7 +136,7 @@ class Humanoid:
 
     Parameters
     ----------
-    body : dancebench.body.Body
+    body : synth_data.skeleton.Skeleton
 
     Attributes
     ----------
@@ -189,6 +192,23 @@ class Humanoid:
                 q[:, adr] = angles[:, sl.start]
         return q
 
+    def positions(self, angles):
+        """Ground-truth joint and marker positions by ``mj_kinematics``, frame by frame.
+
+        Parameters
+        ----------
+        angles : np.ndarray [shape=(T, n_dof)]
+
+        Returns
+        -------
+        joints : np.ndarray [shape=(T, J, 3)]
+            Joint centres (m, world frame).
+        markers : np.ndarray [shape=(T, M, 3)]
+            Marker centres (the sites).
+        """
+        joints, markers, _ = self._run(angles, poses=False)
+        return joints, markers
+
     def kinematics(self, angles):
         """Ground-truth positions and geom poses by ``mj_kinematics``, frame by frame.
 
@@ -205,19 +225,23 @@ class Humanoid:
         geom_poses : np.ndarray [shape=(T, G, 4, 4)]
             World pose of every geom, in :attr:`geom_names` order.
         """
+        return self._run(angles, poses=True)
+
+    def _run(self, angles, *, poses):
         q = self.qpos(angles)
         T, m, d = len(q), self.model, self.data
         joints = np.empty((T, len(self._body_ids), 3))
         markers = np.empty((T, len(self._site_ids), 3))
-        poses = np.broadcast_to(np.eye(4), (T, m.ngeom, 4, 4)).copy()
+        geom_poses = np.broadcast_to(np.eye(4), (T, m.ngeom, 4, 4)).copy() if poses else None
         for t in range(T):
             d.qpos[:] = q[t]
             mujoco.mj_kinematics(m, d)
             joints[t] = d.xpos[self._body_ids]
             markers[t] = d.site_xpos[self._site_ids]
-            poses[t, :, :3, :3] = d.geom_xmat.reshape(-1, 3, 3)
-            poses[t, :, :3, 3] = d.geom_xpos
-        return joints, markers, poses
+            if poses:
+                geom_poses[t, :, :3, :3] = d.geom_xmat.reshape(-1, 3, 3)
+                geom_poses[t, :, :3, 3] = d.geom_xpos
+        return joints, markers, geom_poses
 
     def geoms(self):
         """Shape of every geom for a renderer.

@@ -25,7 +25,7 @@ def random_motion(body, n_frames, *, fps, rng, knot_interval_s=1.0, amplitude=0.
 
     Parameters
     ----------
-    body : dancebench.body.Body
+    body : synth_data.skeleton.Skeleton
         The subject; its limits bound every DoF.
     n_frames : int
         Number of frames T (at least 1).

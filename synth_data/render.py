@@ -147,7 +147,7 @@ class CameraRenderer:
         raise InputError(f"geom {geom['name']!r}: type {geom['type']!r} cannot be rendered")
 
     def set_camera(self, camera):
-        """Aim the renderer's camera like a :class:`~dancebench.capture.cameras.Camera`."""
+        """Aim the renderer's camera like a :class:`~synth_data.rig.Camera`."""
         if tuple(camera.size) != self.size:
             raise InputError(f"camera {camera.name}: size {camera.size} differs from the "
                              f"renderer's {self.size}")
@@ -235,7 +235,7 @@ def marker_visibility(depth, camera, markers, radius_m):
     Parameters
     ----------
     depth : np.ndarray [shape=(H, W)]
-    camera : Camera
+    camera : synth_data.rig.Camera
     markers : np.ndarray [shape=(M, 3)]
         Marker centres (m, world frame).
     radius_m : float
@@ -244,7 +244,7 @@ def marker_visibility(depth, camera, markers, radius_m):
     -------
     visible : np.ndarray [shape=(M,), dtype=bool]
     """
-    z = markers @ camera.R[2] + camera.translation[2]
+    z = markers @ camera.R[2] + camera.tvec[2]
     uv = camera.project(markers)
     h, w = depth.shape
     inside = np.all(np.isfinite(uv), axis=1) & (z > 0)
@@ -315,7 +315,7 @@ def render_views(geoms, poses, markers, cameras, out_dir, *, fps, marker_geoms, 
         Geom world poses per frame.
     markers : np.ndarray [shape=(T, M, 3)]
         Marker centres per frame (m), for visibility.
-    cameras : CameraGroup
+    cameras : synth_data.rig.Rig
     out_dir : Path
         Folder the videos are written to (:func:`video_name`).
     fps : float

@@ -31,12 +31,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dancebench.body import Body
 from synth_data import dances
 from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError, UnknownNameError
 from synth_data.motion import random_motion
 from synth_data.performance import Performance
+from synth_data.skeleton import Skeleton
 
 KINDS = ("take", "track")
 
@@ -294,7 +294,7 @@ def random_take(preset, rng, *, tempo_bpm=None, knot_interval_s=1.0):
         One segment (figure ``random``, genre ``none``), 4/4 bars of clicks.
     """
     motion_rng, audio_rng = rng.spawn(2)
-    body = Body(default_body_spec(), source="default body")
+    body = Skeleton(default_body_spec(), source="default body")
     angles = random_motion(body, preset.n_frames, fps=preset.fps, rng=motion_rng,
                            knot_interval_s=float(knot_interval_s))
     bpm = float(tempo_bpm) if tempo_bpm is not None else float(rng.uniform(60.0, 200.0))

@@ -4,17 +4,25 @@ Layout (DESIGN.md; the contract between the world, the system and the metrics)::
 
     TAKE/  take.json body.json cameras.toml video/camNN.{mp4,mkv} audio.wav segments.csv
            truth/ angles.npy joints3d.npy markers3d.npy markers2d.npz beats.csv
-                  tempo.csv genre.csv keyposes.json
-    TRACK/ track.json audio.wav truth/ beats.csv tempo.csv genre.csv
+                  tempo.csv genre.csv keyposes.json world.json
+    TRACK/ track.json audio.wav truth/ beats.csv tempo.csv genre.csv world.json
 
-``take.json`` (``track.json``) holds ``schema``, ``generator`` (package and version),
-``scenario``, ``preset`` (all fields), ``seed``, ``config`` (the scenario's options),
-``fps``, ``sample_rate``, ``n_frames`` (takes), ``n_samples``, ``cameras`` (names),
-``videos`` (camera name -> relative path), ``size`` ([w, h]) and ``files`` (relative
-path -> sha256 of every other file). Audio is 16-bit PCM mono WAV. ``markers2d.npz``
-holds ``uv`` (C, T, M, 2) pixel projections of the marker centres (NaN behind a camera),
-``visible`` (C, T, M) from the rendered depth and the drawing (see
-:mod:`synth_data.render`) and ``dropped`` (C, T, M), the drawings painted as body.
+``take.json`` holds only what a real recording has: ``schema``, ``kind`` (``"take"``),
+``fps``, ``sample_rate``, ``n_frames``, ``n_samples``, ``size`` ([w, h]), ``cameras``
+(names), ``videos`` (camera name -> relative path) and ``files`` (relative path ->
+sha256 of every other file). ``track.json`` holds ``schema``, ``kind`` (``"track"``),
+``sample_rate``, ``n_samples`` and ``files``. How the world made it is truth, in
+``truth/world.json``: ``schema``, ``generator`` (package and version), ``scenario``,
+``card`` (``"family"``, ``"paper"`` or null), ``preset`` (all fields), ``seed``,
+``config`` (the scenario's options) and ``world`` (the world card drawn for the seed).
+Audio is 16-bit PCM mono WAV. The dancer is the performance's ``body_spec`` (the
+default body when None) and the studio its ``rig_options`` (:func:`synth_data.rig.make_rig`;
+the preset's camera count and image size when None); joint and marker truth come from
+MuJoCo (:class:`synth_data.humanoid.Humanoid`). ``markers2d.npz`` holds ``uv``
+(C, T, M, 2), the projections of MuJoCo's marker centres by ``cv2.projectPoints`` of the
+world's rig (NaN behind a camera), ``visible`` (C, T, M) from the rendered depth and the
+drawing (see :mod:`synth_data.render`) and ``dropped`` (C, T, M), the drawings painted
+as body.
 
 Atomicity: everything is written into a hidden sibling folder ``.NAME.partial-*`` of
 the target and renamed into place only when complete; on any error, a full disk or
@@ -27,6 +35,7 @@ This module offers :func:`write_take` and :func:`write_track`.
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import os
 import shutil
@@ -41,15 +50,15 @@ import numpy as np
 import soundfile as sf
 
 import synth_data
-from dancebench.body import Body
-from dancebench.files import sha256_file
 from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError, WorldError
 from synth_data.humanoid import Humanoid
 from synth_data.render import render_views, video_name
 from synth_data.rig import make_rig
+from synth_data.skeleton import Skeleton
 
 TAKE_SCHEMA = 1
+WORLD_SCHEMA = 1
 _ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
 
 
@@ -121,18 +130,33 @@ def _write_music_truth(truth, track):
                [[repr(float(a)), repr(float(b)), g] for a, b, g in track.genres])
 
 
+def _sha256(path):
+    with open(path, "rb") as f:
+        return hashlib.file_digest(f, "sha256").hexdigest()
+
+
 def _finish(folder, meta_name, meta):
     files = sorted(p for p in folder.rglob("*") if p.is_file())
-    meta["files"] = {p.relative_to(folder).as_posix(): sha256_file(p) for p in files}
+    meta["files"] = {p.relative_to(folder).as_posix(): _sha256(p) for p in files}
     (folder / meta_name).write_text(json.dumps(meta, indent=2, default=str) + "\n")
 
 
-def _meta(made, preset, seed, *, kind):
-    return {"schema": TAKE_SCHEMA, "kind": kind,
-            "generator": {"package": "synth_data", "version": synth_data.__version__},
-            "scenario": made.scenario, "preset": asdict(preset), "seed": int(seed),
-            "config": made.config, "sample_rate": int(made.sample_rate),
+def _meta(made, *, kind):
+    """What a real recording's metadata has: schema, kind, sample rate and length."""
+    return {"schema": TAKE_SCHEMA, "kind": kind, "sample_rate": int(made.sample_rate),
             "n_samples": int(np.asarray(made.audio).shape[0])}
+
+
+def _write_world(truth, made, preset, seed):
+    """``truth/world.json``: how the world made this take or track."""
+    card = dict(made.card or {})
+    world = {"schema": WORLD_SCHEMA,
+             "generator": {"package": "synth_data", "version": synth_data.__version__},
+             "scenario": made.scenario,
+             "card": card.get("card", made.config.get("card")) if card else None,
+             "preset": asdict(preset), "seed": int(seed), "config": made.config,
+             "world": card}
+    (truth / "world.json").write_text(json.dumps(world, indent=2, default=str) + "\n")
 
 
 def _check_videos(folder, rig, n_frames, *, lossless):
@@ -145,6 +169,13 @@ def _check_videos(folder, rig, n_frames, *, lossless):
         if count != n_frames:
             raise WorldError(f"{path}: {count} frames written, expected {n_frames} "
                                   "(is the disk full?)")
+
+
+def _rig_options(options, preset):
+    """``make_rig`` arguments: the preset's rig, or the performance's studio at its size."""
+    if options is None:
+        return {"n_cameras": preset.n_cameras, "width": preset.width, "height": preset.height}
+    return {"width": preset.width, "height": preset.height, **options}
 
 
 def write_track(track, out, *, preset, seed, force=False):
@@ -167,23 +198,26 @@ def write_track(track, out, *, preset, seed, force=False):
         _write_audio(folder / "audio.wav", track)
         (folder / "truth").mkdir()
         _write_music_truth(folder / "truth", track)
-        _finish(folder, "track.json", _meta(track, preset, seed, kind="track"))
+        _write_world(folder / "truth", track, preset, seed)
+        _finish(folder, "track.json", _meta(track, kind="track"))
     return Path(out)
 
 
 def write_take(performance, out, *, preset, seed, rng, force=False, workers=None,
-               progress=True, body_spec=None):
+               progress=True):
     """Render and write a complete take with its ground truth.
 
     Parameters
     ----------
     performance : synth_data.performance.Performance
-        ``angles`` (T, 22) at ``preset.fps``, audio at ``preset.sample_rate``.
+        ``angles`` (T, n_dof) at ``preset.fps``, audio at ``preset.sample_rate``; its
+        ``body_spec`` (None: the default body) and ``rig_options`` (None: the preset's
+        ``n_cameras``, ``width`` and ``height``) set the dancer and the studio.
     out : str or Path
     preset : Preset
         Resolution, camera count, codec and degradations.
     seed : int
-        Recorded in ``take.json``.
+        Recorded in ``truth/world.json``.
     rng : np.random.Generator
         The studio's stream: marker dropout and per-camera noise seeds.
     force : bool
@@ -191,14 +225,13 @@ def write_take(performance, out, *, preset, seed, rng, force=False, workers=None
     workers : int, optional
         Render processes (see :func:`synth_data.render.render_views`).
     progress : bool
-    body_spec : dict, optional
-        The subject's ``body.json``; the default body when omitted.
 
     Returns
     -------
     Path
     """
-    body = Body(body_spec or default_body_spec(), source="body spec")
+    body = Skeleton(performance.body_spec or default_body_spec(),
+                    source=f"scenario {performance.scenario!r} body spec")
     angles = np.asarray(performance.angles, dtype=float)
     if angles.ndim != 2 or angles.shape[1] != body.n_dof or not np.all(np.isfinite(angles)):
         raise InputError(f"scenario {performance.scenario!r}: angles of shape {angles.shape} "
@@ -209,7 +242,7 @@ def write_take(performance, out, *, preset, seed, rng, force=False, workers=None
                          f"and {preset.sample_rate}")
     humanoid = Humanoid(body)
     joints, markers, poses = humanoid.kinematics(angles)
-    rig = make_rig(n_cameras=preset.n_cameras, width=preset.width, height=preset.height)
+    rig = make_rig(**_rig_options(performance.rig_options, preset))
     T, M, C = len(angles), len(body.markers), len(rig)
     dropped = rng.random((C, T, M)) < preset.marker_dropout
     noise_seed = np.random.SeedSequence(int(rng.integers(2**63)))
@@ -235,10 +268,11 @@ def write_take(performance, out, *, preset, seed, rng, force=False, workers=None
         _save_npz(truth / "markers2d.npz", uv=rig.project(markers), visible=visible,
                   dropped=dropped)
         _write_music_truth(truth, performance)
+        _write_world(truth, performance, preset, seed)
         (truth / "keyposes.json").write_text(json.dumps(performance.keyposes, indent=2) + "\n")
-        meta = _meta(performance, preset, seed, kind="take")
-        meta.update({"fps": float(preset.fps), "n_frames": T, "size": [preset.width,
-                     preset.height], "cameras": rig.names,
+        meta = _meta(performance, kind="take")
+        meta.update({"fps": float(preset.fps), "n_frames": T, "size": list(rig[0].size),
+                     "cameras": rig.names,
                      "videos": {n: f"video/{video_name(n, lossless=preset.lossless)}"
                                 for n in rig.names}})
         _finish(folder, "take.json", meta)
