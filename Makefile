@@ -16,6 +16,7 @@ $(STAMP): pyproject.toml scripts/setup.sh
 
 lint: $(STAMP)
 	$(BIN)/ruff check dancebench synth_data tests
+	$(BIN)/lint-imports
 
 test: lint
 	$(BIN)/pytest -q

@@ -15,7 +15,7 @@ likely, the cause.
 
 
 class DancebenchError(Exception):
-    """Base class of every error raised by dancebench and synth_data."""
+    """Base class of every error raised by dancebench (the world has its own tree)."""
 
 
 class InputError(DancebenchError, ValueError):
