@@ -151,8 +151,8 @@ def test_options_are_converted_and_checked():
     np.testing.assert_allclose(ramp.tempo[:, 1], [120.0, 132.0])
     with pytest.raises(InputError, match="unknown tempo curve kind 'jumpy'"):
         dances.belly_train_take(PRESETS["smoke"], np.random.default_rng(0), tempo_kind="jumpy")
-    with pytest.raises(InputError, match="style 'jazz' not one of"):
-        dances.unknown_track(PRESETS["smoke"], np.random.default_rng(0), style="jazz")
+    with pytest.raises(InputError, match="style 'polka' not one of"):
+        dances.unknown_track(PRESETS["smoke"], np.random.default_rng(0), style="polka")
 
 
 def test_more_key_poses_than_frames_per_repetition_is_rejected(body):

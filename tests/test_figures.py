@@ -18,10 +18,10 @@ def body():
 
 
 def test_default_key_pose_counts_follow_the_paper(body):
-    assert default_figure("salsa", body).keypose_truth() == {"beats": 8, "lower": 13, "upper": 12,
-                                                  "torso": 14}
-    assert default_figure("belly", body).keypose_truth() == {"beats": 3, "lower": 6, "upper": 8,
-                                                  "torso": 5}
+    assert default_figure("salsa", body).keypose_truth() == {
+        "beats": 8, "lower": 13, "upper": 12, "torso": 14, "hold_share": 0.5}
+    assert default_figure("belly", body).keypose_truth() == {
+        "beats": 3, "lower": 6, "upper": 8, "torso": 5, "hold_share": 0.5}
 
 
 @pytest.mark.parametrize("genre", ["salsa", "belly"])
