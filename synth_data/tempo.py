@@ -13,7 +13,8 @@ Bar positions count 1 .. ``beats_per_bar`` with 1 the downbeat; beat 0 is a down
 
 This module offers
 
-- :func:`tempo_curve` -- ``constant``, ``ramp`` and ``slow-fast`` (slowed down, then sped up);
+- :func:`tempo_curve` -- ``constant``, ``ramp``, ``slow-fast`` (slowed down, then sped up)
+  and ``drift`` (a slow, smooth wander around a tempo, as a live band's);
 - :func:`validate_tempo` -- rejects tempi outside ``BPM_RANGE`` with the limits stated;
 - :func:`time_to_phase`, :func:`phase_to_time` -- beat phase at times and times of phases;
 - :func:`beat_times` -- the ``(B, 2)`` beats (time_s, bar_position) within a duration.
@@ -27,7 +28,15 @@ from synth_data.errors import InputError
 
 #: Tempi accepted anywhere in the world (BPM).
 BPM_RANGE = (40.0, 300.0)
-TEMPO_KINDS = ("constant", "ramp", "slow-fast")
+TEMPO_KINDS = ("constant", "ramp", "slow-fast", "drift")
+#: Default relative depth of the ``slow-fast`` and ``drift`` curves.
+SLOW_FAST_DEPTH = 0.25
+DRIFT_DEPTH = 0.04
+#: A ``drift`` curve is a sum of this many sinusoids with periods drawn in ``DRIFT_PERIODS_S``,
+#: sampled every ``DRIFT_STEP_S`` seconds.
+DRIFT_PARTS = 3
+DRIFT_PERIODS_S = (15.0, 60.0)
+DRIFT_STEP_S = 0.5
 
 
 def validate_tempo(tempo, *, name="tempo"):
@@ -64,24 +73,33 @@ def validate_tempo(tempo, *, name="tempo"):
     return tempo
 
 
-def tempo_curve(kind, bpm, duration_s, *, end_bpm=None, depth=0.25):
+def tempo_curve(kind, bpm, duration_s, *, end_bpm=None, depth=None, rng=None):
     """A tempo curve of one of the standard shapes.
 
     Parameters
     ----------
-    kind : {"constant", "ramp", "slow-fast"}
+    kind : {"constant", "ramp", "slow-fast", "drift"}
         ``constant``: ``bpm`` throughout. ``ramp``: linear from ``bpm`` to ``end_bpm``.
         ``slow-fast``: ``bpm`` for the first sixth, slowed down linearly to
         ``bpm * (1 - depth)`` at 40 % of the duration, held, then sped up to
         ``bpm * (1 + depth)`` at 85 % and held to the end (the paper's second demo).
+        ``drift``: ``bpm * (1 + depth * sum_k a_k sin(2 pi t / P_k + phi_k))`` with
+        ``DRIFT_PARTS`` sinusoids, periods ``P_k`` uniform in ``DRIFT_PERIODS_S``,
+        phases uniform and weights ``a_k`` uniform in [0.5, 1] normalised to sum 1 (all
+        from ``rng``), sampled every ``DRIFT_STEP_S`` (linear in between): a smooth wander
+        that stays within ``+-depth`` of ``bpm`` and turns over tens of seconds.
     bpm : float
-        Starting tempo (BPM).
+        Starting tempo (BPM); the centre tempo of ``drift``.
     duration_s : float
         Length of the curve (s), > 0.
     end_bpm : float, optional
         Final tempo of a ramp.
-    depth : float
-        Relative slow-down and speed-up of ``slow-fast``, in (0, 1).
+    depth : float, optional
+        Relative slow-down and speed-up of ``slow-fast``, in (0, 1) (default
+        ``SLOW_FAST_DEPTH``); largest relative deviation of ``drift``, in [0, 1) (default
+        ``DRIFT_DEPTH``).
+    rng : None, int or np.random.Generator
+        Source of the periods, phases and weights of ``drift`` (unused otherwise).
 
     Returns
     -------
@@ -98,11 +116,23 @@ def tempo_curve(kind, bpm, duration_s, *, end_bpm=None, depth=0.25):
             raise InputError("a 'ramp' tempo curve needs end_bpm")
         rows = [(0.0, bpm), (d, end_bpm)]
     elif kind == "slow-fast":
+        depth = SLOW_FAST_DEPTH if depth is None else depth
         if not 0.0 < depth < 1.0:
             raise InputError(f"slow-fast depth must be in (0, 1), got {depth}")
         slow, fast = bpm * (1.0 - depth), bpm * (1.0 + depth)
         rows = [(0.0, bpm), (d / 6, bpm), (0.4 * d, slow), (0.55 * d, slow), (0.85 * d, fast),
                 (d, fast)]
+    elif kind == "drift":
+        depth = DRIFT_DEPTH if depth is None else depth
+        if not 0.0 <= depth < 1.0:
+            raise InputError(f"drift depth must be in [0, 1), got {depth}")
+        rng = np.random.default_rng(rng)
+        periods = rng.uniform(*DRIFT_PERIODS_S, DRIFT_PARTS)
+        phases = rng.uniform(0.0, 2 * np.pi, DRIFT_PARTS)
+        weights = rng.uniform(0.5, 1.0, DRIFT_PARTS)
+        t = np.linspace(0.0, d, int(np.ceil(d / DRIFT_STEP_S)) + 1)
+        waves = np.sin(2 * np.pi * t[:, None] / periods + phases) @ (weights / weights.sum())
+        rows = np.column_stack([t, bpm * (1.0 + depth * waves)])
     else:
         raise InputError(f"unknown tempo curve kind {kind!r}; known: {', '.join(TEMPO_KINDS)}")
     return validate_tempo(rows, name=f"{kind} tempo curve")
