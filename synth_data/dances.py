@@ -70,8 +70,6 @@ HELD_OUT_KEY = 7919
 MUSIC_KEY = 7927
 #: Genres of the ``unknown`` track of the paper's card.
 UNKNOWN_GENRES = ("rock", "waltz")
-#: Tempo (BPM) of an unknown style that has no typical tempo of its own in the paper's card.
-UNKNOWN_BPM = 120.0
 
 
 def _body(spec=None):
@@ -186,10 +184,10 @@ def _held_out(rng, *key):
                                                         spawn_key=key or (HELD_OUT_KEY,)))
 
 
-def _tempo(kind, bpm, duration_s, entry):
-    """The tempo curve of a take or section: ``kind``, with the card's drift depth."""
+def _tempo(kind, bpm, duration_s, entry, rng):
+    """The tempo curve of a take or section: ``kind``, a drift of the card's depth."""
     if kind == "drift":
-        return tempo_curve("drift", bpm, duration_s, depth=entry["drift"])
+        return tempo_curve("drift", bpm, duration_s, depth=entry["drift"], rng=rng)
     return tempo_curve(kind, bpm, duration_s, end_bpm=RAMP_END * bpm)
 
 
@@ -233,7 +231,7 @@ def performance(genre, preset, rng, *, scenario, card=None, bpm=None, variabilit
     first_beat = float(tempo_rng.uniform(*FIRST_BEAT_S))
     if tempo_kind is None:
         tempo_kind = "drift" if entry["drift"] > 0 else "constant"
-    tempo = _tempo(tempo_kind, bpm, duration, entry)
+    tempo = _tempo(tempo_kind, bpm, duration, entry, tempo_rng)
     audio, beats = music.render(genre, tempo, duration_s=duration,
                                 sample_rate=preset.sample_rate, first_beat_s=first_beat,
                                 rng=music_rng, style=entry["style"])
@@ -291,7 +289,7 @@ def _sections(parts, preset, rng, scenario, card):
         entry = card["genres"].get(genre, {"style": None, "drift": 0.0})
         if kind == "constant" and entry["drift"] > 0:
             kind = "drift"
-        curve = _tempo(kind, bpm, want, entry)
+        curve = _tempo(kind, bpm, want, entry, part_rng)
         if i < len(parts) - 1:  # end on the beat after the wanted length
             n = np.ceil(time_to_phase(curve, [want], first_beat_s=first)[0])
             want = float(phase_to_time(curve, [n], first_beat_s=first)[0])
@@ -361,8 +359,8 @@ def unknown_track(preset, rng, *, card=None, **options):
     if card["unknown"]["bpm"] is not None:
         bpm = card["unknown"]["bpm"]
     else:
-        typical = music.GENRES[style]["bpm"] if style in music.GENRES else UNKNOWN_BPM
-        bpm = typical * (1 + rng.uniform(-family.TEMPO_SPREAD, family.TEMPO_SPREAD))
+        bpm = music.GENRES[style]["bpm"] * (1 + rng.uniform(-family.TEMPO_SPREAD,
+                                                             family.TEMPO_SPREAD))
     track = _sections([(style, "constant", bpm, 1.0)], preset, rng, "unknown", card)
     track.genres = [(a, b, "none") for a, b, _ in track.genres]
     track.config["style"] = style

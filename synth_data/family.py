@@ -55,7 +55,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from synth_data import figures, music
+from synth_data import figures, music, tempo
 from synth_data.errors import InputError
 
 #: The named cards.
@@ -80,8 +80,9 @@ NO_HOLD_PROBABILITY = 0.25
 TEMPO_BPM = (60.0, 200.0)
 #: Per take, the tempo lies within this relative range around the typical tempo.
 TEMPO_SPREAD = 0.03
-#: Relative depth of the slow tempo drift, and the probability of none.
-DRIFT_DEPTH = (0.0, 0.04)
+#: Relative depth of the slow tempo drift (:func:`synth_data.tempo.tempo_curve` ``drift``),
+#: and the probability of none.
+DRIFT_DEPTH = (0.0, tempo.DRIFT_DEPTH)
 NO_DRIFT_PROBABILITY = 0.5
 #: Cameras of a rig (inclusive), and each camera's distance from the vertical axis
 #: through the volume centre (m), height (m) and horizontal field of view (degrees).
