@@ -2,9 +2,11 @@ import numpy as np
 import pytest
 
 from dancebench.body import Body
+from synth_data import family
 from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError
-from synth_data.figures import default_figure, motion, realise
+from synth_data.figures import DWELL, card_figure, default_figure, motion, realise
+from synth_data.skeleton import GROUPS
 
 #: Velocity continuity across a repetition boundary, rad (or m) per beat, with h = 1e-4 beat.
 VELOCITY_JUMP_TOL = 1e-2
@@ -130,3 +132,97 @@ def test_unknown_genres_and_groups_are_rejected(body):
         default_figure("tango", body)
     with pytest.raises(InputError, match=r"unknown groups \['arms'\]"):
         default_figure("salsa", body, arms=3)
+
+
+# ---------------------------------------------------------------- the world family
+#: Slow motion: a group's speed below this share of its median speed.
+STILL_SHARE = 0.05
+#: Samples per beat of the speed checks.
+SAMPLES_PER_BEAT = 200
+
+
+def _family_entries(seeds=range(10000, 10030)):
+    for seed in seeds:
+        for genre, entry in family.world_card(seed)["genres"].items():
+            yield seed, genre, entry
+
+
+def _longest_still_run(figure, body, group, *, rng):
+    """Longest run of slow motion of a group over 4 repetitions, in key intervals."""
+    phase = np.linspace(0, 4 * figure.beats, 4 * figure.beats * SAMPLES_PER_BEAT)
+    angles = motion(figure, body, phase, rng=rng)[:, body.group_indices(group)]
+    speed = np.linalg.norm(np.diff(angles, axis=0), axis=1)
+    still = np.r_[False, speed < STILL_SHARE * np.median(speed), False].astype(int)
+    edges = np.flatnonzero(np.diff(still))
+    longest = (edges[1::2] - edges[::2]).max() if len(edges) else 0
+    return longest / (figure.beats / figure.n_keys(group) * SAMPLES_PER_BEAT)
+
+
+def test_family_figures_follow_their_card_within_the_joint_limits(body):
+    for seed, genre, entry in _family_entries():
+        figure = card_figure(genre, entry, body)
+        assert figure.keypose_truth() == {"beats": entry["beats"], **entry["key_poses"],
+                                          "hold_share": entry["hold_share"]}
+        for group, poses in figure.key_poses.items():
+            idx = body.group_indices(group)
+            assert poses.shape == (entry["key_poses"][group], len(idx))
+            assert np.all(poses >= body.lower[idx]) and np.all(poses <= body.upper[idx])
+        angles = motion(figure, body, np.linspace(-1, 3 * figure.beats, 600), rng=seed)
+        assert body.within_limits(angles).all()
+    entry = family.world_card(10000)["genres"]["salsa"]
+    again = card_figure("salsa", entry, body)
+    assert all(np.array_equal(again.key_poses[g], card_figure("salsa", entry, body).key_poses[g])
+               for g in GROUPS)
+    other = card_figure("salsa", {**entry, "figure_seed": entry["figure_seed"] + 1}, body)
+    assert not np.allclose(other.key_poses["upper"], again.key_poses["upper"])
+
+
+def test_family_figures_dance_with_arms_legs_and_hips(body):
+    names = body.dof_names
+    arms = [names.index(n) for n in names if "shoulder" in n or "elbow" in n]
+    legs = [names.index(n) for n in ("l_knee", "r_knee", "l_hip_ry", "r_hip_ry")]
+    hips = [names.index(n) for n in ("root_rx", "root_ry", "root_rz")]
+    for seed, genre, entry in _family_entries():
+        figure = card_figure(genre, entry, body)
+        angles = motion(figure, body, np.linspace(0, figure.beats, 400), variability=0.0)
+        span = np.ptp(angles, axis=0)
+        assert span[arms].max() > 0.3 and span[legs].max() > 0.1 and span[hips].max() > 0.05, (
+            seed, genre)
+        knees = angles[:, [names.index("l_knee"), names.index("r_knee")]]
+        assert knees.min() > 0.0  # the dancer never locks a knee straight
+
+
+def test_a_figure_without_holds_never_stops_and_a_held_one_does(body):
+    for seed, genre, entry in _family_entries(range(10000, 10010)):
+        smooth = card_figure(genre, {**entry, "hold_share": 0.0}, body)
+        held = card_figure(genre, {**entry, "hold_share": 0.3}, body)
+        for group in GROUPS:
+            assert _longest_still_run(smooth, body, group, rng=seed) == 0.0, (seed, genre, group)
+            # a hold of 0.3 of the key interval: still for at least most of it
+            assert _longest_still_run(held, body, group, rng=seed) > 0.25
+
+
+def test_the_paper_card_gives_the_designed_figures(body):
+    card = family.world_card(None, "paper")
+    for genre in ("salsa", "belly"):
+        figure = card_figure(genre, card["genres"][genre], body)
+        designed = default_figure(genre, body)
+        assert (figure.name, figure.beats) == (designed.name, designed.beats)
+        assert all(np.array_equal(figure.key_poses[g], designed.key_poses[g]) for g in GROUPS)
+        assert figure.hold_share == DWELL
+    with pytest.raises(InputError, match="the paper's designed salsa figure has 8 beats"):
+        card_figure("salsa", {**card["genres"]["salsa"], "beats": 4}, body)
+
+
+def test_hold_share_zero_passes_through_the_key_poses_without_easing(body):
+    figure = default_figure("belly", body)
+    spacing = figure.beats / figure.n_keys("upper")
+    upper = body.group_indices("upper")
+    keys = np.arange(figure.n_keys("upper")) * spacing
+    h = 1e-4
+    at = motion(figure, body, np.r_[keys, -1.0, 2 * figure.beats], variability=0.0, dwell=0.0)
+    np.testing.assert_allclose(at[:len(keys), upper], figure.key_poses["upper"], atol=1e-9)
+    f = motion(figure, body, np.r_[keys - h, keys + h, -1.0, 2 * figure.beats],
+               variability=0.0, dwell=0.0)
+    speed = np.linalg.norm((f[len(keys):2 * len(keys)] - f[:len(keys)])[:, upper], axis=1) / (2 * h)
+    assert speed.min() > 0.1  # rad per beat: moving through every key pose, not stopping
