@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 
 from dancebench.body import Body
-from synth_data import dances, scenarios
+from synth_data import dances, family, scenarios
 from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError, UnknownNameError
 from synth_data.figures import default_figure
 from synth_data.scenarios import PRESETS, Preset
+from synth_data.skeleton import Skeleton
 from synth_data.tempo import tempo_curve
 
 REAL_CLIP = (Path(__file__).resolve().parents[1].parent / "shared" / "realdata"
@@ -179,3 +180,23 @@ def test_an_empty_dance_is_rejected(body):
     with pytest.raises(InputError, match="a dance needs n_frames >= 1 and fps > 0, got 0"):
         dances.dance(default_figure("belly", body), body, tempo_curve("constant", 134.0, 1.0),
                      n_frames=0, fps=30.0, first_beat_s=0.0)
+
+
+@pytest.mark.parametrize("seed", [10000, 10001, 10002])
+def test_family_takes_repeat_the_cards_figure_on_its_beats(seed):
+    card = family.world_card(seed)
+    for genre in ("salsa", "belly"):
+        perf = scenarios.get(f"{genre}-train").factory(SHORT, np.random.default_rng(seed),
+                                                       card=card)
+        beats = card["genres"][genre]["beats"]
+        assert perf.keyposes[genre]["beats"] == beats
+        beat_frames = perf.beats[:, 0] * perf.fps
+        for _, _, start, end in perf.segments:
+            first = np.argmin(np.abs(beat_frames - start))
+            assert abs(beat_frames[first] - start) <= 0.5
+            if first + beats < len(beat_frames):
+                assert abs(beat_frames[first + beats] - end) <= 0.5
+        assert [s[3] for s in perf.segments[:-1]] == [s[2] for s in perf.segments[1:]]
+        skeleton = Skeleton(perf.body_spec)
+        assert np.all(perf.angles >= skeleton.lower) and np.all(perf.angles <= skeleton.upper)
+        assert np.abs(perf.angles[:, :2]).max() < MAX_TRAVEL_M
