@@ -3,10 +3,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dancebench.body import Body
 from synth_data.bodies import default_body_spec
 from synth_data.bvh import body_frame, load_bvh, parse_bvh, resample, retarget
 from synth_data.errors import InputError
+from synth_data.humanoid import Humanoid
+from synth_data.skeleton import Skeleton
 
 REALDATA = Path(__file__).resolve().parents[1].parent / "shared" / "realdata"
 REAL_CLIPS = ["cmu_60_01_salsa_lead_scaled.bvh", "cmu_61_01_salsa_follow_scaled.bvh"]
@@ -69,7 +70,7 @@ def channel(joint, axis):
 
 @pytest.fixture(scope="module")
 def body():
-    return Body(default_body_spec())
+    return Skeleton(default_body_spec())
 
 
 def test_parse_reads_hierarchy_channels_and_motion():
@@ -155,9 +156,9 @@ def test_real_cmu_salsa_clips_retarget_onto_the_body(body, name):
     clip = resample(load_bvh(path), 30.0)
     assert clip.n_frames == 561
     angles = retarget(clip, body)
-    assert body.within_limits(angles).all()
+    assert np.all((angles >= body.lower) & (angles <= body.upper))
     pos, _ = body_frame(clip)
-    fk = body.fk(angles)
+    fk = Humanoid(body).positions(angles)[0]
     for a, b, ca, cb in [("l_shoulder", "l_elbow", "lShldr", "lForeArm"),
                          ("r_elbow", "r_wrist", "rForeArm", "rHand"),
                          ("l_hip", "l_knee", "lThigh", "lShin"),

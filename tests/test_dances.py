@@ -3,12 +3,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dancebench.body import Body
 from synth_data import dances, scenarios
 from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError, UnknownNameError
 from synth_data.figures import default_figure
+from synth_data.humanoid import Humanoid
 from synth_data.scenarios import PRESETS, Preset
+from synth_data.skeleton import Skeleton
 from synth_data.tempo import tempo_curve
 
 REAL_CLIP = (Path(__file__).resolve().parents[1].parent / "shared" / "realdata"
@@ -23,7 +24,7 @@ MAX_TRAVEL_M = 0.3
 
 @pytest.fixture(scope="module")
 def body():
-    return Body(default_body_spec())
+    return Skeleton(default_body_spec())
 
 
 @pytest.fixture(scope="module", params=["salsa-train", "belly-train"])
@@ -51,8 +52,9 @@ def test_performance_shapes_limits_feet_and_travel(take, body):
     _, perf = take
     assert perf.angles.shape == (SHORT.n_frames, 22)
     assert perf.audio.shape == (int(SHORT.duration_s * SHORT.sample_rate),)
-    assert body.within_limits(perf.angles).all()
-    ankles = body.fk(perf.angles)[:, [body.joint_index("l_ankle"), body.joint_index("r_ankle")]]
+    assert np.all((perf.angles >= body.lower) & (perf.angles <= body.upper))
+    joints, _ = Humanoid(body).positions(perf.angles)  # the world's own (MuJoCo) kinematics
+    ankles = joints[:, [body.joint_index("l_ankle"), body.joint_index("r_ankle")]]
     np.testing.assert_allclose(ankles[..., 2].min(axis=1), ANKLE_REST_M, atol=PLANT_TOL_M)
     assert np.abs(perf.angles[:, :2]).max() < MAX_TRAVEL_M
     assert perf.genres == [(0.0, SHORT.duration_s, perf.genres[0][2])]
@@ -170,7 +172,7 @@ def test_bvh_take_needs_a_file_and_drives_the_body(body):
         pytest.skip(f"{REAL_CLIP} not present")
     perf = dances.bvh_take(PRESETS["smoke"], np.random.default_rng(0), bvh=str(REAL_CLIP))
     assert perf.angles.shape == (PRESETS["smoke"].n_frames, 22)
-    assert body.within_limits(perf.angles).all()
+    assert np.all((perf.angles >= body.lower) & (perf.angles <= body.upper))
     assert perf.segments == [("bvh", "salsa", 0, PRESETS["smoke"].n_frames)]
     assert np.ptp(perf.angles[:, body.dof_names.index("l_elbow")]) > 0.1  # it moves
 

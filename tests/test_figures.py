@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from dancebench.body import Body
 from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError
 from synth_data.figures import default_figure, motion, realise
+from synth_data.skeleton import Skeleton
 
 #: Velocity continuity across a repetition boundary, rad (or m) per beat, with h = 1e-4 beat.
 VELOCITY_JUMP_TOL = 1e-2
@@ -14,7 +14,7 @@ REPEAT_TOL = 1e-3
 
 @pytest.fixture(scope="module")
 def body():
-    return Body(default_body_spec())
+    return Skeleton(default_body_spec())
 
 
 def test_default_key_pose_counts_follow_the_paper(body):
@@ -32,7 +32,7 @@ def test_key_poses_and_motion_stay_within_joint_limits(body, genre):
         assert np.all(poses >= body.lower[idx]) and np.all(poses <= body.upper[idx])
     angles = motion(figure, body, np.linspace(-2, 5 * figure.beats, 2000), variability=2.0,
                     rng=0)
-    assert body.within_limits(angles).all()
+    assert np.all((angles >= body.lower) & (angles <= body.upper))
 
 
 @pytest.mark.parametrize("genre", ["salsa", "belly"])

@@ -7,6 +7,7 @@ from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError
 from synth_data.humanoid import MARKER_GAP_M, Humanoid, build_mjcf, expmap_to_quat
 from synth_data.motion import random_motion
+from synth_data.skeleton import Skeleton
 
 #: MuJoCo and the NumPy exp-map FK are two exact implementations; they differ by rounding.
 FK_AGREEMENT_M = 1e-9
@@ -14,7 +15,15 @@ FK_AGREEMENT_M = 1e-9
 
 @pytest.fixture(scope="module")
 def body():
-    return Body(default_body_spec(), source="default")
+    return Skeleton(default_body_spec(), source="default")
+
+
+def within_limits(body, angles):
+    return np.all((angles >= body.lower) & (angles <= body.upper))
+
+
+def random_poses(body, n, rng):
+    return np.random.default_rng(rng).uniform(body.lower, body.upper, size=(n, body.n_dof))
 
 
 @pytest.fixture(scope="module")
@@ -22,19 +31,33 @@ def humanoid(body):
     return Humanoid(body)
 
 
-def test_mujoco_agrees_with_numpy_fk_on_1000_poses(body, humanoid):
-    poses = body.random_poses(1000, rng=7)
-    assert body.within_limits(poses).all()
+def test_mujoco_agrees_with_the_systems_numpy_fk_on_1000_poses(body, humanoid):
+    # The world's truth (MuJoCo) and the system's exp-map FK read the same body.json apart.
+    system = Body(body.to_dict(), source="default")
+    poses = random_poses(body, 1000, 7)
     joints, markers, geom_poses = humanoid.kinematics(poses)
-    assert joints.shape == (1000, body.n_joints, 3)
+    assert joints.shape == (1000, len(body.joint_names), 3)
     assert markers.shape == (1000, 15, 3)
     assert geom_poses.shape == (1000, humanoid.model.ngeom, 4, 4)
-    assert np.abs(joints - body.fk(poses)).max() < FK_AGREEMENT_M
-    assert np.abs(markers - body.marker_positions(poses)).max() < FK_AGREEMENT_M
+    assert np.abs(joints - system.fk(poses)).max() < FK_AGREEMENT_M
+    assert np.abs(markers - system.marker_positions(poses)).max() < FK_AGREEMENT_M
+    j2, m2 = humanoid.positions(poses[:50])
+    assert np.array_equal(j2, joints[:50]) and np.array_equal(m2, markers[:50])
+
+
+def test_mujoco_agrees_with_the_systems_fk_on_a_rescaled_body():
+    spec = default_body_spec()
+    for j in spec["joints"][1:]:
+        j["offset"] = [1.13 * x for x in j["offset"]]
+    world, system = Skeleton(spec), Body(spec)
+    poses = random_poses(world, 200, 11)
+    joints, markers = Humanoid(world).positions(poses)
+    assert np.abs(joints - system.fk(poses)).max() < FK_AGREEMENT_M
+    assert np.abs(markers - system.marker_positions(poses)).max() < FK_AGREEMENT_M
 
 
 def test_marker_geoms_sit_on_the_sites(body, humanoid):
-    poses = body.random_poses(20, rng=3)
+    poses = random_poses(body, 20, 3)
     _, markers, geom_poses = humanoid.kinematics(poses)
     for k, m in enumerate(body.markers):
         g = humanoid.geom_names.index(f"marker_{m.name}")
@@ -86,7 +109,7 @@ def test_bad_angles_shape(humanoid):
 def test_random_motion_smooth_within_limits_and_seeded(body):
     a = random_motion(body, 300, fps=30.0, rng=1)
     assert a.shape == (300, 22)
-    assert body.within_limits(a).all()
+    assert within_limits(body, a)
     # knots 1 s apart over half of each range: steps per frame stay far below 0.2 rad
     assert np.abs(np.diff(a, axis=0)).max() < 0.2
     assert np.abs(np.diff(a, n=2, axis=0)).max() < 0.02  # C1 curve: no kinks

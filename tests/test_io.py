@@ -45,7 +45,8 @@ def test_load_take_reads_everything_but_truth(copy):
     assert (take.fps, take.n_frames, take.sample_rate) == (30.0, 6, 16000)
     assert take.body.n_dof == 22 and take.cameras.names == ["cam00", "cam01"]
     assert take.video_paths["cam01"] == copy / "video" / "cam01.mp4"
-    assert take.audio_path == copy / "audio.wav" and take.meta["scenario"] == "random"
+    assert take.audio_path == copy / "audio.wav" and take.meta["kind"] == "take"
+    assert "scenario" not in take.meta and "seed" not in take.meta  # how it was made is truth
     assert take.segments == [("random", "none", 0, 6)]
     frames = list(take.frames("cam01"))
     assert len(frames) == 6 and frames[0].shape == (48, 64, 3) and frames[0].dtype == np.uint8

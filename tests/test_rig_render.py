@@ -2,7 +2,6 @@ import cv2
 import numpy as np
 import pytest
 
-from dancebench.body import Body
 from dancebench.capture.cameras import CameraGroup
 from dancebench.io import load_take
 from dancebench.metrics.truth import load_truth
@@ -16,8 +15,9 @@ from synth_data.render import (
     marker_visibility,
     render_views,
 )
-from synth_data.rig import gl_intrinsics, gl_pose, look_at, make_rig
+from synth_data.rig import Camera, Rig, gl_intrinsics, gl_pose, look_at, make_rig
 from synth_data.scenarios import generate
+from synth_data.skeleton import Skeleton
 
 #: cv2.projectPoints of cameras.toml vs rendered marker centroids (issue 2 target).
 PROJECTION_MEDIAN_PX = 0.5
@@ -46,6 +46,63 @@ def test_rig_is_configurable_and_sees_the_volume():
                                                                     [-3, 0, 1], [0, -3, 2]])
     assert len(small) == 4 and small[0].size == (160, 120)
     assert np.allclose(small[1].center, [0, 3, 2])
+
+
+def test_default_rig_is_todays_rig():
+    rig = make_rig()
+    assert len(rig) == 6 and rig[0].size == (640, 480)
+    az = np.deg2rad(20.0 + 60.0 * np.arange(6))
+    heights = [1.3, 2.4, 1.8, 1.3, 2.4, 1.8]
+    centres = np.column_stack([3.5 * np.cos(az), 3.5 * np.sin(az), heights])
+    assert np.allclose([c.center for c in rig], centres, atol=1e-12)
+    f = 320.0 / np.tan(np.deg2rad(32.5))
+    assert np.allclose(rig[3].matrix, [[f, 0, 319.5], [0, f, 239.5], [0, 0, 1]])
+    assert not np.any([c.distortions for c in rig])
+
+
+def test_rig_takes_per_camera_radius_height_fov_and_azimuth():
+    rig = make_rig(radius_m=[2.5, 4.0, 5.0, 3.0], heights_m=[0.8, 3.0, 1.5, 2.0],
+                   fov_deg=[45.0, 80.0, 60.0, 70.0], azimuths_deg=[0.0, 90.0, 200.0, 300.0],
+                   width=160, height=120)
+    assert rig.names == ["cam00", "cam01", "cam02", "cam03"]  # count from the sequences
+    assert np.allclose(rig[1].center, [0.0, 4.0, 3.0], atol=1e-12)
+    assert np.isclose(rig[2].center[0], 5.0 * np.cos(np.deg2rad(200.0)))
+    assert np.isclose(rig[0].matrix[0, 0], 80.0 / np.tan(np.deg2rad(22.5)))
+    assert np.isclose(rig[1].matrix[0, 0], 80.0 / np.tan(np.deg2rad(40.0)))
+    # every camera still sees the volume's centre at its image centre
+    uv = rig.project(np.array([0.0, 0.0, 1.05]))
+    assert np.allclose(uv, [79.5, 59.5], atol=1e-9)
+    with pytest.raises(InputError, match="fov_deg has 2 values for 4 cameras"):
+        make_rig(n_cameras=4, fov_deg=[50.0, 60.0])
+    with pytest.raises(InputError, match="different lengths"):
+        make_rig(radius_m=[3.0, 4.0], azimuths_deg=[0.0, 90.0, 180.0])
+
+
+def test_world_cameras_toml_loads_in_the_system_and_projects_alike(tmp_path):
+    """The world writes cameras.toml itself; the system's reader must agree with it."""
+    rig = make_rig(radius_m=[2.5, 4.5, 3.0], heights_m=[0.9, 2.8, 1.6], fov_deg=[48, 77, 62],
+                   azimuths_deg=[10, 130, 250], width=320, height=240)
+    rig.dump(tmp_path / "cameras.toml")
+    group = CameraGroup.load(tmp_path / "cameras.toml")
+    assert group.names == rig.names
+    pts = np.random.default_rng(0).uniform([-1, -1, 0], [1, 1, 2], size=(200, 3))
+    world_uv = rig.project(pts)
+    for c, cam in enumerate(group):
+        cv_uv = cv2.projectPoints(pts, cam.rotation, cam.translation, cam.matrix,
+                                  cam.distortions)[0].reshape(-1, 2)
+        assert np.allclose(world_uv[c], cv_uv, atol=1e-9)
+    assert np.allclose(group.project(pts), world_uv, atol=1e-9)
+    group.dump(tmp_path / "again.toml")  # byte-compatible with the system's own writer
+    assert (tmp_path / "again.toml").read_bytes() == (tmp_path / "cameras.toml").read_bytes()
+
+
+def test_projection_behind_the_camera_is_nan():
+    cam = Camera("c", (64, 48), np.diag([50.0, 50.0, 1.0]), rvec=np.zeros(3), tvec=np.zeros(3))
+    uv = Rig([cam]).project(np.array([[[0.0, 0.0, 2.0], [0.1, 0.0, -1.0]]]))
+    assert uv.shape == (1, 1, 2, 2)
+    assert np.allclose(uv[0, 0, 0], [0.0, 0.0]) and np.isnan(uv[0, 0, 1]).all()
+    with pytest.raises(InputError, match="camera names are not unique"):
+        Rig([cam, cam])
 
 
 def test_look_at_is_a_rotation_facing_the_target():
@@ -164,9 +221,9 @@ def test_a_worker_error_reaches_the_caller(tmp_path):
 
 def test_body_over_the_prerendered_floor_matches_one_pass():
     """The floor is rendered once per camera; the composite equals a one-pass render."""
-    body = Body(default_body_spec(), source="default")
+    body = Skeleton(default_body_spec(), source="default")
     humanoid = Humanoid(body)
-    angles = body.random_poses(2, rng=1)
+    angles = np.random.default_rng(1).uniform(body.lower, body.upper, size=(2, body.n_dof))
     angles[:, :3] = body.rest_pose()[:3]
     _, _, poses = humanoid.kinematics(angles)
     marker_geoms = [humanoid.geom_names.index(f"marker_{m.name}") for m in body.markers]

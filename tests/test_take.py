@@ -12,9 +12,12 @@ from dancebench.cli import main
 from dancebench.io import load_take
 from dancebench.metrics.truth import load_truth
 from synth_data import scenarios, take
+from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError, UnknownNameError, WorldError
+from synth_data.humanoid import Humanoid
 from synth_data.performance import Track
 from synth_data.scenarios import Preset, generate, get_preset
+from synth_data.skeleton import Skeleton
 
 REAL_CLIP = (Path(__file__).resolve().parents[1].parent / "shared" / "realdata"
              / "cmu_60_01_salsa_lead_scaled.bvh")
@@ -23,7 +26,10 @@ TINY = dict(preset="smoke", workers=1, progress=False, duration_s=0.2, width=64,
 TAKE_FILES = ["take.json", "body.json", "cameras.toml", "video/cam00.mp4", "video/cam01.mp4",
               "audio.wav", "segments.csv", "truth/angles.npy", "truth/joints3d.npy",
               "truth/markers3d.npy", "truth/markers2d.npz", "truth/beats.csv",
-              "truth/tempo.csv", "truth/genre.csv", "truth/keyposes.json"]
+              "truth/tempo.csv", "truth/genre.csv", "truth/keyposes.json", "truth/world.json"]
+#: What a real recording's take.json has: nothing about how the world made it.
+TAKE_KEYS = {"schema", "kind", "fps", "sample_rate", "n_frames", "n_samples", "size", "cameras",
+             "videos", "files"}
 
 
 @pytest.fixture(scope="module")
@@ -37,6 +43,10 @@ def _truth_hashes(path):
     return {k: v for k, v in files.items() if k.startswith("truth/") or k == "audio.wav"}
 
 
+def _world(path):
+    return json.loads((path / "truth" / "world.json").read_text())
+
+
 def _leftovers(folder):
     return sorted(p.name for p in folder.iterdir() if ".partial-" in p.name or ".old-" in p.name)
 
@@ -45,10 +55,15 @@ def test_take_layout_and_metadata(tiny):
     for rel in TAKE_FILES:
         assert (tiny / rel).is_file(), rel
     meta = json.loads((tiny / "take.json").read_text())
-    assert meta["scenario"] == "random" and meta["seed"] == 1 and meta["n_frames"] == 6
-    assert meta["preset"]["width"] == 64 and meta["preset"]["name"] == "smoke"
-    assert meta["generator"] == {"package": "synth_data", "version": "0.1.0"}
-    assert meta["fps"] == 30.0 and meta["sample_rate"] == 16000 and "tempo_bpm" in meta["config"]
+    assert set(meta) == TAKE_KEYS and meta["kind"] == "take" and meta["n_frames"] == 6
+    assert meta["fps"] == 30.0 and meta["sample_rate"] == 16000 and meta["size"] == [64, 48]
+    assert meta["n_samples"] == 3200 and meta["cameras"] == ["cam00", "cam01"]
+    world = _world(tiny)
+    assert world["scenario"] == "random" and world["seed"] == 1 and world["schema"] == 1
+    assert world["preset"]["width"] == 64 and world["preset"]["name"] == "smoke"
+    assert world["generator"] == {"package": "synth_data", "version": "0.1.0"}
+    assert "tempo_bpm" in world["config"]
+    assert world["card"] is None and world["world"] == {}  # the random scenario draws no card
     assert sorted(meta["files"]) == sorted(r for r in TAKE_FILES if r != "take.json")
     for rel, digest in meta["files"].items():
         assert hashlib.sha256((tiny / rel).read_bytes()).hexdigest() == digest
@@ -104,7 +119,7 @@ def test_existing_take_needs_force(tiny, tmp_path):
     with pytest.raises(InputError, match="already exists; pass force=True"):
         generate("random", seed=2, out=out, **TINY)
     generate("random", seed=2, out=out, force=True, **TINY)
-    assert json.loads((out / "take.json").read_text())["seed"] == 2
+    assert _world(out)["seed"] == 2
     assert _leftovers(tmp_path) == []
 
 
@@ -141,8 +156,10 @@ def test_write_track(tmp_path):
                   tempo=np.array([[0.0, 120.0]]), genres=[(0.0, 0.1, "none")])
     out = take.write_track(track, tmp_path / "track", preset=get_preset("smoke"), seed=0)
     meta = json.loads((out / "track.json").read_text())
+    assert set(meta) == {"schema", "kind", "sample_rate", "n_samples", "files"}
     assert meta["kind"] == "track" and sorted(meta["files"]) == [
-        "audio.wav", "truth/beats.csv", "truth/genre.csv", "truth/tempo.csv"]
+        "audio.wav", "truth/beats.csv", "truth/genre.csv", "truth/tempo.csv", "truth/world.json"]
+    assert _world(out)["scenario"] == "clicks" and _world(out)["card"] is None
     truth = load_truth(out)
     assert np.array_equal(truth["beats"], beats) and "angles" not in truth
     bad = Track("stereo", audio=np.zeros((10, 2)), sample_rate=16000, beats=beats,
@@ -177,8 +194,8 @@ def test_generate_command(tmp_path, capsys):
             "height=24", "--set", "n_cameras=1", "--set", "noise_sigma=2", "--set",
             "tempo_bpm=100"]
     assert main(argv) == 0
-    meta = json.loads((out / "take.json").read_text())
-    assert meta["preset"]["noise_sigma"] == 2.0 and meta["config"]["tempo_bpm"] == 100.0
+    world = _world(out)
+    assert world["preset"]["noise_sigma"] == 2.0 and world["config"]["tempo_bpm"] == 100.0
     assert main(argv) == 2
     assert "already exists" in capsys.readouterr().err
     assert main(["generate", "random", "--out", str(tmp_path / "x"), "--set", "novalue"]) == 2
@@ -209,3 +226,28 @@ def test_a_silently_short_video_is_caught(tmp_path, monkeypatch):
     with pytest.raises(WorldError, match="cam00.mp4: 1 frames written, expected 6"):
         generate("random", seed=1, out=tmp_path / "t", **TINY)
     assert not (tmp_path / "t").exists() and _leftovers(tmp_path) == []
+
+
+def test_the_performance_sets_the_dancer_the_studio_and_the_world_card(tmp_path):
+    preset = get_preset("smoke").replace(duration_s=0.1, width=48, height=32, n_cameras=1)
+    perf = scenarios.get("random").factory(preset, np.random.default_rng(0))
+    spec = default_body_spec()
+    for j in spec["joints"][1:]:
+        j["offset"] = [0.9 * x for x in j["offset"]]
+    perf.body_spec = spec
+    perf.rig_options = {"radius_m": [2.5, 4.0, 3.0], "heights_m": [0.8, 2.9, 1.7],
+                        "fov_deg": [50.0, 75.0, 62.0], "azimuths_deg": [0.0, 100.0, 230.0]}
+    perf.card = {"card": "family", "salsa": {"beats": 6}}
+    out = take.write_take(perf, tmp_path / "t", preset=preset, seed=7,
+                          rng=np.random.default_rng(0), workers=1, progress=False)
+    assert json.loads((out / "body.json").read_text()) == spec
+    rig = load_take(out).cameras
+    assert rig.names == ["cam00", "cam01", "cam02"] and rig[0].size == (48, 32)
+    assert np.allclose(rig[1].center, [4.0 * np.cos(np.deg2rad(100.0)),
+                                       4.0 * np.sin(np.deg2rad(100.0)), 2.9])
+    assert json.loads((out / "take.json").read_text())["cameras"] == rig.names
+    world = _world(out)
+    assert world["card"] == "family" and world["world"] == perf.card and world["seed"] == 7
+    # joints truth is MuJoCo's for the dancer's own proportions
+    assert np.allclose(load_truth(out)["joints3d"], Humanoid(Skeleton(spec)).positions(
+        perf.angles)[0])
