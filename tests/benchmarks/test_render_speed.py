@@ -26,11 +26,11 @@ import numpy as np
 import psutil
 import pytest
 
-from dancebench.body import Body
 from synth_data.bodies import default_body_spec
 from synth_data.humanoid import Humanoid
 from synth_data.render import CameraRenderer, render_views
 from synth_data.rig import make_rig
+from synth_data.skeleton import Skeleton
 
 N_FRAMES = 30
 DANCEBENCH = Path(sys.executable).with_name("dancebench")
@@ -38,9 +38,9 @@ DANCEBENCH = Path(sys.executable).with_name("dancebench")
 
 @pytest.fixture(scope="module")
 def world():
-    body = Body(default_body_spec(), source="default")
+    body = Skeleton(default_body_spec(), source="default")
     humanoid = Humanoid(body)
-    angles = body.random_poses(N_FRAMES, rng=0)
+    angles = np.random.default_rng(0).uniform(body.lower, body.upper, size=(N_FRAMES, body.n_dof))
     angles[:, :3] = body.rest_pose()[:3]
     joints, markers, poses = humanoid.kinematics(angles)
     marker_geoms = [humanoid.geom_names.index(f"marker_{m.name}") for m in body.markers]
