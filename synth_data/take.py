@@ -211,8 +211,10 @@ def write_take(performance, out, *, preset, seed, rng, force=False, workers=None
     ----------
     performance : synth_data.performance.Performance
         ``angles`` (T, n_dof) at ``preset.fps``, audio at ``preset.sample_rate``; its
-        ``body_spec`` (None: the default body) and ``rig_options`` (None: the preset's
-        ``n_cameras``, ``width`` and ``height``) set the dancer and the studio.
+        ``body_spec`` (None: the default body) sets the dancer and its ``rig_options``
+        the studio: :func:`synth_data.rig.make_rig` arguments filmed at the preset's
+        image size (the rig's own camera count, not the preset's), or None for the
+        preset's ``n_cameras``, ``width`` and ``height``.
     out : str or Path
     preset : Preset
         Resolution, camera count, codec and degradations.
