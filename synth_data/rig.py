@@ -203,11 +203,11 @@ def _camera_count(n_cameras, **sequences):
     """``n_cameras``, or the length of the per-camera sequences when it is not given."""
     if n_cameras is not None:
         return int(n_cameras)
-    lengths = {len(v) for v in sequences.values() if v is not None and np.ndim(v) >= 1}
-    if len(lengths) > 1:
-        raise InputError(f"rig: per-camera sequences of different lengths {sorted(lengths)}: "
-                         f"{ {k: np.shape(v) for k, v in sequences.items() if v is not None} }")
-    return lengths.pop() if lengths else DEFAULT_N_CAMERAS
+    lengths = {k: len(v) for k, v in sequences.items() if v is not None and np.ndim(v) >= 1}
+    if len(set(lengths.values())) > 1:
+        raise InputError(f"rig: per-camera sequences of different lengths {lengths}; give "
+                         "one value per camera in each, or n_cameras and scalars")
+    return next(iter(lengths.values()), DEFAULT_N_CAMERAS)
 
 
 def make_rig(*, n_cameras=None, width=640, height=480, radius_m=3.5,
