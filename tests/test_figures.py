@@ -1,12 +1,11 @@
 import numpy as np
 import pytest
 
-from dancebench.body import Body
 from synth_data import family
 from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError
 from synth_data.figures import DWELL, card_figure, default_figure, motion, realise
-from synth_data.skeleton import GROUPS
+from synth_data.skeleton import GROUPS, Skeleton
 
 #: Velocity continuity across a repetition boundary, rad (or m) per beat, with h = 1e-4 beat.
 VELOCITY_JUMP_TOL = 1e-2
@@ -16,7 +15,7 @@ REPEAT_TOL = 1e-3
 
 @pytest.fixture(scope="module")
 def body():
-    return Body(default_body_spec())
+    return Skeleton(default_body_spec())
 
 
 def test_default_key_pose_counts_follow_the_paper(body):
@@ -34,7 +33,7 @@ def test_key_poses_and_motion_stay_within_joint_limits(body, genre):
         assert np.all(poses >= body.lower[idx]) and np.all(poses <= body.upper[idx])
     angles = motion(figure, body, np.linspace(-2, 5 * figure.beats, 2000), variability=2.0,
                     rng=0)
-    assert body.within_limits(angles).all()
+    assert np.all((angles >= body.lower) & (angles <= body.upper))
 
 
 @pytest.mark.parametrize("genre", ["salsa", "belly"])
@@ -168,7 +167,7 @@ def test_family_figures_follow_their_card_within_the_joint_limits(body):
             assert poses.shape == (entry["key_poses"][group], len(idx))
             assert np.all(poses >= body.lower[idx]) and np.all(poses <= body.upper[idx])
         angles = motion(figure, body, np.linspace(-1, 3 * figure.beats, 600), rng=seed)
-        assert body.within_limits(angles).all()
+        assert np.all((angles >= body.lower) & (angles <= body.upper))
     entry = family.world_card(10000)["genres"]["salsa"]
     again = card_figure("salsa", entry, body)
     assert all(np.array_equal(again.key_poses[g], card_figure("salsa", entry, body).key_poses[g])
