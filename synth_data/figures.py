@@ -31,9 +31,9 @@ around a dance posture, built like the designs above (the weight moves between t
 and the knee of the free leg bends, the feet step forward and back, the pelvis shifts,
 rolls and twists with the weight, both arms swing, raise and bend), all amplitudes
 drawn within ranges that stay well inside the joint limits (:data:`FAMILY_POSTURE`). A
-group's curves have at most ``K_g // 3`` harmonics (at least 1, at most
-:data:`MAX_HARMONICS`) per figure, so the key poses sample them at least six times per
-period: neighbouring key poses differ, and the motion between them is smooth.
+group's curves have ``K_g // 3`` harmonics per figure (at least 1, at most
+:data:`MAX_HARMONICS`), so the key poses sample even the fastest of them at least three
+times per period: neighbouring key poses differ, and the motion between them is smooth.
 
 A *realisation* repeats the figure back to back over beat phase (beats since the first
 beat) and varies it per repetition like a person does: key times jitter, the excursion
@@ -64,8 +64,7 @@ This module offers
 
 from __future__ import annotations
 
-import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -116,11 +115,7 @@ class Figure:
     genre: str
     beats: int
     key_poses: dict
-    hold_share: float = None
-
-    def __post_init__(self):
-        if self.hold_share is None:
-            object.__setattr__(self, "hold_share", DWELL)
+    hold_share: float = DWELL
 
     def n_keys(self, group):
         """Number of key poses of one group."""
@@ -265,9 +260,9 @@ def default_figure(genre, body, **counts):
 
 
 #: Ranges (uniform) of the family's dance posture and movement amplitudes: rad, and m
-#: for steps and root translations. ``*_base`` is the mean over a figure, ``*_swing``
-#: the amplitude of the curve around it; arm ranges are for the left side (the right is
-#: mirrored).
+#: for steps and root translations (``*_m``). ``X_base`` is the mean of a DoF over the
+#: figure and ``X`` the amplitude of its curve around it; arm values are for the left
+#: side (the right arm's rotations are mirrored, its curves its own).
 FAMILY_POSTURE = {
     "step_m": (0.03, 0.22), "knee_base": (0.05, 0.25), "knee_bend": (0.1, 0.45),
     "hip_abduction": (0.0, 0.08), "hip_turn": (0.0, 0.12),
@@ -367,7 +362,7 @@ def family_figure(genre, entry, body):
         The card's entry of the genre (:func:`synth_data.family.world_card`): ``beats``,
         ``key_poses`` (per group), ``hold_share`` and ``figure_seed``, the seed of the
         key poses (the same entry gives the same figure on every body).
-    body : dancebench.body.Body
+    body : synth_data.skeleton.Skeleton
         The subject; key poses are clipped to its joint limits.
 
     Returns
@@ -389,7 +384,7 @@ def card_figure(genre, entry, body):
     entry : dict
         The card's genre entry; ``figure_seed`` None means the paper's designed figure
         with the entry's key-pose counts.
-    body : dancebench.body.Body
+    body : synth_data.skeleton.Skeleton
 
     Returns
     -------
@@ -401,7 +396,7 @@ def card_figure(genre, entry, body):
     if entry["beats"] != figure.beats:
         raise InputError(f"card {genre}.beats={entry['beats']}: the paper's designed "
                          f"{genre} figure has {figure.beats} beats")
-    return dataclasses.replace(figure, hold_share=float(entry["hold_share"]))
+    return replace(figure, hold_share=float(entry["hold_share"]))
 
 
 # ---------------------------------------------------------------- realisation
