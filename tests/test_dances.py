@@ -3,12 +3,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dancebench.body import Body
-from synth_data import dances, scenarios
+from synth_data import dances, family, scenarios
 from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError, UnknownNameError
 from synth_data.figures import default_figure
+from synth_data.humanoid import Humanoid
 from synth_data.scenarios import PRESETS, Preset
+from synth_data.skeleton import Skeleton
 from synth_data.tempo import tempo_curve
 
 REAL_CLIP = (Path(__file__).resolve().parents[1].parent / "shared" / "realdata"
@@ -23,7 +24,7 @@ MAX_TRAVEL_M = 0.3
 
 @pytest.fixture(scope="module")
 def body():
-    return Body(default_body_spec())
+    return Skeleton(default_body_spec())
 
 
 @pytest.fixture(scope="module", params=["salsa-train", "belly-train"])
@@ -51,8 +52,9 @@ def test_performance_shapes_limits_feet_and_travel(take, body):
     _, perf = take
     assert perf.angles.shape == (SHORT.n_frames, 22)
     assert perf.audio.shape == (int(SHORT.duration_s * SHORT.sample_rate),)
-    assert body.within_limits(perf.angles).all()
-    ankles = body.fk(perf.angles)[:, [body.joint_index("l_ankle"), body.joint_index("r_ankle")]]
+    assert np.all((perf.angles >= body.lower) & (perf.angles <= body.upper))
+    joints, _ = Humanoid(body).positions(perf.angles)  # the world's own (MuJoCo) kinematics
+    ankles = joints[:, [body.joint_index("l_ankle"), body.joint_index("r_ankle")]]
     np.testing.assert_allclose(ankles[..., 2].min(axis=1), ANKLE_REST_M, atol=PLANT_TOL_M)
     assert np.abs(perf.angles[:, :2]).max() < MAX_TRAVEL_M
     assert perf.genres == [(0.0, SHORT.duration_s, perf.genres[0][2])]
@@ -151,8 +153,8 @@ def test_options_are_converted_and_checked():
     np.testing.assert_allclose(ramp.tempo[:, 1], [120.0, 132.0])
     with pytest.raises(InputError, match="unknown tempo curve kind 'jumpy'"):
         dances.belly_train_take(PRESETS["smoke"], np.random.default_rng(0), tempo_kind="jumpy")
-    with pytest.raises(InputError, match="style 'jazz' not one of"):
-        dances.unknown_track(PRESETS["smoke"], np.random.default_rng(0), style="jazz")
+    with pytest.raises(InputError, match="style 'polka' not one of"):
+        dances.unknown_track(PRESETS["smoke"], np.random.default_rng(0), style="polka")
 
 
 def test_more_key_poses_than_frames_per_repetition_is_rejected(body):
@@ -170,7 +172,7 @@ def test_bvh_take_needs_a_file_and_drives_the_body(body):
         pytest.skip(f"{REAL_CLIP} not present")
     perf = dances.bvh_take(PRESETS["smoke"], np.random.default_rng(0), bvh=str(REAL_CLIP))
     assert perf.angles.shape == (PRESETS["smoke"].n_frames, 22)
-    assert body.within_limits(perf.angles).all()
+    assert np.all((perf.angles >= body.lower) & (perf.angles <= body.upper))
     assert perf.segments == [("bvh", "salsa", 0, PRESETS["smoke"].n_frames)]
     assert np.ptp(perf.angles[:, body.dof_names.index("l_elbow")]) > 0.1  # it moves
 
@@ -179,3 +181,23 @@ def test_an_empty_dance_is_rejected(body):
     with pytest.raises(InputError, match="a dance needs n_frames >= 1 and fps > 0, got 0"):
         dances.dance(default_figure("belly", body), body, tempo_curve("constant", 134.0, 1.0),
                      n_frames=0, fps=30.0, first_beat_s=0.0)
+
+
+@pytest.mark.parametrize("seed", [10000, 10001, 10002])
+def test_family_takes_repeat_the_cards_figure_on_its_beats(seed):
+    card = family.world_card(seed)
+    for genre in ("salsa", "belly"):
+        perf = scenarios.get(f"{genre}-train").factory(SHORT, np.random.default_rng(seed),
+                                                       card=card)
+        beats = card["genres"][genre]["beats"]
+        assert perf.keyposes[genre]["beats"] == beats
+        beat_frames = perf.beats[:, 0] * perf.fps
+        for _, _, start, end in perf.segments:
+            first = np.argmin(np.abs(beat_frames - start))
+            assert abs(beat_frames[first] - start) <= 0.5
+            if first + beats < len(beat_frames):
+                assert abs(beat_frames[first + beats] - end) <= 0.5
+        assert [s[3] for s in perf.segments[:-1]] == [s[2] for s in perf.segments[1:]]
+        skeleton = Skeleton(perf.body_spec)
+        assert np.all(perf.angles >= skeleton.lower) and np.all(perf.angles <= skeleton.upper)
+        assert np.abs(perf.angles[:, :2]).max() < MAX_TRAVEL_M
