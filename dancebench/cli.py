@@ -87,14 +87,29 @@ def _cmd_gate(args):
 
     if args.update:
         base = gate.update_baseline(args.metrics, args.baseline)
-        print(f"wrote {args.baseline} with {len(base['gates'])} gates")
+        print(f"wrote {args.baseline} with {len(base['gates'])} gates over "
+              f"{len(base['seeds'])} worlds" + (f" and {len(base['paper'])} on the paper "
+                                                "world" if base.get("paper") else ""))
         return 0
-    rows = gate.check(gate.load_metrics(args.metrics), gate.load_baseline(args.baseline))
+    result = gate.check(gate.load_run(args.metrics), gate.load_baseline(args.baseline))
+    rows = result["rows"]
     print(gate.format_table(rows))
-    failed = [r["name"] for r in rows if not r["ok"]]
-    print(f"{len(rows) - len(failed)} of {len(rows)} gates pass"
+    if args.verbose:
+        for name, reason in sorted(result["ungated"].items()):
+            print(f"ungated {name}: {reason}")
+    failed = [r["name"] + (" (paper)" if r["block"] == "paper" else "")
+              for r in rows if not r["ok"]]
+    print(f"{len(rows) - len(failed)} of {len(rows)} gates pass; "
+          f"{len(result['ungated'])} metrics ungated"
+          + ("" if args.verbose else " (--verbose gives the reasons)")
           + (f"; regressions: {', '.join(failed)}" if failed else ""))
-    return 1 if failed else 0
+    if result["unlisted"]:
+        print(f"FAIL: {len(result['unlisted'])} metric(s) neither gated by the baseline nor "
+              f"listed in UNGATED: {', '.join(result['unlisted'])} (add a gate rule or a "
+              "reason in dancebench/bench/gate.py, then --update the baseline)")
+    if result["invalid"]:
+        print(f"FAIL: invalid values: {'; '.join(result['invalid'])}")
+    return 0 if result["ok"] else 1
 
 
 def _cmd_train(args):
@@ -303,11 +318,15 @@ def _build_parser():
     p.add_argument("--out", default="reports/compare", help="folder of the comparison")
     p.set_defaults(func=_cmd_compare)
 
-    p = sub.add_parser("gate", help="compare metrics.json with the committed baseline thresholds")
+    p = sub.add_parser("gate", help="compare a multi-world metrics.json with the committed "
+                                     "baseline thresholds")
     p.add_argument("metrics", help="metrics.json of a bench run")
     p.add_argument("--baseline", default="reports/baseline.json")
     p.add_argument("--update", action="store_true",
-                   help="write the baseline from these metrics (measured values + margins)")
+                   help="write the baseline from these metrics (thresholds from the spread "
+                        "over their worlds)")
+    p.add_argument("--verbose", action="store_true",
+                   help="list the ungated metrics with the reason each is not gated")
     p.set_defaults(func=_cmd_gate)
     p = score_sub.add_parser("synthesis", help="synthesis metrics of a dance against the "
                                                "track's truth")
