@@ -44,13 +44,22 @@ def world(i):
         m.update({f"{p}.beats_per_figure": 8.0, f"{p}.beats_per_figure_error": 0.0,
                   f"{p}.bpm": 150.0, f"{p}.bpm_rel_error": 0.001, f"{p}.train_repetitions": 6.0,
                   f"{p}.model_rms_deg": 5.0 + 0.2 * i, f"{p}.spread_rms_deg": 4.0})
-    for track in ("mixed", "tempo-ramp", "unknown"):
+    for track in ("mixed", "tempo-ramp"):
         p = f"synthesis.{track}"
         m.update({f"{p}.figure_accuracy": 0.95, f"{p}.boundary_offset_median_ms": 12.0,
                   f"{p}.boundary_offset_p95_ms": 40.0, f"{p}.tempo_ratio_median": 1.0,
                   f"{p}.tempo_following_share": 0.9, f"{p}.beat_align_aist": 0.3 + 0.01 * i})
         m.update({f"{p}.beat_align_{k}": 0.5 for k in ("motion_to_music", "music_to_motion",
                                                         "harmonic_mean")})
+    # the avatar idles to unknown music: no figure boundaries, no kinematic beats; in one
+    # world it wrongly dances a figure
+    m["synthesis.unknown.figure_accuracy"] = 1.0 - 0.1 * (i == 1)
+    m.update({f"synthesis.unknown.beat_align_{k}": math.nan
+              for k in ("motion_to_music", "harmonic_mean", "aist")})
+    m["synthesis.unknown.beat_align_music_to_motion"] = 0.0
+    if i == 1:
+        m.update({"synthesis.unknown.boundary_offset_median_ms": 20.0,
+                  "synthesis.unknown.tempo_following_share": 0.0})
     for take in ("salsa-train", "belly-train"):
         m.update({f"synthesis.{take}-truth.beat_align_{k}": 0.6
                   for k in ("motion_to_music", "music_to_motion", "harmonic_mean", "aist")})
@@ -60,7 +69,7 @@ def world(i):
 def run_data(worlds=None, *, seeds=SEEDS, preset="smoke", card="family", paper=None):
     worlds = worlds or {str(s): world(i) for i, s in enumerate(seeds)}
     names = sorted(set().union(*worlds.values()))
-    mean = {n: sum(w[n] for w in worlds.values()) / len(worlds) for n in names}
+    mean = {n: sum(w[n] for w in worlds.values() if n in w) / len(worlds) for n in names}
     data = {"schema": 2, "preset": preset, "card": card, "config": "reference",
             "seeds": list(seeds), "metrics": mean, "worlds": worlds}
     if paper is not None:
@@ -103,16 +112,18 @@ def test_every_metric_the_bench_writes_is_gated_or_has_a_reason(tmp_path):
         assert name in g, name
     for name in ("audio.mixed.librosa.f_measure", "synthesis.salsa-train-truth.beat_align_aist",
                  "genre.salsa-test.max_change_delay_s", "motion.salsa.spread_rms_deg",
+                 "synthesis.unknown.beat_align_aist", "synthesis.unknown.tempo_following_share",
                  "tracking.salsa-test.apf.n_frames", "motion.salsa.states_lower"):
         assert name not in g and name in result["ungated"], name
     assert all(reason.strip() for _, reason in gate.UNGATED)
 
 
-def test_every_rule_gates_a_metric_with_a_better_end():
+def test_every_rule_gates_a_metric_with_the_right_better_end():
     for pattern, rel, absolute in gate.GATE_RULES:
         name = pattern.replace("*", "x")
         assert gate.gate_rule(name) is not None, pattern
-        assert stats.direction(name) in ("lower", "higher"), pattern
+        lower = any(w in name for w in ("error", "_mm", "_ms", "_deg", "delay", "frames_over"))
+        assert stats.direction(name) == ("lower" if lower else "higher"), pattern
         assert rel >= 0 and absolute >= 0
 
 
@@ -176,7 +187,7 @@ def test_a_mean_regression_fails_though_the_worst_world_holds(tmp_path):
 @pytest.mark.parametrize("name,factor", [
     ("detection.salsa-test.recall", 0.9), ("detection.salsa-test.px_error_median", 1.5),
     ("motion.salsa.model_rms_deg", 1.2), ("synthesis.mixed.boundary_offset_p95_ms", 1.5),
-    ("genre.mixed.max_change_delay_s", 2.0), ("synthesis.unknown.beat_align_aist", 0.5)])
+    ("genre.mixed.max_change_delay_s", 2.0), ("synthesis.tempo-ramp.beat_align_aist", 0.5)])
 def test_new_rules_catch_their_regressions(tmp_path, name, factor):
     data = run_data()
     base = gate.make_baseline(load(tmp_path, data))

@@ -171,6 +171,15 @@ UNGATED = (
                                              "the APF's"),
     ("motion.*.spread_rms_deg", "Figure 5's reference: the held-out repetitions' spread "
                                 "among themselves, a property of the dance, not the model"),
+    ("synthesis.unknown*.boundary_offset_*", "defined only when the avatar dances a "
+                                             "figure to unknown music, which "
+                                             "figure_accuracy (gated) counts as wrong"),
+    ("synthesis.unknown*.tempo_following_share", "defined only when the avatar dances a "
+                                                 "figure to unknown music, which "
+                                                 "figure_accuracy (gated) counts as wrong"),
+    ("synthesis.unknown*.beat_align_*", "the avatar should stand idle to unknown music: no "
+                                        "dance whose beats to align (NaN without kinematic "
+                                        "beats); figure_accuracy (gated) scores the idling"),
     ("synthesis.*.tempo_ratio_median", "danced over true beat period, good near 1 from "
                                        "both sides; tempo_following_share (gated) scores it"),
     ("synthesis.*.beat_align_motion_to_music", "one half of the gated harmonic mean"),
