@@ -358,3 +358,36 @@ def test_cli_bad_baseline_is_one_line(tmp_path, capsys, baseline):
     assert main(["gate", str(run), "--baseline", str(tmp_path / "baseline.json")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("dancebench gate: error: ") and err.count("\n") == 1
+
+
+WRONG = ["x", None, True, [], {}, [1], {"a": 1}, math.nan, -1]
+
+
+@pytest.mark.parametrize("key", ["schema", "seeds", "metrics", "worlds", "paper"])
+def test_every_top_level_key_of_metrics_of_the_wrong_type_is_refused_or_fails(tmp_path, key):
+    base = gate.make_baseline(load(tmp_path, run_data()))
+    for value in WRONG:
+        try:
+            run = load(tmp_path, dict(run_data(), **{key: value}))
+        except InputError:
+            continue
+        # accepted only where harmless: the gate reads the worlds, not the flat means,
+        # and a paper world the baseline does not gate fails as unlisted
+        ok = gate.check(run, base)["ok"]
+        assert (key, value, ok) in (("metrics", {}, True), ("metrics", {"a": 1}, False),
+                                    ("paper", None, True), ("paper", {}, True),
+                                    ("paper", {"a": 1}, False))
+
+
+@pytest.mark.parametrize("field", gate._GATE_FIELDS)
+def test_every_gate_field_of_the_wrong_type_is_refused(tmp_path, field):
+    base = gate.make_baseline(load(tmp_path, run_data()))
+    for value in ["x", None, True, [], {}, math.nan, math.inf, -1, 0.5]:
+        if value in (-1, 0.5) and field not in ("n", "spread", "margin"):
+            continue  # a threshold may be negative or fractional
+        if value == 0.5 and field != "n":
+            continue
+        broken = json.loads(json.dumps(base))
+        broken["gates"][MPJPE][field] = value
+        with pytest.raises(InputError, match=f"gate '{MPJPE}' should have"):
+            gate.load_baseline(write(tmp_path / "baseline.json", broken))

@@ -434,18 +434,23 @@ def update_baseline(metrics_path, baseline_path):
     return base
 
 
+def _gate_ok(gate):
+    return (isinstance(gate, dict) and gate.get("direction") in ("lower", "higher")
+            and all(_finite(gate.get(f)) for f in _GATE_FIELDS[1:])
+            and isinstance(gate["n"], int) and gate["n"] >= 1
+            and gate["spread"] >= 0 and gate["margin"] >= 0)
+
+
 def _check_gates(path, where, gates):
     if not isinstance(gates, dict):
         raise InputError(f"{path}: '{where}' should map metric names to gates, got "
                          f"{type(gates).__name__}")
     for name, gate in gates.items():
-        ok = (isinstance(gate, dict) and gate.get("direction") in ("lower", "higher")
-              and all(_finite(gate.get(f)) for f in _GATE_FIELDS[1:]))
-        if not ok:
+        if not _gate_ok(gate):
             raise InputError(f"{path}: {where} gate {name!r} should have direction "
-                             "'lower'/'higher' and finite " + ", ".join(_GATE_FIELDS[1:])
-                             + "; regenerate the baseline with `dancebench gate METRICS "
-                             "--update`")
+                             "'lower'/'higher', a count n >= 1, finite "
+                             + ", ".join(_GATE_FIELDS[2:]) + " (spread and margin >= 0); "
+                             "regenerate the baseline with `dancebench gate METRICS --update`")
 
 
 def load_baseline(path):
