@@ -87,9 +87,12 @@ def _cmd_gate(args):
 
     if args.update:
         base = gate.update_baseline(args.metrics, args.baseline)
-        print(f"wrote {args.baseline} with {len(base['gates'])} gates over "
-              f"{len(base['seeds'])} worlds" + (f" and {len(base['paper'])} on the paper "
-                                                "world" if base.get("paper") else ""))
+        n = len(base["seeds"])
+        partial = [f"{name} ({g['n']} of {n})" for name, g in base["gates"].items()
+                   if g["n"] < n]
+        print(f"wrote {args.baseline} with {len(base['gates'])} gates over {n} worlds"
+              + (f" and {len(base['paper'])} on the paper world" if base.get("paper") else "")
+              + (f"; defined in fewer worlds: {', '.join(partial)}" if partial else ""))
         return 0
     result = gate.check(gate.load_run(args.metrics), gate.load_baseline(args.baseline))
     rows = result["rows"]

@@ -268,9 +268,22 @@ def test_update_refuses_nonfinite_gated_values_naming_them(tmp_path):
     with pytest.raises(InputError, match=f"{F} in world 10002: not a finite number "
                                          rf"\(inf\); {MPJPE} in world 10001: not a finite"):
         gate.make_baseline(load(tmp_path, bad))
-    del bad["worlds"]["10001"][MPJPE]
-    with pytest.raises(InputError, match=f"{MPJPE} in world 10001: missing"):
-        gate.make_baseline(load(tmp_path, bad))
+
+
+def test_a_metric_undefined_in_some_worlds_is_gated_where_defined(tmp_path):
+    name = "motion.belly.model_rms_deg"  # no Figure 5 fidelity without 2 repetitions
+    data = run_data()
+    del data["worlds"]["10001"][name]
+    base = gate.make_baseline(load(tmp_path, data))
+    assert base["gates"][name]["worlds"] == ["10000", "10002"]
+    assert base["gates"][name]["n"] == 2 and base["gates"][MPJPE]["n"] == 3
+    assert gate.check(load(tmp_path, data), base)["ok"]
+    appeared = rows_by_name(gate.check(load(tmp_path, run_data()), base))[name]
+    assert not appeared["ok"] and appeared["note"].startswith("present in world 10001")
+    lost = json.loads(json.dumps(data))
+    del lost["worlds"]["10002"][name]
+    row = rows_by_name(gate.check(load(tmp_path, lost), base))[name]
+    assert not row["ok"] and row["note"] == "missing in world 10002"
 
 
 def test_paper_world_is_gated_beside_the_family(tmp_path):
@@ -294,7 +307,8 @@ def test_paper_world_is_gated_beside_the_family(tmp_path):
 def test_schema_1_metrics_are_from_an_older_bench(tmp_path):
     old = write(tmp_path / "old.json", {"schema": 1, "preset": "smoke", "seed": 0,
                                         "metrics": {MPJPE: 4.0}})
-    with pytest.raises(InputError, match="older bench .*schema 1.*re-run the bench"):
+    with pytest.raises(InputError, match="single-world metrics file .*schema 1.*older bench"
+                                         ".*re-run the bench"):
         gate.load_run(old)
     with pytest.raises(InputError, match="metrics file .* not found"):
         gate.load_run(tmp_path / "nope.json")
@@ -328,7 +342,14 @@ def test_cli_gate(tmp_path, capsys):
     run = write(tmp_path / "metrics.json", run_data())
     base = tmp_path / "baseline.json"
     assert main(["gate", str(run), "--baseline", str(base), "--update"]) == 0
-    assert "gates over 3 worlds" in capsys.readouterr().out
+    assert "gates over 3 worlds\n" in capsys.readouterr().out
+    partial = run_data()
+    del partial["worlds"]["10001"]["motion.belly.model_rms_deg"]
+    write(tmp_path / "partial.json", partial)
+    assert main(["gate", str(tmp_path / "partial.json"), "--baseline",
+                 str(tmp_path / "partial-baseline.json"), "--update"]) == 0
+    assert "defined in fewer worlds: motion.belly.model_rms_deg (2 of 3)" in \
+           capsys.readouterr().out
     assert main(["gate", str(run), "--baseline", str(base), "--verbose"]) == 0
     out = capsys.readouterr().out
     n_gates = len(json.loads(base.read_text())["gates"])

@@ -16,13 +16,17 @@ Baseline format (``reports/baseline.json``, schema :data:`BASELINE_SCHEMA`)::
      "gates": {"tracking.salsa-test.apf.mpjpe_mm":
                    {"direction": "lower", "n": 3, "mean": 4.1, "worst": 4.6,
                     "spread": 0.4, "margin": 0.21, "mean_threshold": 4.56,
-                    "worst_threshold": 4.83}, ...},
-     "paper": {NAME: {...the same fields, n = 1...}}}    # when the run had a paper world
+                    "worst_threshold": 4.83, "worlds": ["10000", "10001", "10002"]},
+               ...},
+     "paper": {NAME: {...the same fields, n = 1, "worlds": ["paper"]...}}}
+                                                      # when the run had a paper world
 
 ``direction`` is the better end of the metric (:func:`dancebench.bench.stats.direction`);
 ``mean`` and ``worst`` are :func:`dancebench.bench.stats.summarise` of the values over the
 ``n`` worlds (``worst`` at the worse end), ``spread`` their sample standard deviation (0
-for one world), ``margin`` the rule's margin at the mean. With a rule's relative and
+for one world), ``margin`` the rule's margin at the mean, ``worlds`` the worlds that
+have the metric (a metric can be undefined in a world: a held-out take with fewer than
+two repetitions of a figure has no Figure 5 fidelity). With a rule's relative and
 absolute margins, ``margin(v) = max(rel * |v|, abs)``, and for a lower-is-better metric
 (mirrored for higher-is-better)::
 
@@ -47,8 +51,9 @@ that loose.
 
 What fails (exit 1):
 
-- a gated metric missing in a world or not a finite number there (NaN, infinity,
-  ``null``, a boolean or a string: booleans are not numbers);
+- a gated metric missing in a world its gate covers, present in one it does not, or not
+  a finite number (NaN, infinity, ``null``, a boolean or a string: booleans are not
+  numbers);
 - an impossible value of any metric, gated or not (:data:`RANGES`: an error, distance or
   delay below 0; an F-measure, accuracy, share, rate, recall or precision outside
   [0, 1]);
@@ -203,7 +208,7 @@ RANGES = (
 )
 
 _GATE_FIELDS = ("direction", "n", "mean", "worst", "spread", "margin", "mean_threshold",
-                "worst_threshold")
+                "worst_threshold", "worlds")
 
 
 def _first(name, table):
@@ -285,10 +290,11 @@ def load_run(path):
                          "'seeds' as written by `dancebench bench`")
     schema = data.get("schema")
     if schema == 1 or (schema is None and "worlds" not in data):
-        raise InputError(f"{path}: a metrics file of an older bench (schema 1, a single "
-                         f"world at seed {data.get('seed')!r}); the gate needs a multi-world "
-                         f"metrics.json (schema {METRICS_SCHEMA}) from the current "
-                         "`dancebench bench`: re-run the bench")
+        raise InputError(f"{path}: a single-world metrics file (schema 1, seed "
+                         f"{data.get('seed')!r}: from an older bench, or one world's file "
+                         "inside a bench report); the gate needs the multi-world metrics.json "
+                         f"(schema {METRICS_SCHEMA}) at the top of a current `dancebench "
+                         "bench` report: re-run the bench")
     if schema != METRICS_SCHEMA:
         raise InputError(f"{path}: metrics schema {schema!r}; this version reads schema "
                          f"{METRICS_SCHEMA}")
@@ -339,30 +345,32 @@ def _gate(name, values, rule):
             "worst_threshold": worst + sign * _margin(worst, rel, absolute)}
 
 
-def _problem(name, block):
-    """Why a gated metric of one world cannot be gated, or None."""
-    if name not in block:
-        return "missing"
-    if not _finite(block[name]):
-        return f"not a finite number ({_describe(block[name])})"
-    return impossible(name, block[name])
-
-
 def _gates(names, worlds):
-    """Gates of ``names`` over ``worlds`` (``{label: {name: value}}``); refuses bad values."""
+    """Gates of ``names`` over the ``worlds`` (``{label: {name: value}}``) that have them.
+
+    A metric a world does not have is not defined there (a held-out take with fewer than
+    two repetitions has no Figure 5 fidelity); the gate covers the worlds that have it,
+    listed. A value that is there must be a possible finite number, else this refuses.
+    """
     gates, bad = {}, []
     for name in sorted(names):
         rule = gate_rule(name)
         if rule is None:
             continue
-        problems = [f"{name} in world {label}: {why}" for label, block in worlds.items()
-                    if (why := _problem(name, block))]
+        defined = {label: block[name] for label, block in worlds.items() if name in block}
+        problems = []
+        for label, v in defined.items():
+            why = impossible(name, v) if _finite(v) else f"not a finite number ({_describe(v)})"
+            if why:
+                problems.append(f"{name} in world {label}: {why}")
         if problems:
             bad += problems
-        else:
-            gates[name] = _gate(name, [block[name] for block in worlds.values()], rule)
+        elif defined:
+            gates[name] = dict(_gate(name, list(defined.values()), rule),
+                               worlds=list(defined))
     if bad:
-        raise InputError("cannot gate these values: " + "; ".join(bad))
+        raise InputError("cannot gate these values: " + "; ".join(bad) + "; fix the system "
+                         "or the metric, or list the metric in UNGATED with a reason")
     return gates
 
 
@@ -436,9 +444,12 @@ def update_baseline(metrics_path, baseline_path):
 
 def _gate_ok(gate):
     return (isinstance(gate, dict) and gate.get("direction") in ("lower", "higher")
-            and all(_finite(gate.get(f)) for f in _GATE_FIELDS[1:])
+            and all(_finite(gate.get(f)) for f in _GATE_FIELDS[1:-1])
             and isinstance(gate["n"], int) and gate["n"] >= 1
-            and gate["spread"] >= 0 and gate["margin"] >= 0)
+            and gate["spread"] >= 0 and gate["margin"] >= 0
+            and isinstance(gate.get("worlds"), list) and len(gate["worlds"]) == gate["n"]
+            and all(isinstance(w, str) for w in gate["worlds"])
+            and len(set(gate["worlds"])) == gate["n"])
 
 
 def _check_gates(path, where, gates):
@@ -449,7 +460,8 @@ def _check_gates(path, where, gates):
         if not _gate_ok(gate):
             raise InputError(f"{path}: {where} gate {name!r} should have direction "
                              "'lower'/'higher', a count n >= 1, finite "
-                             + ", ".join(_GATE_FIELDS[2:]) + " (spread and margin >= 0); "
+                             + ", ".join(_GATE_FIELDS[2:-1]) + " (spread and margin >= 0) "
+                             "and the n world labels it covers; "
                              "regenerate the baseline with `dancebench gate METRICS --update`")
 
 
@@ -498,7 +510,8 @@ def _row(name, block, gate, worlds):
            "mean_threshold": gate["mean_threshold"],
            "worst_threshold": gate["worst_threshold"], "ok": False, "note": ""}
     values = []
-    for label, metrics in worlds.items():
+    for label in gate["worlds"]:
+        metrics = worlds.get(label, {})
         value = metrics.get(name)
         if name not in metrics:
             row["note"] = f"missing in world {label}"
@@ -509,6 +522,12 @@ def _row(name, block, gate, worlds):
         if row["note"]:
             return row
         values.append(value)
+    extra = [label for label, metrics in worlds.items()
+             if label not in gate["worlds"] and name in metrics]
+    if extra:
+        row["note"] = (f"present in world {', '.join(extra)}, where the baseline did not have "
+                       "it; --update the baseline if that is right")
+        return row
     summary = stats.summarise(values, gate["direction"])
     row["mean"], row["worst"] = summary["mean"], summary["worst"]
     sign = 1.0 if gate["direction"] == "lower" else -1.0
