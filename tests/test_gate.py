@@ -207,6 +207,24 @@ def test_other_preset_card_or_seeds_are_refused_naming_both(tmp_path):
         gate.check(load(tmp_path, run_data(seeds=[10000, 10001, 10003])), base)
 
 
+def test_development_seeds_are_refused(tmp_path):
+    dev = load(tmp_path, run_data(seeds=[0, 1, 2]))
+    with pytest.raises(InputError, match="seed 0 is a development seed"):
+        gate.make_baseline(dev)
+    base = gate.make_baseline(load(tmp_path, run_data()))
+    with pytest.raises(InputError, match="seed 0 is a development seed"):
+        gate.check(dev, dict(base, seeds=[0, 1, 2]))
+
+
+def test_an_integer_beyond_any_float_is_not_a_finite_number(tmp_path):
+    data = run_data()
+    base = gate.make_baseline(load(tmp_path, data))
+    (tmp_path / "big.json").write_text(json.dumps(data).replace(
+        f'"{MPJPE}": 4.0', f'"{MPJPE}": 1{"0" * 400}', 1))
+    row = rows_by_name(gate.check(gate.load_run(tmp_path / "big.json"), base))[MPJPE]
+    assert not row["ok"] and "not a finite number in world 10000" in row["note"]
+
+
 def test_unlisted_metric_fails_and_a_new_rule_metric_needs_a_baseline(tmp_path):
     data = run_data()
     base = gate.make_baseline(load(tmp_path, data))

@@ -35,7 +35,9 @@ absolute margins, ``margin(v) = max(rel * |v|, abs)``, and for a lower-is-better
 
 A run passes a gate when its mean over the worlds and its worst world both lie at or on
 the good side of their thresholds. Thresholds are stored unrounded, so a byte-identical
-re-run passes every gate.
+re-run passes every gate. A gate whose threshold lies past the metric's worst possible
+value (an F-measure of 0 everywhere) cannot fail on the value, only on the value going
+missing or invalid; it stays a gate, so the metric is never silently unlisted.
 
 Why the spread enters the mean and not the worst world. The rule margin stands for
 honest numerical noise (another BLAS, another OpenCV build), which a re-run of the same
@@ -61,10 +63,12 @@ What fails (exit 1):
   lists it with a reason (a new metric needs a rule or a reason, never silence).
 
 What is refused (:class:`~dancebench.errors.InputError`, exit 2): a schema-1 metrics
-file; a baseline of the wrong shape, of another schema or without gates; a run whose
-preset, card, config or seeds differ from the baseline's (both values named); and, on
-``--update``, a metric that neither a rule nor :data:`UNGATED` covers and a gated value
-that is not finite or impossible (each named with its world).
+file; a run on development seeds (:mod:`dancebench.bench.seeds`: no threshold is fitted
+on, and no gate is passed on, a world any rule was tuned on); a baseline of the wrong
+shape, of another schema or without gates; a run whose preset, card, config or seeds
+differ from the baseline's (both values named); and, on ``--update``, a metric that
+neither a rule nor :data:`UNGATED` covers and a gated value that is not finite or
+impossible (each named with its world).
 
 - :data:`GATE_RULES`, :data:`UNGATED`, :data:`RANGES`, :data:`K` -- the tables.
 - :func:`load_run` -- read and validate a multi-world ``metrics.json``.
@@ -82,6 +86,7 @@ import math
 
 import numpy as np
 
+from dancebench.bench import seeds as bench_seeds
 from dancebench.bench import stats
 from dancebench.errors import InputError
 from dancebench.files import atomic_write, read_json
@@ -234,7 +239,10 @@ def _is_number(value):
 
 
 def _finite(value):
-    return _is_number(value) and math.isfinite(value)
+    try:
+        return _is_number(value) and math.isfinite(value)
+    except OverflowError:  # an integer beyond any float
+        return False
 
 
 def impossible(name, value):
@@ -410,9 +418,11 @@ def make_baseline(run, *, made_from=""):
     Raises
     ------
     InputError
-        A metric is covered by neither a rule nor :data:`UNGATED`; a gated value is
-        missing, not finite or impossible in some world; no metric is gated at all.
+        The run's seeds are development seeds (thresholds come from report seeds only);
+        a metric is covered by neither a rule nor :data:`UNGATED`; a gated value is not
+        finite or impossible in some world; no metric is gated at all.
     """
+    bench_seeds.check_report_seeds(run["seeds"])
     names = _names(run) | set(run["paper"] or {})
     unlisted = sorted(n for n in names if gate_rule(n) is None and ungated_reason(n) is None)
     if unlisted:
@@ -565,9 +575,11 @@ def check(run, baseline):
     Raises
     ------
     InputError
-        The run's preset, card, config or seeds differ from the baseline's.
+        The run's preset, card, config or seeds differ from the baseline's, or its seeds
+        are development seeds.
     """
     _refuse_mismatch(run, baseline)
+    bench_seeds.check_report_seeds(run["seeds"])
     rows = [_row(name, "family", gate, run["worlds"])
             for name, gate in sorted(baseline["gates"].items())]
     blocks = [("family", _names(run), baseline["gates"])]
