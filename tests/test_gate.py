@@ -24,7 +24,9 @@ def world(i):
             m.update({f"{p}.angle_error_deg_{g}": 1.5 + 0.05 * i
                       for g in ("torso", "upper", "lower")})
         m.update({f"detection.{take}.recall": 0.98, f"detection.{take}.precision": 0.99,
-                  f"detection.{take}.px_error_median": 0.6 + 0.01 * i})
+                  f"detection.{take}.px_error_median": 0.6 + 0.01 * i,
+                  f"detection.{take}.px_error_p95": 1.5, f"detection.{take}.n_visible": 900.0,
+                  f"detection.{take}.n_detections": 890.0, f"detection.{take}.n_ignored": 3.0})
     for track in ("salsa-test", "belly-test", "mixed", "tempo-ramp", "unknown"):
         for prefix in (f"audio.{track}", f"audio.{track}.librosa"):
             m.update({f"{prefix}.f_measure": 0.97 - 0.01 * i, f"{prefix}.cmlt": 0.9,

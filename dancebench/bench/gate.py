@@ -140,6 +140,10 @@ UNGATED = (
     ("*-truth.*", "the world's own true motion of the training takes: the level to reach, "
                   "not the system"),
     ("*.n_frames", "a count of the frames scored, not a quality"),
+    ("detection.*.n_*", "counts of visible, detected and ignored markers: tallies of the "
+                        "world and the detector that recall and precision (gated) score"),
+    ("detection.*.px_error_p95", "the tail of the matched pixel errors, bounded by the "
+                                 "matching tolerance; the median (gated) moves with it"),
     ("*.n_windows", "a count of the genre windows scored, not a quality"),
     ("*.n_changes", "the number of genre changes of the reference, a property of the track"),
     ("*.frames_held", "frames the tracker held its pose: a diagnostic, whose right value "
