@@ -157,15 +157,18 @@ def test_byte_identical_rerun_passes_and_baseline_round_trips(tmp_path):
     assert all(r["mean_margin"] >= 0 and r["worst_margin"] >= 0 for r in result["rows"])
 
 
-def test_a_ten_percent_tracking_regression_fails(tmp_path):
+@pytest.mark.parametrize("name", [MPJPE, "tracking.belly-train.triangulate.mpjpe_mm",
+                                  "tracking.belly-test.apf.angle_error_deg_upper",
+                                  "detection.salsa-test.px_error_median"])
+def test_a_ten_percent_tracking_regression_fails(tmp_path, name):
     data = run_data()
     base = gate.make_baseline(load(tmp_path, data))
-    worse = load(tmp_path, planted(data, MPJPE, 1.10), "worse.json")
+    worse = load(tmp_path, planted(data, name, 1.10), "worse.json")
     result = gate.check(worse, base)
-    row = rows_by_name(result)[MPJPE]
+    row = rows_by_name(result)[name]
     assert not result["ok"] and not row["ok"]
     assert row["worst_margin"] < 0 and "worst world" in row["note"]
-    others = [r for r in result["rows"] if r["name"] != MPJPE]
+    others = [r for r in result["rows"] if r["name"] != name]
     assert all(r["ok"] for r in others)
 
 

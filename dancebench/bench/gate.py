@@ -104,14 +104,14 @@ K = 3.0
 #: get relative margins well under 10 %, so a 10 % regression fails; counts get one unit.
 GATE_RULES = (
     # capture: error of the estimate against the world's markers and angles
-    ("tracking.*.apf.mpjpe_mm", 0.05, 0.1),
-    ("tracking.*.apf.angle_error_deg_*", 0.05, 0.05),
+    ("tracking.*.apf.mpjpe_mm", 0.05, 0.05),
+    ("tracking.*.apf.angle_error_deg_*", 0.05, 0.02),
     ("tracking.*.apf.frames_over_50mm", 0.0, 0.02),
-    ("tracking.*.triangulate.mpjpe_mm", 0.05, 0.1),
+    ("tracking.*.triangulate.mpjpe_mm", 0.05, 0.05),
     # capture: marker detection in the images against the world's projections
     ("detection.*.recall", 0.0, 0.01),
     ("detection.*.precision", 0.0, 0.01),
-    ("detection.*.px_error_median", 0.05, 0.05),
+    ("detection.*.px_error_median", 0.05, 0.02),
     # audio: tempo, beats, genre
     ("audio.*.acc1", 0.0, 0.05),
     ("audio.*.f_measure", 0.05, 0.02),
