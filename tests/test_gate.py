@@ -120,6 +120,14 @@ def test_every_metric_the_bench_writes_is_gated_or_has_a_reason(tmp_path):
     assert all(reason.strip() for _, reason in gate.UNGATED)
 
 
+def test_every_table_entry_is_used_by_a_metric_the_bench_writes():
+    import fnmatch
+
+    names = set(world(0)) | set(world(1))
+    for pattern, *_ in gate.UNGATED + gate.GATE_RULES:
+        assert any(fnmatch.fnmatchcase(n, pattern) for n in names), pattern
+
+
 def test_every_rule_gates_a_metric_with_the_right_better_end():
     for pattern, rel, absolute in gate.GATE_RULES:
         name = pattern.replace("*", "x")
