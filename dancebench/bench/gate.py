@@ -117,7 +117,7 @@ GATE_RULES = (
     ("audio.*.f_measure", 0.05, 0.02),
     ("audio.*.local_tempo_within", 0.05, 0.02),
     ("genre.*.window_accuracy", 0.05, 0.02),
-    ("genre.mixed.max_change_delay_s", 0.1, 0.5),  # 0.5 s: one hop of the genre windows
+    ("genre.mixed.max_change_delay_s", 0.1, 0.5),  # about one hop of the genre windows
     # motion models: state counts, figure timing, Figure 5 fidelity
     ("motion.*.state_count_error_*", 0.0, 1.0),
     ("motion.*.beats_per_figure_error", 0.0, 0.0),
