@@ -26,8 +26,9 @@ and the styles no rule of the system was designed against, :data:`UNKNOWN_STYLES
   off-beats, layered hand clap on 2 and 4, a sawtooth bass on the off-beat sixteenths
   and minor sawtooth stabs, in a low register.
 - **bossa** (4/4, around 120 BPM): bossa nova clave as a cross-stick click over two bars
-  (0, 1.5, 3 | 5, 6.5), a shaker on every eighth, a soft surdo-like bass on 1 and 3
-  with its pickups, nylon-guitar seventh chords on the syncopations over ii-V-I-I.
+  (0, 1.5, 3 | 5, 6.5), a soft shaker on every eighth, the guitar's thumb on every beat
+  (root, then fifth), nylon-guitar seventh chords on the syncopations over ii-V-I-I,
+  and a breathy flute holding chord tones for half a bar each.
 - **reggae** (4/4, around 76 BPM): one drop (kick and rim shot on 3 only), closed
   hi-hat eighths, organ skank chords on 2 and 4 with a bubble on the off-beats, a deep
   sine bass line.
@@ -400,6 +401,15 @@ class _Mix:
         return _layer(self.tone(f, 0.7 ** np.arange(len(f)), duration_s, tau_s),
                       0.6 * self.noise(duration_s, tau_s / 2, (4000, 7800)))
 
+    def flute(self, note, duration_s):
+        """A flute: a breathy, sustained sine with weak harmonics and a 5 Hz vibrato."""
+        t = self.t(duration_s)
+        f = float(_midi_hz(note)) * (1.0 + 0.006 * np.sin(2 * np.pi * 5.0 * t))
+        cycles = np.cumsum(f) / self.sr
+        body = sum(a * np.sin(2 * np.pi * k * cycles) for k, a in ((1, 1.0), (2, 0.2), (3, 0.06)))
+        swell = np.minimum(t / 0.06, 1.0) * np.clip((duration_s - t) / 0.1, 0.0, 1.0)
+        return swell * (body + 0.05 * self.noise(duration_s, duration_s, (1000, 4000)))
+
     def clap(self):
         """A hand clap: three band-passed noise bursts about 8 ms apart."""
         bursts = [np.concatenate([np.zeros(int(d * self.sr)), self.noise(0.12, tau, (900, 2600))])
@@ -431,13 +441,13 @@ class _Mix:
                 seg = sound[:n - start]
                 self.audio[start:start + len(seg)] += g * seg
 
-    def play_notes(self, phases, notes, make_sound, gain, *, part=None):
+    def play_notes(self, phases, notes, make_sound, gain, *, accent=None, part=None):
         """Play pitched hits: ``notes[i]`` (MIDI) at ``phases[i]``, one sound per pitch."""
         phases, notes = np.asarray(phases), np.asarray(notes)
         level = self.level()
         for note in np.unique(notes):
-            self.play(phases[notes == note], make_sound(note), gain, level=level, part=part,
-                      note=int(note))
+            self.play(phases[notes == note], make_sound(note), gain, accent=accent, level=level,
+                      part=part, note=int(note))
 
     def level(self):
         """A per-seed instrument level, log-normal around 1."""
@@ -576,16 +586,20 @@ def _bossa(m, key, rng):
     sevenths = [[0, 3, 7, 10], [0, 4, 7, 10], [0, 4, 7, 11], [0, 4, 7, 11]]
     click = _layer(m.tone([1700, 2600], [1.0, 0.5], 0.04, 0.008),
                    m.noise(0.02, 0.004, (2000, 6000)))
-    m.play(m.positions([0, 1.5, 3, 5, 6.5], 8), click, 0.35)
-    m.play(m.eighth_grid(), m.noise(0.07, 0.025, (3500, 7800)), 0.12, accent=(1, 1.8))
-    bass = m.positions([0, 1.5, 2, 3.5], 4)
-    fifth = np.where(np.floor(bass % m.bar) < m.bar / 2, 0, 7)
-    m.play_notes(bass, m.chord(bass, roots - 12) + fifth,
+    m.play(m.positions([0, 1.5, 3, 5, 6.5], 8), click, 0.3)
+    m.play(m.eighth_grid(), m.noise(0.07, 0.025, (2500, 6000)), 0.04, accent=(1, 1.8))
+    thumb = m.beat_grid()                               # guitar thumb: root, then fifth
+    fifth = np.where(np.floor(thumb % m.bar) < m.bar / 2, 0, 7)
+    m.play_notes(thumb, m.chord(thumb, roots - 12) + fifth,
                  lambda n: m.tone(_midi_hz(n) * np.array([1.0, 2.0]), [1.0, 0.3], 0.6, 0.3),
-                 0.55, part="bass")
+                 0.55, accent=(m.bar, 1.3), part="bass")
     guitar, notes = _voiced(m, m.positions([0, 1.5, 2.5, 3], 4), roots, sevenths, 12)
     m.play_notes(guitar, notes, lambda n: m.pluck(n, 0.6, 0.35, n_partials=4, bright=0.35),
-                 0.12)
+                 0.1)
+    breath = 1.9 * 60.0 / m.tempo[:, 1].mean()           # a flute note lasts about 2 beats
+    tune = m.positions([0, 2], 4)
+    tones = np.asarray(sevenths)[m.chord_index(tune) % len(roots), rng.integers(1, 4, len(tune))]
+    m.play_notes(tune, m.chord(tune, roots + 24) + tones, lambda n: m.flute(n, breath), 0.3)
 
 
 def _reggae(m, key, rng):
