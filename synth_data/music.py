@@ -86,6 +86,8 @@ evidence for a common rhythmic pattern", Music Perception 19(3), 2002.
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 from scipy.signal import butter, sosfilt
 
@@ -220,7 +222,7 @@ def _style(genre, style):
         raise InputError(f"music style: meter {full['meter']!r} not one of "
                          f"{', '.join(METERS)}")
     every = full["chord_every"]
-    if isinstance(every, int | float) and not isinstance(every, bool) and every in CHORD_EVERY:
+    if isinstance(every, numbers.Real) and not isinstance(every, bool) and every in CHORD_EVERY:
         full["chord_every"] = int(every)
     elif every is not None and every != "irregular":
         raise InputError(f"music style: chord_every {every!r} not one of "
@@ -618,7 +620,7 @@ def _reggae(m, key, rng):
     m.play_notes(line, m.chord(line, roots - 12) + np.where(np.isclose(line % m.bar, 0), 0,
                                                             steps),
                  lambda n: m.tone(_midi_hz(n) * np.array([1.0, 2.0, 3.0]), [1.0, 0.3, 0.1],
-                                  0.5, 0.3), 0.6, part="bass")
+                                  0.5, 0.3), 0.6, accent=(m.bar, 1.3), part="bass")
 
 
 def _jazz(m, key, rng):
@@ -634,7 +636,7 @@ def _jazz(m, key, rng):
     notes = np.where(after != here, approach, notes)
     notes = np.where(here != m.chord_index(walk - 1), m.chord(walk, roots - 12), notes)
     m.play_notes(walk, notes, lambda n: m.pluck(n, 0.5, 0.3, n_partials=5, bright=0.45), 0.6,
-                 part="bass")
+                 accent=(m.bar, 1.25), part="bass")
     comp = m.positions([1.5, 3.5], 4)
     comp = comp[rng.random(len(comp)) < 0.7]
     comp, notes = _voiced(m, comp, roots, rootless, 0)

@@ -98,8 +98,9 @@ def tempo_curve(kind, bpm, duration_s, *, end_bpm=None, depth=None, rng=None):
         Relative slow-down and speed-up of ``slow-fast``, in (0, 1) (default
         ``SLOW_FAST_DEPTH``); largest relative deviation of ``drift``, in [0, 1) (default
         ``DRIFT_DEPTH``).
-    rng : None, int or np.random.Generator
-        Source of the periods, phases and weights of ``drift`` (unused otherwise).
+    rng : int or np.random.Generator, optional
+        Source of the periods, phases and weights of ``drift`` (required there, unused
+        otherwise).
 
     Returns
     -------
@@ -126,6 +127,9 @@ def tempo_curve(kind, bpm, duration_s, *, end_bpm=None, depth=None, rng=None):
         depth = DRIFT_DEPTH if depth is None else depth
         if not 0.0 <= depth < 1.0:
             raise InputError(f"drift depth must be in [0, 1), got {depth}")
+        if rng is None:
+            raise InputError("a 'drift' tempo curve needs rng (its periods and phases are "
+                             "drawn from it)")
         rng = np.random.default_rng(rng)
         periods = rng.uniform(*DRIFT_PERIODS_S, DRIFT_PARTS)
         phases = rng.uniform(0.0, 2 * np.pi, DRIFT_PARTS)

@@ -163,6 +163,7 @@ def test_drawn_styles_cover_the_family_ranges():
     assert np.all((timing >= 0.005) & (timing <= 0.02)) and np.ptp(timing) > 0.01
     assert styles[0] == music.draw_style("belly", np.random.default_rng(0).spawn(1)[0])
     assert all(music._style("belly", s) == s for s in styles[:20])
+    assert music._style("belly", {"chord_every": np.int64(8)})["chord_every"] == 8
 
 
 def test_drift_stays_within_its_depth_and_turns_slowly():
@@ -176,7 +177,9 @@ def test_drift_stays_within_its_depth_and_turns_slowly():
     np.testing.assert_array_equal(curve, tempo_curve("drift", bpm, 300.0, depth=depth, rng=4))
     assert np.abs(curve - tempo_curve("drift", bpm, 300.0, depth=depth, rng=5)).max() > 0.1
     with pytest.raises(InputError, match=r"drift depth must be in \[0, 1\), got 1.2"):
-        tempo_curve("drift", bpm, 10.0, depth=1.2)
+        tempo_curve("drift", bpm, 10.0, depth=1.2, rng=0)
+    with pytest.raises(InputError, match="'drift' tempo curve needs rng"):
+        tempo_curve("drift", bpm, 10.0)
 
 
 def test_tempi_of_the_family_are_supported():
