@@ -23,22 +23,22 @@ start of the native meter):
 and the styles no rule of the system was designed against, :data:`UNKNOWN_STYLES`:
 
 - **techno** (4/4, around 128 BPM): four-on-the-floor sub kick, open hi-hat on the
-  off-beats, layered hand clap on 2 and 4, a sawtooth bass on the off-beat sixteenths
-  and minor sawtooth stabs, in a low register.
+  off-beats, layered hand clap on 2 and 4, a sawtooth bass on each off-beat eighth and
+  the sixteenth after it, minor sawtooth stabs, an optional sixteenth shaker.
 - **bossa** (4/4, around 120 BPM): bossa nova clave as a cross-stick click over two bars
   (0, 1.5, 3 | 5, 6.5), a soft shaker on every eighth, the guitar's thumb on every beat
   (root, then fifth), nylon-guitar seventh chords on the syncopations over ii-V-I-I,
   and a breathy flute holding chord tones for half a bar each.
-- **reggae** (4/4, around 76 BPM): one drop (kick and rim shot on 3 only), closed
-  hi-hat eighths, organ skank chords on 2 and 4 with a bubble on the off-beats, a deep
-  sine bass line.
+- **reggae** (4/4, around 76 BPM): one drop (kick and rim shot on 3 only; on beat 2 in
+  the other meters), closed hi-hat eighths, organ skank chords on 2 and 4 with a bubble
+  on the off-beats, a deep sine bass line.
 - **jazz** (4/4 swung, around 160 BPM): ride cymbal "ding, ding-a" of inharmonic
   partials, hi-hat foot on 2 and 4, a walking bass on every beat with a chromatic
   approach to the next root, rootless piano voicings on the swung off-beats over
   ii-V-I-VI.
 
-Every genre sounds an instrument on every beat, so truth beats coincide with audio
-onsets.
+Every genre sounds an instrument on every beat, in every meter, so truth beats coincide
+with audio onsets.
 
 Styles. A *style* (:func:`render` ``style``; drawn by :func:`draw_style`) sets
 
@@ -49,7 +49,8 @@ Styles. A *style* (:func:`render` ``style``; drawn by :func:`draw_style`) sets
   another meter bar by bar: target beat ``j`` of a bar of ``b`` beats plays the
   native beat ``j`` for ``j < b - 1`` (at most the native bar's last but one) and the
   native last beat on the last beat (so backbeats and anticipations survive), and in a
-  compound meter the off-beat eighth of a beat (0.5) falls on its last eighth (2/3).
+  compound meter the off-beat eighth of a beat (0.5) falls on its last eighth (2/3),
+  positions in between piecewise linearly (0.25 on 1/3, 0.75 on 5/6).
   Accents are counted in bars of the target meter (downbeats stronger).
 - ``chord_every`` -- beats between chord changes, 1, 2, 4 or 8, or ``"irregular"``
   (each chord lasts a number of beats drawn from :data:`IRREGULAR_CHORD_BEATS`). The
