@@ -11,6 +11,12 @@ camera has a video whose frame count and frame size agree with ``take.json`` and
 ``figure, genre, start_frame, end_frame`` with ``0 <= start < end <= n_frames``. With
 ``verify=True`` the sha256 of every file listed in ``take.json`` is checked too.
 
+A take holds only what a real recording has. Of ``take.json`` the reader keeps the
+documented fields (:data:`TAKE_FIELDS`: ``schema``, ``kind``, ``fps``, ``sample_rate``,
+``n_frames``, ``n_samples``, ``size``, ``cameras``, ``videos``, ``files``) and drops any
+other key unread, so nothing a generator might leave there (its scenario, seed or
+options, which belong in ``truth/world.json``) reaches system code.
+
 Frames are decoded with OpenCV as BGR ``uint8`` arrays of shape (H, W, 3), frame ``k``
 at ``t = k / fps``. Audio is returned as float32 mono in [-1, 1], resampled (soxr) to
 the requested rate.
@@ -37,6 +43,9 @@ from dancebench.files import sha256_file
 N_DOF = 22
 SEGMENT_COLUMNS = ["figure", "genre", "start_frame", "end_frame"]
 _REQUIRED = ("fps", "n_frames", "sample_rate", "cameras")
+#: The fields of ``take.json`` a recording documents (DESIGN.md); others are not read.
+TAKE_FIELDS = ("schema", "kind", "fps", "sample_rate", "n_frames", "n_samples", "size",
+               "cameras", "videos", "files")
 
 
 @dataclass
@@ -47,7 +56,7 @@ class Take:
     ----------
     path : Path
     meta : dict
-        The parsed ``take.json``.
+        The documented fields of ``take.json`` (:data:`TAKE_FIELDS`) it has.
     fps : float
     n_frames : int
     sample_rate : int
@@ -145,7 +154,7 @@ def load_take(path, *, n_dof=N_DOF, verify=False):
         raise TakeError(f"{path}: take.json says frames of {meta['size']}, cameras.toml has "
                         f"sizes {sorted(sizes)}")
     videos = {cam.name: _check_video(path, meta, cam, n_frames) for cam in rig}
-    audio_path = path / meta.get("audio", "audio.wav")
+    audio_path = path / "audio.wav"
     if not audio_path.is_file():
         raise TakeError(f"{audio_path}: audio file missing")
     if verify:
@@ -170,7 +179,7 @@ def _read_meta(path):
     lacking = [k for k in _REQUIRED if k not in meta]
     if lacking:
         raise TakeError(f"{meta_path}: lacks {lacking}; expected fields {list(_REQUIRED)}")
-    return meta
+    return {k: meta[k] for k in TAKE_FIELDS if k in meta}
 
 
 def _check_video(path, meta, camera, n_frames):

@@ -7,7 +7,7 @@ import pytest
 import soundfile as sf
 
 from dancebench.errors import InputError, TakeError
-from dancebench.io import load_audio, load_take
+from dancebench.io import TAKE_FIELDS, load_audio, load_take
 from synth_data.scenarios import generate
 
 #: A resampled sine keeps its frequency to within one FFT bin of a 1 s signal.
@@ -45,12 +45,22 @@ def test_load_take_reads_everything_but_truth(copy):
     assert (take.fps, take.n_frames, take.sample_rate) == (30.0, 6, 16000)
     assert take.body.n_dof == 22 and take.cameras.names == ["cam00", "cam01"]
     assert take.video_paths["cam01"] == copy / "video" / "cam01.mp4"
-    assert take.audio_path == copy / "audio.wav" and take.meta["scenario"] == "random"
+    assert take.audio_path == copy / "audio.wav"
     assert take.segments == [("random", "none", 0, 6)]
     frames = list(take.frames("cam01"))
     assert len(frames) == 6 and frames[0].shape == (48, 64, 3) and frames[0].dtype == np.uint8
     with pytest.raises(TakeError, match="no camera 'cam07'; cameras: cam00, cam01"):
         next(take.frames("cam07"))
+
+
+def test_take_meta_holds_only_what_a_recording_has(copy):
+    # whatever a generator leaves in take.json beyond the documented fields stays unread
+    _edit_json(copy / "take.json", scenario="salsa-train", seed=3, preset={"fps": 30},
+               config={"bpm": 185.0, "genre": "salsa"}, generator={"package": "x"})
+    meta = load_take(copy).meta
+    assert set(meta) <= set(TAKE_FIELDS)
+    assert {"fps", "n_frames", "sample_rate", "cameras", "files"} <= set(meta)
+    assert not {"scenario", "seed", "preset", "config", "generator"} & set(meta)
 
 
 def test_missing_camera_video(copy):

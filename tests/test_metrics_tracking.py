@@ -2,11 +2,15 @@ import numpy as np
 import pytest
 from capture_world import default_body, smooth_motion
 
-from dancebench.body import expmap_to_matrix, matrix_to_expmap
+from dancebench.body import Body, expmap_to_matrix, matrix_to_expmap
 from dancebench.errors import InputError
 from dancebench.metrics import tracking
+from synth_data.bodies import default_body_spec
+from synth_data.humanoid import Humanoid
 
 TOL = 1e-9
+#: MuJoCo and the system's FK agree to round-off on the same body.json (metres).
+FK_AGREEMENT_M = 1e-9
 
 
 @pytest.fixture(scope="module")
@@ -19,16 +23,26 @@ def ref(body):
     return smooth_motion(body, 10, rng=0)
 
 
-def test_identical_poses_score_zero(body, ref):
-    s = tracking.evaluate(ref, ref, body)
+@pytest.fixture(scope="module")
+def markers(body, ref):
+    """The world's marker positions of the reference motion (MuJoCo's sites)."""
+    return Humanoid(body).kinematics(ref)[1]
+
+
+def test_world_markers_agree_with_system_fk(body, ref, markers):
+    assert np.abs(markers - body.marker_positions(ref)).max() < FK_AGREEMENT_M
+
+
+def test_identical_poses_score_zero(body, ref, markers):
+    s = tracking.evaluate(ref, ref, body, reference_markers=markers)
     assert s["mpjpe_mm"] < TOL and s["angle_error_deg"] < TOL
     assert s["frames_over_50mm"] == 0.0 and s["n_frames"] == 10
 
 
-def test_translation_offset_known_answer(body, ref):
+def test_translation_offset_known_answer(body, ref, markers):
     est = ref.copy()
     est[:, 0] += 0.010                           # 10 mm along x: every marker moves 10 mm
-    s = tracking.evaluate(ref, est, body)
+    s = tracking.evaluate(ref, est, body, reference_markers=markers)
     assert abs(s["mpjpe_mm"] - 10.0) < 1e-6
     assert abs(s["root_translation_mm"] - 10.0) < 1e-6
     assert s["angle_error_deg"] < TOL
@@ -60,9 +74,32 @@ def test_hinge_error_and_share_over(body, ref):
     (np.zeros((9, 22)), "do not match the reference"),
     (np.full((10, 22), np.nan), "non-finite values \\(first at frame 0\\)"),
 ])
-def test_bad_input_is_named(body, ref, est, message):
+def test_bad_input_is_named(body, ref, markers, est, message):
     with pytest.raises(InputError, match=message):
-        tracking.evaluate(ref, est, body)
+        tracking.evaluate(ref, est, body, reference_markers=markers)
+
+
+def test_misread_body_shows_in_the_marker_error(ref, markers):
+    # the system reads one marker's offset 15 mm off: a perfect tracker still scores
+    # 15 mm on that marker in every frame, so MPJPE = 15 mm / 15 markers = 1 mm
+    spec = default_body_spec()
+    offset = np.array(spec["markers"][0]["offset"], dtype=float)
+    spec["markers"][0]["offset"] = (offset + [0.0, 0.015, 0.0]).tolist()
+    misread = Body(spec, source="misread")
+    s = tracking.evaluate(ref, ref, misread, reference_markers=markers)
+    assert abs(s["mpjpe_mm"] - 1.0) < 1e-6 and s["angle_error_deg"] < TOL
+    assert abs(s["mpjpe_max_mm"] - 1.0) < 1e-6
+
+
+def test_reference_markers_are_validated(body, ref, markers):
+    with pytest.raises(InputError, match=r"expected \(T, 15, 3\) for the 15 markers"):
+        tracking.marker_errors(markers[:, :14], ref, body)
+    with pytest.raises(InputError, match="for 9 frames of reference markers"):
+        tracking.marker_errors(markers[:9], ref, body)
+    bad = markers.copy()
+    bad[4, 2, 0] = np.nan
+    with pytest.raises(InputError, match="non-finite values \\(first at frame 4\\)"):
+        tracking.marker_errors(bad, ref, body)
 
 
 def test_degenerate_inputs(body):

@@ -4,8 +4,19 @@ Metrics after HumanEva (Sigal, Balan & Black, IJCV 2010) and the joint-angle err
 the motion-capture literature, in the mir_eval manner: pure functions of a reference
 and an estimate that validate first, plus :func:`evaluate` returning an ordered mapping.
 
+Reference and estimate come from different code on purpose. The reference marker
+positions are the world's own, ``truth/markers3d.npy``: the marker sites of the MuJoCo
+humanoid the world built from ``body.json`` and posed with the true angles
+(``mj_kinematics``). The estimate's marker positions are the system's forward
+kinematics (:meth:`dancebench.body.Body.marker_positions`, from the take's
+``body.json`` as the system reads it) of the captured angles. A mistake in the system's
+reading of ``body.json`` (an offset, a parent, a DoF axis) therefore shows up in the
+marker error even when the tracker is perfect, as it would against real motion capture.
+The angle errors compare the captured angles with ``truth/angles.npy`` directly.
+
 Conventions: poses are DoF vectors (T, n_dof) in the DoF order of ``body.json``
-(metres and radians); reported angles are in degrees and distances in millimetres.
+(metres and radians); marker positions are (T, M, 3) in metres, markers in the order of
+``body.json``; reported angles are in degrees and distances in millimetres.
 
 - **Joint angle error** (:func:`joint_angle_errors`): per rotational joint and frame,
   the geodesic angle between the reference and estimated rotations,
@@ -18,17 +29,21 @@ Conventions: poses are DoF vectors (T, n_dof) in the DoF order of ``body.json``
 - **Root translation error** (:func:`root_translation_error`): Euclidean distance of
   the root positions per frame, mm.
 - **MPJPE** (:func:`mpjpe`): HumanEva's ``D``, the mean over the markers of the Euclidean
-  distance between reference and estimated marker positions per frame, mm.
+  distance between reference and estimated marker positions per frame, mm; in
+  :func:`evaluate` (``mpjpe_mm`` and its median, maximum and share over threshold) the
+  reference is MuJoCo's ``markers3d`` and the estimate the system's FK of the captured
+  angles (:func:`marker_errors`).
 - **Share over threshold** (:func:`share_over`): fraction of frames whose MPJPE exceeds
   ``threshold_mm`` (50 mm by default).
 
-Degenerate input: empty sequences, shape mismatches and non-finite values raise
+Degenerate input: empty sequences, shape mismatches (including a marker count that
+differs from ``body.json``'s) and non-finite values raise
 :class:`~dancebench.errors.InputError` (a tracker writes finite poses for every frame,
 held frames included).
 
 This module offers :func:`validate`, :func:`joint_angle_errors`,
 :func:`group_angle_errors`, :func:`root_translation_error`, :func:`mpjpe`,
-:func:`share_over` and :func:`evaluate`.
+:func:`marker_errors`, :func:`share_over` and :func:`evaluate`.
 """
 
 from __future__ import annotations
@@ -151,6 +166,38 @@ def mpjpe(reference_points, estimated_points):
     return 1000.0 * np.linalg.norm(ref - est, axis=-1).mean(axis=-1)
 
 
+def marker_errors(reference_markers, estimated, body):
+    """MPJPE per frame of estimated poses against the world's marker positions, mm.
+
+    Parameters
+    ----------
+    reference_markers : np.ndarray [shape=(T, M, 3)]
+        The world's marker centres (``truth/markers3d.npy``), metres, markers in the
+        order of ``body.json``.
+    estimated : np.ndarray [shape=(T, n_dof)]
+        Estimated poses; their markers are placed by the system's forward kinematics.
+    body : dancebench.body.Body
+        The body of the take as the system reads it (``body.json``).
+
+    Returns
+    -------
+    error : np.ndarray [shape=(T,)]
+    """
+    ref = np.asarray(reference_markers, dtype=float)
+    estimated = np.asarray(estimated, dtype=float)
+    n_markers = len(body.markers)
+    if ref.ndim != 3 or ref.shape[1:] != (n_markers, 3):
+        raise InputError(f"reference markers of shape {ref.shape}, expected (T, {n_markers}, 3) "
+                         f"for the {n_markers} markers of body.json (truth of another body?)")
+    if estimated.ndim != 2 or len(estimated) != len(ref):
+        raise InputError(f"estimated poses of shape {estimated.shape} for {len(ref)} frames of "
+                         "reference markers (capture of a different take, or a partial capture?)")
+    if not np.all(np.isfinite(ref)):
+        frame = int(np.argwhere(~np.isfinite(ref))[0, 0])
+        raise InputError(f"reference markers hold non-finite values (first at frame {frame})")
+    return mpjpe(ref, body.marker_positions(estimated))
+
+
 def share_over(errors_mm, *, threshold_mm=THRESHOLD_MM):
     """Fraction of frames whose error exceeds ``threshold_mm``."""
     errors_mm = np.asarray(errors_mm, dtype=float)
@@ -159,24 +206,30 @@ def share_over(errors_mm, *, threshold_mm=THRESHOLD_MM):
     return float(np.mean(errors_mm > threshold_mm))
 
 
-def evaluate(reference, estimated, body, *, threshold_mm=THRESHOLD_MM):
+def evaluate(reference, estimated, body, *, reference_markers, threshold_mm=THRESHOLD_MM):
     """All tracking metrics of an estimated pose sequence.
 
     Parameters
     ----------
     reference, estimated : np.ndarray [shape=(T, n_dof)]
+        True (``truth/angles.npy``) and estimated poses.
     body : dancebench.body.Body
+        The take's body as the system reads it.
+    reference_markers : np.ndarray [shape=(T, M, 3)]
+        The world's marker centres (``truth/markers3d.npy``), the reference of the
+        marker errors.
     threshold_mm : float
 
     Returns
     -------
     scores : OrderedDict
-        ``mpjpe_mm`` (mean), ``mpjpe_median_mm``, ``mpjpe_max_mm``,
+        ``n_frames``, ``mpjpe_mm`` (mean over frames of :func:`marker_errors`),
+        ``mpjpe_median_mm``, ``mpjpe_max_mm``,
         ``frames_over_{threshold}mm`` (share), ``root_translation_mm``, ``angle_error_deg``
         and ``angle_error_deg_{group}``, then ``angle_error_deg/{joint}`` per joint.
     """
     reference, estimated = validate(reference, estimated, n_dof=body.n_dof)
-    d = mpjpe(body.marker_positions(reference), body.marker_positions(estimated))
+    d = marker_errors(reference_markers, estimated, body)
     scores = OrderedDict()
     scores["n_frames"] = int(len(d))
     scores["mpjpe_mm"] = float(d.mean())

@@ -5,8 +5,14 @@ Layout (DESIGN.md). Takes and tracks both have ``beats.csv`` (time_s, bar_positi
 ``angles.npy`` (T, 22), ``joints3d.npy`` (T, J, 3), ``markers3d.npy`` (T, M, 3),
 ``markers2d.npz`` (``uv`` (C, T, M, 2) pixels, ``visible`` (C, T, M) bool, ``dropped``
 (C, T, M) bool) and ``keyposes.json``. Units: seconds, BPM, metres, radians, pixels.
+``world.json`` records how the world made the recording (CONTRACTS.md): ``schema``,
+``generator``, ``scenario``, ``card``, ``preset``, ``seed``, ``config`` (the scenario's
+options, e.g. ``bpm``) and ``world`` (the world card drawn for the seed). A real
+recording has no ``truth/``: it runs through every system command but cannot be scored,
+and the readers here say so.
 
-This module offers :func:`load_truth`.
+This module is the only reader of ``truth/``; it offers :func:`load_truth` and
+:func:`load_world`.
 """
 
 from __future__ import annotations
@@ -21,6 +27,19 @@ from dancebench.errors import TakeError
 
 _TABLES = {"beats": ["time_s", "bar_position"], "tempo": ["time_s", "bpm"]}
 _ARRAYS = ("angles", "joints3d", "markers3d")
+_WORLD_KEYS = ("scenario", "seed", "config")
+
+
+def _truth_dir(path):
+    path = Path(path)
+    truth = path if path.name == "truth" else path / "truth"
+    if not truth.is_dir():
+        raise TakeError(f"{truth}: missing; scoring compares with the world's ground truth "
+                        "(truth/angles.npy, markers3d.npy, markers2d.npz, beats.csv, world.json, "
+                        "...), which only takes and tracks simulated by `dancebench generate` "
+                        "have (a real recording runs through capture, analyze-audio, train and "
+                        "synthesize, but cannot be scored)")
+    return truth
 
 
 def _read_table(path, header):
@@ -63,10 +82,7 @@ def load_truth(path):
     TakeError
         A truth file is missing or malformed.
     """
-    path = Path(path)
-    truth = path if path.name == "truth" else path / "truth"
-    if not truth.is_dir():
-        raise TakeError(f"{truth}: no truth folder (only generated takes and tracks have one)")
+    truth = _truth_dir(path)
     out = {name: _float_table(truth / f"{name}.csv", header) for name, header in _TABLES.items()}
     genre_path = truth / "genre.csv"
     try:
@@ -93,3 +109,36 @@ def load_truth(path):
         raise TakeError(f"{truth}: truth arrays disagree on the frame count "
                         f"(angles has {T})")
     return out
+
+
+def load_world(path):
+    """Read ``truth/world.json``: how the world made a take or a track.
+
+    Parameters
+    ----------
+    path : str or Path
+        The take (or track) directory, or its ``truth/`` folder.
+
+    Returns
+    -------
+    world : dict
+        The parsed file (format in CONTRACTS.md); at least ``scenario``, ``seed`` and
+        ``config`` (the scenario's options).
+
+    Raises
+    ------
+    TakeError
+        ``truth/`` or ``world.json`` is missing, not JSON or lacks those keys.
+    """
+    world_path = _truth_dir(path) / "world.json"
+    try:
+        world = json.loads(world_path.read_text())
+    except FileNotFoundError:
+        raise TakeError(f"{world_path}: missing; takes written before the generator recorded "
+                        "its world there (regenerate with `dancebench generate`)") from None
+    except json.JSONDecodeError as err:
+        raise TakeError(f"{world_path}: not valid JSON ({err})") from None
+    lacking = [k for k in _WORLD_KEYS if not isinstance(world, dict) or k not in world]
+    if lacking:
+        raise TakeError(f"{world_path}: lacks {lacking}; expected at least {list(_WORLD_KEYS)}")
+    return world
