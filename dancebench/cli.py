@@ -59,25 +59,30 @@ def _cmd_score_capture(args):
 
     import numpy as np
 
+    from dancebench.bench.scoring import detection_scores
     from dancebench.body import Body
+    from dancebench.files import atomic_write
     from dancebench.metrics.tracking import evaluate
     from dancebench.metrics.truth import load_truth
 
     take, out = Path(args.take), Path(args.capture)
+    truth = load_truth(take)
     angles_path = out / "angles.npy"
     try:
         estimated = np.load(angles_path)
     except FileNotFoundError:
         raise InputError(f"{angles_path}: not found; run `dancebench capture {take} --out "
                          f"{out}` first") from None
-    scores = evaluate(load_truth(take)["angles"], estimated, Body.load(take / "body.json"))
-    width = max(len(k) for k in scores)
-    for k, v in scores.items():
-        print(f"{k:<{width}}  {v:.4g}" if isinstance(v, float) else f"{k:<{width}}  {v}")
+    report = {"capture": evaluate(truth["angles"], estimated, Body.load(take / "body.json"),
+                                  reference_markers=truth["markers3d"]),
+              "detection": detection_scores(take, out)}
+    width = max(len(k) for scores in report.values() for k in scores) + len("detection.")
+    for stage, scores in report.items():
+        for k, v in scores.items():
+            name = f"{stage}.{k}"
+            print(f"{name:<{width}}  {v:.4g}" if isinstance(v, float) else f"{name:<{width}}  {v}")
     target = out / "metrics.json"
-    tmp = target.with_name(target.name + ".part")
-    tmp.write_text(json.dumps({"capture": scores}, indent=1))
-    tmp.replace(target)
+    atomic_write(target, json.dumps(report, indent=1) + "\n")
     print(f"wrote {target}")
     return 0
 
@@ -274,9 +279,10 @@ def _build_parser():
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_capture)
 
-    p = score_sub.add_parser("capture", help="tracking metrics of a capture against the truth")
+    p = score_sub.add_parser("capture", help="tracking and marker detection metrics of a "
+                                             "capture against the truth")
     p.add_argument("take", help="take directory (its truth/ is read)")
-    p.add_argument("capture", help="capture output directory (angles.npy)")
+    p.add_argument("capture", help="capture output directory (angles.npy, markers2d.npz)")
     p.set_defaults(func=_cmd_score_capture)
 
     p = score_sub.add_parser("audio", help="beat, tempo and genre scores of an analyze-audio "

@@ -21,6 +21,9 @@ pytestmark = pytest.mark.smoke
 # 320x240 smoke renders: markers are 3-5 px wide, so errors are larger than at 640x480.
 CLEAN_MPJPE_MM = 20.0
 DEGRADED_MPJPE_MM = 35.0
+# A clean take's visible markers are found, few detections are spurious.
+DETECTION_RECALL = 0.8
+DETECTION_PRECISION = 0.9
 SMOKE = dict(preset="smoke", workers=1, progress=False, duration_s=0.4)
 
 
@@ -35,8 +38,9 @@ def takes(tmp_path_factory):
 
 
 def _score(take, out):
-    body = load_take(take).body
-    return evaluate(load_truth(take)["angles"], np.load(out / "angles.npy"), body)
+    body, truth = load_take(take).body, load_truth(take)
+    return evaluate(truth["angles"], np.load(out / "angles.npy"), body,
+                    reference_markers=truth["markers3d"])
 
 
 def test_cli_capture_and_score(takes, tmp_path, capsys):
@@ -51,9 +55,11 @@ def test_cli_capture_and_score(takes, tmp_path, capsys):
     with np.load(out / "markers2d.npz") as z:
         assert z["uv"].shape == (6, T, 15, 2)
     assert main(["score", "capture", str(takes["clean"]), str(out)]) == 0
-    metrics = json.loads((out / "metrics.json").read_text())["capture"]
-    assert metrics["mpjpe_mm"] < CLEAN_MPJPE_MM
-    assert "mpjpe_mm" in capsys.readouterr().out
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["capture"]["mpjpe_mm"] < CLEAN_MPJPE_MM
+    assert metrics["detection"]["recall"] > DETECTION_RECALL
+    assert metrics["detection"]["precision"] > DETECTION_PRECISION
+    assert "capture.mpjpe_mm" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("tracker", ["apf", "triangulate"])

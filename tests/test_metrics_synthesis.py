@@ -4,12 +4,14 @@ import pytest
 from dancebench.errors import InputError
 from dancebench.metrics.synthesis import (
     beat_align,
+    beat_align_aist,
     beat_align_score,
     boundary_offsets_ms,
     dtw_rms_deg,
     evaluate,
     figure_accuracy,
     figure_reproduction,
+    kinematic_beats_aist,
     measure_beat_alignment,
     reproduction_table,
     tempo_following,
@@ -101,10 +103,12 @@ def test_evaluate_names_every_score():
     assert list(scores) == ["figure_accuracy", "boundary_offset_median_ms",
                             "boundary_offset_p95_ms", "tempo_ratio_median",
                             "tempo_following_share", "beat_align_motion_to_music",
-                            "beat_align_music_to_motion", "beat_align_harmonic_mean"]
+                            "beat_align_music_to_motion", "beat_align_harmonic_mean",
+                            "beat_align_aist"]
     assert scores["figure_accuracy"] == 1.0 and scores["boundary_offset_median_ms"] == 0.0
     assert scores["tempo_ratio_median"] == 1.0
     assert scores["beat_align_harmonic_mean"] > 0.8  # the first and last beat have no minimum
+    assert scores["beat_align_aist"] > 0.8
 
 
 def test_reproduction_table():
@@ -157,3 +161,52 @@ def test_beat_alignment_raises_the_beat_align_score_on_world_takes():
         assert a["truth"] == f["truth"] and 0.2 < a["truth"] < 0.7
         assert a["synthesis"] > f["synthesis"] + 0.02
         assert a["max_step"] < 0.48  # the world's dancers' largest step between frames
+
+
+def _stop_and_go(fps, *, duration_s=4.0, first_stop_s=0.25, period_s=0.5, joints=3):
+    """Joints moving forward that stop (speed exactly 0) at first_stop_s + k period_s."""
+    t = np.arange(int(round(duration_s * fps)) + 1) / fps
+    phase = 2 * np.pi * (t - first_stop_s) / period_s
+    x = (t - first_stop_s) - np.sin(phase) * period_s / (2 * np.pi)   # speed 1 - cos(phase)
+    pos = np.zeros((len(t), joints, 3))
+    pos[:, :, 0] = x[:, None] + np.arange(joints)
+    return pos, first_stop_s + period_s * np.arange(int(duration_s / period_s))
+
+
+def test_aist_beat_align_known_answers():
+    # at 30 frames/s the stops fall on the midpoints of frame pairs: found exactly
+    pos, stops = _stop_and_go(FPS)
+    assert np.allclose(kinematic_beats_aist(pos, fps=FPS), stops)
+    assert np.isclose(beat_align_aist(stops, pos, fps=FPS), 1.0)
+    # music 50 ms (one sigma) after every stop: exp(-1/2)
+    assert np.isclose(beat_align_aist(stops + 0.05, pos, fps=FPS), np.exp(-0.5))
+    # beats beyond the motion are not scored; none within it gives NaN
+    assert np.isclose(beat_align_aist(np.r_[stops, 9.0, 12.0], pos, fps=FPS), 1.0)
+    assert np.isnan(beat_align_aist([9.0], pos, fps=FPS))
+
+
+def test_aist_beat_align_is_fps_independent():
+    # stops off the sample grid are found within half a frame at any rate (a stop exactly
+    # on a frame gives two equal speed samples, no strict minimum, as in the reference)
+    for fps in (30.0, 60.0, 120.0):
+        pos, stops = _stop_and_go(fps, first_stop_s=0.31)
+        found = kinematic_beats_aist(pos, fps=fps)
+        assert len(found) == len(stops) and np.abs(found - stops).max() <= 0.5 / fps + 1e-9
+        assert beat_align_aist(stops, pos, fps=fps) > np.exp(-0.5 * (0.5 / fps / 0.05) ** 2)
+
+
+def test_aist_beat_align_degenerate_motion():
+    # constant velocity (steps exact in binary): no speed minimum, so no kinematic beat
+    steady = np.zeros((90, 2, 3))
+    steady[:, :, 0] = 0.125 * np.arange(90)[:, None]
+    assert len(kinematic_beats_aist(steady, fps=FPS)) == 0
+    assert beat_align_aist([0.5, 1.0, 1.5], steady, fps=FPS) == 0.0
+    assert len(kinematic_beats_aist(steady[:3], fps=FPS)) == 0   # too short for a minimum
+    with pytest.raises(InputError, match=r"expected \(T, J, 3\) with T >= 1"):
+        kinematic_beats_aist(np.zeros((0, 2, 3)), fps=FPS)
+    bad = steady.copy()
+    bad[7, 1, 2] = np.inf
+    with pytest.raises(InputError, match="non-finite values \\(first at frame 7\\)"):
+        beat_align_aist([0.5], bad, fps=FPS)
+    with pytest.raises(InputError, match="sigma_s=0 must be positive"):
+        beat_align_aist([0.5], steady, fps=FPS, sigma_s=0)

@@ -20,11 +20,14 @@ import numpy as np
 from dancebench.bench import plots
 from dancebench.bench.report import Section, Table
 from dancebench.body import Body
+from dancebench.errors import InputError
+from dancebench.metrics import detection, tracking
 from dancebench.metrics import synthesis as synth_metrics
-from dancebench.metrics import tracking
-from dancebench.metrics.truth import load_truth
+from dancebench.metrics.truth import load_truth, load_world
 from dancebench.motion.kinematics import motion_beats
 
+#: The detection scores that go into ``metrics.json`` (the others only into the table).
+DETECTION_METRICS = ("recall", "precision", "px_error_median")
 TRACKING_COLUMNS = ("mpjpe_mm", "mpjpe_max_mm", "frames_over_50mm", "root_translation_mm",
                     "angle_error_deg", "angle_error_deg_torso", "angle_error_deg_upper",
                     "angle_error_deg_lower")
@@ -42,8 +45,37 @@ def _group_error_series(reference, estimated, body):
     return out
 
 
+def detection_scores(take, capture):
+    """Marker detection scores of one capture against the take's true projections.
+
+    Parameters
+    ----------
+    take : path-like
+        The take directory (its ``take.json`` camera order and ``truth/markers2d.npz``).
+    capture : path-like
+        What ``dancebench capture`` wrote (its ``markers2d.npz``).
+
+    Returns
+    -------
+    scores : OrderedDict
+        :func:`dancebench.metrics.detection.evaluate` of the detections, the true
+        projections taken in the detections' camera order.
+    """
+    from dancebench.capture.markers import MarkerDetections
+
+    truth = load_truth(take)
+    found = MarkerDetections.load(Path(capture) / "markers2d.npz")
+    names = json.loads((Path(take) / "take.json").read_text())["cameras"]
+    unknown = [c for c in found.cameras if c not in names]
+    if unknown:
+        raise InputError(f"{Path(capture) / 'markers2d.npz'}: cameras {unknown} are not "
+                         f"cameras of {take} ({names})")
+    idx = [names.index(c) for c in found.cameras]
+    return detection.evaluate(truth["uv"][idx], truth["visible"][idx], found.uv, found.colour)
+
+
 def score_tracking(takes, captures, out):
-    """Tracking accuracy and speed of every (take, tracker).
+    """Tracking accuracy and speed of every (take, tracker), and marker detection per take.
 
     Parameters
     ----------
@@ -52,14 +84,15 @@ def score_tracking(takes, captures, out):
     out : Path
         Report directory (figures are written there).
     """
-    metrics, speed, rows, figures = {}, {}, [], []
+    metrics, speed, rows, figures, detection_rows = {}, {}, [], [], []
     for (scenario, tracker), cap in captures.items():
         take = Path(takes[scenario])
         body = Body.load(take / "body.json")
-        truth = load_truth(take)["angles"]
+        truth = load_truth(take)
         estimated = np.load(cap / "angles.npy")
         info = json.loads((cap / "capture.json").read_text())
-        scores = tracking.evaluate(truth, estimated, body)
+        scores = tracking.evaluate(truth["angles"], estimated, body,
+                                   reference_markers=truth["markers3d"])
         scores["frames_held"] = len(info.get("held_frames", []))
         prefix = f"tracking.{scenario}.{tracker}"
         for k, v in scores.items():
@@ -69,21 +102,36 @@ def score_tracking(takes, captures, out):
         speed[f"{prefix}.fps_cpu"] = fps
         rows.append([scenario, tracker, *(float(scores[c]) for c in TRACKING_COLUMNS), fps,
                      scores["frames_held"]])
+        if f"detection.{scenario}.recall" not in metrics:  # detection is the trackers' own
+            found = detection_scores(take, cap)
+            for k in DETECTION_METRICS:
+                metrics[f"detection.{scenario}.{k}"] = float(found[k])
+            detection_rows.append([scenario, found["recall"], found["precision"],
+                                   found["px_error_median"], found["px_error_p95"],
+                                   found["n_visible"], found["n_ignored"]])
         if tracker == "apf" and scenario.endswith("-test"):
             fps = float(json.loads((take / "take.json").read_text())["fps"])
-            d = tracking.mpjpe(body.marker_positions(truth), body.marker_positions(estimated))
+            d = tracking.marker_errors(truth["markers3d"], estimated, body)
             figures.append(plots.tracking_error(
                 out / f"tracking_{scenario}.png", fps=fps,
-                group_error_deg=_group_error_series(truth, estimated, body), mpjpe_mm=d,
-                title=f"{scenario}: APF tracking error").name)
+                group_error_deg=_group_error_series(truth["angles"], estimated, body),
+                mpjpe_mm=d, title=f"{scenario}: APF tracking error").name)
     header = ["take", "tracker", "MPJPE (mm)", "max (mm)", "share > 50 mm", "root (mm)",
               "angle (deg)", "torso (deg)", "upper (deg)", "lower (deg)", "frames/s (CPU)",
               "held"]
+    detection_header = ["take", "recall", "precision", "pixel error median", "p95",
+                        "visible markers", "ignored detections"]
     text = ("Marker-based capture from the videos alone: annealed particle filter (APF) "
             "and the triangulation + inverse-kinematics baseline. MPJPE over the 15 "
-            "markers (HumanEva D); joint angles by geodesic angle for ball joints; "
-            "tracking speed is CPU time of the tracker, detection excluded.")
-    return metrics, speed, Section("Tracking", text, [Table(header, rows)], figures)
+            "markers (HumanEva D) of the system's forward kinematics of the estimate "
+            "against the world's own marker positions (MuJoCo, truth/markers3d.npy); joint "
+            "angles by geodesic angle for ball joints; tracking speed is CPU time of the "
+            "tracker, detection excluded. Marker detection against the world's projections "
+            f"(truth/markers2d.npz): a detection finds a visible marker of its colour within "
+            f"{detection.TOLERANCE_PX:g} px; detections of occluded markers are ignored.")
+    tables = [Table(header, rows, "tracking"),
+              Table(detection_header, detection_rows, "marker detection")]
+    return metrics, speed, Section("Tracking", text, tables, figures)
 
 
 def _keyposes(takes):
@@ -93,9 +141,9 @@ def _keyposes(takes):
             continue
         truth = load_truth(take)
         keyposes.update(truth["keyposes"])
-        meta = json.loads((Path(take) / "take.json").read_text())
-        for figure in truth["keyposes"]:
-            bpm[figure] = float(meta["config"]["bpm"])
+        true_bpm = load_world(take)["config"].get("bpm")
+        if true_bpm is not None:
+            bpm.update({figure: float(true_bpm) for figure in truth["keyposes"]})
     return keyposes, bpm
 
 
@@ -215,6 +263,8 @@ def _truth_beat_align(takes):
             kinematic = motion_beats(truth["joints3d"], fps)
             for k, v in synth_metrics.beat_align(truth["beats"][:, 0], kinematic).items():
                 out[f"synthesis.{scenario}-truth.beat_align_{k}"] = float(v)
+            out[f"synthesis.{scenario}-truth.beat_align_aist"] = synth_metrics.beat_align_aist(
+                truth["beats"][:, 0], truth["joints3d"], fps=fps)
     return out
 
 
@@ -259,7 +309,7 @@ def score_synthesis(takes, tracks, synths, model, out):
         rows.append([scenario] + [float(scores.get(k, float("nan"))) for k in (
             "figure_accuracy", "boundary_offset_median_ms", "boundary_offset_p95_ms",
             "tempo_ratio_median", "tempo_following_share", "beat_align_motion_to_music",
-            "beat_align_music_to_motion", "beat_align_harmonic_mean")])
+            "beat_align_music_to_motion", "beat_align_harmonic_mean", "beat_align_aist")])
         windows = [(e.start_s, e.end_s, e.genre) for e in timeline]
         figures.append(plots.genre_timeline(out / f"timeline_{scenario}.png",
                                             truth=truth["genres"], windows=windows,
@@ -270,14 +320,18 @@ def score_synthesis(takes, tracks, synths, model, out):
     for scenario in sorted({k.split(".")[1] for k in reference}):
         rows.append([scenario] + [float("nan")] * 5 + [
             reference[f"synthesis.{scenario}.beat_align_{k}"]
-            for k in ("motion_to_music", "music_to_motion", "harmonic_mean")])
+            for k in ("motion_to_music", "music_to_motion", "harmonic_mean", "aist")])
     header = ["track", "right figure", "boundary offset median (ms)", "p95 (ms)",
               "period ratio", "tempo followed", "BAS motion->music", "BAS music->motion",
-              "BAS harmonic"]
+              "BAS harmonic", "BAS AIST++"]
     text = ("The avatar dances to music it has never heard: genre per window, beats, figures "
             "scheduled on beats at the local tempo. Beat Align Score with sigma = 50 ms: "
-            "FACT's motion-to-music and Bailando's music-to-motion; the *-truth rows score "
-            "the world's own motion of the training takes, the level to reach.")
+            "FACT's motion-to-music and Bailando's music-to-motion on the system's own "
+            "kinematic beats (those the synthesis aligns), and BAS AIST++, the standard "
+            "definition computed independently by the metric (Bailando's code: joint speed "
+            "smoothed by 83 ms, its minima, music-to-motion, sigma 50 ms); the *-truth rows "
+            "score the world's own motion of the training takes (MuJoCo's joints), the "
+            "level to reach.")
     return metrics, {}, Section("Synthesis", text, [Table(header, rows)], figures)
 
 
