@@ -150,6 +150,7 @@ def _cmd_score_synthesis(args):
     from dancebench.motion.figures import load_figures
     from dancebench.motion.synthesis import read_timeline
 
+    truth = load_truth(args.track)  # first: without truth there is nothing to score
     model, out = Path(args.model), Path(args.synthesis)
     body = Body.load(model / "body.json")
     figures, _ = load_figures(model, body=body)
@@ -157,7 +158,7 @@ def _cmd_score_synthesis(args):
         motion = np.load(out / "motion.npy", allow_pickle=False)
     except FileNotFoundError:
         raise InputError(f"{out / 'motion.npy'}: not found; run `dancebench synthesize`") from None
-    scores = evaluate(load_truth(args.track), read_timeline(out / "timeline.csv"),
+    scores = evaluate(truth, read_timeline(out / "timeline.csv"),
                       known_genres={f.genre for f in figures}, positions=body.fk(motion),
                       fps=args.fps)
     text = json.dumps(scores, indent=1)
