@@ -7,6 +7,7 @@ from dancebench.errors import InputError
 from dancebench.metrics import tracking
 from synth_data.bodies import default_body_spec
 from synth_data.humanoid import Humanoid
+from synth_data.skeleton import Skeleton
 
 TOL = 1e-9
 #: MuJoCo and the system's FK agree to round-off on the same body.json (metres).
@@ -24,9 +25,9 @@ def ref(body):
 
 
 @pytest.fixture(scope="module")
-def markers(body, ref):
+def markers(ref):
     """The world's marker positions of the reference motion (MuJoCo's sites)."""
-    return Humanoid(body).kinematics(ref)[1]
+    return Humanoid(Skeleton(default_body_spec())).positions(ref)[1]
 
 
 def test_world_markers_agree_with_system_fk(body, ref, markers):

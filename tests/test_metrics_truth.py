@@ -26,12 +26,15 @@ def copy(source, tmp_path):
 
 
 def test_load_world_reads_the_generator_record(copy):
+    world = load_world(copy)  # as the generator wrote it
+    assert (world["scenario"], world["seed"]) == ("random", 2) and "tempo_bpm" in world["config"]
     (copy / "truth" / "world.json").write_text(json.dumps(WORLD))
     assert load_world(copy)["config"]["bpm"] == 120.0
     assert load_world(copy / "truth")["seed"] == 2
 
 
 def test_load_world_problems_are_named(copy):
+    (copy / "truth" / "world.json").unlink()
     with pytest.raises(TakeError, match="world.json: missing; takes written before"):
         load_world(copy)
     (copy / "truth" / "world.json").write_text("{")

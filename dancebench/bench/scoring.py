@@ -102,7 +102,7 @@ def score_tracking(takes, captures, out):
         speed[f"{prefix}.fps_cpu"] = fps
         rows.append([scenario, tracker, *(float(scores[c]) for c in TRACKING_COLUMNS), fps,
                      scores["frames_held"]])
-        if f"detection.{scenario}.recall" not in metrics:  # detection is the trackers' own
+        if f"detection.{scenario}.recall" not in metrics:  # one detector feeds both trackers
             found = detection_scores(take, cap)
             for k in DETECTION_METRICS:
                 metrics[f"detection.{scenario}.{k}"] = float(found[k])
