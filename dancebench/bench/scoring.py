@@ -115,7 +115,7 @@ def score_tracking(takes, captures, out):
             figures.append(plots.tracking_error(
                 out / f"tracking_{scenario}.png", fps=fps,
                 group_error_deg=_group_error_series(truth["angles"], estimated, body),
-                mpjpe_mm=d, title=f"{scenario}: APF tracking error").name)
+                mpjpe_mm=d, title=f"{scenario}: APF tracking error (MPJPE against MuJoCo)").name)
     header = ["take", "tracker", "MPJPE (mm)", "max (mm)", "share > 50 mm", "root (mm)",
               "angle (deg)", "torso (deg)", "upper (deg)", "lower (deg)", "frames/s (CPU)",
               "held"]
