@@ -16,9 +16,9 @@ pytestmark = pytest.mark.smoke
 
 #: A stage cache of the tests in the repository (a re-run of the tests reuses the worlds).
 REPO_CACHE = Path(__file__).resolve().parent.parent / ".cache" / "bench-test"
-#: Two worlds of short takes at 64x48 seen by two cameras: every stage runs, in seconds.
-TINY = dataclasses.replace(get_bench_preset("smoke"), name="tiny", train_s=6.0, test_s=3.0,
-                           track_s=4.0, music=1, music_s=3.0, worlds=2, card=None,
+#: Two family worlds of short takes at 64x48 seen by two cameras: every stage runs, quickly.
+TINY = dataclasses.replace(get_bench_preset("smoke"), name="tiny", train_s=13.0, test_s=3.0,
+                           track_s=4.0, music=1, music_s=3.0, worlds=2, card="family",
                            paper_card=False)
 CONFIG = BenchConfig(name="tiny", world={"width": 64, "height": 48, "n_cameras": 2})
 SEEDS = [10000, 10001]
