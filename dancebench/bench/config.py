@@ -64,7 +64,9 @@ class BenchPreset:
     world : str
         The synth_data preset (resolution, fps, cameras, codec).
     train_s, test_s, track_s : float
-        Length (s) of each training take, test take and music track.
+        Length (s) of each training take, test take and music track. A training take
+        holds at least two repetitions of a figure of up to 6 s (the longest phrase a
+        family world draws), or the figure HMMs of such a world have nothing to learn.
     music, music_s : int, float
         Genre training music (``salsa-music``, ``belly-music``): tracks per genre, and
         the length (s) of each. The genre models learn from these and the training
@@ -101,7 +103,7 @@ class BenchPreset:
 #: The bench presets. ``smoke`` runs in CI (three worlds, no paper world, for time);
 #: ``paper`` is two worlds of two 5-minute performances each.
 BENCH_PRESETS = {
-    "smoke": BenchPreset("smoke", "smoke", train_s=9.0, test_s=7.0, track_s=20.0, music=2,
+    "smoke": BenchPreset("smoke", "smoke", train_s=13.0, test_s=7.0, track_s=20.0, music=2,
                          music_s=9.0, worlds=3, paper_card=False),
     "default": BenchPreset("default", "default", train_s=20.0, test_s=20.0, track_s=60.0),
     "paper": BenchPreset("paper", "paper", train_s=300.0, test_s=60.0, track_s=120.0,
