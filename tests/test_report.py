@@ -99,3 +99,12 @@ def test_bench_report_on_development_seeds_says_so(tmp_path):
     write_bench_report(tmp_path, worlds, preset="smoke", card="family", config="r", env={},
                        dev=True)
     assert "(seed 10000, development seeds, not a report)" in (tmp_path / "report.md").read_text()
+
+
+def test_bench_report_links_each_world_report(tmp_path):
+    from dancebench.bench.report import write_bench_report
+
+    write_bench_report(tmp_path, _worlds(), preset="smoke", card="family", config="r", env={})
+    md = (tmp_path / "report.md").read_text()
+    assert "[worlds/10001/report.html](worlds/10001/report.html)" in md
+    assert "<a href='worlds/paper/report.html'>" in (tmp_path / "report.html").read_text()

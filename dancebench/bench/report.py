@@ -67,6 +67,7 @@ class Section:
     tables: list = field(default_factory=list)
     figures: list = field(default_factory=list)  # paths of PNG files inside the report dir
     folded: bool = False  # shown collapsed (HTML <details>)
+    link: str = ""  # a relative address shown as a link under the heading
 
 
 def _fmt(cell):
@@ -79,6 +80,8 @@ def _markdown(sections, title):
     out = [f"# {title}", ""]
     for s in sections:
         out += [f"## {s.title}", ""]
+        if s.link:
+            out += [f"[{s.link}]({s.link})", ""]
         if s.folded:
             out += ["<details><summary>tables</summary>", ""]
         if s.text:
@@ -106,6 +109,8 @@ def _html(sections, title, root):
            "pre{background:#f6f6f6;padding:1em}</style></head><body>", f"<h1>{esc(title)}</h1>"]
     for s in sections:
         out.append(f"<h2>{esc(s.title)}</h2>")
+        if s.link:
+            out.append(f"<p><a href='{esc(s.link)}'>{esc(s.link)}</a></p>")
         if s.folded:
             out.append("<details><summary>tables</summary>")
         if s.text:
@@ -253,8 +258,8 @@ def write_bench_report(out, worlds, *, preset, card, config, env, dev=False):
         tables = [Table(t.header, t.rows, f"{s.title}: {t.caption}" if t.caption else s.title)
                   for s in sections for t in s.tables]
         folded.append(Section(f"World {label} ({name})",
-                              f"Full report with figures: worlds/{label}/report.html",
-                              tables, folded=True))
+                              "Its full report, with the figures, is linked above.", tables,
+                              folded=True, link=f"worlds/{label}/report.html"))
     paper_note = (" The paper card column is the paper's own world (seed "
                   f"{worlds['paper'][0].seed}), not part of the distribution."
                   if "paper" in worlds else "")
@@ -263,7 +268,9 @@ def write_bench_report(out, worlds, *, preset, card, config, env, dev=False):
         f"Every metric over the {len(seeds)} worlds of {family} ({span}): the mean with "
         "its 95 % t-interval, the 5th percentile from the worse end, the worst and the best "
         "world; p5 and worst are '-' for a count with no better end "
-        "(dancebench.bench.stats)." + paper_note,
+        "(dancebench.bench.stats). The interval is Student's t over the worlds, not "
+        "clipped to the metric's range; a metric that some worlds lack (a figure with one "
+        "repetition has no fidelity score) counts only the worlds that have it." + paper_note,
         _distribution_sections(doc))
     env_section = Section("Environment", tables=[Table(["key", "value"],
                                                        [[k, v] for k, v in _flatten(env)])])
