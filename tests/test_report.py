@@ -37,6 +37,17 @@ def test_stage_monitor_sees_allocation():
     assert m.wall_s > 0 and m.peak_mb > 50
 
 
+def test_stage_monitor_counts_cpu_time_of_children():
+    import subprocess
+    import sys
+
+    with StageMonitor(interval_s=0.02) as m:
+        subprocess.run([sys.executable, "-c", "import time\nt = time.process_time()\n"
+                        "while time.process_time() - t < 0.5: pass\ntime.sleep(0.1)"],
+                       check=True)
+    assert m.cpu_s >= 0.3  # the child's busy loop, sampled while it ran
+
+
 def _worlds():
     from dancebench.bench.pipeline import World
 

@@ -19,7 +19,7 @@ own card beside them. Stages, each cached under a key of its inputs and settings
 A stage runs at once for every world: the units of all worlds go to the executor
 together (a local process pool, or Dask), so the cores stay busy while one world trains.
 Every unit carries its own seed, so results do not depend on the executor. The run
-records wall time and peak memory per stage. Metric names are dotted paths
+records wall time, CPU time and peak memory per stage. Metric names are dotted paths
 ``STAGE.SUBJECT[.VARIANT].METRIC``, for example ``tracking.salsa-test.apf.mpjpe_mm``.
 
 The report (:mod:`dancebench.bench.report`) gives every metric's distribution over the
@@ -433,8 +433,10 @@ def _report(pipe, out, recordings, captures, models, audio, synths, *, began, de
     env |= {"preset": pipe.preset.name, "config": pipe.config.name, "card": pipe.preset.card,
             "worlds": [w.label for w in pipe.worlds], "development_seeds": dev,
             "wall_s_total": round(time.perf_counter() - began, 1),
+            "cpu_s_total": round(sum(m.cpu_s for m in pipe.timings.values()), 1),
             "peak_mb": round(max(m.peak_mb for m in pipe.timings.values())),
-            "stages": {name: {"wall_s": round(m.wall_s, 1), "peak_mb": round(m.peak_mb),
+            "stages": {name: {"wall_s": round(m.wall_s, 1), "cpu_s": round(m.cpu_s, 1),
+                              "peak_mb": round(m.peak_mb),
                               "reused": pipe.reused.get(name, "-")}
                        for name, m in pipe.timings.items()},
             "speed": {w.label: speed for w, (_, speed, _) in zip(pipe.worlds, scored,

@@ -312,35 +312,48 @@ def environment(*, seed, config_hash):
 
 
 class StageMonitor:
-    """Measure a stage's wall time and the peak resident memory of this process tree.
+    """Measure a stage's wall time, CPU time and peak resident memory of this process tree.
 
-    Use as ``with StageMonitor() as m: ...``; then ``m.wall_s`` and ``m.peak_mb``. Memory
-    is sampled every ``interval_s`` seconds over the process and all its children.
+    Use as ``with StageMonitor() as m: ...``; then ``m.wall_s``, ``m.cpu_s`` and
+    ``m.peak_mb``. Memory and CPU time are sampled every ``interval_s`` seconds over the
+    process and all its children (``psutil``); ``cpu_s`` is the user + system time the
+    tree spent during the stage (a child's time after its last sample is missed), which
+    unlike the wall time does not grow when other work shares the machine.
     """
 
     def __init__(self, interval_s=0.2):
         self.interval_s = interval_s
         self.wall_s = 0.0
+        self.cpu_s = 0.0
         self.peak_mb = 0.0
         self._stop = threading.Event()
+        self._cpu_first, self._cpu_last = {}, {}
 
-    def _rss(self):
+    def _processes(self):
         me = psutil.Process()
-        total = me.memory_info().rss
-        for child in me.children(recursive=True):
+        return [me, *me.children(recursive=True)]
+
+    def _measure(self):
+        """Update the CPU times seen per process; returns the resident MB of the tree."""
+        total = 0
+        for p in self._processes():
             try:
-                total += child.memory_info().rss
+                with p.oneshot():
+                    total += p.memory_info().rss
+                    t = p.cpu_times()
             except psutil.Error:
-                pass
+                continue
+            self._cpu_first.setdefault(p.pid, t.user + t.system)
+            self._cpu_last[p.pid] = t.user + t.system
         return total / 2**20
 
     def _sample(self):
         while not self._stop.wait(self.interval_s):
-            self.peak_mb = max(self.peak_mb, self._rss())
+            self.peak_mb = max(self.peak_mb, self._measure())
 
     def __enter__(self):
         self._t0 = time.perf_counter()
-        self.peak_mb = self._rss()
+        self.peak_mb = self._measure()
         self._thread = threading.Thread(target=self._sample, daemon=True)
         self._thread.start()
         return self
@@ -348,5 +361,6 @@ class StageMonitor:
     def __exit__(self, *exc):
         self._stop.set()
         self._thread.join()
-        self.peak_mb = max(self.peak_mb, self._rss())
+        self.peak_mb = max(self.peak_mb, self._measure())
         self.wall_s = time.perf_counter() - self._t0
+        self.cpu_s = sum(last - self._cpu_first[pid] for pid, last in self._cpu_last.items())
