@@ -268,10 +268,12 @@ FAMILY_POSTURE = {
     "hip_abduction": (0.0, 0.08), "hip_turn": (0.0, 0.12),
     "shift_m": (0.01, 0.05), "travel_m": (0.0, 0.06), "roll": (0.02, 0.10),
     "tilt_base": (-0.02, 0.08), "tilt": (0.0, 0.06), "twist": (0.03, 0.20),
-    "arm_raise_base": (0.2, 1.4), "arm_raise": (0.15, 0.6),
+    "arm_raise_base": (0.25, 1.4), "arm_raise": (0.15, 0.6),
     "arm_forward_base": (-0.9, 0.0), "arm_forward": (0.1, 0.6), "arm_turn": (0.0, 0.4),
     "elbow_base": (0.4, 1.6), "elbow": (0.2, 0.7),
 }
+#: Least sideways raise of a family figure's arms (rad; 0 hangs the arm along the trunk).
+MIN_ARM_RAISE = 0.1
 #: Most harmonics per figure of a family figure's curves.
 MAX_HARMONICS = 4
 #: Leg length the step sizes are converted to hip angles with (m).
@@ -323,6 +325,9 @@ def _family_design(beats, counts, rng):
                        waves.curve("upper"))
                    for k in ("arm_raise", "arm_forward", "arm_turn", "elbow")}
             for side in "lr"}
+    for arm in arms.values():  # the arm never swings in through the trunk
+        base, amp, curve = arm["arm_raise"]
+        arm["arm_raise"] = (base, min(amp, base - MIN_ARM_RAISE), curve)
 
     def design(b):
         side = weight(b)                              # +1 weight on the left foot, -1 right

@@ -136,6 +136,8 @@ def test_unknown_genres_and_groups_are_rejected(body):
 # ---------------------------------------------------------------- the world family
 #: Slow motion: a group's speed below this share of its median speed.
 STILL_SHARE = 0.05
+#: How far (rad) a family figure's arm may swing inwards past hanging (spline overshoot).
+ARM_INWARD_TOL = 0.1
 #: Samples per beat of the speed checks.
 SAMPLES_PER_BEAT = 200
 
@@ -189,6 +191,9 @@ def test_family_figures_dance_with_arms_legs_and_hips(body):
             seed, genre)
         knees = angles[:, [names.index("l_knee"), names.index("r_knee")]]
         assert knees.min() > 0.0  # the dancer never locks a knee straight
+        # arms stay out of the trunk: never swung inwards (rad, 0 = hanging along it)
+        assert angles[:, names.index("l_shoulder_rx")].min() > -ARM_INWARD_TOL
+        assert angles[:, names.index("r_shoulder_rx")].max() < ARM_INWARD_TOL
 
 
 def test_a_figure_without_holds_never_stops_and_a_held_one_does(body):
