@@ -23,21 +23,22 @@ start of the native meter):
 and the styles no rule of the system was designed against, :data:`UNKNOWN_STYLES`:
 
 - **techno** (4/4, around 128 BPM): four-on-the-floor sub kick, open hi-hat on the
-  off-beats, layered hand clap on 2 and 4, a sawtooth bass on the off-beat sixteenths
-  and minor sawtooth stabs, in a low register.
+  off-beats, layered hand clap on 2 and 4, a sawtooth bass on each off-beat eighth and
+  the sixteenth after it, minor sawtooth stabs, an optional sixteenth shaker.
 - **bossa** (4/4, around 120 BPM): bossa nova clave as a cross-stick click over two bars
-  (0, 1.5, 3 | 5, 6.5), a shaker on every eighth, a soft surdo-like bass on 1 and 3
-  with its pickups, nylon-guitar seventh chords on the syncopations over ii-V-I-I.
-- **reggae** (4/4, around 76 BPM): one drop (kick and rim shot on 3 only), closed
-  hi-hat eighths, organ skank chords on 2 and 4 with a bubble on the off-beats, a deep
-  sine bass line.
+  (0, 1.5, 3 | 5, 6.5), a soft shaker on every eighth, the guitar's thumb on every beat
+  (root, then fifth), nylon-guitar seventh chords on the syncopations over ii-V-I-I,
+  and a breathy flute holding chord tones for half a bar each.
+- **reggae** (4/4, around 76 BPM): one drop (kick and rim shot on 3 only; on beat 2 in
+  the other meters), closed hi-hat eighths, organ skank chords on 2 and 4 with a bubble
+  on the off-beats, a deep sine bass line.
 - **jazz** (4/4 swung, around 160 BPM): ride cymbal "ding, ding-a" of inharmonic
   partials, hi-hat foot on 2 and 4, a walking bass on every beat with a chromatic
   approach to the next root, rootless piano voicings on the swung off-beats over
   ii-V-I-VI.
 
-Every genre sounds an instrument on every beat, so truth beats coincide with audio
-onsets.
+Every genre sounds an instrument on every beat, in every meter, so truth beats coincide
+with audio onsets.
 
 Styles. A *style* (:func:`render` ``style``; drawn by :func:`draw_style`) sets
 
@@ -48,7 +49,8 @@ Styles. A *style* (:func:`render` ``style``; drawn by :func:`draw_style`) sets
   another meter bar by bar: target beat ``j`` of a bar of ``b`` beats plays the
   native beat ``j`` for ``j < b - 1`` (at most the native bar's last but one) and the
   native last beat on the last beat (so backbeats and anticipations survive), and in a
-  compound meter the off-beat eighth of a beat (0.5) falls on its last eighth (2/3).
+  compound meter the off-beat eighth of a beat (0.5) falls on its last eighth (2/3),
+  positions in between piecewise linearly (0.25 on 1/3, 0.75 on 5/6).
   Accents are counted in bars of the target meter (downbeats stronger).
 - ``chord_every`` -- beats between chord changes, 1, 2, 4 or 8, or ``"irregular"``
   (each chord lasts a number of beats drawn from :data:`IRREGULAR_CHORD_BEATS`). The
@@ -84,6 +86,8 @@ evidence for a common rhythmic pattern", Music Perception 19(3), 2002.
 """
 
 from __future__ import annotations
+
+import numbers
 
 import numpy as np
 from scipy.signal import butter, sosfilt
@@ -219,7 +223,7 @@ def _style(genre, style):
         raise InputError(f"music style: meter {full['meter']!r} not one of "
                          f"{', '.join(METERS)}")
     every = full["chord_every"]
-    if isinstance(every, int | float) and not isinstance(every, bool) and every in CHORD_EVERY:
+    if isinstance(every, numbers.Real) and not isinstance(every, bool) and every in CHORD_EVERY:
         full["chord_every"] = int(every)
     elif every is not None and every != "irregular":
         raise InputError(f"music style: chord_every {every!r} not one of "
@@ -400,6 +404,15 @@ class _Mix:
         return _layer(self.tone(f, 0.7 ** np.arange(len(f)), duration_s, tau_s),
                       0.6 * self.noise(duration_s, tau_s / 2, (4000, 7800)))
 
+    def flute(self, note, duration_s):
+        """A flute: a breathy, sustained sine with weak harmonics and a 5 Hz vibrato."""
+        t = self.t(duration_s)
+        f = float(_midi_hz(note)) * (1.0 + 0.006 * np.sin(2 * np.pi * 5.0 * t))
+        cycles = np.cumsum(f) / self.sr
+        body = sum(a * np.sin(2 * np.pi * k * cycles) for k, a in ((1, 1.0), (2, 0.2), (3, 0.06)))
+        swell = np.minimum(t / 0.06, 1.0) * np.clip((duration_s - t) / 0.1, 0.0, 1.0)
+        return swell * (body + 0.05 * self.noise(duration_s, duration_s, (1000, 4000)))
+
     def clap(self):
         """A hand clap: three band-passed noise bursts about 8 ms apart."""
         bursts = [np.concatenate([np.zeros(int(d * self.sr)), self.noise(0.12, tau, (900, 2600))])
@@ -431,13 +444,13 @@ class _Mix:
                 seg = sound[:n - start]
                 self.audio[start:start + len(seg)] += g * seg
 
-    def play_notes(self, phases, notes, make_sound, gain, *, part=None):
+    def play_notes(self, phases, notes, make_sound, gain, *, accent=None, part=None):
         """Play pitched hits: ``notes[i]`` (MIDI) at ``phases[i]``, one sound per pitch."""
         phases, notes = np.asarray(phases), np.asarray(notes)
         level = self.level()
         for note in np.unique(notes):
-            self.play(phases[notes == note], make_sound(note), gain, level=level, part=part,
-                      note=int(note))
+            self.play(phases[notes == note], make_sound(note), gain, accent=accent, level=level,
+                      part=part, note=int(note))
 
     def level(self):
         """A per-seed instrument level, log-normal around 1."""
@@ -576,16 +589,20 @@ def _bossa(m, key, rng):
     sevenths = [[0, 3, 7, 10], [0, 4, 7, 10], [0, 4, 7, 11], [0, 4, 7, 11]]
     click = _layer(m.tone([1700, 2600], [1.0, 0.5], 0.04, 0.008),
                    m.noise(0.02, 0.004, (2000, 6000)))
-    m.play(m.positions([0, 1.5, 3, 5, 6.5], 8), click, 0.35)
-    m.play(m.eighth_grid(), m.noise(0.07, 0.025, (3500, 7800)), 0.12, accent=(1, 1.8))
-    bass = m.positions([0, 1.5, 2, 3.5], 4)
-    fifth = np.where(np.floor(bass % m.bar) < m.bar / 2, 0, 7)
-    m.play_notes(bass, m.chord(bass, roots - 12) + fifth,
+    m.play(m.positions([0, 1.5, 3, 5, 6.5], 8), click, 0.3)
+    m.play(m.eighth_grid(), m.noise(0.07, 0.025, (2500, 6000)), 0.04, accent=(1, 1.8))
+    thumb = m.beat_grid()                               # guitar thumb: root, then fifth
+    fifth = np.where(np.floor(thumb % m.bar) < m.bar / 2, 0, 7)
+    m.play_notes(thumb, m.chord(thumb, roots - 12) + fifth,
                  lambda n: m.tone(_midi_hz(n) * np.array([1.0, 2.0]), [1.0, 0.3], 0.6, 0.3),
-                 0.55, part="bass")
+                 0.55, accent=(m.bar, 1.3), part="bass")
     guitar, notes = _voiced(m, m.positions([0, 1.5, 2.5, 3], 4), roots, sevenths, 12)
     m.play_notes(guitar, notes, lambda n: m.pluck(n, 0.6, 0.35, n_partials=4, bright=0.35),
-                 0.12)
+                 0.1)
+    breath = 1.9 * 60.0 / m.tempo[:, 1].mean()           # a flute note lasts about 2 beats
+    tune = m.positions([0, 2], 4)
+    tones = np.asarray(sevenths)[m.chord_index(tune) % len(roots), rng.integers(1, 4, len(tune))]
+    m.play_notes(tune, m.chord(tune, roots + 24) + tones, lambda n: m.flute(n, breath), 0.3)
 
 
 def _reggae(m, key, rng):
@@ -604,7 +621,7 @@ def _reggae(m, key, rng):
     m.play_notes(line, m.chord(line, roots - 12) + np.where(np.isclose(line % m.bar, 0), 0,
                                                             steps),
                  lambda n: m.tone(_midi_hz(n) * np.array([1.0, 2.0, 3.0]), [1.0, 0.3, 0.1],
-                                  0.5, 0.3), 0.6, part="bass")
+                                  0.5, 0.3), 0.6, accent=(m.bar, 1.3), part="bass")
 
 
 def _jazz(m, key, rng):
@@ -620,7 +637,7 @@ def _jazz(m, key, rng):
     notes = np.where(after != here, approach, notes)
     notes = np.where(here != m.chord_index(walk - 1), m.chord(walk, roots - 12), notes)
     m.play_notes(walk, notes, lambda n: m.pluck(n, 0.5, 0.3, n_partials=5, bright=0.45), 0.6,
-                 part="bass")
+                 accent=(m.bar, 1.25), part="bass")
     comp = m.positions([1.5, 3.5], 4)
     comp = comp[rng.random(len(comp)) < 0.7]
     comp, notes = _voiced(m, comp, roots, rootless, 0)
