@@ -40,22 +40,26 @@ designed against) at a tempo within :data:`TEMPO_BPM`.
 Family of rigs: :data:`N_CAMERAS` cameras, each at its own distance
 (:data:`CAMERA_RADIUS_M`), height (:data:`CAMERA_HEIGHT_M`) and horizontal field of view
 (:data:`CAMERA_FOV_DEG`), at azimuths evenly spaced around the dancer with a random
-offset and a jitter of :data:`AZIMUTH_JITTER` of the spacing. A camera's field of view is
-at least wide enough to see :data:`FRAME_HALF_HEIGHT_M` above and below its aim point at
-its distance in a 4:3 image, so every camera sees the whole dancer. The rig is written as
-keyword arguments of :func:`synth_data.rig.make_rig` (per-camera sequences).
+offset and a jitter of :data:`AZIMUTH_JITTER` of the spacing, all aimed at
+:data:`synth_data.rig.DEFAULT_TARGET`. A camera's field of view is drawn no narrower than
+what shows, in a 4:3 image with a margin of :data:`VIEW_MARGIN`, the whole *view
+cylinder* (radius :data:`VIEW_RADIUS_M` around the vertical axis through the volume
+centre, from the floor to :data:`VIEW_TOP_M`): the dancer's body, head and steps are in
+every view; hands raised or stretched out may leave some views, as in a studio (every
+distance and height of the ranges allows a field of view within them). The rig is
+written as keyword arguments of :func:`synth_data.rig.make_rig` (per-camera sequences).
 
 Dancers: ``"dancer": "family"`` draws a body per take from
 :func:`synth_data.bodies.draw_body_spec`; ``"default"`` uses the default body.
 
-This module offers :func:`world_card` and :func:`check_card`.
+This module offers :func:`world_card`, :func:`check_card` and :func:`min_fov_deg`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from synth_data import figures, music, tempo
+from synth_data import figures, music, rig, tempo
 from synth_data.errors import InputError
 
 #: The named cards.
@@ -90,8 +94,11 @@ N_CAMERAS = (4, 8)
 CAMERA_RADIUS_M = (2.5, 5.0)
 CAMERA_HEIGHT_M = (0.8, 3.0)
 CAMERA_FOV_DEG = (45.0, 80.0)
-#: Every camera sees at least this far above and below its aim point (m), in a 4:3 image.
-FRAME_HALF_HEIGHT_M = 1.2
+#: The view cylinder every camera sees whole (m): radius and top (from the floor).
+VIEW_RADIUS_M = 0.4
+VIEW_TOP_M = 2.0
+#: The view cylinder's extent in the image, as a share of the half field of view.
+VIEW_MARGIN = 0.95
 #: Azimuth jitter of each camera, as a share of the even spacing 360 / n.
 AZIMUTH_JITTER = 0.25
 #: Dancers of a card.
@@ -175,23 +182,57 @@ def _draw_genre(genre, rng):
             "figure_seed": int(figure_rng.integers(2**31))}
 
 
-def _min_fov_deg(radius_m):
-    """Horizontal field of view that sees FRAME_HALF_HEIGHT_M up and down at a distance."""
-    return float(np.rad2deg(2 * np.arctan(FRAME_HALF_HEIGHT_M / (_ASPECT * radius_m))))
+def min_fov_deg(radius_m, height_m):
+    """The narrowest horizontal field of view that shows the view cylinder (4:3 image).
+
+    The camera stands at ``(radius_m, 0, height_m)`` aimed at
+    :data:`synth_data.rig.DEFAULT_TARGET` (the cylinder is symmetric about the vertical
+    axis, so the azimuth does not matter). Points on the cylinder's bottom and top rims are
+    taken into the camera frame; the field of view must hold the largest ``|x / z|`` and
+    ``|y / z| / (3 / 4)`` within :data:`VIEW_MARGIN` of its half-width.
+
+    Parameters
+    ----------
+    radius_m, height_m : float
+        Camera distance from the vertical axis and height (m).
+
+    Returns
+    -------
+    fov_deg : float
+    """
+    position = np.array([radius_m, 0.0, height_m])
+    R = rig.look_at(position, rig.DEFAULT_TARGET)
+    a = np.linspace(0.0, 2 * np.pi, 64, endpoint=False)
+    rim = np.column_stack([VIEW_RADIUS_M * np.cos(a), VIEW_RADIUS_M * np.sin(a),
+                           np.zeros_like(a)])
+    points = np.concatenate([rim, rim + [0.0, 0.0, VIEW_TOP_M]]) - position
+    cam = points @ R.T
+    tan_half = max(np.abs(cam[:, 0] / cam[:, 2]).max(),
+                   np.abs(cam[:, 1] / cam[:, 2]).max() / _ASPECT) / VIEW_MARGIN
+    return float(np.rad2deg(2 * np.arctan(tan_half)))
+
+
+def _draw_camera(rng):
+    """Distance, height and field of view of one camera of the family."""
+    radius, height = float(rng.uniform(*CAMERA_RADIUS_M)), float(rng.uniform(*CAMERA_HEIGHT_M))
+    narrowest = max(CAMERA_FOV_DEG[0], min_fov_deg(radius, height))
+    if narrowest > CAMERA_FOV_DEG[1]:  # only if the family's ranges are edited apart
+        raise InputError(f"a camera {radius:.2f} m away at {height:.2f} m needs a field of "
+                         f"view of {narrowest:.1f} degrees to see the view cylinder; "
+                         f"CAMERA_FOV_DEG allows {CAMERA_FOV_DEG[0]:g}-{CAMERA_FOV_DEG[1]:g}")
+    return radius, height, float(rng.uniform(narrowest, CAMERA_FOV_DEG[1]))
 
 
 def _draw_rig(rng):
     """A rig of the family as :func:`synth_data.rig.make_rig` keyword arguments."""
     n = int(rng.integers(N_CAMERAS[0], N_CAMERAS[1] + 1))
-    radius = rng.uniform(*CAMERA_RADIUS_M, size=n)
-    heights = rng.uniform(*CAMERA_HEIGHT_M, size=n)
-    fov = [float(rng.uniform(max(CAMERA_FOV_DEG[0], _min_fov_deg(r)), CAMERA_FOV_DEG[1]))
-           for r in radius]
+    radius, heights, fov = (list(v) for v in zip(*(_draw_camera(rng) for _ in range(n)),
+                                                 strict=True))
     spacing = 360.0 / n
     azimuths = (rng.uniform(0.0, 360.0) + spacing * np.arange(n)
                 + rng.uniform(-AZIMUTH_JITTER, AZIMUTH_JITTER, size=n) * spacing) % 360.0
-    return {"n_cameras": n, "radius_m": radius.tolist(), "heights_m": heights.tolist(),
-            "fov_deg": fov, "azimuths_deg": azimuths.tolist()}
+    return {"n_cameras": n, "radius_m": radius, "heights_m": heights, "fov_deg": fov,
+            "azimuths_deg": azimuths.tolist()}
 
 
 # ---------------------------------------------------------------- validation

@@ -19,12 +19,18 @@ from synth_data.bodies import (
 from synth_data.dances import plant_feet
 from synth_data.errors import InputError
 from synth_data.humanoid import Humanoid
+from synth_data.rig import make_rig
 from synth_data.skeleton import Skeleton
 
 #: Seeds of the property loops (report-seed range: the family is what the bench sees).
 SEEDS = range(10000, 10200)
 #: A tiny take: 2 s at 10 fps (long enough for a repetition of up to 6 s to start).
 TINY = {"preset": "smoke", "duration_s": 2.0, "fps": 10.0}
+#: Points on the rims of the view cylinder every camera of the family must see.
+_RIM = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)
+VIEW_CYLINDER = np.concatenate([
+    np.column_stack([family.VIEW_RADIUS_M * np.cos(_RIM), family.VIEW_RADIUS_M * np.sin(_RIM),
+                     np.full(len(_RIM), z)]) for z in (0.0, family.VIEW_TOP_M)])
 #: Rest ankle height of the default body (m).
 ANKLE_REST_M = 0.07
 
@@ -74,10 +80,9 @@ def test_family_draws_stay_in_their_ranges():
                               ("heights_m", family.CAMERA_HEIGHT_M),
                               ("fov_deg", family.CAMERA_FOV_DEG)):
             assert len(rig[key]) == n and all(lo <= v <= hi for v in rig[key])
-        # the whole dancer in view: at its distance, each camera sees the frame height
-        half = [r * np.tan(np.deg2rad(f) / 2) * 0.75 for r, f in zip(rig["radius_m"],
-                                                                     rig["fov_deg"], strict=True)]
-        assert min(half) >= family.FRAME_HALF_HEIGHT_M - 1e-9
+        # the dancer's body, head and steps (the view cylinder) in every view
+        uv = make_rig(width=640, height=480, **rig).project(VIEW_CYLINDER)
+        assert np.all((uv >= 0) & (uv <= [640, 480]))
         gaps = np.diff(np.sort(rig["azimuths_deg"] + [min(rig["azimuths_deg"]) + 360.0]))
         assert gaps.max() < 2 * 360.0 / n  # around the dancer, no side left out
         cameras.add(n)
@@ -229,3 +234,10 @@ def test_a_drawn_dancer_keeps_its_feet_on_the_floor():
 def test_out_of_range_dancers_are_rejected(kwargs, message):
     with pytest.raises(InputError, match=message):
         body_spec(**kwargs)
+
+
+def test_a_family_whose_cameras_cannot_see_the_dancer_is_rejected(monkeypatch):
+    monkeypatch.setattr(family, "CAMERA_FOV_DEG", (20.0, 25.0))
+    with pytest.raises(InputError, match=r"needs a field of view of \d+\.\d degrees to see the "
+                                         r"view cylinder; CAMERA_FOV_DEG allows 20-25"):
+        family.world_card(10000)
