@@ -61,6 +61,7 @@ import numpy as np
 
 from synth_data import figures, music, rig, tempo
 from synth_data.errors import InputError
+from synth_data.skeleton import GROUPS
 
 #: The named cards.
 CARDS = ("family", "paper")
@@ -103,7 +104,6 @@ VIEW_MARGIN = 0.95
 AZIMUTH_JITTER = 0.25
 #: Dancers of a card.
 DANCERS = ("family", "default")
-_GROUPS = ("lower", "upper", "torso")
 _ASPECT = 3.0 / 4.0
 
 
@@ -172,7 +172,7 @@ def _draw_genre(genre, rng):
     bpm = float(rng.uniform(lo, hi))
     repetition_s = 60.0 * beats / bpm
     most = int(min(KEY_POSES[1], np.floor(repetition_s / MIN_KEY_SPACING_S + 1e-9)))
-    key_poses = {g: int(rng.integers(KEY_POSES[0], most + 1)) for g in _GROUPS}
+    key_poses = {g: int(rng.integers(KEY_POSES[0], most + 1)) for g in GROUPS}
     hold = 0.0 if rng.random() < NO_HOLD_PROBABILITY else float(rng.uniform(*HOLD_SHARE))
     drift = 0.0 if rng.random() < NO_DRIFT_PROBABILITY else float(rng.uniform(*DRIFT_DEPTH))
     style_rng, figure_rng = rng.spawn(2)
@@ -294,7 +294,7 @@ def _check_genre(genre, entry):
     _within(f"{genre}.bpm", entry["bpm"], TEMPO_BPM)
     repetition_s = 60.0 * entry["beats"] / entry["bpm"]
     _within(f"{genre}.repetition_s (beats * 60 / bpm)", repetition_s, REPETITION_S)
-    for group in _GROUPS:
+    for group in GROUPS:
         k = entry["key_poses"].get(group)
         if not isinstance(k, int) or not KEY_POSES[0] <= k <= KEY_POSES[1]:
             raise InputError(f"card {genre}.key_poses.{group}={k!r} outside its allowed "
