@@ -264,7 +264,7 @@ def default_figure(genre, body, **counts):
 #: figure and ``X`` the amplitude of its curve around it; arm values are for the left
 #: side (the right arm's rotations are mirrored, its curves its own).
 FAMILY_POSTURE = {
-    "step_m": (0.03, 0.22), "knee_base": (0.05, 0.25), "knee_bend": (0.1, 0.45),
+    "step_m": (0.05, 0.22), "knee_base": (0.05, 0.25), "knee_bend": (0.15, 0.45),
     "hip_abduction": (0.0, 0.08), "hip_turn": (0.0, 0.12),
     "shift_m": (0.01, 0.05), "travel_m": (0.0, 0.06), "roll": (0.02, 0.10),
     "tilt_base": (-0.02, 0.08), "tilt": (0.0, 0.06), "twist": (0.03, 0.20),
@@ -284,8 +284,8 @@ class _Waves:
     """Random smooth periodic curves over a figure: ``curve(group)`` -> ``f(b)`` in [-1, 1].
 
     Each curve is a sum of cosines with harmonics ``1 .. H_g`` of the figure period,
-    amplitudes uniform on [0.3, 1] divided by the harmonic number, random phases, scaled
-    so its largest absolute value over a period is 1.
+    amplitudes uniform on [0.3, 1] divided by the harmonic number, random phases, shifted
+    and scaled so that it spans exactly [-1, 1] over a period.
     """
 
     def __init__(self, beats, counts, rng):
@@ -296,9 +296,9 @@ class _Waves:
         h = np.arange(1, self.harmonics[group] + 1)
         amp = self.rng.uniform(0.3, 1.0, size=len(h)) / h
         phase = self.rng.uniform(0.0, 2 * np.pi, size=len(h))
-        grid = np.linspace(0.0, self.beats, 256, endpoint=False)
-        peak = np.abs(self._eval(grid, h, amp, phase)).max()
-        return lambda b: self._eval(b, h, amp, phase) / peak
+        grid = self._eval(np.linspace(0.0, self.beats, 256, endpoint=False), h, amp, phase)
+        mid, half = (grid.max() + grid.min()) / 2, (grid.max() - grid.min()) / 2
+        return lambda b: (self._eval(b, h, amp, phase) - mid) / half
 
     def _eval(self, b, h, amp, phase):
         x = 2 * np.pi * np.asarray(b, dtype=float)[..., None] * h / self.beats
