@@ -201,3 +201,21 @@ def test_family_takes_repeat_the_cards_figure_on_its_beats(seed):
         skeleton = Skeleton(perf.body_spec)
         assert np.all(perf.angles >= skeleton.lower) and np.all(perf.angles <= skeleton.upper)
         assert np.abs(perf.angles[:, :2]).max() < MAX_TRAVEL_M
+
+
+def test_a_take_of_a_figure_without_holds_has_no_held_frames():
+    card = family.world_card(10000)
+    card["genres"]["belly"]["hold_share"] = 0.0
+    perf = scenarios.get("belly-train").factory(SHORT, np.random.default_rng(0), card=card)
+    skeleton = Skeleton(perf.body_spec)
+    assert perf.keyposes["belly"]["hold_share"] == 0.0
+    for group in ("torso", "upper", "lower"):
+        angles = perf.angles[:, skeleton.group_indices(group)]
+        speed = np.linalg.norm(np.diff(angles, axis=0), axis=1)
+        assert speed.min() > 0.05 * np.median(speed), group  # never still, not for a frame
+    held = dict(card, genres={**card["genres"], "belly": {**card["genres"]["belly"],
+                                                          "hold_share": 0.5}})
+    perf = scenarios.get("belly-train").factory(SHORT, np.random.default_rng(0), card=held)
+    upper = perf.angles[:, Skeleton(perf.body_spec).group_indices("upper")]
+    speed = np.linalg.norm(np.diff(upper, axis=0), axis=1)
+    assert speed.min() < 0.05 * np.median(speed)  # the same figure held does stop
