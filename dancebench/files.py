@@ -3,8 +3,13 @@
 - :func:`atomic_write` -- write a file aside and rename it into place, so a reader never
   sees half a file and a failure leaves the old one (or none).
 - :func:`sha256_file` -- hex digest of a file's bytes.
-- :func:`read_json`, :func:`read_toml` -- parse a file, or raise one
+- :func:`check_input_file` -- refuse, before anything opens it, an input that is missing,
+  is not a regular file (a FIFO would block the reader, a device such as ``/dev/zero``
+  never ends) or is larger than a limit.
+- :func:`read_json`, :func:`read_toml` -- check, then parse a file, or raise one
   :class:`~dancebench.errors.InputError` naming the file and what it should have been.
+
+Symbolic links are followed: what counts is the file they lead to.
 """
 
 from __future__ import annotations
@@ -12,11 +17,16 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import stat
 import tempfile
 import tomllib
 from pathlib import Path
 
 from dancebench.errors import InputError
+
+#: Largest JSON or TOML file the readers parse (bytes): metadata, configs and metric files
+#: are kilobytes; anything near this is not one of them.
+MAX_TEXT_BYTES = 64 * 2**20
 
 
 def atomic_write(path, data):
@@ -53,7 +63,63 @@ def sha256_file(path, *, chunk=1 << 20):
     return h.hexdigest()
 
 
-def read_json(path, what="file"):
+def _kind(mode):
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a named pipe (FIFO)"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def check_input_file(path, what="file", *, max_bytes=None):
+    """Make sure ``path`` is a regular file of at most ``max_bytes`` before it is opened.
+
+    Parameters
+    ----------
+    path : path-like
+    what : str
+        What the file is, for the error message.
+    max_bytes : int, optional
+        Largest accepted size; None accepts any size.
+
+    Returns
+    -------
+    size : int
+        The file's size in bytes.
+
+    Raises
+    ------
+    InputError
+        The file is missing, unreadable to ``stat``, not a regular file, or too large.
+    """
+    path = Path(path)
+    try:
+        info = path.stat()
+    except FileNotFoundError:
+        raise InputError(f"{path}: {what} not found") from None
+    except OSError as err:
+        raise InputError(f"{path}: cannot access the {what} ({err.strerror})") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise InputError(f"{path}: is {_kind(info.st_mode)}, expected the {what} as a "
+                         "regular file")
+    if max_bytes is not None and info.st_size > max_bytes:
+        raise InputError(f"{path}: {info.st_size} bytes, more than the {max_bytes} a {what} "
+                         "may have (is it the right file?)")
+    return info.st_size
+
+
+def _read_text(path, what, max_bytes):
+    check_input_file(path, what, max_bytes=max_bytes)
+    try:
+        return path.read_bytes().decode("utf-8")
+    except OSError as err:
+        raise InputError(f"{path}: cannot read the {what} ({err.strerror})") from None
+    except UnicodeDecodeError as err:
+        raise InputError(f"{path}: not UTF-8 text ({err}); expected a {what}") from None
+
+
+def read_json(path, what="file", *, max_bytes=MAX_TEXT_BYTES):
     """Parse a JSON file.
 
     Parameters
@@ -61,27 +127,31 @@ def read_json(path, what="file"):
     path : path-like
     what : str
         What the file is, for the error message (``"body file"``, ``"baseline"``).
+    max_bytes : int
+        Largest accepted file size (:func:`check_input_file`).
 
     Raises
     ------
     InputError
-        The file is missing or is not JSON.
+        The file is missing, not a regular file, too large, or is not JSON.
     """
     path = Path(path)
+    text = _read_text(path, what, max_bytes)
     try:
-        return json.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: {what} not found") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        return json.loads(text)
+    except RecursionError:
+        raise InputError(f"{path}: nested too deeply to parse; expected a {what}") from None
+    except ValueError as err:  # JSONDecodeError, or an integer beyond Python's digit limit
         raise InputError(f"{path}: not valid JSON ({err}); expected a {what}") from None
 
 
-def read_toml(path, what="file"):
-    """Parse a TOML file; errors as :func:`read_json`."""
+def read_toml(path, what="file", *, max_bytes=MAX_TEXT_BYTES):
+    """Parse a TOML file; checks and errors as :func:`read_json`."""
     path = Path(path)
+    text = _read_text(path, what, max_bytes)
     try:
-        return tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: {what} not found") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        return tomllib.loads(text)
+    except RecursionError:
+        raise InputError(f"{path}: nested too deeply to parse; expected a {what}") from None
+    except ValueError as err:  # TOMLDecodeError, or an integer beyond Python's digit limit
         raise InputError(f"{path}: not valid TOML ({err}); expected a {what}") from None

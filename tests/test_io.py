@@ -143,9 +143,12 @@ def test_segments_audio_and_hashes(copy):
     assert load_take(copy).segments == []
     with pytest.raises(TakeError, match="segments.csv: listed in take.json but missing"):
         load_take(copy, verify=True)
-    (copy / "audio.wav").write_bytes(b"")
-    with pytest.raises(TakeError, match="audio.wav: sha256 differs from take.json"):
+    (copy / "body.json").write_text((copy / "body.json").read_text() + "\n")  # still valid
+    with pytest.raises(TakeError, match="body.json: sha256 differs from take.json"):
         load_take(copy, verify=True)
+    (copy / "audio.wav").write_bytes(b"")
+    with pytest.raises(TakeError, match="audio.wav: cannot decode audio"):
+        load_take(copy)
     (copy / "audio.wav").unlink()
     with pytest.raises(TakeError, match="audio.wav: audio file missing"):
         load_take(copy)
