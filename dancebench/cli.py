@@ -120,6 +120,23 @@ def _cmd_gate(args):
     return 0 if result["ok"] else 1
 
 
+def _cmd_check(args):
+    from pathlib import Path
+
+    from dancebench.io import check_take
+
+    if not Path(args.take).is_dir():
+        raise InputError(f"{args.take}: no such folder; expected a take or music track "
+                         "directory")
+    checks = check_take(args.take, n_dof=None if args.any_body else 22)
+    for check in checks:
+        print(check)
+    problems = sum(c.status == "problem" for c in checks)
+    print(f"{args.take}: " + (f"{problems} of {len(checks)} checks found a problem"
+                              if problems else f"follows the take format ({len(checks)} checks)"))
+    return 1 if problems else 0
+
+
 def _cmd_train(args):
     from dancebench.motion.pipeline import train_model
 
@@ -278,6 +295,13 @@ def _build_parser():
     p.add_argument("--bvh", default=None, metavar="FILE",
                    help="motion-capture clip driving the `bvh` scenario (same as --set bvh=FILE)")
     p.set_defaults(func=_cmd_generate)
+
+    p = sub.add_parser("check", help="check a take (or music track) folder against the take "
+                                      "format (docs/take-format.md); exit 1 on any problem")
+    p.add_argument("take", help="take or track directory (its truth/ is not opened)")
+    p.add_argument("--any-body", action="store_true",
+                   help="accept a body.json of any DoF count (the system expects 22)")
+    p.set_defaults(func=_cmd_check)
 
     p = sub.add_parser("analyze-audio", help="tempo, beats, onsets (and genre) of a WAV/FLAC")
     p.add_argument("audio", help="WAV or FLAC file, any rate, mono or stereo")
