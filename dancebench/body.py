@@ -34,10 +34,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from dancebench.errors import InputError
+from dancebench.files import read_json, short_repr
 
 BODY_SCHEMA = 1
 GROUPS = ("torso", "upper", "lower")
 JOINT_KINDS = {"free": 6, "ball": 3, "hinge": 1, "fixed": 0}
+ROLES = ("translation", "expmap", "hinge")
 
 
 def expmap_to_matrix(v):
@@ -143,12 +145,44 @@ class Body:
     def _fail(self, what):
         raise InputError(f"{self.source}: {what}")
 
+    def _entries(self, spec, key, fields):
+        """The list ``spec[key]`` of objects, each with ``fields`` of the right types."""
+        items = spec.get(key, [])
+        if not isinstance(items, list):
+            self._fail(f"{key} = {short_repr(items)}, expected a list of objects")
+        for k, item in enumerate(items):
+            if not isinstance(item, dict):
+                self._fail(f"{key}[{k}] = {short_repr(item)}, expected an object with {fields}")
+            for f, types in fields.items():
+                if f not in item or not isinstance(item[f], types):
+                    got = short_repr(item[f]) if f in item else "missing"
+                    self._fail(f"{key}[{k}] {f}: {got}, expected "
+                               + " or ".join(t.__name__ for t in types))
+        return items
+
+    def _numbers(self, value, n, where):
+        """``value`` as ``n`` finite numbers (booleans are not numbers)."""
+        ok = (isinstance(value, list | tuple) and len(value) == n
+              and all(isinstance(x, int | float) and not isinstance(x, bool) for x in value))
+        vector = np.array(value, dtype=float) if ok else None
+        if not ok or not np.all(np.isfinite(vector)):
+            self._fail(f"{where} = {short_repr(value)}, expected {n} finite numbers")
+        return vector
+
     def _parse(self, spec):
         if not isinstance(spec, dict) or spec.get("schema") != BODY_SCHEMA:
-            self._fail(f"expected a body spec with schema {BODY_SCHEMA}, "
-                       f"got schema {spec.get('schema') if isinstance(spec, dict) else spec!r}")
+            got = spec.get("schema") if isinstance(spec, dict) else spec
+            self._fail(f"expected a body spec with schema {BODY_SCHEMA}, got schema "
+                       f"{short_repr(got)}")
         self.name = spec.get("name", "body")
-        joints = spec.get("joints") or self._fail("no joints")
+        if not isinstance(self.name, str):
+            self._fail(f"name = {short_repr(self.name)}, expected a string")
+        if "rest_root" in spec:
+            self._numbers(spec["rest_root"], 3, "rest_root")
+        joints = self._entries(spec, "joints", {"name": (str,), "kind": (str,),
+                                                "parent": (str, type(None))})
+        if not joints:
+            self._fail("no joints")
         self.joint_names = [j["name"] for j in joints]
         index = {n: i for i, n in enumerate(self.joint_names)}
         if len(index) != len(joints):
@@ -170,17 +204,20 @@ class Body:
                 self._fail(f"joint {j['name']!r}: kind {kind!r} not one of "
                            f"{sorted(JOINT_KINDS)} (free only for the root)")
             self.kinds.append(kind)
-            self.offsets[i] = j.get("offset", (0.0, 0.0, 0.0))
+            self.offsets[i] = self._numbers(j.get("offset", [0.0, 0.0, 0.0]), 3,
+                                            f"joint {j['name']!r} offset")
             if kind == "hinge":
-                axis = np.asarray(j.get("axis", (0, 0, 0)), dtype=float)
+                axis = self._numbers(j.get("axis", [0, 0, 0]), 3, f"joint {j['name']!r} axis")
                 if abs(np.linalg.norm(axis) - 1.0) > 1e-9:
                     self._fail(f"joint {j['name']!r}: hinge axis {axis.tolist()} is not unit")
                 self.axes[i] = axis
         expected = sum(JOINT_KINDS[k] for k in self.kinds)
-        dofs = spec.get("dofs", [])
+        dofs = self._entries(spec, "dofs", {"name": (str,), "group": (str,), "joint": (str,),
+                                            "role": (str,), "limits": (list,)})
         if len(dofs) != expected:
             self._fail(f"{len(dofs)} DoF listed but the joint kinds need {expected}")
-        self.dofs = [Dof(d["name"], d["group"], d["joint"], d["role"], tuple(d["limits"]))
+        self.dofs = [Dof(d["name"], d["group"], d["joint"], d["role"],
+                         tuple(self._numbers(d["limits"], 2, f"DoF {d['name']!r} limits")))
                      for d in dofs]
         # DoF slice of every joint, in joint order
         self.dof_slices, start = [], 0
@@ -194,12 +231,25 @@ class Body:
         for d in self.dofs:
             if d.group not in GROUPS:
                 self._fail(f"DoF {d.name!r}: group {d.group!r} not one of {GROUPS}")
+            if d.role not in ROLES:
+                self._fail(f"DoF {d.name!r}: role {d.role!r} not one of {ROLES}")
             if not d.limits[0] < d.limits[1]:
                 self._fail(f"DoF {d.name!r}: limits {d.limits} are not increasing")
         self.lower = np.array([d.limits[0] for d in self.dofs])
         self.upper = np.array([d.limits[1] for d in self.dofs])
-        self.markers = [Marker(m["name"], m["joint"], tuple(m["offset"]), tuple(m["rgb"]))
-                        for m in spec.get("markers", [])]
+        markers = self._entries(spec, "markers", {"name": (str,), "joint": (str,)})
+        for m in markers:
+            rgb = m.get("rgb")
+            if not (isinstance(rgb, list) and len(rgb) == 3 and all(
+                    isinstance(c, int) and not isinstance(c, bool) and 0 <= c <= 255
+                    for c in rgb)):
+                self._fail(f"marker {m['name']!r} rgb = {short_repr(rgb)}, expected 3 integers "
+                           "0-255")
+        self.markers = [Marker(m["name"], m["joint"],
+                               tuple(self._numbers(m.get("offset"), 3,
+                                                   f"marker {m['name']!r} offset")),
+                               tuple(m["rgb"]))
+                        for m in markers]
         for m in self.markers:
             if m.joint not in index:
                 self._fail(f"marker {m.name!r} on unknown joint {m.joint!r}")
@@ -351,8 +401,6 @@ class Body:
     @classmethod
     def load(cls, path):
         """Read and validate ``body.json``."""
-        from dancebench.files import read_json
-
         return cls(read_json(path, "body file"), source=path)
 
     def __repr__(self):

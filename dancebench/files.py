@@ -6,6 +6,7 @@
 - :func:`check_input_file` -- refuse, before anything opens it, an input that is missing,
   is not a regular file (a FIFO would block the reader, a device such as ``/dev/zero``
   never ends) or is larger than a limit.
+- :func:`short_repr` -- a bad value, cut short for an error message.
 - :func:`read_json`, :func:`read_toml` -- check, then parse a file, or raise one
   :class:`~dancebench.errors.InputError` naming the file and what it should have been.
 
@@ -61,6 +62,12 @@ def sha256_file(path, *, chunk=1 << 20):
         while block := f.read(chunk):
             h.update(block)
     return h.hexdigest()
+
+
+def short_repr(value, limit=60):
+    """``repr`` of a value read from a file, cut to ``limit`` characters for a message."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
 
 
 def _kind(mode):

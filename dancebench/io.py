@@ -49,7 +49,7 @@ import soundfile as sf
 from dancebench.body import Body
 from dancebench.capture.cameras import CameraGroup
 from dancebench.errors import InputError, TakeError
-from dancebench.files import check_input_file, read_json, sha256_file
+from dancebench.files import check_input_file, read_json, sha256_file, short_repr
 
 N_DOF = 22
 TAKE_SCHEMA = 1
@@ -99,11 +99,6 @@ FIELD_RULES = {
               "an object of path relative to the take (inside it) -> sha256 "
               "(64 lowercase hex digits)"),
 }
-
-
-def _short(value, limit=60):
-    text = repr(value)
-    return text if len(text) <= limit else text[:limit] + "..."
 
 
 @dataclass
@@ -346,10 +341,10 @@ def _read_meta(path, kind="take"):
     if lacking:
         raise TakeError(f"{meta_path}: lacks {lacking}; expected fields {list(REQUIRED[kind])}")
     if meta.get("kind", kind) != kind:
-        raise TakeError(f"{meta_path}: kind = {_short(meta['kind'])}, expected {kind!r}")
+        raise TakeError(f"{meta_path}: kind = {short_repr(meta['kind'])}, expected {kind!r}")
     for key, (test, expected) in FIELD_RULES.items():
         if key in meta and not test(meta[key]):
-            raise TakeError(f"{meta_path}: {key} = {_short(meta[key])}, expected {expected}")
+            raise TakeError(f"{meta_path}: {key} = {short_repr(meta[key])}, expected {expected}")
     return {k: meta[k] for k in TAKE_FIELDS if k in meta}
 
 
@@ -448,7 +443,7 @@ def _read_segments(path, n_frames):
     except InputError as err:
         raise TakeError(str(err)) from None
     if not rows or rows[0] != SEGMENT_COLUMNS:
-        header = _short(rows[0]) if rows else None
+        header = short_repr(rows[0]) if rows else None
         raise TakeError(f"{path}: header {header}, expected {SEGMENT_COLUMNS}")
     segments = []
     for line, row in enumerate(rows[1:], start=2):
@@ -457,7 +452,7 @@ def _read_segments(path, n_frames):
                 raise ValueError
             figure, genre, start, end = row[0], row[1], int(row[2]), int(row[3])
         except ValueError:
-            raise TakeError(f"{path}:{line}: {_short(row)} is not figure, genre, start_frame, "
+            raise TakeError(f"{path}:{line}: {short_repr(row)} is not figure, genre, start_frame, "
                             "end_frame (integers)") from None
         if not 0 <= start < end <= n_frames:
             raise TakeError(f"{path}:{line}: frames [{start}, {end}) outside [0, {n_frames}) "

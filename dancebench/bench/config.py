@@ -23,8 +23,10 @@ kind of recording; a bench config file overrides the stages' settings::
                               # rule, switch ("beat" or "boundary"), align
                               # (true: kinematic beats onto the beats)
 
-Unknown tables and keys are errors naming the file; the stage tables are validated by
-the stages' own parsers, so a key the stage does not know is refused here too.
+Unknown tables and keys are errors naming the file. Every value of ``[world]``,
+``[audio]`` and ``[motion]`` is checked for type and range here (:data:`RULES`), and
+``[capture]`` by the capture stage's own parser, so a bad setting is refused when the
+file is read, before any stage runs.
 
 - :class:`BenchPreset`, :data:`BENCH_PRESETS`, :func:`get_bench_preset`.
 - :class:`BenchConfig`, :func:`load_bench_config`.
@@ -34,18 +36,14 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from dancebench.capture.config import CaptureConfig, config_from_dict
 from dancebench.errors import InputError, UnknownNameError
-from dancebench.files import read_toml
+from dancebench.files import read_toml, short_repr
 
-WORLD_KEYS = {"n_cameras", "marker_dropout", "noise_sigma", "width", "height", "lossless"}
-AUDIO_KEYS = {"n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr",
-              "reject_occupancy", "reject_smoothing", "transpose_semitones", "seed"}
-MOTION_KEYS = {"n_states", "min_states", "max_states", "state_rule", "saturation_fraction",
-               "switch", "align"}
 TAKES = ("salsa-train", "belly-train", "salsa-test", "belly-test")
 TRACKS = ("mixed", "tempo-ramp", "unknown")
 #: Genre training music scenario of each training take's genre.
@@ -123,44 +121,91 @@ class BenchConfig:
         return hashlib.sha256(blob).hexdigest()[:12]
 
 
+def _whole(low, high=None):
+    """Rule: an integer (not a boolean) in ``[low, high]``."""
+    def test(v):
+        return (isinstance(v, int) and not isinstance(v, bool) and v >= low
+                and (high is None or v <= high))
+    return test, f"an integer >= {low}" + (f" and <= {high}" if high is not None else "")
+
+
+def _real(test, expected):
+    """Rule: a finite number (not a boolean) that passes ``test``."""
+    def check(v):
+        return (isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+                and test(v))
+    return check, expected
+
+
+_ANY = _real(lambda v: True, "a finite number")
+#: Type and range of every key of the [world], [audio] and [motion] tables.
+RULES = {
+    "world": {"n_cameras": _whole(1, 12),
+              "marker_dropout": _real(lambda v: 0 <= v < 1, "0 <= x < 1"),
+              "noise_sigma": _real(lambda v: v >= 0, "a finite number >= 0 (pixels)"),
+              "width": _whole(16, 8192), "height": _whole(16, 8192),
+              "lossless": (lambda v: isinstance(v, bool), "true or false")},
+    "audio": {"n_states": _whole(1), "n_iter": _whole(1),
+              "window_s": _real(lambda v: v > 0, "a finite number > 0 (s)"),
+              "hop_s": _real(lambda v: v > 0, "a finite number > 0 (s)"),
+              "smoothing": _whole(1), "reject_smoothing": _whole(1),
+              "reject_llr": _ANY, "reject_occupancy": _ANY,
+              "transpose_semitones": (lambda v: isinstance(v, list) and all(
+                  _ANY[0](x) and x != 0 for x in v), "a list of finite, non-zero semitones"),
+              "seed": _whole(0)},
+    "motion": {"n_states": _whole(1, 40), "min_states": _whole(1, 40),
+               "max_states": _whole(1, 40),
+               "state_rule": (lambda v: v in ("holds", "saturation"),
+                              "'holds' or 'saturation' (dancebench.motion.selection.RULES)"),
+               "saturation_fraction": _real(lambda v: 0 < v < 1, "0 < x < 1"),
+               "switch": (lambda v: v in ("beat", "boundary"), "'beat' or 'boundary'"),
+               "align": (lambda v: isinstance(v, bool), "true or false")},
+}
+
+
 def bench_config_from_dict(data, *, source="config", name=None):
-    """Validate parsed TOML into a :class:`BenchConfig`."""
+    """Validate parsed TOML into a :class:`BenchConfig`.
+
+    Every key of ``[world]``, ``[audio]`` and ``[motion]`` is checked against
+    :data:`RULES` (type and range) and ``[capture]`` by
+    :func:`dancebench.capture.config.config_from_dict`, so a bad value is refused before
+    any stage runs, naming the file, the table and the key.
+    """
     known = {"name", "world", "capture", "audio", "motion"}
     unknown = sorted(set(data) - known)
     if unknown:
         raise InputError(f"{source}: unknown tables or keys {unknown}; known: {sorted(known)}")
-    world = data.get("world", {})
-    bad = sorted(set(world) - WORLD_KEYS)
-    if bad:
-        raise InputError(f"{source} [world]: unknown keys {bad}; known: {sorted(WORLD_KEYS)}")
-    dropout = world.get("marker_dropout", 0.0)
-    if not 0.0 <= dropout < 1.0:
-        raise InputError(f"{source} [world]: marker_dropout = {dropout}, expected 0 <= x < 1")
-    if not 1 <= world.get("n_cameras", 6) <= 12:
-        raise InputError(f"{source} [world]: n_cameras = {world['n_cameras']}, expected 1..12")
-    for table, keys in (("audio", AUDIO_KEYS), ("motion", MOTION_KEYS)):
-        bad = sorted(set(data.get(table, {})) - keys)
-        if bad:
-            raise InputError(f"{source} [{table}]: unknown keys {bad}; known: {sorted(keys)}")
+    if not isinstance(data.get("name", ""), str):
+        raise InputError(f"{source}: name = {short_repr(data['name'])}, expected a string")
     motion = data.get("motion", {})
-    states = [motion.get(k) for k in ("n_states", "min_states", "max_states") if k in motion]
+    states = [motion.get(k) for k in ("n_states", "min_states", "max_states")
+              if isinstance(motion, dict) and k in motion]
     if any(not isinstance(n, int) or not 1 <= n <= 40 for n in states):
-        raise InputError(f"{source} [motion]: state counts {states} must be integers in 1..40")
+        raise InputError(f"{source} [motion]: state counts {short_repr(states)} must be "
+                         "integers in 1..40")
+    if not isinstance(data.get("capture", {}), dict):
+        raise InputError(f"{source}: capture = {short_repr(data['capture'])}, expected a "
+                         "table [capture]")
+    for table, rules in RULES.items():
+        values = data.get(table, {})
+        if not isinstance(values, dict):
+            raise InputError(f"{source}: {table} = {short_repr(values)}, expected a table "
+                             f"[{table}]")
+        bad = sorted(set(values) - set(rules))
+        if bad:
+            raise InputError(f"{source} [{table}]: unknown keys {bad}; known: {sorted(rules)}")
+        for key, value in values.items():
+            test, expected = rules[key]
+            if not test(value):
+                raise InputError(f"{source} [{table}]: {key} = {short_repr(value)}, expected "
+                                 f"{expected}")
     if motion.get("min_states", 2) > motion.get("max_states", 19):
-        raise InputError(f"{source} [motion]: min_states > max_states")
-    if motion.get("state_rule", "holds") not in ("holds", "saturation"):
-        raise InputError(f"{source} [motion]: state_rule = {motion['state_rule']!r}, expected "
-                         "'holds' or 'saturation' (dancebench.motion.selection.RULES)")
-    if motion.get("switch", "beat") not in ("beat", "boundary"):
-        raise InputError(f"{source} [motion]: switch = {motion['switch']!r}, expected "
-                         "'beat' or 'boundary'")
-    if not isinstance(motion.get("align", True), bool):
-        raise InputError(f"{source} [motion]: align = {motion['align']!r}, expected true or "
-                         "false")
+        raise InputError(f"{source} [motion]: min_states = {motion.get('min_states', 2)} > "
+                         f"max_states = {motion.get('max_states', 19)}")
     capture = config_from_dict(data.get("capture", {}), source=f"{source} [capture]")
-    return BenchConfig(name=data.get("name", name or "default"), world=dict(world),
-                       capture=capture, audio=dict(data.get("audio", {})),
-                       motion=dict(data.get("motion", {})))
+    return BenchConfig(name=data.get("name", name or "default"),
+                       world=dict(data.get("world", {})), capture=capture,
+                       audio=dict(data.get("audio", {})), motion=dict(motion))
 
 
 def load_bench_config(path):

@@ -321,31 +321,62 @@ class CameraGroup:
     def load(cls, path):
         """Read and validate ``cameras.toml``.
 
+        Every ``[cam_N]`` table must hold the fields of :data:`_FIELDS`: a non-empty string
+        ``name``, a ``size`` of two positive integers, and finite numbers of the documented
+        shapes, with a pinhole ``matrix`` (``fx, fy > 0``, last row ``0 0 1``) and 4, 5, 8,
+        12 or 14 ``distortions`` (OpenCV's models).
+
         Raises
         ------
         InputError
             The file is missing, is not TOML, or a camera lacks a field or has one of
-            the wrong shape.
+            the wrong type, shape or range.
         """
         from dancebench.files import read_toml
 
         path = Path(path)
         data = read_toml(path, "camera file")
-        cams = []
-        keys = sorted((k for k in data if k.startswith("cam_")), key=lambda k: int(k[4:]))
+        keys = [k for k in data if k.startswith("cam_")]
+        bad = [k for k in keys if not k[4:].isdigit() or not isinstance(data[k], dict)]
+        if bad:
+            raise InputError(f"{path}: {bad} are not camera tables [cam_0], [cam_1], ...")
         if not keys:
             raise InputError(f"{path}: no [cam_N] tables found")
-        shapes = {"size": (2,), "matrix": (3, 3), "rotation": (3,), "translation": (3,)}
-        for key in keys:
-            table = data[key]
-            missing = [f for f in _FIELDS if f not in table]
-            if missing:
-                raise InputError(f"{path}: [{key}] lacks {missing}; expected fields {_FIELDS}")
-            for f, shape in shapes.items():
-                got = np.shape(table[f])
-                if got != shape:
-                    raise InputError(f"{path}: [{key}] {f} has shape {got}, expected {shape}")
-            cams.append(Camera(name=table["name"], size=table["size"], matrix=table["matrix"],
-                               rotation=table["rotation"], translation=table["translation"],
-                               distortions=table["distortions"]))
+        cams = [_camera_from_table(path, key, data[key])
+                for key in sorted(keys, key=lambda k: int(k[4:]))]
         return cls(cams)
+
+
+def _camera_from_table(path, key, table):
+    """One :class:`Camera` from a ``[cam_N]`` table, every field checked first."""
+    missing = [f for f in _FIELDS if f not in table]
+    if missing:
+        raise InputError(f"{path}: [{key}] lacks {missing}; expected fields {_FIELDS}")
+    name, size = table["name"], table["size"]
+    if not isinstance(name, str) or not name:
+        raise InputError(f"{path}: [{key}] name = {name!r}, expected a non-empty string")
+    if not (isinstance(size, list) and len(size) == 2
+            and all(isinstance(x, int) and not isinstance(x, bool) and x >= 1 for x in size)):
+        raise InputError(f"{path}: [{key}] size = {size!r}, expected [width, height], "
+                         "integers >= 1")
+    shapes = {"matrix": [(3, 3)], "rotation": [(3,)], "translation": [(3,)],
+              "distortions": [(4,), (5,), (8,), (12,), (14,)]}
+    values = {}
+    for f, allowed in shapes.items():
+        try:
+            value = np.array(table[f], dtype=float)
+        except (TypeError, ValueError, OverflowError):
+            raise InputError(f"{path}: [{key}] {f} = {str(table[f])[:80]}, expected numbers "
+                             f"of shape {allowed[0]}") from None
+        if value.shape not in allowed:
+            raise InputError(f"{path}: [{key}] {f} has shape {value.shape}, expected "
+                             + " or ".join(map(str, allowed)))
+        if not np.all(np.isfinite(value)):
+            raise InputError(f"{path}: [{key}] {f} = {value.tolist()} is not finite")
+        values[f] = value
+    K = values["matrix"]
+    if not (K[0, 0] > 0 and K[1, 1] > 0 and np.array_equal(K[2], [0.0, 0.0, 1.0])
+            and K[1, 0] == 0):
+        raise InputError(f"{path}: [{key}] matrix = {K.tolist()}, expected a pinhole matrix "
+                         "[[fx, s, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0")
+    return Camera(name=name, size=size, **values)
