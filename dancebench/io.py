@@ -508,11 +508,10 @@ def load_audio(path, sr=16000):
     Raises
     ------
     InputError
-        The file is missing, unreadable, truncated or empty.
+        The file is missing, not a regular file, unreadable, truncated or empty.
     """
     path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: audio file not found")
+    check_input_file(path, "audio file")
     try:
         data, rate = sf.read(str(path), dtype="float32", always_2d=True)
     except (sf.LibsndfileError, RuntimeError) as err:

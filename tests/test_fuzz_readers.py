@@ -41,7 +41,7 @@ from synth_data.scenarios import generate
 EXAMPLES = 60
 #: Seconds a reader may take on one input before it counts as a hang.
 HANG_S = 20
-FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True,
+FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture,
                                        HealthCheck.too_slow])
 CONFIGS = Path(dancebench.__file__).parent / "configs"

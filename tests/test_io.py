@@ -1,4 +1,5 @@
 import json
+import os
 import shutil
 
 import cv2
@@ -182,3 +183,41 @@ def test_load_audio_wav_round_trip_and_bad_files(tmp_path):
     sf.write(tmp_path / "empty.wav", np.zeros(0), 16000)
     with pytest.raises(InputError, match="empty.wav: no audio samples"):
         load_audio(tmp_path / "empty.wav")
+
+
+@pytest.mark.parametrize("key, value, expected", [
+    ("fps", 0, "a finite number > 0"),
+    ("fps", True, "a finite number > 0"),
+    ("n_frames", 6.0, "an integer >= 1"),
+    ("sample_rate", "16000", "an integer >= 1"),
+    ("size", [64], r"\[width, height\], integers >= 1"),
+    ("cameras", ["cam00", "cam00"], "a non-empty list of distinct camera names"),
+    ("videos", {"cam00": "/etc/passwd"}, "video path relative to the take, inside it"),
+    ("files", {"../x": "0" * 64}, "path relative to the take"),
+    ("files", {"audio.wav": "abc"}, r"sha256 \(64 lowercase hex digits\)"),
+    ("kind", "track", "'track', expected 'take'"),
+    ("schema", 2, r"expected 1 \(the format version\)"),
+])
+def test_take_json_fields_have_their_types_and_ranges(copy, key, value, expected):
+    _edit_json(copy / "take.json", **{key: value})
+    with pytest.raises(TakeError, match=f"take.json: {key}.*{expected}"):
+        load_take(copy)
+
+
+def test_take_json_that_is_not_an_object_or_not_a_file(copy):
+    (copy / "take.json").write_text("[1, 2]")
+    with pytest.raises(TakeError, match="take.json: a JSON list, expected an object"):
+        load_take(copy)
+    (copy / "take.json").unlink()
+    os.mkfifo(copy / "take.json")
+    with pytest.raises(TakeError, match=r"take.json: is a named pipe \(FIFO\), expected"):
+        load_take(copy)
+
+
+def test_audio_must_match_take_json_and_be_a_regular_file(copy, tmp_path):
+    _edit_json(copy / "take.json", n_samples=3201)
+    with pytest.raises(TakeError, match="audio.wav: 3200 samples, take.json says 3201"):
+        load_take(copy)
+    os.mkfifo(tmp_path / "pipe.wav")
+    with pytest.raises(InputError, match=r"pipe.wav: is a named pipe \(FIFO\)"):
+        load_audio(tmp_path / "pipe.wav")
