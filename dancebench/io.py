@@ -177,7 +177,8 @@ class Check:
         The file checked, relative to the folder (``"video/cam00.mp4"``).
     status : str
         ``"ok"``, ``"problem"`` (the file breaks the format), ``"skipped"`` (not checkable
-        because a file it depends on has a problem) or ``"note"`` (``truth/``, not checked).
+        because a file it depends on has a problem) or ``"note"`` (``truth/``, not
+        checked; keys of ``take.json`` the format does not have, which are not read).
     message : str
         What was found: a summary when ok, else the file, the value and what was expected.
     """
@@ -268,6 +269,11 @@ def check_take(path, *, n_dof=N_DOF):
     meta = attempt(meta_name, _read_meta, _describe_meta, path, kind)
     if meta is None and not path.is_dir():
         return checks
+    if meta is not None:
+        extra = sorted(set(read_json(path / meta_name, meta_name)) - set(TAKE_FIELDS))
+        if extra:
+            checks.append(Check(meta_name, "note", f"keys not in the format, not read: "
+                                f"{', '.join(extra)} (a misspelt field?)"))
     if kind == "take":
         attempt("body.json", _read_body, repr, path, n_dof)
         rig = attempt("cameras.toml", _read_rig, lambda r: f"{len(r)} cameras "

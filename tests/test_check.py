@@ -99,6 +99,15 @@ def test_problems_name_the_file_the_value_and_what_was_expected(copy):
     assert second.endswith("cam01.mp4: sha256 differs from take.json (file modified?)")
 
 
+def test_keys_the_format_does_not_have_are_noted(copy, capsys):
+    _edit_json(copy / "take.json", n_sample=3200, scenario="random")
+    checks = check_take(copy)
+    assert not _problems(checks)
+    assert ("note     take.json: keys not in the format, not read: n_sample, scenario (a "
+            "misspelt field?)") in [str(c) for c in checks]
+    assert main(["check", str(copy)]) == 0
+
+
 def test_truth_is_never_read(copy):
     # junk in truth/ whose hashes no longer match take.json: the checker does not look
     shutil.rmtree(copy / "truth")
