@@ -16,7 +16,7 @@ must be a regular file (:func:`dancebench.files.check_input_file`) before it is 
 
 :func:`check_take` runs the same checks one by one and reports each instead of stopping
 at the first problem (``dancebench check``); it accepts a music track folder
-(``track.json``, ``audio.wav``) too. A folder passes it exactly when :func:`load_take`
+(``track.json``, ``audio.wav``) too. A take folder passes it exactly when :func:`load_take`
 with ``verify=True`` accepts it.
 
 A take holds only what a real recording has. Of ``take.json`` the reader keeps the
