@@ -32,7 +32,7 @@ from dancebench.capture.cameras import CameraGroup
 from dancebench.capture.config import load_config
 from dancebench.errors import InputError
 from dancebench.files import check_input_file, read_json
-from dancebench.io import load_take
+from dancebench.io import check_take, load_take
 from dancebench.motion.figures import FigureModel, GroupHMM, load_figures, save_figures
 from synth_data.bodies import default_body_spec
 from synth_data.scenarios import generate
@@ -169,6 +169,23 @@ def test_fuzz_take_json(work, take, data):
     err = loads_or_refuses(lambda p: load_take(p, verify=True), work, named=work)
     if err is None:  # it loads only if what it says still holds
         assert load_take(work).n_frames == doc["n_frames"]
+    # the checker never raises, and finds a problem exactly when the reader refuses
+    with no_hang():
+        problems = [c.message for c in check_take(work) if c.status == "problem"]
+    assert (err is None) == (not problems) and (err is None or str(err) in problems)
+
+
+@FUZZ
+@given(text=st.text(max_size=120) | st.binary(max_size=120).map(lambda b: b.decode("latin-1")),
+       header=st.booleans())
+def test_fuzz_segments_csv(work, take, text, header):
+    shutil.copy(take / "take.json", work / "take.json")
+    (work / "segments.csv").write_bytes(
+        (("figure,genre,start_frame,end_frame\n" if header else "") + text).encode(
+            "utf-8", errors="surrogatepass"))
+    err = loads_or_refuses(load_take, work, named=work / "segments.csv")
+    if err is None:
+        assert all(0 <= a < b <= 6 for _, _, a, b in load_take(work).segments)
 
 
 # ---------------------------------------------------------------------- body.json
