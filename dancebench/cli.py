@@ -128,6 +128,10 @@ def _cmd_check(args):
     if not Path(args.take).is_dir():
         raise InputError(f"{args.take}: no such folder; expected a take or music track "
                          "directory")
+    import cv2
+
+    # a video OpenCV cannot open is reported as a problem line; its own log would repeat it
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
     checks = check_take(args.take, n_dof=None if args.any_body else 22)
     for check in checks:
         print(check)
