@@ -232,7 +232,9 @@ def check_take(path, *, n_dof=N_DOF):
     """Check every file of a take (or music track) folder against the take format.
 
     The checks are those of :func:`load_take` with ``verify=True``, run one by one so that
-    every problem is reported, not only the first. ``truth/`` is never opened.
+    every problem is reported, not only the first: when ``take.json`` has a problem, each
+    other file is checked against the fields of ``take.json`` it needs if those are valid,
+    and skipped otherwise. ``truth/`` is never opened.
 
     Parameters
     ----------
@@ -269,41 +271,63 @@ def check_take(path, *, n_dof=N_DOF):
     meta = attempt(meta_name, _read_meta, _describe_meta, path, kind)
     if meta is None and not path.is_dir():
         return checks
-    if meta is not None:
-        extra = sorted(set(read_json(path / meta_name, meta_name)) - set(TAKE_FIELDS))
-        if extra:
-            checks.append(Check(meta_name, "note", f"keys not in the format, not read: "
-                                f"{', '.join(extra)} (a misspelt field?)"))
+    raw = _raw_meta(path, meta_name)
+    extra = sorted(set(raw) - set(TAKE_FIELDS))
+    if extra:
+        checks.append(Check(meta_name, "note", f"keys not in the format, not read: "
+                            f"{', '.join(extra)} (a misspelt field?)"))
+    # with a problem in take.json, each file is still checked against the fields it needs
+    # when those are valid
+    fields = meta if meta is not None else {
+        k: v for k, v in raw.items()
+        if k in TAKE_FIELDS and (k not in FIELD_RULES or FIELD_RULES[k][0](v))}
+    broken = {k for k in raw if k in TAKE_FIELDS} - set(fields)
+
+    def usable(needed, read=()):
+        """The fields if ``needed`` are valid and none of ``read`` is broken, else None."""
+        return fields if set(needed) <= set(fields) and not broken & set(read) else None
+
     if kind == "take":
         attempt("body.json", _read_body, repr, path, n_dof)
+        rig_fields = usable(["cameras"], ["size"])
         rig = attempt("cameras.toml", _read_rig, lambda r: f"{len(r)} cameras "
-                      f"({', '.join(r.names)})", path, meta)
-        if meta is None:
-            skip("video/", meta_name)
-        for name in (meta or {}).get("cameras", []):
-            if rig is None:
+                      f"({', '.join(r.names)})", path, rig_fields)
+        video_fields = usable(["cameras", "n_frames"], ["videos", "size"])
+        if video_fields is None:
+            skip("video/", f"a field of {meta_name} they need")
+        for name in (video_fields or {}).get("cameras", []):
+            if rig is None or rig_fields is None:
                 skip(f"video of {name}", "cameras.toml")
                 continue
             camera = rig[rig.names.index(name)]
-            video = _video_path(path, meta, camera)
-            attempt(_relative(path, video), _check_video,
-                    lambda v, c=camera: f"opens, {meta['n_frames']} frames of "
-                    f"{c.size[0]}x{c.size[1]}", path, meta, camera)
-    attempt("audio.wav", _check_audio, _describe_audio, path, meta)
+            attempt(_relative(path, _video_path(path, video_fields, camera)), _check_video,
+                    lambda v, c=camera: f"opens, {fields['n_frames']} frames of "
+                    f"{c.size[0]}x{c.size[1]}", path, video_fields, camera)
+    attempt("audio.wav", _check_audio, _describe_audio, path,
+            usable(["sample_rate"], ["n_samples"]))
     if kind == "take":
-        if meta is None:
-            skip("segments.csv", meta_name)
-        elif (path / "segments.csv").exists():
+        if "n_frames" not in fields:
+            skip("segments.csv", f"{meta_name}'s n_frames")
+        elif (path / "segments.csv").exists() or (path / "segments.csv").is_symlink():
             attempt("segments.csv", _read_segments, lambda s: f"{len(s)} segments",
-                    path / "segments.csv", meta["n_frames"])
+                    path / "segments.csv", fields["n_frames"])
         else:
             checks.append(Check("segments.csv", "ok", "absent (labels are optional)"))
-    if meta is not None:
-        for rel, digest in _listed_files(meta):
+    if "files" in fields:
+        for rel, digest in _listed_files(fields):
             attempt(rel, _verify_hash, lambda _: "sha256 matches", path, rel, digest)
     if (path / "truth").exists():
         checks.append(Check("truth/", "note", "present, not checked (simulated take)"))
     return checks
+
+
+def _raw_meta(path, name):
+    """The metadata file's object as parsed, or an empty one when it does not parse."""
+    try:
+        raw = read_json(path / name, name, max_bytes=MAX_META_BYTES)
+    except InputError:
+        return {}
+    return raw if isinstance(raw, dict) else {}
 
 
 def _relative(path, file):

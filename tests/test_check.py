@@ -73,14 +73,36 @@ def test_every_problem_is_reported_not_only_the_first(copy, capsys):
     _edit_json(copy / "take.json", fps=0)
     (copy / "cameras.toml").write_text("[cam_0\n")
     (copy / "segments.csv").write_text("figure,genre,start_frame,end_frame\nx,none,3,99\n")
-    problems = _problems(check_take(copy))
+    checks = check_take(copy)
+    problems = _problems(checks)
     assert "fps = 0, expected a finite number > 0" in problems["take.json"]
     assert "not valid TOML" in problems["cameras.toml"]
+    # segments.csv needs n_frames only, which is fine: it is still checked
+    assert "frames [3, 99) outside [0, 6)" in problems["segments.csv"]
     assert "body.json" not in problems   # checked on its own, and fine
     assert main(["check", str(copy)]) == 1
     out = capsys.readouterr().out
-    assert "skipped  video/: not checked: take.json has a problem" in out
-    assert "problems" not in out and "2 of" in out.splitlines()[-1]
+    assert "skipped  video of cam00: not checked: cameras.toml has a problem" in out
+    n_problems = sum(c.status == "problem" for c in checks)
+    assert n_problems >= 4 and out.splitlines()[-1].endswith(
+        f"{n_problems} of {len(checks)} checks found a problem")
+
+
+def test_files_are_checked_against_the_valid_fields_of_a_broken_take_json(copy):
+    _edit_json(copy / "take.json", fps="fast", size=[64])
+    (copy / "video" / "cam01.mp4").write_bytes(b"")
+    checks = check_take(copy)
+    problems = _problems(checks)
+    assert "fps = 'fast'" in problems["take.json"]
+    # the videos read `size`, which is broken: skipped; the hashes need `files` only
+    assert "skipped  video/: not checked: a field of take.json they need has a problem" in [
+        str(c) for c in checks]
+    assert "sha256 differs" in problems["video/cam01.mp4"]
+    _edit_json(copy / "take.json", size=[64, 48])
+    assert "OpenCV cannot open it" in _problems(check_take(copy))["video/cam01.mp4"]
+    _edit_json(copy / "take.json", n_frames="six")
+    assert [str(c) for c in check_take(copy) if c.file == "segments.csv"][0] == (
+        "skipped  segments.csv: not checked: take.json's n_frames has a problem")
 
 
 def test_problems_name_the_file_the_value_and_what_was_expected(copy):
