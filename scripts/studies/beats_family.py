@@ -1,0 +1,174 @@
+"""Beat and tempo tracking on the world's music family, at development seeds only.
+
+Renders ``--n`` tracks of the music family (:func:`synth_data.music.render` with a style
+from :func:`synth_data.music.draw_style`): genre uniform over salsa, belly and the
+unknown styles, tempo uniform in 60-200 BPM, half of the tracks at a constant tempo and
+half with a slow ``drift`` (:func:`synth_data.tempo.tempo_curve`), length uniform in
+20-30 s. Each track is analysed by :func:`dancebench.audio.analyze` and by librosa's
+tracker (:func:`dancebench.audio.beats.librosa_beats`) and scored with
+:func:`dancebench.metrics.beats.evaluate` (mir_eval). Also white noise, pink noise and
+silence clips, where the right answer is "no beat".
+
+Printed: Acc1, Acc2, beat F and the "no beat" rate, ours / librosa's, overall and per
+meter, chord_every, swing, tempo band, genre and tempo curve; the worst tracks; the
+"no beat" rate on the noise clips; our confidence on music and on noise.
+
+Seeds: track ``i`` draws everything from ``np.random.default_rng([first_seed, i])``;
+``first_seed`` must be a development seed (0-9999, :data:`dancebench.bench.seeds.DEV_SEEDS`)
+-- report seeds are never used for tuning.
+
+Usage (a few minutes on one core)::
+
+    nice -n 10 python scripts/studies/beats_family.py --n 48 --first-seed 100
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections import defaultdict
+
+import numpy as np
+
+from dancebench.audio import SAMPLE_RATE, analyze
+from dancebench.audio.beats import librosa_beats
+from dancebench.bench.seeds import DEV_SEEDS
+from dancebench.metrics.beats import evaluate
+from synth_data import music
+from synth_data.tempo import DRIFT_DEPTH, tempo_curve
+
+GENRES = ("salsa", "belly", *music.UNKNOWN_STYLES)
+BPM_RANGE = (60.0, 200.0)
+DURATION_S = (20.0, 30.0)
+BANDS = ((60, 90), (90, 120), (120, 160), (160, 200))
+
+
+def family_track(first_seed, index):
+    """One track of the family: (audio, reference beats, tempo curve, description)."""
+    rng = np.random.default_rng([first_seed, index])
+    genre = GENRES[int(rng.integers(len(GENRES)))]
+    style = music.draw_style(genre, rng)
+    bpm = float(rng.uniform(*BPM_RANGE))
+    duration = float(rng.uniform(*DURATION_S))
+    kind = "drift" if index % 2 else "constant"
+    curve = tempo_curve(kind, bpm, duration, depth=DRIFT_DEPTH if kind == "drift" else None,
+                        rng=rng)
+    audio, beats = music.render(genre, curve, duration_s=duration, sample_rate=SAMPLE_RATE,
+                                first_beat_s=float(rng.uniform(0.0, 1.0)), rng=rng,
+                                style=style)
+    info = {"index": index, "genre": genre, "bpm": bpm, "curve": kind, "duration_s": duration,
+            **style}
+    return audio.astype(np.float32), beats[:, 0], curve, info
+
+
+def noise_clip(kind, first_seed, index, duration_s=20.0):
+    """White or pink noise, or silence, of ``duration_s``."""
+    rng = np.random.default_rng([first_seed, 1_000_000 + index])
+    n = int(duration_s * SAMPLE_RATE)
+    if kind == "silence":
+        return np.zeros(n, dtype=np.float32)
+    white = rng.standard_normal(n)
+    if kind == "pink":
+        spectrum = np.fft.rfft(white)
+        spectrum[1:] /= np.sqrt(np.arange(1, len(spectrum)))
+        white = np.fft.irfft(spectrum, n)
+    return (0.5 * white / np.max(np.abs(white))).astype(np.float32)
+
+
+def groups(info):
+    """The table rows a track belongs to."""
+    band = next(f"{lo}-{hi}" for lo, hi in BANDS if info["bpm"] <= hi)
+    return ["overall", f"meter {info['meter']}", f"chord_every {info['chord_every']}",
+            f"swing {'yes' if info['swing'] > 0 else 'no'}", f"bpm {band}",
+            f"genre {info['genre']}", f"curve {info['curve']}"]
+
+
+def table(rows):
+    """Print the per-group means, ours / librosa."""
+    grouped = defaultdict(list)
+    for row in rows:
+        for name in groups(row["info"]):
+            grouped[name].append(row)
+    print(f"{'group':24s} {'n':>3s}  {'Acc1':>11s}  {'Acc2':>11s}  {'beat F':>11s}  "
+          f"{'no beat':>11s}")
+    for name in sorted(grouped, key=lambda g: (g != "overall", g)):
+        members = grouped[name]
+        cells = []
+        for key in ("acc1", "acc2", "f_measure", "no_beat"):
+            ours = np.mean([r["ours"][key] for r in members])
+            lib = np.mean([r["librosa"][key] for r in members]) if "librosa" in members[0] \
+                else float("nan")
+            cells.append(f"{ours:5.3f}/{lib:5.3f}")
+        print(f"{name:24s} {len(members):3d}  " + "  ".join(cells))
+
+
+def score(beats, bpm, curve, ref_beats, ref_curve):
+    scores = evaluate(ref_beats, beats, ref_curve, estimated_bpm=bpm,
+                      estimated_curve=curve if len(curve) else None)
+    return {"acc1": float(scores["acc1"]), "acc2": float(scores["acc2"]),
+            "f_measure": scores["f_measure"], "no_beat": float(bpm is None),
+            "bpm": bpm}
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, default=48, help="music tracks")
+    parser.add_argument("--noise", type=int, default=10, help="clips of each noise kind")
+    parser.add_argument("--first-seed", type=int, default=100, help="a development seed")
+    parser.add_argument("--no-librosa", action="store_true")
+    parser.add_argument("--json", help="write every row to this file")
+    args = parser.parse_args(argv)
+    if args.first_seed not in DEV_SEEDS:
+        parser.error(f"--first-seed {args.first_seed} is a report seed; studies use "
+                     f"development seeds {DEV_SEEDS.start}-{DEV_SEEDS.stop - 1}")
+    began = time.perf_counter()
+    rows, ours_s, audio_s = [], 0.0, 0.0
+    for i in range(args.n):
+        audio, ref_beats, ref_curve, info = family_track(args.first_seed, i)
+        result = analyze(audio, SAMPLE_RATE)
+        ours_s += result.seconds
+        audio_s += result.duration_s
+        row = {"info": info, "ours": score(result.beats, result.tempo_bpm, result.tempo_curve,
+                                           ref_beats, ref_curve)}
+        row["ours"]["confidence"] = getattr(result, "confidence", float("nan"))
+        row["ours"]["reason"] = result.reason
+        if not args.no_librosa:
+            lib_beats, lib_bpm, _ = librosa_beats(audio, SAMPLE_RATE)
+            row["librosa"] = score(lib_beats, lib_bpm, np.zeros((0, 2)), ref_beats, ref_curve)
+        rows.append(row)
+    table(rows)
+    print("\nworst tracks (ours):")
+    for row in sorted(rows, key=lambda r: r["ours"]["f_measure"])[:10]:
+        info, ours = row["info"], row["ours"]
+        est = "none" if ours["bpm"] is None else f"{ours['bpm']:.1f}"
+        print(f"  #{info['index']:<3d} {info['genre']:6s} {info['meter']:4s} "
+              f"chords {str(info['chord_every']):9s} swing {info['swing']:.2f} "
+              f"{info['curve']:8s} {info['bpm']:6.1f} BPM -> {est:>6s}  "
+              f"F {ours['f_measure']:.3f}  conf {ours['confidence']:.3f}")
+    print("\nnoise clips (20 s): 'no beat' rate ours / librosa; our confidence")
+    noise_rows = []
+    for kind in ("white", "pink", "silence"):
+        ours, lib, conf = [], [], []
+        for i in range(args.noise):
+            clip = noise_clip(kind, args.first_seed, i)
+            result = analyze(clip, SAMPLE_RATE)
+            ours.append(result.tempo_bpm is None)
+            conf.append(getattr(result, "confidence", float("nan")))
+            if not args.no_librosa:
+                lib.append(librosa_beats(clip, SAMPLE_RATE)[1] is None)
+            noise_rows.append({"kind": kind, "no_beat": bool(ours[-1]), "confidence": conf[-1]})
+        print(f"  {kind:8s} {args.noise:3d}  {np.mean(ours):5.3f}/"
+              f"{np.mean(lib) if lib else float('nan'):5.3f}  confidence max {np.max(conf):.3f}")
+    music_conf = [r["ours"]["confidence"] for r in rows]
+    print(f"\nconfidence on music: min {np.min(music_conf):.3f}, median "
+          f"{np.median(music_conf):.3f}")
+    print(f"ours: {audio_s / max(ours_s, 1e-9):.0f}x real time (tempo and beats, this "
+          f"machine's load); study took {time.perf_counter() - began:.0f} s")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"music": rows, "noise": noise_rows}, f, indent=1, default=str)
+
+
+if __name__ == "__main__":
+    main()
