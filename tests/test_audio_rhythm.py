@@ -165,7 +165,7 @@ def test_silence_noise_and_short_clip_report_no_beat():
     noisy = analyze(0.3 * rng.standard_normal(SR * 8).astype(np.float32), SR)
     assert noisy.tempo_bpm is None and "no periodicity" in noisy.reason
     tone = analyze(0.3 * np.sin(2 * np.pi * 440 * np.arange(SR * 6) / SR), SR)
-    assert tone.tempo_bpm is None and "almost no onsets" in tone.reason
+    assert tone.tempo_bpm is None and "no periodicity" in tone.reason
     short = analyze(click_train(lambda t: 120, 0.5)[0], SR)
     assert short.tempo_bpm is None and "shorter than two beats" in short.reason
     assert short.tempo_curve.shape == (0, 2)

@@ -7,19 +7,29 @@ The audio half of Ofli et al. (ICASSP 2008). Modules:
   octave-error remedy, local tempo curve;
 - :mod:`~dancebench.audio.beats` -- pulse-train phase and tempo-following beats, and
   librosa's tracker for comparison;
-- :mod:`~dancebench.audio.harmony` -- chord changes in the bass, a cue to the metrical
-  level;
+- :mod:`~dancebench.audio.harmony` -- chord changes in the bass: every how many beats
+  the harmony changes;
 - :mod:`~dancebench.audio.genre` -- 39-D MFCC features and the per-genre HMM classifier.
 
 The entry point is :func:`analyze`, which runs the three rhythm stages on samples at
 16 kHz mono (:func:`dancebench.io.load_audio` reads and resamples files) and returns an
-:class:`AudioAnalysis`. Silence, noise and clips too short to hold two beats give an
-explicit "no beat found" result (``tempo_bpm is None``, ``reason`` says why); bad
-arrays raise :class:`~dancebench.errors.InputError`. "No beat" means: shorter than two
-beats at ``bpm_min``; a silent envelope; fewer strong onset frames (at least 0.2 of the
-largest) than ``MIN_ONSET_RATE`` (1) per second of audio; or a best tempo path whose
-mean comb score is below ``MIN_SCORE`` (0.3; white and pink noise score 0.1-0.18, this
-project's music 0.4-0.95).
+:class:`AudioAnalysis`; bad arrays raise :class:`~dancebench.errors.InputError`.
+
+No beat, and the confidence of a beat
+-------------------------------------
+Every result carries its pulse evidence ``confidence``
+(:func:`~dancebench.audio.tempo.pulse_evidence`): how many standard deviations the
+periodicity of its onsets stands above that of the same onsets shuffled in blocks,
+surrogates with every onset and no beat. "No beat" is reserved for audio whose pulse
+is indistinguishable from such noise, not for music below a score fitted on some music:
+the clip is shorter than two beats at ``bpm_min``, or its envelope is silent, or its
+evidence is below ``NOISE_Z`` (5) standard deviations, or fewer than three beats could
+be tracked. ``NOISE_Z`` is a significance level, set by the null distribution rather than by any
+music: with 32 surrogates the z-score of an envelope without a pulse follows roughly a
+Student t with 31 degrees of freedom, which exceeds 5 with probability about 1e-5. Beside it, ``presence`` says how reliably the
+tracked beats meet an onset (:func:`~dancebench.audio.beats.beat_presence`) and
+``harmonic_period`` every how many of them the bass harmony changes
+(:func:`~dancebench.audio.harmony.harmonic_period`), both estimated from the music.
 """
 
 from __future__ import annotations
@@ -29,15 +39,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dancebench.audio.beats import beat_tempo_curve, choose_level, librosa_beats
-from dancebench.audio.harmony import bass_chroma
+from dancebench.audio.beats import beat_presence, beat_tempo_curve, choose_level, librosa_beats
+from dancebench.audio.harmony import bass_chroma, chord_novelty, harmonic_period
 from dancebench.audio.onsets import spectral_flux, validate_samples
-from dancebench.audio.tempo import global_tempo, tempo_curves
+from dancebench.audio.tempo import global_tempo, pulse_evidence, tempo_curves
 from dancebench.errors import InputError
 
 SAMPLE_RATE = 16000
-MIN_SCORE = 0.3
-MIN_ONSET_RATE = 1.0
+NOISE_Z = 5.0
 
 
 @dataclass
@@ -66,6 +75,16 @@ class AudioAnalysis:
         Wall-clock time of the analysis (onsets, tempo and beats).
     reason : str or None
         Why no beat was found, else ``None``.
+    confidence : float
+        Pulse evidence in standard deviations above block-shuffled surrogates of the
+        envelope (:func:`~dancebench.audio.tempo.pulse_evidence`); 0 for a silent or
+        too short clip. No beat is reported below ``NOISE_Z``.
+    presence : float
+        :func:`~dancebench.audio.beats.beat_presence` of the beats (0 without beats).
+    harmonic_period : int or None
+        Every how many beats the bass harmony changes
+        (:func:`~dancebench.audio.harmony.harmonic_period`); ``None`` without evidence
+        (a drone, no beats, too few of them).
     librosa : dict or None
         With ``compare=True``: ``beats``, ``tempo_bpm`` and ``seconds`` of
         :func:`~dancebench.audio.beats.librosa_beats` on the same samples.
@@ -80,6 +99,9 @@ class AudioAnalysis:
     duration_s: float
     seconds: float
     reason: str | None = None
+    confidence: float = 0.0
+    presence: float = 0.0
+    harmonic_period: int | None = None
     librosa: dict | None = None
 
 
@@ -122,34 +144,35 @@ def analyze(samples, sr, *, bpm_min=60.0, bpm_max=200.0, compare=False, onset_op
     envelope, frame_rate = spectral_flux(samples, sr, **(onset_options or {}))
     limits = {"bpm_min": bpm_min, "bpm_max": bpm_max}
     shortest = 2 * 60.0 / bpm_min
-    reason = None
+    reason, confidence = None, 0.0
     if duration < shortest:
         reason = (f"no beat found: a clip of {duration:.2f} s is shorter than two beats at "
                   f"{bpm_min:g} BPM ({shortest:.2f} s)")
     elif not envelope.any():
         reason = "no beat found: the signal is silent"
-    elif np.count_nonzero(envelope >= 0.2) < MIN_ONSET_RATE * duration:
-        reason = ("no beat found: almost no onsets (fewer than one strong onset frame every "
-                  f"{1 / MIN_ONSET_RATE:g} s: a steady tone, or silence after one click?)")
     else:
-        candidates = tempo_curves(envelope, frame_rate, **limits, **(tempo_options or {}))
-        if max(comb.mean() for _, comb in candidates.values()) < MIN_SCORE:
-            reason = ("no beat found: the onsets have no periodicity in "
-                      f"{bpm_min:g}-{bpm_max:g} BPM (noise, or no rhythm)")
+        confidence = pulse_evidence(envelope, frame_rate, **limits)
+        if confidence < NOISE_Z:
+            reason = (f"no beat found: the onsets have no periodicity in {bpm_min:g}-"
+                      f"{bpm_max:g} BPM distinguishable from noise (evidence "
+                      f"{confidence:.1f} < {NOISE_Z:g} standard deviations)")
     if reason is None:
+        candidates = tempo_curves(envelope, frame_rate, **limits, **(tempo_options or {}))
         window_curve, beats = choose_level(envelope, frame_rate, candidates,
-                                           chroma=bass_chroma(samples, sr),
                                            **(beat_options or {}))
         if len(beats) < 3:
             reason = "no beat found: fewer than three beats could be tracked"
+    period = None
     if reason is None:
         curve = beat_tempo_curve(beats)
         bpm = global_tempo(envelope, frame_rate, float(np.median(curve[:, 1])), **limits)
+        period = harmonic_period(chord_novelty(*bass_chroma(samples, sr), beats))
     else:
         beats, bpm, curve, window_curve = np.zeros(0), None, np.zeros((0, 2)), np.zeros((0, 2))
     seconds = time.perf_counter() - began
     result = AudioAnalysis(envelope, frame_rate, beats, bpm, curve, window_curve, duration,
-                           seconds, reason)
+                           seconds, reason, confidence,
+                           beat_presence(envelope, frame_rate, beats), period)
     if compare:
         lib_beats, lib_bpm, lib_seconds = librosa_beats(samples, sr)
         result.librosa = {"beats": lib_beats, "tempo_bpm": lib_bpm, "seconds": lib_seconds}

@@ -33,19 +33,7 @@ Method (Alonso, David & Richard, ISMIR 2004, extended to a varying tempo)
    neither tempo). Then each stretch is tracked on its own (its phase found afresh; the
    tempo rows of windows reaching over its ends left out) at the fastest level whose
    mean comb is within ``octave_ratio`` of the best and whose beats pass the presence
-   test, unless the chords say otherwise (:func:`~dancebench.audio.harmony.harmonic_period`
-   of the bass chroma at its beats; chords are taken to change every ``BAR_PERIOD``, 4,
-   beats). Beats meeting a chord change only every 8 count the eighths of 4/4 bars
-   (rock at 60 and 90 BPM, whose eighth hi-hats and bass pass the presence test at twice
-   its tempo): the level at half the tempo is taken if it competes and passes the
-   presence test too. Beats meeting one every 2 count half notes (salsa at 200 BPM,
-   whose fast beats fall just short of the presence test, 0.15-0.18): the level at
-   twice the tempo is taken if it competes, meets a change every 4 of its beats and has
-   at least half ``min_presence``. Without chord changes (a drone) the level stays.
-   Measured on the 20 s sweep (60-200 BPM, four genres; seeds 0-5, then 6-11 held out):
-   Acc1 0.924 -> 1.000 and 0.938 -> 1.000, beat F 0.967 -> 0.992 and 0.971 -> 0.992;
-   the scenario tracks of seeds 0-2 and 60 s ``mixed`` and ``unknown`` tracks of seeds
-   0-11 unchanged (F 1.0); ``salsa-test`` of seed 8, once at half its tempo, fixed.
+   test.
    Neighbouring stretches at the same level, or an octave apart on an unchanged
    path (one piece heard at two levels), are merged and tracked again, so a track of
    one tempo is tracked whole, as by a global level choice. Measured on the ``mixed``
@@ -65,11 +53,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import maximum_filter1d
 
-from dancebench.audio.harmony import chord_novelty, harmonic_period
 from dancebench.audio.tempo import parabolic_offset
 
 LEVEL_MULTIPLES = (1 / 3, 1 / 2, 1.0, 2.0, 3.0)
-BAR_PERIOD = 4
 MAX_DISAGREEMENT = 0.1
 MIN_STRETCH_COMB = 0.4
 MIN_STRETCH_PASS = 0.5
@@ -306,7 +292,7 @@ def _segment_beats(envelope, frame_rate, curve, start_s, end_s, *, clear_s, **op
     return track_beats(envelope[low:high], frame_rate, local, **options) + low / frame_rate
 
 
-def choose_level(envelope, frame_rate, candidates, *, chroma=None, octave_ratio=0.75,
+def choose_level(envelope, frame_rate, candidates, *, octave_ratio=0.75,
                  min_presence=0.18, window_s=3.0, switch_s=1.5, **options):
     """The metrical level of the beat, window by window, among octave multiples of a path.
 
@@ -331,12 +317,6 @@ def choose_level(envelope, frame_rate, candidates, *, chroma=None, octave_ratio=
     candidates : dict
         ``{multiple: (curve, comb)}`` from :func:`dancebench.audio.tempo.tempo_curves`
         (curves on the same window centres, ``comb`` per window).
-    chroma : tuple or None
-        ``(chroma, frame_rate)``, the bass chromagram of the same audio from
-        :func:`dancebench.audio.harmony.bass_chroma`: a stretch whose beats meet a chord
-        change every 8 beats is tracked at half that tempo, one whose beats meet one
-        every 2 at twice that tempo, if that level competes too and passes the tests of
-        :func:`_stretch_level`. ``None``: no harmonic cue.
     octave_ratio : float
         A level competes in a window if its comb score reaches this fraction of the best ...
     min_presence : float
@@ -359,8 +339,6 @@ def choose_level(envelope, frame_rate, candidates, *, chroma=None, octave_ratio=
     curves = np.stack([candidates[m][0] for m in multiples])
     combs = np.stack([candidates[m][1] for m in multiples])
     centres = curves[0, :, 0]
-    slower = {i: multiples.index(m / 2) for i, m in enumerate(multiples) if m / 2 in multiples}
-    faster = {j: i for i, j in slower.items()}
     competing = combs >= octave_ratio * combs.max(axis=0)
     choice = np.argmax(combs, axis=0)
     passed = np.zeros_like(competing)
@@ -377,7 +355,6 @@ def choose_level(envelope, frame_rate, candidates, *, chroma=None, octave_ratio=
     while True:
         edges = [0.0, *times, len(envelope) / frame_rate]
         stretches = [_stretch_level(envelope, frame_rate, curves, combs, start_s, end_s,
-                                    slower=slower, faster=faster, chroma=chroma,
                                     octave_ratio=octave_ratio, min_presence=min_presence,
                                     clear_s=window_s / 2, **options)
                      for start_s, end_s in zip(edges[:-1], edges[1:], strict=True)]
@@ -417,18 +394,13 @@ def _same_music(level_a, level_b, path_ratio):
         MAX_DISAGREEMENT / 2))
 
 
-def _stretch_level(envelope, frame_rate, curves, combs, start_s, end_s, *, slower, faster,
-                   chroma, octave_ratio, min_presence, clear_s, **options):
+def _stretch_level(envelope, frame_rate, curves, combs, start_s, end_s, *, octave_ratio,
+                   min_presence, clear_s, **options):
     """Level (index into ``curves``) and beats of the stretch ``[start_s, end_s)``.
 
     The fastest level whose mean comb score over the stretch is within ``octave_ratio``
     of the best and whose beats, tracked on the stretch alone, have a presence of at
-    least ``min_presence``; else the best scoring level. Chords should change every
-    ``BAR_PERIOD`` beats: a level whose beats meet chord changes every ``2 * BAR_PERIOD``
-    beats yields to its ``slower`` level (index at half the tempo) when that one
-    competes and passes the presence test too; one whose beats meet them every
-    ``BAR_PERIOD / 2`` beats yields to its ``faster`` level when that one competes, meets
-    them every ``BAR_PERIOD`` of its beats and has at least half ``min_presence``.
+    least ``min_presence``; else the best scoring level.
     """
     centres = curves[0, :, 0]
     inside = (centres >= start_s) & (centres < end_s)
@@ -440,37 +412,15 @@ def _stretch_level(envelope, frame_rate, curves, combs, start_s, end_s, *, slowe
     competing = means >= octave_ratio * means[best]
 
     def tracked(level):
-        """The stretch's beats at a level and their presence."""
-        beats = _segment_beats(envelope, frame_rate, curves[level], start_s, end_s,
-                               clear_s=clear_s, **options)
-        return beats, beat_presence(envelope, frame_rate, beats)
+        """The stretch's beats at a level."""
+        return _segment_beats(envelope, frame_rate, curves[level], start_s, end_s,
+                              clear_s=clear_s, **options)
 
     for level in np.flatnonzero(competing):
-        beats, presence = tracked(level)
-        if presence < min_presence:
-            continue
-        period = _chord_period(chroma, beats)
-        half, double = slower.get(int(level)), faster.get(int(level))
-        if period == 2 * BAR_PERIOD and half is not None and competing[half]:
-            half_beats, half_presence = tracked(half)
-            if half_presence >= min_presence:
-                return half, half_beats
-        if period == BAR_PERIOD // 2 and double is not None and competing[double]:
-            double_beats, double_presence = tracked(double)
-            if (_chord_period(chroma, double_beats) == BAR_PERIOD
-                    and double_presence >= min_presence / 2):
-                return double, double_beats
-        return int(level), beats
-    return best, tracked(best)[0]
-
-
-def _chord_period(chroma, beats):
-    """Every how many ``beats`` the chords change; ``None`` without evidence or chroma.
-
-    ``chroma`` is ``(bass chromagram, frame_rate)`` or ``None``; see
-    :func:`~dancebench.audio.harmony.harmonic_period`.
-    """
-    return None if chroma is None else harmonic_period(chord_novelty(*chroma, beats))
+        beats = tracked(level)
+        if beat_presence(envelope, frame_rate, beats) >= min_presence:
+            return int(level), beats
+    return best, tracked(best)
 
 
 def _window_presence(envelope, frame_rate, curve, half_width_s, *, n_phases=32):
