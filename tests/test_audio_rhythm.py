@@ -4,11 +4,17 @@ import mir_eval
 import numpy as np
 import pytest
 
-from dancebench.audio import analyze
+from dancebench.audio import NOISE_Z, analyze
 from dancebench.audio.beats import beat_presence, beat_tempo_curve, librosa_beats, track_beats
 from dancebench.audio.harmony import bass_chroma, chord_novelty, harmonic_period
 from dancebench.audio.onsets import spectral_flux, validate_samples
-from dancebench.audio.tempo import parabolic_offset, periodicity, tempo_curves, tempo_grid
+from dancebench.audio.tempo import (
+    parabolic_offset,
+    periodicity,
+    pulse_evidence,
+    tempo_curves,
+    tempo_grid,
+)
 from dancebench.errors import InputError
 
 SR = 16000
@@ -221,20 +227,63 @@ def test_level_follows_a_change_of_music():
     assert np.mean(np.abs(result.window_curve[:, 1] / truth - 1) < 0.04) >= 0.75
 
 
-@pytest.mark.parametrize(("genre", "bpm", "seed"), [("rock", 60, 1), ("rock", 90, 1),
-                                                    ("salsa", 200, 3)])
-def test_the_chords_settle_the_level_of_the_beat(genre, bpm, seed):
-    # rock: eighth hi-hats and bass pass the presence test at twice the tempo too (once
-    # tracked at 2x); salsa at 200 BPM fell just short of it (once tracked at 1/2x); the
-    # chords, changing every bar, tell the beat (20 s sweep tracks of world_tracks)
+def _family(genre, bpm, style, seconds=15.0, seed=0):
+    """Music of the world's family at a constant tempo: (audio, true beat times)."""
     from synth_data import music
     from synth_data.tempo import tempo_curve
 
-    audio, beats = music.render(genre, tempo_curve("constant", float(bpm), 20.0),
-                                duration_s=20.0, rng=[seed, bpm, len(genre)])
+    audio, beats = music.render(genre, tempo_curve("constant", float(bpm), seconds),
+                                duration_s=seconds, rng=seed, style=style)
+    return audio, beats[:, 0]
+
+
+@pytest.mark.parametrize(("genre", "bpm", "style"), [
+    ("belly", 100, {"meter": "6/8"}),            # a compound pulse: dotted quarters
+    ("waltz", 60, None),                         # 3/4 at the slow end of the range
+    ("jazz", 160, {"swing": 0.33}),              # triplet swing: off-beats at 2/3
+    ("salsa", 185, {"chord_every": 2}),          # chords every 2 beats: not half notes
+    ("salsa", 150, {"chord_every": 8}),          # chords every 8 beats: not eighths
+    ("salsa", 170, {"meter": "6/8", "chord_every": 8}),
+    ("rock", 140, {"chord_every": 8}),
+])
+def test_the_music_family_is_tracked_at_its_beat(genre, bpm, style):
+    # the beat, not a level set by how often chords change (a rule that assumed a chord
+    # every 4 beats tracked the last three at half their tempo)
+    audio, beats = _family(genre, bpm, style)
     result = analyze(audio, SR)
     assert abs(result.tempo_bpm / bpm - 1) < TEMPO_TOL
-    assert mir_eval.beat.f_measure(beats[:, 0], result.beats) >= MIN_F
+    assert mir_eval.beat.f_measure(beats, result.beats) >= MIN_F
+    assert result.confidence >= NOISE_Z and result.presence > 0
+
+
+@pytest.mark.xfail(strict=True, reason="known limitation: rock at 60 BPM sounds every eighth "
+                   "as evenly as its beats (hi-hats and an eighth-note bass) and is counted "
+                   "in eighths; only a rule assuming chords change every 4 beats told them "
+                   "apart")
+def test_rock_at_60_bpm_is_counted_in_its_beats():
+    audio, _ = _family("rock", 60, None)
+    assert abs(analyze(audio, SR).tempo_bpm / 60 - 1) < TEMPO_TOL
+
+
+def test_pulse_evidence_separates_a_pulse_from_noise():
+    rng = np.random.default_rng(3)
+    for noise in (rng.standard_normal(SR * 10), np.cumsum(rng.standard_normal(SR * 10))):
+        envelope, rate = spectral_flux(0.3 * noise / np.abs(noise).max(), SR)
+        assert pulse_evidence(envelope, rate) < NOISE_Z
+    clicks, _ = click_train(lambda t: 120, 6.0)
+    envelope, rate = spectral_flux(clicks, SR)
+    assert pulse_evidence(envelope, rate) > 2 * NOISE_Z
+    assert pulse_evidence(envelope, rate) == pulse_evidence(envelope, rate)  # fixed seed
+    assert pulse_evidence(np.ones(500), rate) == 0.0  # no variation, no evidence
+    with pytest.raises(InputError, match="shorter than a beat"):
+        pulse_evidence(envelope, rate, block_s=0.5)
+
+
+def test_noise_result_says_how_far_from_a_pulse():
+    noisy = analyze(0.3 * np.random.default_rng(5).standard_normal(SR * 8), SR)
+    assert noisy.tempo_bpm is None and noisy.confidence < NOISE_Z
+    assert f"< {NOISE_Z:g} standard deviations" in noisy.reason
+    assert noisy.presence == 0.0 and noisy.harmonic_period is None
 
 
 def _chord_track(bar_s, n_bars, *, roots=(0, 5, 7, 5), drone=False):

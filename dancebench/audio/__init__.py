@@ -24,12 +24,14 @@ surrogates with every onset and no beat. "No beat" is reserved for audio whose p
 is indistinguishable from such noise, not for music below a score fitted on some music:
 the clip is shorter than two beats at ``bpm_min``, or its envelope is silent, or its
 evidence is below ``NOISE_Z`` (5) standard deviations, or fewer than three beats could
-be tracked. ``NOISE_Z`` is a significance level, set by the null distribution rather than by any
-music: with 32 surrogates the z-score of an envelope without a pulse follows roughly a
-Student t with 31 degrees of freedom, which exceeds 5 with probability about 1e-5. Beside it, ``presence`` says how reliably the
-tracked beats meet an onset (:func:`~dancebench.audio.beats.beat_presence`) and
-``harmonic_period`` every how many of them the bass harmony changes
-(:func:`~dancebench.audio.harmony.harmonic_period`), both estimated from the music.
+be tracked. ``NOISE_Z`` is a significance level, set by the null distribution rather
+than by any music: with 32 surrogates the z-score of an envelope without a pulse
+follows roughly a Student t with 31 degrees of freedom, which exceeds 5 with
+probability about 1e-5. Beside it, ``presence`` says how reliably the tracked beats
+meet an onset (:func:`~dancebench.audio.beats.beat_presence`) and ``harmonic_period``
+every how many of them the bass harmony changes
+(:func:`~dancebench.audio.harmony.harmonic_period`), both estimated from the music and
+neither used to decide the beat.
 """
 
 from __future__ import annotations

@@ -7,7 +7,10 @@ Layout of ``OUT/`` (times in seconds, tempi in BPM):
 - ``onsets.npy`` -- the spectral-flux onset envelope, float64 (K,), frame ``k`` at
   ``k / frame_rate`` seconds;
 - ``analysis.json`` -- sample rate, duration, ``frame_rate``, global ``tempo_bpm``
-  (``null`` when no beat is found), ``reason`` for no beat, wall time;
+  (``null`` when no beat is found), ``reason`` for no beat, the pulse evidence
+  ``confidence`` (standard deviations above noise; "no beat" below ``noise_z``), the
+  beats' ``presence`` and the ``harmonic_period`` in beats (see
+  :class:`dancebench.audio.AudioAnalysis`), wall time;
 - ``genre.csv`` (with a model) -- columns ``start_s, end_s, genre`` then
   ``loglik_<genre>`` per trained genre (mean log-likelihood per 10 ms frame, nats).
 
@@ -31,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dancebench.audio import SAMPLE_RATE, analyze
+from dancebench.audio import NOISE_Z, SAMPLE_RATE, analyze
 from dancebench.errors import InputError
 
 SUFFIXES = (".wav", ".flac")
@@ -100,6 +103,8 @@ def analyze_file(audio_path, out, *, model=None, figure=False):
         meta = {"audio": str(audio_path), "sample_rate": sr, "duration_s": result.duration_s,
                 "frame_rate": result.frame_rate, "tempo_bpm": result.tempo_bpm,
                 "n_beats": int(len(result.beats)), "reason": result.reason,
+                "confidence": result.confidence, "noise_z": NOISE_Z,
+                "presence": result.presence, "harmonic_period": result.harmonic_period,
                 "seconds": result.seconds}
         if classifier is not None:
             windows = classifier.predict_windows(samples, sr)

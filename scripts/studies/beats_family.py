@@ -104,6 +104,7 @@ def table(rows):
 
 
 def score(beats, bpm, curve, ref_beats, ref_curve):
+    """Acc1, Acc2, beat F and "no beat" of one tracker's output on one track."""
     scores = evaluate(ref_beats, beats, ref_curve, estimated_bpm=bpm,
                       estimated_curve=curve if len(curve) else None)
     return {"acc1": float(scores["acc1"]), "acc2": float(scores["acc2"]),
@@ -112,9 +113,10 @@ def score(beats, bpm, curve, ref_beats, ref_curve):
 
 
 def main(argv=None):
+    """Run the study and print its tables."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=48, help="music tracks")
-    parser.add_argument("--noise", type=int, default=10, help="clips of each noise kind")
+    parser.add_argument("--noise", type=int, default=20, help="clips of each noise kind")
     parser.add_argument("--first-seed", type=int, default=100, help="a development seed")
     parser.add_argument("--no-librosa", action="store_true")
     parser.add_argument("--json", help="write every row to this file")
@@ -131,7 +133,7 @@ def main(argv=None):
         audio_s += result.duration_s
         row = {"info": info, "ours": score(result.beats, result.tempo_bpm, result.tempo_curve,
                                            ref_beats, ref_curve)}
-        row["ours"]["confidence"] = getattr(result, "confidence", float("nan"))
+        row["ours"]["confidence"] = result.confidence
         row["ours"]["reason"] = result.reason
         if not args.no_librosa:
             lib_beats, lib_bpm, _ = librosa_beats(audio, SAMPLE_RATE)
@@ -154,7 +156,7 @@ def main(argv=None):
             clip = noise_clip(kind, args.first_seed, i)
             result = analyze(clip, SAMPLE_RATE)
             ours.append(result.tempo_bpm is None)
-            conf.append(getattr(result, "confidence", float("nan")))
+            conf.append(result.confidence)
             if not args.no_librosa:
                 lib.append(librosa_beats(clip, SAMPLE_RATE)[1] is None)
             noise_rows.append({"kind": kind, "no_beat": bool(ours[-1]), "confidence": conf[-1]})
