@@ -33,12 +33,12 @@ Method (Alonso, David & Richard, ISMIR 2004, extended to a varying tempo)
    neither tempo). Then each stretch is tracked on its own (its phase found afresh; the
    tempo rows of windows reaching over its ends left out) at the fastest level whose
    mean comb is within ``octave_ratio`` of the best and whose beats pass the presence
-   test.
-   Neighbouring stretches at the same level, or an octave apart on an unchanged
+   test. Neighbouring stretches at the same level, or an octave apart on an unchanged
    path (one piece heard at two levels), are merged and tracked again, so a track of
-   one tempo is tracked whole, as by a global level choice. Measured on the ``mixed``
-   track (salsa ~185, belly ~134, salsa; ``default`` preset, seeds 0-5): beat F 1.0 and
-   local tempo within 4 % on 0.97 of the track (a global level: F 0.565, 0.0).
+   one tempo is tracked whole, as by a global level choice. The level is chosen from
+   the onsets alone: how often the chords change (1 to 8 beats, or irregularly, in
+   real music) does not tell the beat from its subdivisions or its grouping, and no
+   bar length is assumed.
 
 Times are in seconds, envelope frame ``k`` at ``k / frame_rate`` (see
 :mod:`dancebench.audio.onsets`); peak positions are refined to a fraction of a frame

@@ -1,12 +1,15 @@
-"""Chord changes in the bass, a cue to the metrical level (Goto & Muraoka 1999).
+"""Chord changes in the bass: the harmonic rhythm at given beats (Goto & Muraoka 1999).
 
 Method
 ------
-Goto & Muraoka (Speech Communication 27, 1999) settle the beat and bar levels of music
-by where its chords change: chords change on beats, mostly at bar lines, every few
-beats, so a level whose pulses meet a chord change only every eighth pulse counts
-subdivisions, and one meeting a change every second pulse counts half notes. This module
-measures chord changes at given beats:
+Goto & Muraoka (Speech Communication 27, 1999) find where chords change to settle the
+beat and bar levels of pop music, whose chords change at bar lines. Music at large
+changes chords every beat, every 2, 4 or 8 beats or irregularly, so the period of the
+changes, measured in beats, describes the music but does not tell the beat from its
+subdivisions (chords every 2 beats counted in eighths meet a change every 4 pulses,
+like chords every 4 beats counted in beats); :func:`dancebench.audio.analyze` reports
+it and does not use it to choose the beat. This module measures chord changes at given
+beats:
 
 1. Bass chromagram (:func:`bass_chroma`): the audio decimated to about 4 kHz, a
    short-time Fourier transform (0.512 s Hann window, 64 ms hop, centred frames), and
@@ -29,21 +32,8 @@ measures chord changes at given beats:
    is reported (no evidence) when the mean novelty at that period's phase is below
    ``min_change`` (0.04), or when fewer than two cycles of every period fit.
 
-Measured on this project's music (20 s sweep tracks at 60-200 BPM, four genres, seeds
-0-5) at the tracked beats of the 116 tracks where the level at half the tempo competes
-and is sounded too (where :func:`dancebench.audio.beats.choose_level` asks): rock at
-60 and 90 BPM tracked in its eighths (11 tracks) has ``C(8)`` 1.64-2.09 times every
-shorter period's score and a bar-line novelty of 0.10-0.35, period 8; rock and salsa
-tracked at their beats have ``C(8) / C(4)`` 1.00-1.05, period 4; waltz has
-``C(8) / C(6)`` 0.84-0.99, period 6 (or 4); belly music (a drone and a doum in the bass)
-has a bar-line novelty of at most 0.063, and of at most 0.020 on the five tracks where
-``C(8)`` leads by more than 1.2 (up to 1.36): no period, or 2 or 3 on a few. Salsa at
-200 BPM counted at 100 (seed 3; also the ``salsa-test`` scenario of seed 8 at 92 BPM)
-gives 2, and 4 at its true beats. At the true beats of all 144 tracks no period is 8
-or 2; at twice the true tempo (midpoints added) all 72 rock and salsa tracks give 8, at
-half of it (every other beat) 44 of 72 give 2 (the others 4 or no period). A band up
-to 220 Hz only misses the roots of the higher chords of a progression and finds a
-longer period: 5 of the 144 tracks counted at their true beats gave 8.
+The novelty compares ``span`` beats on either side, so a harmonic rhythm shorter than
+``span`` beats averages out and is not seen (no period, or a longer one).
 
 Conventions: audio as in :mod:`dancebench.audio.onsets`; chroma frame ``k`` is centred
 at ``k / frame_rate`` seconds; pitch class 0 is A.

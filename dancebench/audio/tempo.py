@@ -16,24 +16,20 @@ Octave errors and their remedy
 ------------------------------
 An autocorrelation peaks at every multiple of the beat period, so a pulse at ``b`` also
 scores high at ``b/2`` and ``b/3`` (the comb makes those scores nearly equal), and
-``2b`` scores high too when the off-beats are played (eighth-note hi-hats, a maqsum's
-teks). Periodicity alone cannot settle the metrical level. This module therefore
-returns the best tempo path *with its multiples* (x1/4, x1/3, x1/2, x2/3, x1, x3/2, x2,
-x3, x4, those in range; x3/2 because a maqsum's dotted rhythm can lock the path to
-1.5 beats) and their comb scores; the level is settled by
-:func:`dancebench.audio.beats.choose_level` with a second test, that the beat is
-*sounded*: beats tracked at the true level meet an onset nearly every time, beats at
-twice the tempo find silence on some off-beats. The fastest level passing both tests
-wins, stretch by stretch of music. Music that sounds every eighth (rock at 60 and 90 BPM:
-eighth hi-hats and an eighth-note bass) passes both at twice its tempo, and fast music
-can fail the second at its tempo (salsa at 200 BPM); there a third test, the harmonic
-rhythm (:mod:`dancebench.audio.harmony`), settles it: chords change every few beats,
-so a level meeting them only every eighth counted beat counts eighths, and one meeting
-them every second counts half notes. Measured with
-:func:`dancebench.metrics.beats.measure` on this project's music (20 s, 60-200 BPM, four
-genres): right level on all 72 tracks of seeds 0-2 and all 72 of seeds 3-5 (before the
-harmonic test 67 and 66: rock at 60 and 90 BPM counted in its eighths, and salsa at 200
-BPM of seed 3 counted at 100).
+``2b`` or ``3b`` score high too when the subdivisions are played (eighth-note hi-hats,
+the three eighths of a compound beat). A dotted rhythm, or a compound beat heard in
+twos, makes ``3b/2`` and ``2b/3`` periodic as well. Periodicity alone cannot settle the
+metrical level. This module therefore returns the best tempo path *with its
+multiples*, the duple and triple relations and the dotted ones (x1/4, x1/3, x1/2,
+x2/3, x1, x3/2, x2, x3, x4, those in range), and their comb scores; the level is
+settled by :func:`dancebench.audio.beats.choose_level` with a second test, that the
+beat is *sounded*: beats tracked at the true level meet an onset nearly every time,
+beats at 2x, 3x or 3/2x the tempo find silence on some pulses between the beats. The
+fastest level passing both tests wins, stretch by stretch of music. Music that sounds
+every subdivision as evenly as its beats passes both at the faster level too (it is
+then counted in its subdivisions); music whose beats are not all sounded can fail the
+second at its own tempo (it is then counted at half of it). The decision record
+``docs/decisions/0002-beat-tracking-on-the-music-family.md`` measures both.
 
 Local tempo
 -----------
@@ -44,19 +40,15 @@ through the windows maximises the summed score minus ``smoothness`` (50) times t
 squared jump in octaves between neighbours; a change faster than ``max_change``
 (20 % per second) costs a flat ``switch_cost`` (3, the score of several windows), so a
 cut from one piece to another is followed but an octave slip is not worth it (dynamic
-programming over the 60-200 BPM grid widened by ``margin``, 1.25, as a track sped up
-by 25 % from 185 BPM reaches 231 BPM). A single autocorrelation lag outscores a comb's
-mean over several, so a free path can lock to a slow tempo whose window holds one
-harmonic only (a 30 s maqsum at 134 BPM was followed at 53.6 BPM, 2/5 of the beat,
-none of whose multiples is the beat: "no beat found"). A second path is therefore run
-on the tempi with at least ``MIN_PATH_HARMONICS`` (2) harmonics in the window, and the
-path whose best multiple has the higher mean comb score is kept (measured: belly and
-salsa takes of 30, 45 and 60 s, seeds 0-3: 45 -> 48 of 48 tempi right; the 20 s sweep
-and scenario tracks unchanged). A multiple is offered where it stays on the grid, if
-that is at least ``MIN_INSIDE`` (a quarter) of the track: salsa followed at half its
-185 BPM next to a maqsum followed at 134 BPM needs x2 in the salsa parts only, where
-x2 of the maqsum would leave the grid (a 60 s ``mixed`` track, seed 5, was tracked at
-half its salsa tempo, F = 0.65; 60 s tracks of seeds 0-7: 23 -> 24 of 24 at F >= 0.9).
+programming over the 60-200 BPM grid widened by ``margin``, 1.25, so that a track
+sped up by a quarter is still followed). A single autocorrelation lag outscores a
+comb's mean over several, so a free path can lock to a slow tempo whose window holds
+one harmonic only, none of whose multiples need be the beat (2/5 of it, say). A second
+path is therefore run on the tempi with at least ``MIN_PATH_HARMONICS`` (2) harmonics
+in the window, and the path whose best multiple has the higher mean comb score is kept.
+A multiple is offered where it stays on the grid, if that is at least ``MIN_INSIDE`` (a
+quarter) of the track: a track that changes from one piece to another may need x2 in
+one piece only, where x2 of the other would leave the grid.
 The curve is reported at the window centres. :func:`global_tempo` gives the
 whole-track comb peak nearest a tempo (the median of the final local tempo).
 
