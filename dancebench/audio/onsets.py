@@ -9,7 +9,11 @@ Alonso et al. detect note onsets as rises of energy in each frequency band:
 2. the bins above 30 Hz pooled into ``n_bands`` (40) bands of equal width on the mel
    scale (root of the summed power; a band never narrower than one bin), so that a
    kick drum's few low bins weigh as much as a hi-hat's many high ones;
-3. dynamic compression ``log(1 + mu * |X| / max|X|) / log(1 + mu)``;
+3. dynamic compression ``log(1 + mu * |X| / max|X|) / log(1 + mu)``; a mild one
+   (``mu`` 1, near linear for quiet bands): a strong one (``mu`` 100) lifts every quiet
+   band to the level of the loud ones, so that the many bands of an off-beat hi-hat or
+   a bass line's partials outweigh the beat's loud kick drum, and the beat is tracked
+   on its off-beats;
 4. a low-pass filter along time in each band (a Hann kernel of ``smooth_s`` seconds);
 5. a differentiator along time (the central difference);
 6. half-wave rectification (only rises count) and the sum over bands.
@@ -20,7 +24,7 @@ envelope is divided by its largest value, so it lies in [0, 1]. ``n_bands=0`` ke
 the bins themselves, as in the paper.
 
 Project choices (the paper leaves them open): 16 kHz input, ``n_fft`` 512 (32 ms),
-hop 128 samples (8 ms, a 125 Hz envelope), ``mu`` 100, ``smooth_s`` 0.04 s, 40 bands
+hop 128 samples (8 ms, a 125 Hz envelope), ``mu`` 1, ``smooth_s`` 0.04 s, 40 bands
 from 30 Hz (below that is DC drift, not onsets). The envelope peaks about 12 ms before
 a click (energy enters the window before its centre); beat tolerances are 70 ms, so
 this latency is documented rather than compensated. No librosa here: its first call in
@@ -78,7 +82,7 @@ def validate_samples(samples):
     return samples
 
 
-def spectral_flux(samples, sr, *, n_fft=512, hop_length=128, mu=100.0, smooth_s=0.04,
+def spectral_flux(samples, sr, *, n_fft=512, hop_length=128, mu=1.0, smooth_s=0.04,
                   n_bands=40):
     """Spectral energy flux onset envelope of a mono signal.
 
