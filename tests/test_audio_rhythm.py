@@ -286,6 +286,19 @@ def test_pulse_evidence_separates_a_pulse_from_noise():
         pulse_evidence(envelope, rate, block_s=0.5)
 
 
+def test_onsets_without_a_steady_pulse_are_no_beat():
+    # clicks at random (Poisson) times, 3 a second: onsets, but no beat to find
+    rng = np.random.default_rng(0)
+    audio = 0.01 * rng.standard_normal(10 * SR)
+    burst = rng.standard_normal(480) * np.exp(-np.arange(480) / 80)
+    for t in np.cumsum(rng.exponential(1 / 3.0, 40)):
+        i = int(t * SR)
+        if i < len(audio):
+            audio[i:i + 480] += rng.uniform(0.3, 1.0) * burst[:len(audio) - i]
+    result = analyze(audio, SR)
+    assert result.tempo_bpm is None and result.confidence < NOISE_Z
+
+
 def test_noise_result_says_how_far_from_a_pulse():
     noisy = analyze(0.3 * np.random.default_rng(5).standard_normal(SR * 8), SR)
     assert noisy.tempo_bpm is None and noisy.confidence < NOISE_Z
