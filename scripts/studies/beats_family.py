@@ -13,6 +13,10 @@ Printed: Acc1, Acc2, beat F and the "no beat" rate, ours / librosa's, overall an
 meter, chord_every, swing, tempo band, genre and tempo curve; the worst tracks; the
 "no beat" rate on the noise clips; our confidence on music and on noise.
 
+With ``--paper SEED ...`` also the world's old music (the paper card) of
+:func:`dancebench.metrics.beats.world_tracks` at those seeds: the constant-tempo sweep
+(salsa, belly, rock, waltz at 60-200 BPM) and the scenario tracks, ours only.
+
 Seeds: track ``i`` draws everything from ``np.random.default_rng([first_seed, i])``;
 ``first_seed`` must be a development seed (0-9999, :data:`dancebench.bench.seeds.DEV_SEEDS`)
 -- report seeds are never used for tuning.
@@ -34,7 +38,7 @@ import numpy as np
 from dancebench.audio import SAMPLE_RATE, analyze
 from dancebench.audio.beats import librosa_beats
 from dancebench.bench.seeds import DEV_SEEDS
-from dancebench.metrics.beats import evaluate
+from dancebench.metrics.beats import evaluate, world_tracks
 from synth_data import music
 from synth_data.tempo import DRIFT_DEPTH, tempo_curve
 
@@ -103,6 +107,24 @@ def table(rows):
         print(f"{name:24s} {len(members):3d}  " + "  ".join(cells))
 
 
+def paper_table(seeds):
+    """Print Acc1, beat F and the misses on the old music of ``world_tracks``."""
+    rows = []
+    for track in world_tracks(seeds=seeds):
+        result = analyze(track["audio"], track["sr"])
+        rows.append((track["name"], track["seed"],
+                     score(result.beats, result.tempo_bpm, result.tempo_curve,
+                           track["beats"], track["tempo"])))
+    print(f"\nold music (paper card), seeds {seeds}:")
+    for label, keep in (("sweep", lambda n: "@" in n), ("scenarios", lambda n: "@" not in n)):
+        part = [r for r in rows if keep(r[0])]
+        misses = [f"{n} seed {s} ({o['bpm'] or 0:.1f} BPM, F {o['f_measure']:.2f})"
+                  for n, s, o in part if not o["acc1"] or o["f_measure"] < 0.9]
+        print(f"  {label:9s} {len(part):3d}  Acc1 {np.mean([o['acc1'] for *_, o in part]):.3f}"
+              f"  F {np.mean([o['f_measure'] for *_, o in part]):.3f}  misses: "
+              f"{', '.join(misses) or 'none'}")
+
+
 def score(beats, bpm, curve, ref_beats, ref_curve):
     """Acc1, Acc2, beat F and "no beat" of one tracker's output on one track."""
     scores = evaluate(ref_beats, beats, ref_curve, estimated_bpm=bpm,
@@ -120,9 +142,11 @@ def main(argv=None):
     parser.add_argument("--first-seed", type=int, default=100, help="a development seed")
     parser.add_argument("--no-librosa", action="store_true")
     parser.add_argument("--json", help="write every row to this file")
+    parser.add_argument("--paper", type=int, nargs="*", default=[],
+                        help="also the old music of world_tracks at these seeds")
     args = parser.parse_args(argv)
-    if args.first_seed not in DEV_SEEDS:
-        parser.error(f"--first-seed {args.first_seed} is a report seed; studies use "
+    if any(seed not in DEV_SEEDS for seed in [args.first_seed, *args.paper]):
+        parser.error("a report seed was given; studies use "
                      f"development seeds {DEV_SEEDS.start}-{DEV_SEEDS.stop - 1}")
     began = time.perf_counter()
     rows, ours_s, audio_s = [], 0.0, 0.0
@@ -162,6 +186,8 @@ def main(argv=None):
             noise_rows.append({"kind": kind, "no_beat": bool(ours[-1]), "confidence": conf[-1]})
         print(f"  {kind:8s} {args.noise:3d}  {np.mean(ours):5.3f}/"
               f"{np.mean(lib) if lib else float('nan'):5.3f}  confidence max {np.max(conf):.3f}")
+    if args.paper:
+        paper_table(args.paper)
     music_conf = [r["ours"]["confidence"] for r in rows]
     print(f"\nconfidence on music: min {np.min(music_conf):.3f}, median "
           f"{np.median(music_conf):.3f}")
