@@ -73,9 +73,9 @@ def test_a_long_maqsum_is_not_followed_at_a_one_lag_subharmonic():
 
 
 @pytest.mark.xfail(strict=True, reason="known limitation: with the mild compression (mu 1) "
-                   "the salsa parts at 184 BPM pass the presence test window by window but "
-                   "not over the whole stretch, and the track is tracked at half its tempo "
-                   "throughout (seeds 6 and 7 of the same scenario are tracked right)")
+                   "the change from salsa to belly at 20 s is not cut, and the last salsa "
+                   "part's beat has 0.74 of its half tempo's comb score (0.75 competes): "
+                   "tracked at half tempo throughout (seeds 6 and 7 are tracked right)")
 def test_each_part_of_a_mixed_track_finds_its_own_level():
     # 60 s salsa-belly-salsa (seed 5): x2 of the path is needed in the salsa parts only
     from synth_data.scenarios import get, get_preset
