@@ -27,7 +27,9 @@ evidence is below ``NOISE_Z`` (5) standard deviations, or fewer than three beats
 be tracked. ``NOISE_Z`` is a significance level, set by the null distribution rather
 than by any music: with 32 surrogates the z-score of an envelope without a pulse
 follows roughly a Student t with 31 degrees of freedom, which exceeds 5 with
-probability about 1e-5. Beside it, ``presence`` says how reliably the tracked beats
+probability about 1e-5 (more in practice: shuffled blocks are not quite exchangeable
+with the envelope, whose z-scores on noise centre a little above 0; decision record
+0002 measures the rate). Beside it, ``presence`` says how reliably the tracked beats
 meet an onset (:func:`~dancebench.audio.beats.beat_presence`) and ``harmonic_period``
 every how many of them the bass harmony changes
 (:func:`~dancebench.audio.harmony.harmonic_period`), both estimated from the music and
