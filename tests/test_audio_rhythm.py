@@ -334,3 +334,19 @@ def test_harmonic_period_counts_the_beats_per_chord():
                                          beats)) is None
     # fewer beats than two cycles of any period: no evidence
     assert harmonic_period(chord_novelty(*chroma, beats[:10])) is None
+
+
+def test_analysis_json_carries_the_confidence(tmp_path):
+    import json
+
+    import soundfile as sf
+
+    from dancebench.audio.outputs import analyze_file
+
+    audio, _ = click_train(lambda t: 120, 6.0)
+    sf.write(tmp_path / "clicks.wav", audio, SR)
+    result = analyze_file(tmp_path / "clicks.wav", tmp_path / "out")
+    meta = json.loads((tmp_path / "out" / "analysis.json").read_text())
+    assert meta["confidence"] == pytest.approx(result.confidence) and meta["noise_z"] == NOISE_Z
+    assert meta["confidence"] > NOISE_Z and 0 < meta["presence"] <= 1
+    assert "harmonic_period" in meta
