@@ -29,7 +29,7 @@ fastest level passing both tests wins, stretch by stretch of music. Music that s
 every subdivision as evenly as its beats passes both at the faster level too (it is
 then counted in its subdivisions); music whose beats are not all sounded can fail the
 second at its own tempo (it is then counted at half of it). The decision record
-``docs/decisions/0002-beat-tracking-on-the-music-family.md`` measures both.
+``docs/decisions/0003-beat-tracking-on-the-music-family.md`` measures both.
 
 Local tempo
 -----------
