@@ -14,7 +14,23 @@ The floor and background are static, so each camera renders them once (its backd
 every frame then renders the body alone over a transparent background and lays it over
 the backdrop by its antialiased coverage (premultiplied "over"), with the floor's depth
 kept where it is nearer. This matches a one-pass render to within 2 grey levels on all
-but a few foot-floor contact pixels, and the depth exactly, at half the fragment work.
+but a few foot-floor contact pixels, and the depth exactly.
+
+Only what changes is rasterised: the body pass covers the body's screen bounding box
+alone (:meth:`CameraRenderer.body_box`). Every body geom lies inside a few spheres (a
+capsule inside the two spheres of its end caps, a marker ball is one), and the image of
+a sphere in a pinhole camera is bounded exactly by its two tangent planes through the
+centre of projection along each image axis; the union of those extents, grown by
+:data:`CROP_MARGIN_PX`, is the box. The crop is rendered as its own off-axis image --
+the same focal lengths, the principal point shifted by the crop origin, a viewport of
+the crop size (the "window" of a larger frustum, as in OpenGL's ``glFrustum`` with
+asymmetric bounds) -- so its pixels and multisample positions are those of the full
+frame, and it is composited into the backdrop exactly as a full-frame body pass would
+be. A body partly outside the image is clipped to it, one wholly outside skips the body
+pass, and one that crosses the near plane falls back to the full frame. Crop sizes are
+rounded up to multiples of :data:`CROP_STEP_PX` (shifted back inside the image), and the
+framebuffers of recent sizes are kept, so that a moving dancer rarely makes the GL
+driver allocate new ones; each frame's crop depends on that frame's poses alone.
 
 Frames stream to one video per camera (``mp4v`` ``.mp4``, or lossless FFV1 ``.mkv``);
 no more than one frame per camera is held in memory. Cameras are rendered in parallel
@@ -51,6 +67,15 @@ from synth_data.rig import gl_intrinsics, gl_pose
 
 BACKGROUND_RGB = (0.80, 0.82, 0.86)
 DEPTH_TOLERANCE_M = 0.01
+#: Pixels added on every side of the body's projected bounds (antialiased edges, rounding).
+CROP_MARGIN_PX = 3
+#: Crop widths and heights are multiples of this (or the image size), so few sizes recur.
+CROP_STEP_PX = 32
+#: Framebuffers of this many recent crop sizes are kept besides the current one.
+_FRAMEBUFFERS_KEPT = 8
+#: pyrender's ``Renderer`` attributes that hold its main (offscreen) framebuffer.
+_FRAMEBUFFER_FIELDS = ("_main_fb", "_main_cb", "_main_db", "_main_fb_ms", "_main_cb_ms",
+                       "_main_db_ms", "_main_fb_dims")
 Z_NEAR_M, Z_FAR_M = 0.05, 30.0
 FLOOR_SIZE_M = 12.0
 _PROGRESS_EVERY = 10
@@ -91,9 +116,12 @@ class CameraRenderer:
         Image size in pixels.
     marker_geoms : list of int
         Geom index of each marker, in marker order.
+    crop : bool
+        Rasterise the body pass inside the body's bounding box only (default); with
+        False, over the whole frame (the reference the crop is tested against).
     """
 
-    def __init__(self, geoms, *, width, height, marker_geoms):
+    def __init__(self, geoms, *, width, height, marker_geoms, crop=True):
         pyrender, trimesh = _import_pyrender()
         self._pyrender = pyrender
         self.scene = pyrender.Scene(bg_color=(*BACKGROUND_RGB, 1.0),
@@ -132,6 +160,9 @@ class CameraRenderer:
         self.marker_geoms = list(marker_geoms)
         self.renderer = pyrender.OffscreenRenderer(width, height)
         self.size = (width, height)
+        self.crop = bool(crop)
+        self._bounds = _bounding_spheres(geoms)
+        self._framebuffers = {}
 
     @staticmethod
     def _trimesh(trimesh, geom):
@@ -153,7 +184,10 @@ class CameraRenderer:
                              f"renderer's {self.size}")
         cam = self.camera_node.camera
         cam.fx, cam.fy, cam.cx, cam.cy = gl_intrinsics(camera)
+        self._camera = camera
+        self._principal = (cam.cx, cam.cy)
         self.scene.set_pose(self.camera_node, gl_pose(camera))
+        self._use_framebuffer(*self.size)
         self._backdrop = self._render_backdrop()
 
     def _render_backdrop(self):
@@ -199,23 +233,166 @@ class CameraRenderer:
             self.nodes[g].mesh.is_visible = not hide
             twin.is_visible = hide
             self.scene.set_pose(node, poses[g])
-        rgba, depth = self.renderer.render(self.scene, flags=self._pyrender.RenderFlags.RGBA)
-        return self._composite(rgba, depth)
-
-    def _composite(self, rgba, depth):
-        """Lay the body (premultiplied by its coverage) over the backdrop."""
         floor_rgb, floor_depth = self._backdrop
-        uncovered = cv2.cvtColor(255 - rgba[..., 3], cv2.COLOR_GRAY2RGB)
-        rgb = cv2.add(cv2.cvtColor(rgba, cv2.COLOR_RGBA2RGB),
-                      cv2.multiply(floor_rgb, uncovered, scale=1 / 255))
-        under_floor = (depth > 0) & (floor_depth > 0) & (floor_depth < depth)
-        np.copyto(rgb, floor_rgb, where=under_floor[..., None])
-        np.copyto(depth, floor_depth, where=under_floor | (depth == 0))
+        rgb, depth = floor_rgb.copy(), floor_depth.copy()
+        box = self.body_box(poses) if self.crop else (0, 0, *self.size)
+        if box is None:
+            return rgb, depth  # the body is wholly outside this camera's view
+        x0, y0, w, h = self._crop(box)
+        cam = self.camera_node.camera
+        cam.cx, cam.cy = self._principal[0] - x0, self._principal[1] - y0
+        self._use_framebuffer(w, h)
+        try:
+            body = self.renderer.render(self.scene, flags=self._pyrender.RenderFlags.RGBA)
+        finally:
+            cam.cx, cam.cy = self._principal
+        window = np.s_[y0:y0 + h, x0:x0 + w]
+        rgb[window], depth[window] = _composite(*body, floor_rgb[window], floor_depth[window])
         return rgb, depth
 
+    def body_box(self, poses):
+        """Pixels the body's geoms can cover in the current camera.
+
+        Each geom's bounding spheres (:func:`_bounding_spheres`) are projected with the
+        pinhole model the renderer uses (no lens distortion): a sphere of radius ``r``
+        centred at ``(X, Z)`` in a camera's x-z plane spans the angles ``atan2(X, Z) +-
+        asin(r / hypot(X, Z))`` about the optical axis, so ``u = fx tan(angle) + cx``
+        bounds its image exactly, and likewise ``v`` in the y-z plane.
+
+        Parameters
+        ----------
+        poses : np.ndarray [shape=(..., G, 4, 4)]
+            World pose of every geom; with leading axes (sub-frames of a motion-blurred
+            frame, say) the box covers them all.
+
+        Returns
+        -------
+        tuple of int or None
+            ``(x0, y0, x1, y1)``, half-open pixel bounds grown by :data:`CROP_MARGIN_PX`
+            and clipped to the image; the whole image if a sphere crosses the near plane;
+            None if the box is empty (the body is outside the view).
+        """
+        geom, offset, radius = self._bounds
+        poses = np.asarray(poses)[..., geom, :, :]
+        centres = poses[..., :3, 3] + poses[..., :3, 2] * offset[:, None]
+        camera = self._camera
+        x, y, z = np.moveaxis(centres @ camera.R.T + camera.tvec, -1, 0)
+        radius = np.broadcast_to(radius, z.shape)
+        if np.any((z - radius <= Z_NEAR_M) & (z + radius >= Z_NEAR_M)):
+            return (0, 0, *self.size)  # the near plane cuts a sphere: no finite bound
+        front = z - radius > Z_NEAR_M
+        if not np.any(front):
+            return None
+        x, y, z, radius = x[front], y[front], z[front], radius[front]
+        (fx, _, cx), (_, fy, cy) = camera.matrix[:2]
+        u = fx * _tangent_extent(x, z, radius) + cx
+        v = fy * _tangent_extent(y, z, radius) + cy
+        # pixel i covers [i - 0.5, i + 0.5) in OpenCV image coordinates
+        x0, y0 = np.floor(np.array([u[0].min(), v[0].min()]) + 0.5).astype(int) - CROP_MARGIN_PX
+        x1, y1 = np.floor(np.array([u[1].max(), v[1].max()]) + 0.5).astype(int) + (
+            1 + CROP_MARGIN_PX)
+        width, height = self.size
+        x0, x1 = max(int(x0), 0), min(int(x1), width)
+        y0, y1 = max(int(y0), 0), min(int(y1), height)
+        if x0 >= x1 or y0 >= y1:
+            return None
+        return x0, y0, x1, y1
+
+    def _crop(self, box):
+        """Origin and size ``(x0, y0, w, h)`` of the rendered crop holding ``box``."""
+        x0, y0, x1, y1 = box
+        width, height = self.size
+        w = min(width, -(-(x1 - x0) // CROP_STEP_PX) * CROP_STEP_PX)
+        h = min(height, -(-(y1 - y0) // CROP_STEP_PX) * CROP_STEP_PX)
+        return min(x0, width - w), min(y0, height - h), w, h
+
+    def _use_framebuffer(self, width, height):
+        """Size pyrender's offscreen framebuffer, reusing one of a recent size.
+
+        pyrender's renderer owns one offscreen framebuffer and reallocates it whenever the
+        viewport size changes. Framebuffers of the last :data:`_FRAMEBUFFERS_KEPT` sizes
+        are set aside here and swapped back in; when a new size is needed beyond those,
+        the oldest is handed back to pyrender, which deletes it as it allocates the new one.
+        """
+        gl = self.renderer._renderer
+        current = tuple(getattr(gl, field) for field in _FRAMEBUFFER_FIELDS)
+        if current[-1] != (width, height):
+            if gl._main_fb is not None:
+                self._framebuffers[current[-1]] = current
+            wanted = self._framebuffers.pop((width, height), None)
+            if wanted is None and len(self._framebuffers) > _FRAMEBUFFERS_KEPT:
+                wanted = self._framebuffers.pop(next(iter(self._framebuffers)))
+            if wanted is None:
+                wanted = (None,) * (len(_FRAMEBUFFER_FIELDS) - 1) + ((None, None),)
+            for field, value in zip(_FRAMEBUFFER_FIELDS, wanted, strict=True):
+                setattr(gl, field, value)
+        self.renderer.viewport_width, self.renderer.viewport_height = width, height
+
     def close(self):
-        """Release the GL context."""
+        """Release the GL context (and with it every framebuffer)."""
         self.renderer.delete()
+
+
+def _bounding_spheres(geoms):
+    """Spheres that hold every body geom: ``(geom index, offset along local z, radius)``.
+
+    A capsule is the union of the balls along its axis, so its two end-cap spheres bound
+    its image (the image of a convex hull is the hull of the images); a sphere is its own
+    bound. pyrender's tessellations lie inside these shapes. The floor is not the body's.
+    """
+    rows = []
+    for g, geom in enumerate(geoms):
+        radius = geom["size"][0]
+        if geom["type"] == "capsule":
+            rows += [(g, -geom["size"][1], radius), (g, geom["size"][1], radius)]
+        elif geom["type"] == "sphere":
+            rows.append((g, 0.0, radius))
+    geom, offset, radius = zip(*rows, strict=True) if rows else ((), (), ())
+    return np.array(geom, dtype=int), np.array(offset, dtype=float), np.array(radius, dtype=float)
+
+
+def _tangent_extent(lateral, depth, radius):
+    """``tan`` of the two angles a ball's tangent planes make with the optical axis.
+
+    For a ball in front of the camera (``depth > radius``), seen in the plane of the
+    optical axis and one image axis: ``atan2(lateral, depth) -+ asin(radius / distance)``.
+
+    Returns
+    -------
+    np.ndarray [shape=(2, N)]
+        Lower and upper bounds of ``lateral / depth`` over the ball.
+    """
+    centre = np.arctan2(lateral, depth)
+    half = np.arcsin(radius / np.hypot(lateral, depth))
+    return np.tan(np.stack([centre - half, centre + half]))
+
+
+def _composite(rgba, depth, floor_rgb, floor_depth):
+    """Lay the body (premultiplied by its coverage) over the backdrop.
+
+    Parameters
+    ----------
+    rgba : np.ndarray [shape=(H, W, 4), dtype=uint8]
+        The body pass, premultiplied by its coverage (alpha).
+    depth : np.ndarray [shape=(H, W)]
+        The body pass's depth (m), 0 where it drew nothing.
+    floor_rgb : np.ndarray [shape=(H, W, 3), dtype=uint8]
+    floor_depth : np.ndarray [shape=(H, W)]
+        The same pixels of the backdrop.
+
+    Returns
+    -------
+    rgb : np.ndarray [shape=(H, W, 3), dtype=uint8]
+    depth : np.ndarray [shape=(H, W)]
+        The nearer of the body and the floor.
+    """
+    uncovered = cv2.cvtColor(255 - rgba[..., 3], cv2.COLOR_GRAY2RGB)
+    rgb = cv2.add(cv2.cvtColor(rgba, cv2.COLOR_RGBA2RGB),
+                  cv2.multiply(floor_rgb, uncovered, scale=1 / 255))
+    under_floor = (depth > 0) & (floor_depth > 0) & (floor_depth < depth)
+    np.copyto(rgb, floor_rgb, where=under_floor[..., None])
+    np.copyto(depth, floor_depth, where=under_floor | (depth == 0))
+    return rgb, depth
 
 
 def _light_pose(*, elevation_deg, azimuth_deg):

@@ -11,6 +11,7 @@ from synth_data.humanoid import Humanoid
 from synth_data.render import (
     BACKGROUND_RGB,
     DEPTH_TOLERANCE_M,
+    Z_NEAR_M,
     CameraRenderer,
     marker_visibility,
     render_views,
@@ -21,6 +22,10 @@ from synth_data.skeleton import Skeleton
 
 #: cv2.projectPoints of cameras.toml vs rendered marker centroids (issue 2 target).
 PROJECTION_MEDIAN_PX = 0.5
+#: The cropped body pass may differ from the full-frame one by float rounding of the
+#: interpolated depth (a few steps of the 24-bit depth buffer): far below the 1 cm
+#: visibility tolerance, so no marker's visibility can change.
+CROP_DEPTH_TOLERANCE_M = 1e-3
 #: Pixels within this distance of a projected centre count towards its centroid.
 CENTROID_WINDOW_PX = 6
 
@@ -227,7 +232,8 @@ def test_body_over_the_prerendered_floor_matches_one_pass():
     angles[:, :3] = body.rest_pose()[:3]
     _, _, poses = humanoid.kinematics(angles)
     marker_geoms = [humanoid.geom_names.index(f"marker_{m.name}") for m in body.markers]
-    renderer = CameraRenderer(humanoid.geoms(), width=320, height=240, marker_geoms=marker_geoms)
+    renderer = CameraRenderer(humanoid.geoms(), width=320, height=240, marker_geoms=marker_geoms,
+                              crop=False)
     try:
         renderer.set_camera(make_rig(width=320, height=240)[0])
         rgb, depth = renderer.render(poses[1])
@@ -241,3 +247,57 @@ def test_body_over_the_prerendered_floor_matches_one_pass():
     assert np.array_equal(depth, ref_depth)
     assert np.mean(diff <= 2) > 0.9995  # rounding of the blend; a few foot-floor contacts
     assert np.median(diff[diff > 0]) <= 1
+
+
+def _shifted(poses, offset):
+    moved = poses.copy()
+    moved[..., :3, 3] += offset
+    return moved
+
+
+def test_cropped_body_pass_matches_the_full_frame_pass():
+    """Rasterising only the body's box changes no pixel beyond rounding, at any placement."""
+    body = Skeleton(default_body_spec(), source="default")
+    humanoid = Humanoid(body)
+    angles = np.random.default_rng(4).uniform(body.lower, body.upper, size=(4, body.n_dof))
+    angles[:, :3] = body.rest_pose()[:3]
+    _, _, poses = humanoid.kinematics(angles)
+    marker_geoms = [humanoid.geom_names.index(f"marker_{m.name}") for m in body.markers]
+    camera = make_rig(width=320, height=240)[0]
+    right, down, forward = camera.R  # image axes and optical axis in the world frame
+    placements = {"centre": (poses[0], "crop"), "posed": (poses[1], "crop"),
+                  "off the right edge": (_shifted(poses[2], 2.3 * right), "crop"),
+                  "off the top and left": (_shifted(poses[3], -1.4 * down - 2.2 * right), "crop"),
+                  "far away (tiny)": (_shifted(poses[0], 14.0 * forward), "tiny"),
+                  "wholly outside": (_shifted(poses[1], 20.0 * right), "none"),
+                  "cut by the near plane": (_shifted(poses[2], camera.center + Z_NEAR_M * forward
+                                                     - poses[2][marker_geoms[0], :3, 3]), "full")}
+    renderer = CameraRenderer(humanoid.geoms(), width=320, height=240, marker_geoms=marker_geoms)
+    try:
+        renderer.set_camera(camera)
+        floor_rgb, floor_depth = renderer.render(_shifted(poses[0], -20.0 * forward))
+        for name, (pose, expected) in placements.items():
+            box = renderer.body_box(pose)
+            renderer.crop = True
+            rgb, depth = renderer.render(pose)
+            renderer.crop = False
+            ref_rgb, ref_depth = renderer.render(pose)
+            if expected == "none":
+                assert box is None, name
+                assert np.array_equal(rgb, floor_rgb) and np.array_equal(depth, floor_depth)
+            else:
+                x0, y0, x1, y1 = box
+                area = (x1 - x0) * (y1 - y0)
+                limit = {"tiny": 40 * 60, "crop": 0.5 * 320 * 240, "full": 320 * 240}[expected]
+                assert (area <= limit) and (expected != "full" or area == limit), (name, box)
+                # everything the full pass drew on the floor lies inside the box
+                drawn = np.any(ref_rgb != floor_rgb, axis=2) | (ref_depth != floor_depth)
+                inside = np.zeros_like(drawn)
+                inside[y0:y1, x0:x1] = True
+                assert drawn.any() and not np.any(drawn & ~inside), name
+            diff = np.abs(rgb.astype(int) - ref_rgb).max(axis=2)
+            assert np.mean(diff <= 2) >= 0.999, name
+            close = np.abs(depth - ref_depth) <= CROP_DEPTH_TOLERANCE_M
+            assert np.mean(close) >= 0.999 and np.array_equal(depth > 0, ref_depth > 0), name
+    finally:
+        renderer.close()

@@ -1,8 +1,12 @@
 """Speed of the studio (run with `make benchmarks`; issue 2 targets).
 
-- ``render``: views/s of one renderer (one GL context, one core) at 640x480 and 320x240;
-  target at least 25 views/s at 640x480. ``extra_info`` has ``views_per_cpu_s``, the
-  rate per CPU-second, which stays meaningful on a shared, loaded machine.
+- ``render``: views/s of one renderer (one GL context, one core) at 640x480 and 320x240,
+  the body pass cropped to the body's box (``crop``) and over the whole frame (``full``,
+  the renderer before issue 16); target (issue 16) at least 100 views/s at 640x480 with
+  the crop. Run with ``LP_NUM_THREADS=0`` so that llvmpipe rasterises in the calling
+  thread. ``extra_info`` has ``views_per_cpu_s`` and ``cpu_ms_per_view`` (CPU time of
+  the process, which stays meaningful on a shared, loaded machine) and ``load_1min``,
+  the machine's load average when the case ran.
 - ``render-workers``: six cameras x 90 frames at 640x480 through ``render_views`` with 1
   and 2 worker processes (spawn and scene set-up included), llvmpipe single-threaded
   (``LP_NUM_THREADS=0``) so that one worker is one core; target near-linear scaling.
@@ -53,11 +57,12 @@ def _skip_if_disabled(benchmark):
 
 
 @pytest.mark.benchmark(group="render")
+@pytest.mark.parametrize("crop", [True, False], ids=["crop", "full"])
 @pytest.mark.parametrize("size", [(640, 480), (320, 240)], ids=["640x480", "320x240"])
-def test_views_per_second_one_renderer(benchmark, world, size):
+def test_views_per_second_one_renderer(benchmark, world, size, crop):
     humanoid, _, poses, marker_geoms = world
     renderer = CameraRenderer(humanoid.geoms(), width=size[0], height=size[1],
-                              marker_geoms=marker_geoms)
+                              marker_geoms=marker_geoms, crop=crop)
     renderer.set_camera(make_rig(width=size[0], height=size[1])[0])
     renderer.render(poses[0])  # shader compilation outside the clock
     frame = iter(range(10**9))
@@ -70,6 +75,8 @@ def test_views_per_second_one_renderer(benchmark, world, size):
     cpu = time.process_time() - cpu
     views = next(frame)
     benchmark.extra_info["views_per_cpu_s"] = round(views / cpu, 1)
+    benchmark.extra_info["cpu_ms_per_view"] = round(1000 * cpu / views, 2)
+    benchmark.extra_info["load_1min"] = round(os.getloadavg()[0], 1)
     renderer.close()
     assert rgb.shape == (size[1], size[0], 3) and depth.shape == (size[1], size[0])
 
