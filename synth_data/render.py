@@ -26,11 +26,14 @@ the same focal lengths, the principal point shifted by the crop origin, a viewpo
 the crop size (the "window" of a larger frustum, as in OpenGL's ``glFrustum`` with
 asymmetric bounds) -- so its pixels and multisample positions are those of the full
 frame, and it is composited into the backdrop exactly as a full-frame body pass would
-be. A body partly outside the image is clipped to it, one wholly outside skips the body
-pass, and one that crosses the near plane falls back to the full frame. Crop sizes are
-rounded up to multiples of :data:`CROP_STEP_PX` (shifted back inside the image), and the
-framebuffers of recent sizes are kept, so that a moving dancer rarely makes the GL
-driver allocate new ones; each frame's crop depends on that frame's poses alone.
+be. Only float rounding differs (the projection matrix and viewport transform change
+with the crop): an odd edge pixel, and the interpolated depth by a few steps of the
+24-bit depth buffer, far below ``DEPTH_TOLERANCE_M``. A body partly outside the image
+is clipped to it, one wholly outside skips the body pass, and one that crosses the near
+plane falls back to the full frame. Crop sizes are rounded up to multiples of
+:data:`CROP_STEP_PX` (shifted back inside the image), and the framebuffers of recent
+sizes are kept, so that a moving dancer rarely makes the GL driver allocate new ones;
+each frame's crop depends on that frame's poses alone.
 
 Frames stream to one video per camera (``mp4v`` ``.mp4``, or lossless FFV1 ``.mkv``);
 no more than one frame per camera is held in memory. Cameras are rendered in parallel
