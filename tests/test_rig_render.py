@@ -10,6 +10,7 @@ from synth_data.errors import InputError
 from synth_data.humanoid import Humanoid
 from synth_data.render import (
     BACKGROUND_RGB,
+    CROP_MARGIN_PX,
     DEPTH_TOLERANCE_M,
     Z_NEAR_M,
     CameraRenderer,
@@ -299,5 +300,40 @@ def test_cropped_body_pass_matches_the_full_frame_pass():
             assert np.mean(diff <= 2) >= 0.999, name
             close = np.abs(depth - ref_depth) <= CROP_DEPTH_TOLERANCE_M
             assert np.mean(close) >= 0.999 and np.array_equal(depth > 0, ref_depth > 0), name
+    finally:
+        renderer.close()
+
+
+def test_body_box_is_the_exact_image_of_a_ball():
+    """A ball on the optical axis at distance d spans fx tan(asin(r / d)) either side."""
+    ball = {"name": "ball", "type": "sphere", "size": [0.2, 0, 0], "rgba": [1, 0, 0, 1],
+            "group": 0}
+    camera = make_rig(n_cameras=1, width=160, height=120, positions=[[0.0, -3.0, 1.05]])[0]
+    renderer = CameraRenderer([ball], width=160, height=120, marker_geoms=[])
+    try:
+        renderer.set_camera(camera)
+        pose = np.eye(4)
+        for distance in (3.0, 10.0):
+            pose[:3, 3] = camera.center + distance * camera.R[2]
+            half = camera.matrix[0, 0] * np.tan(np.arcsin(0.2 / distance))
+            (cx, cy) = camera.matrix[:2, 2]
+            expected = (int(np.floor(cx - half + 0.5)) - CROP_MARGIN_PX,
+                        int(np.floor(cy - half + 0.5)) - CROP_MARGIN_PX,
+                        int(np.floor(cx + half + 0.5)) + 1 + CROP_MARGIN_PX,
+                        int(np.floor(cy + half + 0.5)) + 1 + CROP_MARGIN_PX)
+            assert renderer.body_box(pose[None]) == expected
+        pose[:3, 3] = camera.center - 1.0 * camera.R[2]  # behind the camera
+        assert renderer.body_box(pose[None]) is None
+        pose[:3, 3] = camera.center + 0.1 * camera.R[2]  # the near plane cuts it
+        assert renderer.body_box(pose[None]) == (0, 0, 160, 120)
+        pose[:3, 3] = camera.center + 3.0 * camera.R[2] + 1.9 * camera.R[0]  # off the right
+        x0, y0, x1, y1 = renderer.body_box(pose[None])
+        assert x1 == 160 and 100 < x0 < 160
+        # sub-frames (a blurred frame): the box covers the ball at both ends of its path
+        path = np.stack([np.eye(4), np.eye(4)])[:, None]
+        path[:, 0, :3, 3] = [camera.center + 3.0 * camera.R[2] + dx * camera.R[0]
+                             for dx in (-0.5, 0.5)]
+        left, right = (renderer.body_box(p) for p in path)
+        assert renderer.body_box(path) == (left[0], left[1], right[2], right[3])
     finally:
         renderer.close()
