@@ -31,8 +31,8 @@ with the crop): an odd edge pixel, and the interpolated depth by a few steps of 
 24-bit depth buffer, far below ``DEPTH_TOLERANCE_M``. A body partly outside the image
 is clipped to it, one wholly outside skips the body pass, and one that crosses the near
 plane falls back to the full frame. Crop sizes are rounded up to multiples of
-:data:`CROP_STEP_PX` (shifted back inside the image), and the framebuffers of recent
-sizes are kept, so that a moving dancer rarely makes the GL driver allocate new ones;
+:data:`CROP_STEP_PX` (shifted back inside the image), so that pyrender, which
+reallocates its offscreen framebuffer whenever the viewport size changes, seldom has to;
 each frame's crop depends on that frame's poses alone.
 
 Frames stream to one video per camera (``mp4v`` ``.mp4``, or lossless FFV1 ``.mkv``);
@@ -72,13 +72,9 @@ BACKGROUND_RGB = (0.80, 0.82, 0.86)
 DEPTH_TOLERANCE_M = 0.01
 #: Pixels added on every side of the body's projected bounds (antialiased edges, rounding).
 CROP_MARGIN_PX = 3
-#: Crop widths and heights are multiples of this (or the image size), so few sizes recur.
+#: Crop widths and heights are multiples of this (or the image size), so that the size --
+#: and with it pyrender's offscreen framebuffer -- changes only now and then.
 CROP_STEP_PX = 32
-#: Framebuffers of this many recent crop sizes are kept besides the current one.
-_FRAMEBUFFERS_KEPT = 8
-#: pyrender's ``Renderer`` attributes that hold its main (offscreen) framebuffer.
-_FRAMEBUFFER_FIELDS = ("_main_fb", "_main_cb", "_main_db", "_main_fb_ms", "_main_cb_ms",
-                       "_main_db_ms", "_main_fb_dims")
 Z_NEAR_M, Z_FAR_M = 0.05, 30.0
 FLOOR_SIZE_M = 12.0
 _PROGRESS_EVERY = 10
@@ -165,7 +161,6 @@ class CameraRenderer:
         self.size = (width, height)
         self.crop = bool(crop)
         self._bounds = _bounding_spheres(geoms)
-        self._framebuffers = {}
 
     @staticmethod
     def _trimesh(trimesh, geom):
@@ -190,7 +185,7 @@ class CameraRenderer:
         self._camera = camera
         self._principal = (cam.cx, cam.cy)
         self.scene.set_pose(self.camera_node, gl_pose(camera))
-        self._use_framebuffer(*self.size)
+        self.renderer.viewport_width, self.renderer.viewport_height = self.size
         self._backdrop = self._render_backdrop()
 
     def _render_backdrop(self):
@@ -244,7 +239,7 @@ class CameraRenderer:
         x0, y0, w, h = self._crop(box)
         cam = self.camera_node.camera
         cam.cx, cam.cy = self._principal[0] - x0, self._principal[1] - y0
-        self._use_framebuffer(w, h)
+        self.renderer.viewport_width, self.renderer.viewport_height = w, h
         try:
             body = self.renderer.render(self.scene, flags=self._pyrender.RenderFlags.RGBA)
         finally:
@@ -309,30 +304,8 @@ class CameraRenderer:
         h = min(height, -(-(y1 - y0) // CROP_STEP_PX) * CROP_STEP_PX)
         return min(x0, width - w), min(y0, height - h), w, h
 
-    def _use_framebuffer(self, width, height):
-        """Size pyrender's offscreen framebuffer, reusing one of a recent size.
-
-        pyrender's renderer owns one offscreen framebuffer and reallocates it whenever the
-        viewport size changes. Framebuffers of the last :data:`_FRAMEBUFFERS_KEPT` sizes
-        are set aside here and swapped back in; when a new size is needed beyond those,
-        the oldest is handed back to pyrender, which deletes it as it allocates the new one.
-        """
-        gl = self.renderer._renderer
-        current = tuple(getattr(gl, field) for field in _FRAMEBUFFER_FIELDS)
-        if current[-1] != (width, height):
-            if gl._main_fb is not None:
-                self._framebuffers[current[-1]] = current
-            wanted = self._framebuffers.pop((width, height), None)
-            if wanted is None and len(self._framebuffers) > _FRAMEBUFFERS_KEPT:
-                wanted = self._framebuffers.pop(next(iter(self._framebuffers)))
-            if wanted is None:
-                wanted = (None,) * (len(_FRAMEBUFFER_FIELDS) - 1) + ((None, None),)
-            for field, value in zip(_FRAMEBUFFER_FIELDS, wanted, strict=True):
-                setattr(gl, field, value)
-        self.renderer.viewport_width, self.renderer.viewport_height = width, height
-
     def close(self):
-        """Release the GL context (and with it every framebuffer)."""
+        """Release the GL context."""
         self.renderer.delete()
 
 
