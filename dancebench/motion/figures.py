@@ -44,7 +44,7 @@ loading checks integrity and, when a body is given, that the layout matches.
 
 This module offers :class:`GroupHMM`, :class:`FigureModel`, :func:`repetitions`
 (validated segments to per-figure repetitions), :func:`group_features`,
-:func:`mean_repetition`, :func:`phase_speed`, :func:`cyclic_peaks`, :func:`move_phase`,
+:func:`mean_repetition`, :func:`denoised_repetition`, :func:`phase_speed`, :func:`cyclic_peaks`, :func:`move_phase`,
 :func:`fit_figures`, :func:`save_figures`, :func:`load_figures`, :func:`torso_features`,
 :func:`torso_absolute`, :func:`heading` and :func:`yaw_matrix`.
 """
@@ -60,6 +60,7 @@ from pathlib import Path
 import numpy as np
 from hmmlearn.hmm import GaussianHMM
 from scipy.signal import find_peaks
+from scipy.stats import f as f_dist
 from threadpoolctl import threadpool_limits
 
 from dancebench.body import GROUPS, expmap_to_matrix, matrix_to_expmap
@@ -69,6 +70,9 @@ from dancebench.files import atomic_write, sha256_file
 MODEL_SCHEMA = 2
 #: Variance floor added to every state covariance (m^2 or rad^2): 3 mm or 0.2 degrees.
 MIN_COVAR = 1e-5
+#: Family-wise false-alarm rate of the test that keeps a frequency of the mean repetition
+#: (:func:`denoised_repetition`): a conventional significance level, not a tuned one.
+SIGNIFICANCE = 0.01
 
 
 # ---------------------------------------------------------------------- torso frame
@@ -195,19 +199,70 @@ def mean_repetition(sequences, n_frames):
                     for s in sequences], axis=0)
 
 
+def denoised_repetition(sequences, n_frames):
+    """Mean repetition with the noise the repetitions disagree on filtered out.
+
+    The repetitions are resampled over phase as in :func:`mean_repetition`. Their mean is
+    expanded in a Fourier series over the figure (a repetition is one period); at each
+    frequency ``k`` the power of the mean, ``P_k`` (summed over the features), is compared
+    with the power its noise has, estimated from the repetitions themselves: the spread of
+    the repetitions' own coefficients about the mean's, ``N_k = sum_i |X_ik - M_k|^2 /
+    ((R - 1) R)`` for ``R`` repetitions. Each frequency is kept with the Wiener gain
+    ``max(0, 1 - N_k / P_k)`` (Wiener, *Extrapolation, Interpolation, and Smoothing of
+    Stationary Time Series*, 1949), so capture noise, which differs from repetition to
+    repetition, is removed where it outweighs the figure. A frequency where the mean
+    holds no more than noise has ``P_k / N_k`` distributed as ``F(2D, 2D(R - 1))``; only
+    frequencies whose ratio is significant at :data:`SIGNIFICANCE` over all the tested
+    frequencies (Bonferroni) are kept, the others would pass noise at gains up to a half.
+    One repetition gives no noise estimate and is returned unfiltered.
+
+    Parameters
+    ----------
+    sequences : list of np.ndarray [shape=(T_i, D)]
+    n_frames : int
+        Points of the mean repetition, at least 2.
+
+    Returns
+    -------
+    mean : np.ndarray [shape=(n_frames, D)]
+    """
+    X = np.stack([mean_repetition([s], n_frames) for s in sequences])
+    mean = X.mean(axis=0)
+    n_reps, dims = len(X), X.shape[2]
+    if n_reps < 2:
+        return mean
+    spectrum = np.fft.rfft(mean, axis=0)
+    # each feature in units of its own spread, so that every one weighs alike in the test
+    scale = np.maximum(np.std(X - mean, axis=(0, 1)), 1e-12)
+    spread = np.fft.rfft((X - mean) / scale, axis=1)
+    power = np.sum(np.abs(spectrum / scale) ** 2, axis=1)
+    noise = np.sum(np.abs(spread) ** 2, axis=(0, 2)) / ((n_reps - 1) * n_reps)
+    ratio = power / np.maximum(noise, 1e-300)
+    significant = f_dist.sf(ratio, 2 * dims, 2 * dims * (n_reps - 1)) < (
+        SIGNIFICANCE / len(power))
+    gain = np.where(significant, np.clip(1.0 - 1.0 / np.maximum(ratio, 1e-300), 0.0, 1.0), 0.0)
+    gain[0] = 1.0
+    return np.fft.irfft(spectrum * gain[:, None], n=n_frames, axis=0)
+
+
 def phase_speed(sequences):
-    """Speed of the mean repetition over phase, by central differences wrapping round.
+    """Speed of the denoised mean repetition over phase, by central differences wrapping round.
+
+    Parameters
+    ----------
+    sequences : list of np.ndarray [shape=(T_i, D)]
 
     Returns
     -------
     speed : np.ndarray [shape=(N,)]
-        ``N`` is the shortest repetition's number of frames.
+        Per frame, ``N`` is the shortest repetition's number of frames; the mean is
+        :func:`denoised_repetition`.
     """
     n_frames = min(len(s) for s in sequences)
     if n_frames < 2:
         raise InputError(f"a repetition of {n_frames} frame has no speed; are the segments "
                          "empty?")
-    mean = mean_repetition(sequences, n_frames)
+    mean = denoised_repetition(sequences, n_frames)
     # Central differences: half the noise of forward ones at the same time resolution.
     return np.linalg.norm(np.roll(mean, -1, axis=0) - np.roll(mean, 1, axis=0), axis=1) / 2
 

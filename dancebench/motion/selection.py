@@ -177,7 +177,7 @@ def count_holds(sequences, *, prominence=HOLD_PROMINENCE):
 
 def select_states(reps, body, *, states=STATE_RANGE, rule=RULES[0],
                   fraction=SATURATION_FRACTION, prominence=HOLD_PROMINENCE, progress=None,
-                  **hmm_options):
+                  curves=True, **hmm_options):
     """Sweep and select the state count of every figure and group.
 
     Parameters
@@ -195,6 +195,10 @@ def select_states(reps, body, *, states=STATE_RANGE, rule=RULES[0],
         See :func:`count_holds`.
     progress : callable, optional
         Called with ``(figure, group)`` before each sweep.
+    curves : bool
+        Sweep the likelihood curves. ``False`` (rule ``holds`` only) skips the sweep and
+        returns no curves; the counts that fit are those up to the shortest repetition's
+        number of frames.
     **hmm_options
         Passed to :class:`~dancebench.motion.figures.GroupHMM`.
 
@@ -207,13 +211,19 @@ def select_states(reps, body, *, states=STATE_RANGE, rule=RULES[0],
     """
     if rule not in RULES:
         raise InputError(f"state rule {rule!r} is unknown; known: {', '.join(RULES)}")
-    chosen, curves = {}, {}
+    if not curves and rule != "holds":
+        raise InputError(f"state rule {rule!r} reads the likelihood curves; sweep them")
+    chosen, swept = {}, {}
     for figure, (_, seqs) in reps.items():
         for group in GROUPS:
             if progress is not None:
                 progress(figure, group)
             feats = [group_features(s, body, group) for s in seqs]
-            curve = curves[figure, group] = sweep(feats, states=states, **hmm_options)
+            if curves:
+                curve = swept[figure, group] = sweep(feats, states=states, **hmm_options)
+            else:
+                shortest = min(len(f) for f in feats)
+                curve = np.where(np.asarray(states) <= shortest, 0.0, np.nan)
             if rule == "saturation":
                 chosen[figure, group] = saturation_point(states, curve, fraction=fraction)
             else:
@@ -224,7 +234,7 @@ def select_states(reps, body, *, states=STATE_RANGE, rule=RULES[0],
                                      f"every swept state count {list(states)}")
                 n = count_holds(feats, prominence=prominence)
                 chosen[figure, group] = int(fitted[np.argmin(np.abs(fitted - n))])
-    return chosen, curves
+    return chosen, swept
 
 
 def plot_sweeps(states, curves, chosen, path):
