@@ -119,7 +119,7 @@ def test_model_of_another_body_layout_is_refused(take, body, tmp_path):
     doc = json.loads((tmp_path / "figures.json").read_text())
     doc["schema"] = 99
     (tmp_path / "figures.json").write_text(json.dumps(doc))
-    with pytest.raises(ModelError, match="schema 99, expected 2"):
+    with pytest.raises(ModelError, match="schema 99, expected 3"):
         load_figures(tmp_path)
     with pytest.raises(ModelError, match="not found; is .* a model"):
         load_figures(tmp_path / "nowhere")

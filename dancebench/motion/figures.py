@@ -36,7 +36,10 @@ Every repetition starts in state 0 and may only stay or move to the next state
 and covariances start from a uniform split of every repetition into ``n`` segments,
 which is deterministic. After fitting, each state's share of the figure is measured on
 the Viterbi paths of the training repetitions (:attr:`GroupHMM.phases_`, boundaries in
-``[0, 1]``): synthesis scales these shares to the beat period.
+``[0, 1]``): synthesis scales these shares to the beat period. How long the dancer
+rests at each pose, the share of an interval synthesis holds a state's mean
+(:attr:`GroupHMM.hold_share_`), is measured on the same repetitions
+(:func:`hold_share`).
 
 Models are stored as plain arrays + JSON (``figures.npz`` loaded with
 ``allow_pickle=False``, ``figures.json`` with the body layout and the npz's sha256);
@@ -45,7 +48,7 @@ loading checks integrity and, when a body is given, that the layout matches.
 This module offers :class:`GroupHMM`, :class:`FigureModel`, :func:`repetitions`
 (validated segments to per-figure repetitions), :func:`group_features`,
 :func:`mean_repetition`, :func:`denoised_repetition`, :func:`phase_speed`, :func:`cyclic_peaks`, :func:`move_phase`,
-:func:`fit_figures`, :func:`save_figures`, :func:`load_figures`, :func:`torso_features`,
+:func:`hold_share`, :func:`fit_figures`, :func:`save_figures`, :func:`load_figures`, :func:`torso_features`,
 :func:`torso_absolute`, :func:`heading` and :func:`yaw_matrix`.
 """
 
@@ -67,7 +70,7 @@ from dancebench.body import GROUPS, expmap_to_matrix, matrix_to_expmap
 from dancebench.errors import InputError, ModelError, NotFittedError
 from dancebench.files import atomic_write, sha256_file
 
-MODEL_SCHEMA = 2
+MODEL_SCHEMA = 3
 #: Variance floor added to every state covariance (m^2 or rad^2): 3 mm or 0.2 degrees.
 MIN_COVAR = 1e-5
 #: Family-wise false-alarm rate of the test that keeps a frequency of the mean repetition
@@ -292,6 +295,45 @@ def move_phase(sequences):
     return float(phases[np.argmin(np.abs(phases))])
 
 
+def hold_share(sequences, *, prominence=0.5):
+    """Share of each move-to-move interval the motion rests at its pose.
+
+    The repetitions' speed over phase (:func:`phase_speed`) is cut at its prominent
+    minima (prominence at least ``prominence`` times the median speed), one interval per
+    pose the dancer comes to. Synthesis plays each interval as a hold of a share ``h``
+    followed by a move eased in and out by a smoothstep, whose peak speed is 1.5 times
+    its mean; over the whole interval the mean speed is then ``(1 - h) / 1.5`` of the
+    peak, so ``h = 1 - 1.5 * mean / peak`` per interval (clipped to ``[0, 1)``): a
+    moment estimate of synthesis's own timing model from the captured motion. The
+    median over the intervals is returned; 0 when the speed has fewer than two such
+    minima (motion that never comes to rest) or the group does not move.
+
+    Parameters
+    ----------
+    sequences : list of np.ndarray [shape=(T_i, D)]
+        Observation sequences of the repetitions of one figure and group.
+    prominence : float
+        Of a speed minimum, as a share of the median speed.
+
+    Returns
+    -------
+    share : float
+        In ``[0, 1)``.
+    """
+    speed = phase_speed(sequences)
+    if not np.median(speed) > 0:
+        return 0.0
+    stops = np.sort(cyclic_peaks(-speed, prominence * np.median(speed)))
+    if len(stops) < 2:
+        return 0.0
+    shares = []
+    for a, b in zip(stops, np.r_[stops[1:], stops[0] + len(speed)], strict=True):
+        part = speed[np.arange(a, b + 1) % len(speed)]
+        if part.max() > 0:
+            shares.append(1.0 - 1.5 * part.mean() / part.max())
+    return float(np.clip(np.median(shares), 0.0, 1.0 - 1e-9)) if shares else 0.0
+
+
 def cyclic_peaks(signal, prominence):
     """Indices of the peaks of a periodic signal whose prominence reaches ``prominence``.
 
@@ -380,6 +422,7 @@ class GroupHMM:
                 self._set_fitted(hmm.startprob_, hmm.transmat_, hmm.means_, hmm.covars_)
                 self.phases_ = self._phases(sequences)
                 self.offset_ = 0.0
+                self.hold_share_ = hold_share(sequences)
         finally:
             log.setLevel(level)
         return self
@@ -424,7 +467,8 @@ class GroupHMM:
         """Fitted parameters as named arrays (keys ``prefix + name``)."""
         self._check_fitted()
         return {prefix + k: np.asarray(getattr(self, k + "_"))
-                for k in ("startprob", "transmat", "means", "covars", "phases", "offset")}
+                for k in ("startprob", "transmat", "means", "covars", "phases", "offset",
+                          "hold_share")}
 
     @classmethod
     def from_arrays(cls, arrays, prefix):
@@ -434,6 +478,7 @@ class GroupHMM:
                                                        "covars")))
         hmm.phases_ = np.asarray(arrays[prefix + "phases"], dtype=float)
         hmm.offset_ = float(arrays[prefix + "offset"])
+        hmm.hold_share_ = float(arrays[prefix + "hold_share"])
         return hmm
 
 

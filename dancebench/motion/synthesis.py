@@ -38,8 +38,10 @@ interval ``beats * (offset_ + phases_[i .. i+1])`` (its share of the figure meas
 the training repetitions, so state durations scale with the beat period; ``offset_`` is
 where the group's clock starts, :mod:`dancebench.motion.figures`, so the last states
 of a figure run on into the next beat span). A state is a
-stationary segment (one Gaussian), so its mean is *held* over the middle ``HOLD_SHARE``
-(half) of its interval: two key frames with the mean, at the ends of that middle part.
+stationary segment (one Gaussian), so its mean is *held* over the middle share
+``GroupHMM.hold_share_`` of its interval, the share the captured dancer rests at a pose
+(:func:`dancebench.motion.figures.hold_share`; 0 for motion that never stops): two key
+frames with the mean, at the ends of that middle part (one, for a share of 0).
 Between holds the body moves along a path and on a timing, as animators separate them:
 the path is one C2 cubic spline per DoF through the held poses (a knot at each hold's
 middle), and each move from one hold to the next eases in and out along it (a
@@ -94,8 +96,7 @@ goes between poses further apart than the states of one figure, so it is given
 ``TRANSITION_BEATS`` (one beat): the key frames within half a beat of the boundary, on
 either side, are left out (on the 60 s ``mixed`` track the largest step between frames
 at a change of genre was 1.07 rad, 0.65 rad without holds; it is now below the
-dancers' own). Half a state's interval held is this project's choice: the generator's
-dancers also hold each key pose for half its interval. The torso key frames are mapped
+dancers' own). The torso key frames are mapped
 from the figure's own frame (:func:`~dancebench.motion.figures.torso_absolute`) with the
 origin carried from figure to figure by each figure's closing offset. With
 ``variability > 0`` each key frame is drawn from its state's Gaussian, scaled by
@@ -129,8 +130,6 @@ IDLE = "idle"
 UNKNOWN = "unknown"
 SWITCH_MODES = ("boundary", "beat")
 TIMELINE_COLUMNS = ["start_s", "end_s", "figure", "genre", "bpm"]
-#: Share of each state's interval over which its mean is held (module docstring).
-HOLD_SHARE = 0.5
 #: A spline segment may swing out of its two poses' range by this share of their
 #: difference, or this much (rad or m), before that DoF moves straight (module docstring).
 OVERSHOOT = 0.25
@@ -265,7 +264,7 @@ def _key_frames(fig, times, origin, rng, variability):
     for group in GROUPS:
         hmm = fig.groups[group]
         low, high = (fig.beats * (hmm.offset_ + hmm.phases_[i]) for i in (np.s_[:-1], np.s_[1:]))
-        centre, half = (low + high) / 2, HOLD_SHARE * (high - low) / 2
+        centre, half = (low + high) / 2, hmm.hold_share_ * (high - low) / 2
         # a cut figure keeps the states it completes; a whole one runs on by its offset
         keep = high <= n_used + 1e-9 if n_used < fig.beats else np.ones(len(low), bool)
         keep[0] = True
@@ -289,11 +288,14 @@ def _key_frames(fig, times, origin, rng, variability):
 def _eased_spline(times, values, t):
     """Poses at times ``t`` from key frames: a spline path timed by holds and eases.
 
-    Runs of equal key frames are holds. The path is one C2 cubic spline through the held
-    poses, a knot at each hold's middle, except that a DoF moves straight between two
-    poses where the spline would overshoot them (``OVERSHOOT``, ``MIN_OVERSHOOT``); it is
-    travelled so that each hold is still and each move between two holds eases in and
-    out (a smoothstep in time): C1 motion.
+    Runs of equal key frames are holds; a single key frame is a pose passed through. The
+    path is one C2 cubic spline through the poses, a knot at each hold's middle, except
+    that a DoF moves straight between two poses where the spline would overshoot them
+    (``OVERSHOOT``, ``MIN_OVERSHOOT``). Each move between two poses is timed by a cubic
+    Hermite curve in time that starts (ends) at rest at a hold and at the path's own pace
+    at a pose passed through: between two holds a smoothstep (each hold is still, each
+    move eases in and out), between two poses passed through the path at constant pace.
+    The motion is C1.
     """
     new = np.r_[True, np.any(np.diff(values, axis=0) != 0, axis=1)]
     starts = times[new]
@@ -304,10 +306,15 @@ def _eased_spline(times, values, t):
     knots = (starts + ends) / 2
     t = np.clip(t, starts[0], ends[-1])
     k = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(poses) - 2)
-    u = np.clip((t - ends[k]) / (starts[k + 1] - ends[k]), 0.0, 1.0)
-    ease = (u * u * (3 - 2 * u))[:, None]
-    spline = CubicSpline(knots, poses)
+    span = np.maximum(starts[1:] - ends[:-1], 1e-12)
     gaps = np.diff(knots)
+    pace = span / gaps  # the path advances at the pace of time at a pose passed through
+    held = ends - starts > 1e-4
+    m0, m1 = np.where(held[:-1], 0.0, pace)[k], np.where(held[1:], 0.0, pace)[k]
+    u = np.clip((t - ends[k]) / span[k], 0.0, 1.0)
+    h = (u ** 3 - 2 * u ** 2 + u) * m0 + (3 * u ** 2 - 2 * u ** 3) + (u ** 3 - u ** 2) * m1
+    ease = h[:, None]
+    spline = CubicSpline(knots, poses)
     along = spline(knots[:-1, None] + np.linspace(0.0, 1.0, 17) * gaps[:, None])
     low, high = np.minimum(poses[:-1], poses[1:]), np.maximum(poses[:-1], poses[1:])
     room = np.maximum(OVERSHOOT * (high - low), MIN_OVERSHOOT)

@@ -31,7 +31,7 @@ import numpy as np
 
 from dancebench.body import GROUPS, Body
 from dancebench.motion import selection
-from dancebench.motion.figures import group_features, merge_repetitions, repetitions
+from dancebench.motion.figures import group_features, hold_share, merge_repetitions, repetitions
 from dancebench.motion.timing import figure_timing
 from synth_data import scenarios
 from synth_data.bodies import default_body_spec
@@ -85,8 +85,8 @@ def study_world(seed, args):
                                             states=selection.STATE_RANGE)
         timing = figure_timing(beats, perf.segments, perf.fps)[genre]
         seqs = reps[genre][1]
-        rest = [selection.rest_share([group_features(s, body, g) for s in seqs])
-                if hasattr(selection, "rest_share") else float("nan") for g in GROUPS]
+        rest = [hold_share([group_features(s, body, g) for s in seqs])
+                for g in GROUPS]
         for g in GROUPS:
             rows.append((seed, genre, g, truth, chosen[genre, g]))
         timings.append((seed, genre, truth, timing.beats, len(seqs), float(np.mean(rest))))
