@@ -6,7 +6,9 @@ from dancebench.bench.config import bench_config_from_dict
 from dancebench.body import GROUPS
 from dancebench.errors import InputError
 from dancebench.motion.figures import (
+    denoised_repetition,
     group_features,
+    hold_share,
     mean_repetition,
     merge_repetitions,
     repetitions,
@@ -61,6 +63,48 @@ def test_mean_repetition_averages_over_phase():
     truth = np.sin(2 * np.pi * np.arange(20) / 20)[:, None] * [1.0, 2.0]
     assert mean.shape == (20, 2)
     np.testing.assert_allclose(mean, truth, atol=0.01)  # linear interpolation error
+
+
+def test_denoised_repetition_removes_what_the_repetitions_disagree_on():
+    # Four noisy repetitions of a two-harmonic cycle: the denoised mean is closer to the
+    # cycle than the plain mean by more than the noise of one frequency would allow.
+    rng = np.random.default_rng(1)
+    n = 150
+    phase = 2 * np.pi * np.arange(n) / n
+    cycle = np.stack([np.sin(phase), 0.3 * np.cos(2 * phase) + 0.1], axis=1)
+    reps = [cycle + rng.normal(0, 0.05, cycle.shape) for _ in range(4)]
+    plain = np.sqrt(np.mean((mean_repetition(reps, n) - cycle) ** 2))
+    clean = np.sqrt(np.mean((denoised_repetition(reps, n) - cycle) ** 2))
+    assert clean < plain / 4
+    np.testing.assert_array_equal(denoised_repetition(reps[:1], n), mean_repetition(reps[:1], n))
+
+
+def test_long_noisy_repetitions_count_their_holds_not_their_noise():
+    # Few, long repetitions (a 12-beat figure at a slow tempo) with capture noise of 2
+    # degrees per frame: speed ripples of the noise outnumber the holds unless filtered.
+    rng = np.random.default_rng(5)
+    keys = rng.uniform(-0.3, 0.3, (6, 8))
+    reps = [held_poses(keys + rng.normal(0, 0.02, keys.shape), n, dwell=0.3)
+            + rng.normal(0, np.deg2rad(2.0), (n, 8)) for n in (150, 152, 149, 151)]
+    assert abs(count_holds(reps) - 6) <= 1
+
+
+@pytest.mark.parametrize("dwell", [0.2, 0.4, 0.6])
+def test_hold_share_of_a_dancer_who_holds(dwell):
+    # held_poses rests a share ``dwell`` of every key interval, then moves by a smoothstep
+    # (synthesis's own timing model), so the moment estimate recovers it.
+    rng = np.random.default_rng(2)
+    keys = rng.uniform(-0.5, 0.5, (5, 4))
+    reps = [held_poses(keys, n, dwell=dwell) + rng.normal(0, 0.002, (n, 4))
+            for n in (100, 101, 99)]
+    assert abs(hold_share(reps) - dwell) < 0.05
+
+
+def test_hold_share_of_motion_that_never_stops():
+    phase = 2 * np.pi * np.arange(90) / 90
+    smooth = np.stack([np.sin(phase) + 0.3 * np.sin(3 * phase), np.cos(2 * phase)], axis=1)
+    assert hold_share([smooth, smooth + 0.001]) < 0.1
+    assert hold_share([np.zeros((30, 2)), np.zeros((31, 2))]) == 0.0
 
 
 @pytest.mark.parametrize("k", [3, 6, 11])

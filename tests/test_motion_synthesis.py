@@ -140,3 +140,20 @@ def test_synthesis_errors(figures, body):
 def test_a_track_of_two_frames_is_danced_without_beat_alignment(figures, body):
     syn = synthesize(figures, body, [0.0, 0.03, 0.06], _windows([(0, "salsa")], 2.0), 0.05)
     assert syn.motion.shape == (2, 22) and np.all(np.isfinite(syn.motion))
+
+
+def test_poses_passed_through_keep_the_paths_pace():
+    # Key frames without holds (one per pose): the motion is the spline through them,
+    # travelled at the pace of time (it does not stop at each pose).
+    from scipy.interpolate import CubicSpline
+
+    from dancebench.motion.synthesis import _eased_spline
+
+    times = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    values = np.array([[0.0], [0.1], [0.3], [0.35], [0.4]])  # gentle: the spline is kept
+    t = np.linspace(0.0, 4.0, 81)
+    np.testing.assert_allclose(_eased_spline(times, values, t), CubicSpline(times, values)(t),
+                               atol=1e-9)
+    held = _eased_spline(np.repeat(times, 2) + np.tile([-0.2, 0.2], 5), np.repeat(values, 2, 0),
+                         t)
+    assert np.all(held[(t > 0.8) & (t < 1.2)] == values[1])  # a held pose stays still

@@ -33,3 +33,17 @@ def test_timing_errors_name_the_problem():
         figure_timing([1.0], [("a", "salsa", 0, 30)], 30.0, source="seg.csv")
     with pytest.raises(InputError, match="fewer than 2 detected beats inside every repetition"):
         figure_timing([0.0, 10.0, 20.0], [("a", "salsa", 30, 60)], 30.0)
+
+
+@pytest.mark.parametrize("n_beats", [2, 3, 4, 6, 8, 12, 16])
+def test_any_figure_length_of_the_family_is_counted(n_beats):
+    # Repetitions of n beats at 60-200 BPM, the beats jittered as a tracker leaves them.
+    rng = np.random.default_rng(n_beats)
+    for bpm in (60.0, 120.0, 200.0):
+        period, fps = 60.0 / bpm, 30.0
+        beats = 0.4 + period * np.arange(6 * n_beats + 1)
+        starts = np.round(beats[::n_beats] * fps).astype(int)
+        segments = [("f", "g", a, b) for a, b in zip(starts[:-1], starts[1:], strict=True)]
+        timing = figure_timing(beats + rng.normal(0, BEAT_JITTER_S, len(beats)), segments, fps)
+        assert timing["f"].beats == n_beats, bpm
+        assert abs(timing["f"].bpm / bpm - 1) < TEMPO_TOL

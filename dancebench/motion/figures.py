@@ -47,8 +47,9 @@ loading checks integrity and, when a body is given, that the layout matches.
 
 This module offers :class:`GroupHMM`, :class:`FigureModel`, :func:`repetitions`
 (validated segments to per-figure repetitions), :func:`group_features`,
-:func:`mean_repetition`, :func:`denoised_repetition`, :func:`phase_speed`, :func:`cyclic_peaks`, :func:`move_phase`,
-:func:`hold_share`, :func:`fit_figures`, :func:`save_figures`, :func:`load_figures`, :func:`torso_features`,
+:func:`mean_repetition`, :func:`denoised_repetition`, :func:`phase_speed`,
+:func:`cyclic_peaks`, :func:`move_phase`, :func:`hold_share`, :func:`fit_figures`,
+:func:`save_figures`, :func:`load_figures`, :func:`torso_features`,
 :func:`torso_absolute`, :func:`heading` and :func:`yaw_matrix`.
 """
 

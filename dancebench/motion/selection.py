@@ -9,9 +9,11 @@ Figure 4, plotted by :func:`plot_sweeps` with the selected counts circled. One o
 - ``holds`` (default): one state per *held pose*. A dancer hits and holds each key pose
   of a figure and moves between them, so the speed of the motion has one minimum per
   key pose. The repetitions of one figure and group are resampled over figure phase to
-  the shortest one's number of frames and averaged
-  (:func:`~dancebench.motion.figures.mean_repetition`; averaging ``R`` repetitions
-  divides the capture noise by ``sqrt(R)``). The speed of this mean repetition is taken
+  the shortest one's number of frames and averaged, and the average is filtered of
+  what the repetitions disagree on (:func:`~dancebench.motion.figures.
+  denoised_repetition`, a Wiener filter whose noise is estimated from the repetitions:
+  few long repetitions leave capture noise whose speed ripples would outnumber the
+  holds). The speed of this mean repetition is taken
   by central differences, wrapping from the last frame to the first
   (a repetition ends in the pose the next one starts in), as the Euclidean norm over the
   group's features (radians, and metres for the torso's translations: a metre counts as

@@ -141,7 +141,7 @@ def main(argv=None):
     table("per beats per figure", by_beats)
     beats_ok = collections.defaultdict(list)
     hold_err = collections.defaultdict(list)
-    for seed, genre, truth, found, n_reps, rest in timings:
+    for seed, genre, truth, found, _, rest in timings:
         beats_ok[truth["beats"]].append(found == truth["beats"])
         hold_err[band(truth["hold_share"])].append(rest - truth["hold_share"])
         if found != truth["beats"]:
