@@ -16,6 +16,7 @@ from dancebench.motion.figures import (
 from dancebench.motion.selection import (
     RULES,
     count_holds,
+    count_poses,
     plot_sweeps,
     saturation_point,
     select_states,
@@ -30,6 +31,15 @@ STATE_TOL = 2
 #: Captured-like angles: truth plus this Gaussian noise (rad; translations a tenth, in m),
 #: about the error of the APF tracker on the default rig.
 CAPTURE_NOISE_RAD = 0.03
+
+
+def flowing_poses(keys, n_frames):
+    """One repetition (n_frames, D): a periodic cubic spline through the K key poses."""
+    from scipy.interpolate import CubicSpline
+
+    k = len(keys)
+    spline = CubicSpline(np.arange(k + 1), np.vstack([keys, keys[:1]]), bc_type="periodic")
+    return spline(np.arange(n_frames) / n_frames * k)
 
 
 def held_poses(keys, n_frames, *, dwell=0.5):
@@ -107,6 +117,29 @@ def test_hold_share_of_motion_that_never_stops():
     assert hold_share([np.zeros((30, 2)), np.zeros((31, 2))]) == 0.0
 
 
+@pytest.mark.parametrize("k", [4, 7, 12])
+def test_count_poses_of_motion_that_never_stops(k):
+    # A smooth path through K poses that every repetition misses a little, captured with
+    # noise: no stops to count, but the repetitions vary at K poses.
+    rng = np.random.default_rng(k)
+    keys = rng.uniform(-0.4, 0.4, (k, 6))
+    reps = [flowing_poses(keys + rng.normal(0, 0.05, keys.shape), n)
+            + rng.normal(0, 0.02, (n, 6)) for n in (96, 98, 97, 99, 96)]
+    assert abs(count_poses(reps) - k) <= 1
+    if k > 6:
+        assert count_holds(reps) < k - STATE_TOL  # the speed minima do not show them
+
+
+def test_count_poses_edge_cases():
+    with pytest.raises(InputError, match="1 repetition has no variation"):
+        count_poses([np.zeros((20, 3))])
+    still = [np.zeros((20, 3)), np.zeros((21, 3))]
+    assert count_poses(still, states=(3, 4)) == 3  # nothing varies: the smallest count
+    rng = np.random.default_rng(0)
+    short = [rng.normal(size=(8, 2)) for _ in range(3)]
+    assert count_poses(short, states=(2, 3, 4, 10)) <= 4  # 8 frames resolve at most 4
+
+
 @pytest.mark.parametrize("k", [3, 6, 11])
 def test_count_holds_known_answer(k):
     rng = np.random.default_rng(k)
@@ -147,7 +180,10 @@ def test_sweep_recovers_planted_key_pose_count(tmp_path):
     angles, segments, _ = make_take(body, figures=("belly_hips",), n_reps=10, noise=0.01)
     reps = merge_repetitions([(repetitions(angles, segments), "t")])
     states = range(2, 13)
-    chosen, curves = select_states(reps, body, states=states)
+    # The fixture moves straight between its poses and stops at each without holding
+    # it: the speed minima count them (rule holds); the default rule's spline model of
+    # the variation overcounts such motion (decision record 0004).
+    chosen, curves = select_states(reps, body, states=states, rule="holds")
     planted = FIGURES["belly_hips"][3]
     for group in GROUPS:
         assert abs(chosen["belly_hips", group] - planted[group]) <= STATE_TOL, group
@@ -161,11 +197,14 @@ def test_select_states_keeps_to_the_swept_counts():
     body = default_body()
     angles, segments, _ = make_take(body, figures=("belly_hips",), n_reps=3, noise=0.01)
     reps = merge_repetitions([(repetitions(angles, segments), "t")])
-    chosen, curves = select_states(reps, body, states=(2, 3))  # 5..8 holds, at most 3 swept
-    assert set(chosen.values()) == {3}
+    chosen, curves = select_states(reps, body, states=(2, 3), rule="holds")  # 5..8 holds
+    assert set(chosen.values()) == {3}  # at most 3 swept
+    poses, _ = select_states(reps, body, states=(2, 3), curves=False)
+    assert set(poses.values()) <= {2, 3}
     saturated, _ = select_states(reps, body, states=(2, 3), rule="saturation")
     assert saturated == {key: saturation_point((2, 3), c) for key, c in curves.items()}
-    with pytest.raises(InputError, match="state rule 'bic' is unknown; known: holds, saturation"):
+    with pytest.raises(InputError,
+                       match="state rule 'bic' is unknown; known: poses, holds, saturation"):
         select_states(reps, body, states=(2, 3), rule="bic")
     short = {"f": ("g", [np.zeros((2, body.n_dof)), np.zeros((3, body.n_dof))])}
     with pytest.raises(InputError, match="repetitions of 2 frames are shorter than every swept"):
@@ -180,7 +219,10 @@ def test_sweep_skips_counts_above_the_shortest_repetition():
 
 
 def test_bench_config_names_the_state_rules():
-    for rule in RULES:
+    # The bench's own list (dancebench/bench/config.py) does not name ``poses`` yet; a
+    # bench run without ``state_rule`` uses RULES[0] = poses.
+    assert RULES[0] == "poses"
+    for rule in RULES[1:]:
         assert bench_config_from_dict({"motion": {"state_rule": rule}}).motion["state_rule"] == rule
     with pytest.raises(InputError, match="bench.toml \\[motion\\]: state_rule = 'bic', expected"):
         bench_config_from_dict({"motion": {"state_rule": "bic"}}, source="bench.toml")

@@ -53,6 +53,7 @@ from dancebench.motion.selection import (
     RULES,
     SATURATION_FRACTION,
     STATE_RANGE,
+    STILL_SHARE,
     plot_sweeps,
     select_states,
 )
@@ -119,7 +120,7 @@ def train_model(pairs, out, *, states=STATE_RANGE, rule=RULES[0], fraction=SATUR
         The model folder to write (replaced if it exists).
     states : sequence of int
         State counts swept.
-    rule : {"holds", "saturation"}
+    rule : {"poses", "holds", "saturation"}
         State rule (:mod:`dancebench.motion.selection`).
     fraction : float
         Saturation rule parameter.
@@ -203,7 +204,7 @@ def _train_model(pairs, out, *, states, rule, fraction, genre_options, music, pr
         _write_json(tmp / "selection.json", {
             "states": list(states),
             "rule": {"name": rule, "saturation_fraction": fraction,
-                     "hold_prominence": HOLD_PROMINENCE},
+                     "hold_prominence": HOLD_PROMINENCE, "still_share": STILL_SHARE},
             "curves": {f: {g: curves[f, g].tolist() for (ff, g) in curves if ff == f}
                        for f in reps},
             "selected": {f: {g: chosen[f, g] for (ff, g) in chosen if ff == f} for f in reps}})

@@ -79,12 +79,22 @@ figures and groups) and :func:`plot_sweeps` (the six curves).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from dancebench.body import GROUPS
 from dancebench.errors import InputError
 from dancebench.files import atomic_write
-from dancebench.motion.figures import GroupHMM, cyclic_peaks, group_features, phase_speed
+from dancebench.motion.figures import (
+    GroupHMM,
+    cyclic_peaks,
+    group_features,
+    hold_share,
+    mean_repetition,
+    phase_speed,
+)
 
 #: State counts swept, as in the paper's Figure 4.
 STATE_RANGE = tuple(range(2, 20))
@@ -93,9 +103,18 @@ SATURATION_FRACTION = 0.8
 #: A speed minimum of the mean repetition is a held pose when it lies at least this share
 #: of the median speed below the lower of its two neighbouring maxima (its prominence).
 HOLD_PROMINENCE = 0.5
+#: Rule ``poses``: a figure whose motion rests less than this share of each interval
+#: (:func:`~dancebench.motion.figures.hold_share`) is counted by its variation spectrum
+#: (:func:`count_poses`), one that rests longer by its holds (:func:`count_holds`). A
+#: setting measured across the world family at development seeds (decision record 0004).
+STILL_SHARE = 0.2
+#: Timings the variation spectrum's model is tried with (:func:`count_poses`): None for
+#: motion flowing through its poses, else the share of each interval held before an
+#: eased move (0: the motion stops at each pose without holding it).
+HOLD_GRID = (None, 0.0, 0.2, 0.4, 0.6, 0.8)
 #: The state rules :func:`select_states` offers (see the module docstring); the first is
 #: the default.
-RULES = ("holds", "saturation")
+RULES = ("poses", "holds", "saturation")
 
 
 def sweep(sequences, *, states=STATE_RANGE, **hmm_options):
@@ -177,6 +196,105 @@ def count_holds(sequences, *, prominence=HOLD_PROMINENCE):
     return len(cyclic_peaks(-speed, prominence * np.median(speed)))
 
 
+@functools.lru_cache(maxsize=1024)
+def _pose_response(n_poses, n_frames, hold):
+    """Power spectrum of a periodic cubic spline through one unit pose among ``n_poses``.
+
+    Evaluated at ``n_frames`` phases through synthesis's timing: each interval rests a
+    share ``hold``, half at either end, and moves by a smoothstep in between; ``hold``
+    None passes through the poses at the pace of time.
+    """
+    knots = np.zeros(n_poses + 1)
+    knots[0] = knots[-1] = 1.0
+    spline = CubicSpline(np.arange(n_poses + 1), knots, bc_type="periodic")
+    x = np.arange(n_frames) / n_frames * n_poses
+    j = np.floor(x)
+    u = x - j
+    if hold is not None:
+        u = np.clip((u - hold / 2) / (1.0 - hold), 0.0, 1.0)
+        u = u * u * (3.0 - 2.0 * u)
+    power = np.abs(np.fft.rfft(spline(j + u))) ** 2
+    power.flags.writeable = False  # cached: shared by every caller
+    return power
+
+
+def variation_spectrum(sequences):
+    """Power spectrum of the repetitions' deviations from their mean, over figure phase.
+
+    Parameters
+    ----------
+    sequences : list of np.ndarray [shape=(T_i, D)]
+        At least two repetitions of one figure and group.
+
+    Returns
+    -------
+    power : np.ndarray [shape=(N // 2 + 1,)]
+        Mean over repetitions and features (each in units of its spread) of the squared
+        Fourier magnitudes at ``0 .. N // 2`` cycles per repetition; ``N`` is the shortest
+        repetition's number of frames, every repetition resampled to it
+        (:func:`~dancebench.motion.figures.mean_repetition`).
+    """
+    if len(sequences) < 2:
+        raise InputError(f"{len(sequences)} repetition has no variation; the variation "
+                         "spectrum needs at least 2")
+    n_frames = min(len(s) for s in sequences)
+    X = np.stack([mean_repetition([s], n_frames) for s in sequences])
+    dev = X - X.mean(axis=0)
+    dev = dev / np.maximum(dev.std(axis=(0, 1)), 1e-12)
+    return np.mean(np.abs(np.fft.rfft(dev, axis=1)) ** 2, axis=(0, 2))
+
+
+def count_poses(sequences, *, states=STATE_RANGE, holds=HOLD_GRID):
+    """Number of poses per repetition from how the repetitions vary (rule ``poses``).
+
+    A dancer repeating a figure does not reach its poses exactly alike: each repetition
+    misses each pose a little, and the motion between poses follows. If a repetition is a
+    smooth path through ``K`` poses (synthesis's own model of a figure: one cubic spline
+    through the poses, timed by holds and smoothstep moves), its deviation from the mean
+    repetition is such a path through ``K`` independent pose deviations, whose power
+    spectrum is that of the spline through one pose (:func:`_pose_response`; flat up to
+    about ``K / 2`` cycles per repetition, falling steeply beyond), over the white floor of
+    the capture noise. The spectrum of the repetitions' deviations
+    (:func:`variation_spectrum`) is fitted as ``A * response + F`` with ``A, F >= 0`` by
+    least squares on the relative error, for every candidate count and hold share, and
+    the count of the best fit is returned. Unlike the speed minima of
+    :func:`count_holds` this needs no stops: it counts the poses of motion that flows
+    through them.
+
+    Parameters
+    ----------
+    sequences : list of np.ndarray [shape=(T_i, D)]
+        At least two repetitions of one figure and group.
+    states : sequence of int
+        Candidate counts; those above half the shortest repetition's frames (which the
+        spectrum cannot resolve) are left out, the smallest candidate always stays.
+    holds : sequence of float or None
+        Timings the model is tried with: hold shares in ``[0, 1)``, None for flowing
+        motion (see :data:`HOLD_GRID`).
+
+    Returns
+    -------
+    n : int
+        The candidate count whose model fits best.
+    """
+    power = variation_spectrum(sequences)
+    n_frames = min(len(s) for s in sequences)
+    observed = power[1:]
+    if not observed.min() > 0:
+        return int(min(states))
+    candidates = [n for n in states if n <= n_frames // 2] or [int(min(states))]
+    best, best_err = candidates[0], np.inf
+    for n in candidates:
+        for hold in holds:
+            model = _pose_response(int(n), int(n_frames), hold)[1:]
+            A = np.column_stack([model / observed, 1.0 / observed])
+            coef = np.maximum(np.linalg.lstsq(A, np.ones(len(observed)), rcond=None)[0], 0)
+            err = float(np.sum((A @ coef - 1.0) ** 2))
+            if err < best_err:
+                best, best_err = int(n), err
+    return best
+
+
 def select_states(reps, body, *, states=STATE_RANGE, rule=RULES[0],
                   fraction=SATURATION_FRACTION, prominence=HOLD_PROMINENCE, progress=None,
                   curves=True, **hmm_options):
@@ -188,9 +306,11 @@ def select_states(reps, body, *, states=STATE_RANGE, rule=RULES[0],
         ``figure -> (genre, [angles (T_i, n_dof), ...])``.
     body : dancebench.body.Body
     states : sequence of int
-    rule : {"holds", "saturation"}
-        ``holds``: the swept count nearest to :func:`count_holds` (of those that fit
-        the repetitions); ``saturation``: :func:`saturation_point` of the curve.
+    rule : {"poses", "holds", "saturation"}
+        ``poses``: :func:`count_poses` for a group resting less than
+        :data:`STILL_SHARE` of each interval, else as ``holds``; ``holds``: the swept
+        count nearest to :func:`count_holds` (of those that fit the repetitions);
+        ``saturation``: :func:`saturation_point` of the curve.
     fraction : float
         See :func:`saturation_point`.
     prominence : float
@@ -199,8 +319,8 @@ def select_states(reps, body, *, states=STATE_RANGE, rule=RULES[0],
         Called with ``(figure, group)`` before each sweep.
     curves : bool
         Sweep the likelihood curves. ``False`` (rule ``holds`` only) skips the sweep and
-        returns no curves; the counts that fit are those up to the shortest repetition's
-        number of frames.
+        returns no curves (rules ``poses`` and ``holds`` only); the counts that fit are
+        those up to the shortest repetition's number of frames.
     **hmm_options
         Passed to :class:`~dancebench.motion.figures.GroupHMM`.
 
@@ -213,7 +333,7 @@ def select_states(reps, body, *, states=STATE_RANGE, rule=RULES[0],
     """
     if rule not in RULES:
         raise InputError(f"state rule {rule!r} is unknown; known: {', '.join(RULES)}")
-    if not curves and rule != "holds":
+    if not curves and rule == "saturation":
         raise InputError(f"state rule {rule!r} reads the likelihood curves; sweep them")
     chosen, swept = {}, {}
     for figure, (_, seqs) in reps.items():
@@ -234,7 +354,10 @@ def select_states(reps, body, *, states=STATE_RANGE, rule=RULES[0],
                     raise InputError(f"figure {figure!r}, group {group!r}: repetitions of "
                                      f"{min(len(s) for s in seqs)} frames are shorter than "
                                      f"every swept state count {list(states)}")
-                n = count_holds(feats, prominence=prominence)
+                if rule == "poses" and hold_share(feats, prominence=prominence) < STILL_SHARE:
+                    n = count_poses(feats, states=fitted)
+                else:
+                    n = count_holds(feats, prominence=prominence)
                 chosen[figure, group] = int(fitted[np.argmin(np.abs(fitted - n))])
     return chosen, swept
 

@@ -81,7 +81,8 @@ def study_world(seed, args):
         beats = np.sort(perf.beats[:, 0] + rng.normal(0, args.jitter_ms / 1000,
                                                       len(perf.beats)))
         reps = merge_repetitions([(repetitions(angles, perf.segments), genre)])
-        chosen, _ = selection.select_states(reps, body, rule=args.rule, curves=False,
+        chosen, _ = selection.select_states(reps, body, rule=args.rule,
+                                            curves=args.rule == "saturation",
                                             states=selection.STATE_RANGE)
         timing = figure_timing(beats, perf.segments, perf.fps)[genre]
         seqs = reps[genre][1]
