@@ -4,77 +4,48 @@ For each figure and body group, a :class:`~dancebench.motion.figures.GroupHMM` i
 with every state count in ``2 .. 19`` on the labelled repetitions, and its average
 log-likelihood per frame on those repetitions is recorded (:func:`sweep`): the paper's
 Figure 4, plotted by :func:`plot_sweeps` with the selected counts circled. One of
-:data:`RULES` turns the sweep into a count (:func:`select_states`, ``rule=``):
+:data:`RULES` turns the repetitions (or the sweep) into a count (:func:`select_states`,
+``rule=``); a state stands for one pose of the figure, so every rule counts poses:
 
-- ``holds`` (default): one state per *held pose*. A dancer hits and holds each key pose
-  of a figure and moves between them, so the speed of the motion has one minimum per
-  key pose. The repetitions of one figure and group are resampled over figure phase to
-  the shortest one's number of frames and averaged, and the average is filtered of
-  what the repetitions disagree on (:func:`~dancebench.motion.figures.
-  denoised_repetition`, a Wiener filter whose noise is estimated from the repetitions:
-  few long repetitions leave capture noise whose speed ripples would outnumber the
-  holds). The speed of this mean repetition is taken
-  by central differences, wrapping from the last frame to the first
-  (a repetition ends in the pose the next one starts in), as the Euclidean norm over the
-  group's features (radians, and metres for the torso's translations: a metre counts as
-  a radian at one metre). :func:`count_holds` counts its minima whose prominence
+- ``poses`` (default): a group whose motion rests less than :data:`STILL_SHARE` of each
+  interval between poses (:func:`~dancebench.motion.figures.hold_share`) is counted by
+  the variation of its repetitions (:func:`count_poses`), any other by its holds as
+  ``holds`` does. Motion that flows through its poses has no stops to count, but each
+  repetition misses each pose a little and the motion between poses follows: the power
+  spectrum of the repetitions' deviations from their mean is that of a spline through
+  ``K`` independent pose deviations (flat up to about ``K / 2`` cycles per repetition,
+  steeply falling beyond) over the white floor of the capture noise, and the ``K`` whose
+  model spectrum fits best is taken. The model is synthesis's own model of a figure
+  (:mod:`dancebench.motion.synthesis`: a cubic spline path through the poses, timed by
+  holds and smoothstep moves); for motion that holds its poses long, the sharp stops
+  widen the spectrum and the holds count better.
+- ``holds``: one state per *held pose*. A dancer who hits and holds each key pose of a
+  figure and moves between them has one speed minimum per key pose. The repetitions of
+  one figure and group are resampled over figure phase to the shortest one's number of
+  frames and averaged, and the average is filtered of what the repetitions disagree on
+  (:func:`~dancebench.motion.figures.denoised_repetition`, a Wiener filter whose noise
+  is estimated from the repetitions: few long repetitions leave capture noise whose
+  speed ripples would outnumber the holds). The speed of this mean repetition is taken
+  by central differences, wrapping from the last frame to the first (a repetition ends
+  in the pose the next one starts in), as the Euclidean norm over the group's features
+  (radians, and metres for the torso's translations: a metre counts as a radian at one
+  metre). :func:`count_holds` counts its minima whose prominence
   (:func:`scipy.signal.find_peaks`) is at least :data:`HOLD_PROMINENCE` times the median
-  speed; noise ripples inside a hold or a move are shallower. The swept count nearest to
-  the number of holds is selected. This is segmentation at zero velocity (Fod, Mataric &
-  Jenkins, "Automated derivation of primitives for movement classification", Autonomous
-  Robots 12, 2002), applied to the average repetition; it does not read the curve, whose
-  saturation reflects how finely the moves *between* holds are modelled.
+  speed. This is segmentation at zero velocity (Fod, Mataric & Jenkins, "Automated
+  derivation of primitives for movement classification", Autonomous Robots 12, 2002),
+  applied to the average repetition.
 - ``saturation``: with ``L(n)`` the curve and ``G = max L - L(n_min)`` the sweep's gain,
   the smallest ``n`` with ``L(n) >= L(n_min) + SATURATION_FRACTION * G``
   (:func:`saturation_point`; a flat curve, ``G`` below ``1e-9``, selects ``n_min``).
 
-Measured (captured-like angles: truth of the world's ``salsa-train`` and ``belly-train``
-takes plus N(0, 0.03 rad) per frame on rotations and N(0, 3 mm) on translations, the
-world's dancers holding their key poses for half of every key interval; a hit is a
-selected count within 2 of the figure's key-pose count, truth 14/12/13 and 5/8/6 for
-torso/upper/lower; 20 s takes are the default bench, 300 s the paper preset):
+Rules that read the likelihood curve land where its range puts them rather than at the
+poses: beyond the pose count more states keep paying off by splitting the moves between
+poses. The measurements behind the default (hits per rule on the world family at
+development seeds) are in ``docs/decisions/0004-figure-models-on-the-figure-family.md``.
 
-================================================ ============== =========
-rule                                             20 s           300 s
-================================================ ============== =========
-holds, prominence 0.5 (this module's default)    120/120 (1)    18/18 (2)
-holds, noise 0.015 / 0.05 rad instead of 0.03    48/48 (3)      --
-saturation 0.8 over 2..19                        15/30 (4)      0/6 (5)
-Kneedle (Satopaa et al. 2011) over 2..19         15/30 (4)      3/6 (5)
-Kneedle over 2..T/2 (T frames per repetition)    25/30 (4)      5/6 (5)
-L-method two-line knee over 2..T/2               13/30 (4)      3/6 (5)
-saturation 0.6 over 2..T/2                       21/30 (4)      3/6 (5)
-held-out (3-fold over repetitions), best         1/6 (6)        --
-held-out, one-standard-error rule                1/6 (6)        --
-BIC, full covariance (measured earlier, 2 seeds) 5/12 at 30 s   0/12
-================================================ ============== =========
-
-(1) seeds 0-19, worst miss 2; (2) seeds 0-2, all exact; (3) seeds 0-7 each; (4) seeds
-0-4; the knee over 2..T/2 misses salsa's torso three times (10-11 for 14), salsa's
-lower (8 for 13) and belly's torso (8 for 5) once each; (5) seed 0; (6) seed 0: salsa
-4/5/4, belly 12/7/2 (best), 3/4/3 and 4/5/2 (one standard error).
-
-The likelihood curves rise like a logarithm of the state count for both figures, salsa
-(77-frame repetitions) and belly (40 frames) alike: beyond the key-pose count more states
-keep paying off by splitting the moves between holds, so rules that read the curve land
-where its range puts them (salsa 7-13, belly 6-14 at 20 s) rather than at the key
-poses. Held-out likelihood peaks early (4-5 states for salsa at 20 s) because full
-covariances estimated from 4-5 training repetitions are overconfident. The hold count
-is consistent (more repetitions only sharpen the mean repetition) and depends on the
-holds: with the world's ``DWELL`` at 0 / 0.25 / 0.5 / 0.75 it hits 15 / 23 / 24 / 24 of
-24 HMMs at 20 s (seeds 0-3; belly stays exact even at 0, where the dancer stops at each
-key pose without holding it; salsa's small moves between similar key poses then blur).
-On APF captures (the default tracker and rig) it hits every HMM: on the default preset's
-20 s takes of seeds 0 and 1 it selects 14/12/11 and 5/8/6 both times (saturation 0.8 on
-the same curves: 12/13/13 and 10/13/13, 12/13/14 and 11/12/12; salsa's lower body,
-where the tracker is least precise, sits at the edge of the target), on the smoke
-bench's 9 s takes (3 salsa and 6 belly repetitions, 3 takes each) 14/12/12 and 5/8/6
-(truth angles of a take from before the world's dancers held their poses give 3/5/6
-for belly).
-
-This module offers :func:`sweep` (one curve), :func:`saturation_point` and
-:func:`count_holds` (the rules), :func:`select_states` (all
-figures and groups) and :func:`plot_sweeps` (the six curves).
+This module offers :func:`sweep` (one curve), :func:`saturation_point`,
+:func:`count_holds`, :func:`variation_spectrum` and :func:`count_poses` (the rules),
+:func:`select_states` (all figures and groups) and :func:`plot_sweeps` (the six curves).
 """
 
 from __future__ import annotations
