@@ -43,10 +43,12 @@ stationary segment (one Gaussian), so its mean is *held* over the middle share
 (:func:`dancebench.motion.figures.hold_share`; 0 for motion that never stops): two key
 frames with the mean, at the ends of that middle part (one, for a share of 0).
 Between holds the body moves along a path and on a timing, as animators separate them:
-the path is one C2 cubic spline per DoF through the held poses (a knot at each hold's
+the path is one C2 cubic spline per DoF through the poses (a knot at each hold's
 middle), and each move from one hold to the next eases in and out along it (a
-smoothstep in time). The speed is zero at every hold, so the motion is C1 whatever the
-path's tangents, still during each hold and moving in between. Where a spline segment
+smoothstep in time); a pose that is not held is passed through at the pace of the path
+(a cubic Hermite timing that starts or ends at rest only at a hold). The speed is zero
+at every hold, so the motion is C1 whatever the path's tangents, still during each hold
+and moving in between. Where a spline segment
 would swing out of the range of its two poses by more than ``OVERSHOOT`` (a quarter) of
 their difference, or ``MIN_OVERSHOOT`` (0.02 rad) for poses nearly alike, that DoF moves
 straight between them instead: large pose changes do not make the spline ring (on the
