@@ -3,7 +3,7 @@ import pytest
 from motion_fixtures import FIGURES, default_body, make_take
 
 from dancebench.bench.config import bench_config_from_dict
-from dancebench.body import GROUPS
+from dancebench.body import GROUPS, Body
 from dancebench.errors import InputError
 from dancebench.motion.figures import (
     denoised_repetition,
@@ -226,3 +226,30 @@ def test_bench_config_names_the_state_rules():
         assert bench_config_from_dict({"motion": {"state_rule": rule}}).motion["state_rule"] == rule
     with pytest.raises(InputError, match="bench.toml \\[motion\\]: state_rule = 'bic', expected"):
         bench_config_from_dict({"motion": {"state_rule": "bic"}}, source="bench.toml")
+
+
+def test_poses_count_the_worlds_figures_that_never_stop():
+    # The world family's figures without holds (hold share 0) of two development seeds:
+    # 20 s training takes built in memory, captured with 2 degrees / 5 mm of noise. The
+    # speed minima miss most of their poses; the default rule must find nearly all.
+    from synth_data import scenarios
+    from synth_data.bodies import default_body_spec
+
+    hits, total = 0, 0
+    for seed in (5, 10):
+        for genre in ("salsa", "belly"):
+            perf = scenarios.build(f"{genre}-train", preset="default", seed=seed,
+                                   duration_s=20.0)
+            truth = perf.keyposes[genre]
+            assert truth["hold_share"] == 0.0  # the card these seeds draw
+            body = Body(perf.body_spec or default_body_spec(), source="drawn")
+            rng = np.random.default_rng(seed)
+            noise = np.array([0.005 if d.role == "translation" else np.deg2rad(2.0)
+                              for d in body.dofs])
+            angles = perf.angles + noise * rng.standard_normal(perf.angles.shape)
+            reps = merge_repetitions([(repetitions(angles, perf.segments), genre)])
+            chosen, _ = select_states(reps, body, curves=False)
+            for group in GROUPS:
+                total += 1
+                hits += abs(chosen[genre, group] - truth[group]) <= STATE_TOL
+    assert hits >= total - 1, f"{hits} of {total} within {STATE_TOL}"
