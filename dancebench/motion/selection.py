@@ -289,9 +289,9 @@ def select_states(reps, body, *, states=STATE_RANGE, rule=RULES[0],
     progress : callable, optional
         Called with ``(figure, group)`` before each sweep.
     curves : bool
-        Sweep the likelihood curves. ``False`` (rule ``holds`` only) skips the sweep and
-        returns no curves (rules ``poses`` and ``holds`` only); the counts that fit are
-        those up to the shortest repetition's number of frames.
+        Sweep the likelihood curves. ``False`` (rules ``poses`` and ``holds`` only)
+        skips the sweep and returns no curves; the counts that fit are then those up to
+        the shortest repetition's number of frames.
     **hmm_options
         Passed to :class:`~dancebench.motion.figures.GroupHMM`.
 
@@ -300,7 +300,8 @@ def select_states(reps, body, *, states=STATE_RANGE, rule=RULES[0],
     chosen : dict
         ``(figure, group) -> int``.
     curves : dict
-        ``(figure, group) -> np.ndarray [shape=(len(states),)]``.
+        ``(figure, group) -> np.ndarray [shape=(len(states),)]``; empty without the
+        sweep.
     """
     if rule not in RULES:
         raise InputError(f"state rule {rule!r} is unknown; known: {', '.join(RULES)}")

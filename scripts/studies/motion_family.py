@@ -6,16 +6,19 @@ family's ``salsa-train`` and ``belly-train`` performances in memory
 what it would read from a capture: the true angles plus Gaussian noise of the size the
 tracker leaves (``--noise-deg`` on rotations and hinges, ``--noise-mm`` on the root
 translation), the labelled segments, and the true beats jittered by ``--jitter-ms`` as
-the detected beats. The figure models are prepared as :func:`dancebench.motion.pipeline.
-train_model` does (repetitions, state rule, figure timing) and compared with the world's
+the detected beats. The figure models are prepared as
+:func:`dancebench.motion.pipeline.train_model` does (repetitions, state rule, figure
+timing) and compared with the world's
 truth (``Performance.keyposes``): per (genre, group) the selected state count against the
-key-pose count (a hit is within 2), per figure the beats found against the true beats,
+key-pose count (a hit is within 2; ``--rule`` picks the state rule, ``saturation``
+sweeps and is slow), per figure the beats found against the true beats,
 and the hold share estimated from the motion against the world's, broken down by hold
 share band and by beats per figure.
 
 Run (a few minutes on one core)::
 
-    nice -n 10 python scripts/studies/motion_family.py --seeds 0-39 [--rule holds]
+    nice -n 10 python scripts/studies/motion_family.py --seeds 0-59 [--rule holds]
+        [--noise-deg 3] [--card paper] [--verbose]
 
 The script is harness-side: it reads the world's truth, which system code never does.
 """
