@@ -219,10 +219,9 @@ def test_sweep_skips_counts_above_the_shortest_repetition():
 
 
 def test_bench_config_names_the_state_rules():
-    # The bench's own list (dancebench/bench/config.py) does not name ``poses`` yet; a
-    # bench run without ``state_rule`` uses RULES[0] = poses.
+    # A bench run without ``state_rule`` uses RULES[0] = poses; a config may name any rule.
     assert RULES[0] == "poses"
-    for rule in RULES[1:]:
+    for rule in RULES:
         assert bench_config_from_dict({"motion": {"state_rule": rule}}).motion["state_rule"] == rule
     with pytest.raises(InputError, match="bench.toml \\[motion\\]: state_rule = 'bic', expected"):
         bench_config_from_dict({"motion": {"state_rule": "bic"}}, source="bench.toml")

@@ -18,7 +18,7 @@ kind of recording; a bench config file overrides the stages' settings::
                               # (e.g. [-2.0, 2.0]; [] learns from the clips alone), seed)
 
     [motion]                  # figure HMMs: n_states (forced, skips the sweep) or
-    min_states = 2            # min_states/max_states of the sweep, state_rule ("holds"
+    min_states = 2            # min_states/max_states of the sweep, state_rule ("poses", "holds"
     max_states = 19           # or "saturation"), saturation_fraction of the saturation
                               # rule, switch ("beat" or "boundary"), align
                               # (true: kinematic beats onto the beats)
@@ -43,6 +43,7 @@ from pathlib import Path
 from dancebench.capture.config import CaptureConfig, config_from_dict
 from dancebench.errors import InputError, UnknownNameError
 from dancebench.files import read_toml, short_repr
+from dancebench.motion.selection import RULES as STATE_RULES
 
 TAKES = ("salsa-train", "belly-train", "salsa-test", "belly-test")
 TRACKS = ("mixed", "tempo-ramp", "unknown")
@@ -155,8 +156,9 @@ RULES = {
               "seed": _whole(0)},
     "motion": {"n_states": _whole(1, 40), "min_states": _whole(1, 40),
                "max_states": _whole(1, 40),
-               "state_rule": (lambda v: v in ("holds", "saturation"),
-                              "'holds' or 'saturation' (dancebench.motion.selection.RULES)"),
+               "state_rule": (lambda v: v in STATE_RULES,
+                              f"one of {', '.join(map(repr, STATE_RULES))} "
+                              "(dancebench.motion.selection.RULES)"),
                "saturation_fraction": _real(lambda v: 0 < v < 1, "0 < x < 1"),
                "switch": (lambda v: v in ("beat", "boundary"), "'beat' or 'boundary'"),
                "align": (lambda v: isinstance(v, bool), "true or false")},
