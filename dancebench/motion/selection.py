@@ -4,85 +4,68 @@ For each figure and body group, a :class:`~dancebench.motion.figures.GroupHMM` i
 with every state count in ``2 .. 19`` on the labelled repetitions, and its average
 log-likelihood per frame on those repetitions is recorded (:func:`sweep`): the paper's
 Figure 4, plotted by :func:`plot_sweeps` with the selected counts circled. One of
-:data:`RULES` turns the sweep into a count (:func:`select_states`, ``rule=``):
+:data:`RULES` turns the repetitions (or the sweep) into a count (:func:`select_states`,
+``rule=``); a state stands for one pose of the figure, so every rule counts poses:
 
-- ``holds`` (default): one state per *held pose*. A dancer hits and holds each key pose
-  of a figure and moves between them, so the speed of the motion has one minimum per
-  key pose. The repetitions of one figure and group are resampled over figure phase to
-  the shortest one's number of frames and averaged
-  (:func:`~dancebench.motion.figures.mean_repetition`; averaging ``R`` repetitions
-  divides the capture noise by ``sqrt(R)``). The speed of this mean repetition is taken
-  by central differences, wrapping from the last frame to the first
-  (a repetition ends in the pose the next one starts in), as the Euclidean norm over the
-  group's features (radians, and metres for the torso's translations: a metre counts as
-  a radian at one metre). :func:`count_holds` counts its minima whose prominence
+- ``poses`` (default): a group whose motion rests less than :data:`STILL_SHARE` of each
+  interval between poses (:func:`~dancebench.motion.figures.hold_share`) is counted by
+  the variation of its repetitions (:func:`count_poses`), any other by its holds as
+  ``holds`` does. Motion that flows through its poses has no stops to count, but each
+  repetition misses each pose a little and the motion between poses follows: the power
+  spectrum of the repetitions' deviations from their mean is that of a spline through
+  ``K`` independent pose deviations (flat up to about ``K / 2`` cycles per repetition,
+  steeply falling beyond) over the white floor of the capture noise, and the ``K`` whose
+  model spectrum fits best is taken. The model is synthesis's own model of a figure
+  (:mod:`dancebench.motion.synthesis`: a cubic spline path through the poses, timed by
+  holds and smoothstep moves); for motion that holds its poses long, the sharp stops
+  widen the spectrum and the holds count better.
+- ``holds``: one state per *held pose*. A dancer who hits and holds each key pose of a
+  figure and moves between them has one speed minimum per key pose. The repetitions of
+  one figure and group are resampled over figure phase to the shortest one's number of
+  frames and averaged, and the average is filtered of what the repetitions disagree on
+  (:func:`~dancebench.motion.figures.denoised_repetition`, a Wiener filter whose noise
+  is estimated from the repetitions: few long repetitions leave capture noise whose
+  speed ripples would outnumber the holds). The speed of this mean repetition is taken
+  by central differences, wrapping from the last frame to the first (a repetition ends
+  in the pose the next one starts in), as the Euclidean norm over the group's features
+  (radians, and metres for the torso's translations: a metre counts as a radian at one
+  metre). :func:`count_holds` counts its minima whose prominence
   (:func:`scipy.signal.find_peaks`) is at least :data:`HOLD_PROMINENCE` times the median
-  speed; noise ripples inside a hold or a move are shallower. The swept count nearest to
-  the number of holds is selected. This is segmentation at zero velocity (Fod, Mataric &
-  Jenkins, "Automated derivation of primitives for movement classification", Autonomous
-  Robots 12, 2002), applied to the average repetition; it does not read the curve, whose
-  saturation reflects how finely the moves *between* holds are modelled.
+  speed. This is segmentation at zero velocity (Fod, Mataric & Jenkins, "Automated
+  derivation of primitives for movement classification", Autonomous Robots 12, 2002),
+  applied to the average repetition.
 - ``saturation``: with ``L(n)`` the curve and ``G = max L - L(n_min)`` the sweep's gain,
   the smallest ``n`` with ``L(n) >= L(n_min) + SATURATION_FRACTION * G``
   (:func:`saturation_point`; a flat curve, ``G`` below ``1e-9``, selects ``n_min``).
 
-Measured (captured-like angles: truth of the world's ``salsa-train`` and ``belly-train``
-takes plus N(0, 0.03 rad) per frame on rotations and N(0, 3 mm) on translations, the
-world's dancers holding their key poses for half of every key interval; a hit is a
-selected count within 2 of the figure's key-pose count, truth 14/12/13 and 5/8/6 for
-torso/upper/lower; 20 s takes are the default bench, 300 s the paper preset):
+Rules that read the likelihood curve land where its range puts them rather than at the
+poses: beyond the pose count more states keep paying off by splitting the moves between
+poses. The measurements behind the default (hits per rule on the world family at
+development seeds) are in ``docs/decisions/0004-figure-models-on-the-figure-family.md``.
 
-================================================ ============== =========
-rule                                             20 s           300 s
-================================================ ============== =========
-holds, prominence 0.5 (this module's default)    120/120 (1)    18/18 (2)
-holds, noise 0.015 / 0.05 rad instead of 0.03    48/48 (3)      --
-saturation 0.8 over 2..19                        15/30 (4)      0/6 (5)
-Kneedle (Satopaa et al. 2011) over 2..19         15/30 (4)      3/6 (5)
-Kneedle over 2..T/2 (T frames per repetition)    25/30 (4)      5/6 (5)
-L-method two-line knee over 2..T/2               13/30 (4)      3/6 (5)
-saturation 0.6 over 2..T/2                       21/30 (4)      3/6 (5)
-held-out (3-fold over repetitions), best         1/6 (6)        --
-held-out, one-standard-error rule                1/6 (6)        --
-BIC, full covariance (measured earlier, 2 seeds) 5/12 at 30 s   0/12
-================================================ ============== =========
-
-(1) seeds 0-19, worst miss 2; (2) seeds 0-2, all exact; (3) seeds 0-7 each; (4) seeds
-0-4; the knee over 2..T/2 misses salsa's torso three times (10-11 for 14), salsa's
-lower (8 for 13) and belly's torso (8 for 5) once each; (5) seed 0; (6) seed 0: salsa
-4/5/4, belly 12/7/2 (best), 3/4/3 and 4/5/2 (one standard error).
-
-The likelihood curves rise like a logarithm of the state count for both figures, salsa
-(77-frame repetitions) and belly (40 frames) alike: beyond the key-pose count more states
-keep paying off by splitting the moves between holds, so rules that read the curve land
-where its range puts them (salsa 7-13, belly 6-14 at 20 s) rather than at the key
-poses. Held-out likelihood peaks early (4-5 states for salsa at 20 s) because full
-covariances estimated from 4-5 training repetitions are overconfident. The hold count
-is consistent (more repetitions only sharpen the mean repetition) and depends on the
-holds: with the world's ``DWELL`` at 0 / 0.25 / 0.5 / 0.75 it hits 15 / 23 / 24 / 24 of
-24 HMMs at 20 s (seeds 0-3; belly stays exact even at 0, where the dancer stops at each
-key pose without holding it; salsa's small moves between similar key poses then blur).
-On APF captures (the default tracker and rig) it hits every HMM: on the default preset's
-20 s takes of seeds 0 and 1 it selects 14/12/11 and 5/8/6 both times (saturation 0.8 on
-the same curves: 12/13/13 and 10/13/13, 12/13/14 and 11/12/12; salsa's lower body,
-where the tracker is least precise, sits at the edge of the target), on the smoke
-bench's 9 s takes (3 salsa and 6 belly repetitions, 3 takes each) 14/12/12 and 5/8/6
-(truth angles of a take from before the world's dancers held their poses give 3/5/6
-for belly).
-
-This module offers :func:`sweep` (one curve), :func:`saturation_point` and
-:func:`count_holds` (the rules), :func:`select_states` (all
-figures and groups) and :func:`plot_sweeps` (the six curves).
+This module offers :func:`sweep` (one curve), :func:`saturation_point`,
+:func:`count_holds`, :func:`variation_spectrum` and :func:`count_poses` (the rules),
+:func:`select_states` (all figures and groups) and :func:`plot_sweeps` (the six curves).
 """
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from dancebench.body import GROUPS
 from dancebench.errors import InputError
 from dancebench.files import atomic_write
-from dancebench.motion.figures import GroupHMM, cyclic_peaks, group_features, phase_speed
+from dancebench.motion.figures import (
+    GroupHMM,
+    cyclic_peaks,
+    group_features,
+    hold_share,
+    mean_repetition,
+    phase_speed,
+)
 
 #: State counts swept, as in the paper's Figure 4.
 STATE_RANGE = tuple(range(2, 20))
@@ -91,9 +74,18 @@ SATURATION_FRACTION = 0.8
 #: A speed minimum of the mean repetition is a held pose when it lies at least this share
 #: of the median speed below the lower of its two neighbouring maxima (its prominence).
 HOLD_PROMINENCE = 0.5
+#: Rule ``poses``: a figure whose motion rests less than this share of each interval
+#: (:func:`~dancebench.motion.figures.hold_share`) is counted by its variation spectrum
+#: (:func:`count_poses`), one that rests longer by its holds (:func:`count_holds`). A
+#: setting measured across the world family at development seeds (decision record 0004).
+STILL_SHARE = 0.2
+#: Timings the variation spectrum's model is tried with (:func:`count_poses`): None for
+#: motion flowing through its poses, else the share of each interval held before an
+#: eased move (0: the motion stops at each pose without holding it).
+HOLD_GRID = (None, 0.0, 0.2, 0.4, 0.6, 0.8)
 #: The state rules :func:`select_states` offers (see the module docstring); the first is
 #: the default.
-RULES = ("holds", "saturation")
+RULES = ("poses", "holds", "saturation")
 
 
 def sweep(sequences, *, states=STATE_RANGE, **hmm_options):
@@ -175,9 +167,108 @@ def count_holds(sequences, *, prominence=HOLD_PROMINENCE):
     return len(cyclic_peaks(-speed, prominence * np.median(speed)))
 
 
+@functools.lru_cache(maxsize=1024)
+def _pose_response(n_poses, n_frames, hold):
+    """Power spectrum of a periodic cubic spline through one unit pose among ``n_poses``.
+
+    Evaluated at ``n_frames`` phases through synthesis's timing: each interval rests a
+    share ``hold``, half at either end, and moves by a smoothstep in between; ``hold``
+    None passes through the poses at the pace of time.
+    """
+    knots = np.zeros(n_poses + 1)
+    knots[0] = knots[-1] = 1.0
+    spline = CubicSpline(np.arange(n_poses + 1), knots, bc_type="periodic")
+    x = np.arange(n_frames) / n_frames * n_poses
+    j = np.floor(x)
+    u = x - j
+    if hold is not None:
+        u = np.clip((u - hold / 2) / (1.0 - hold), 0.0, 1.0)
+        u = u * u * (3.0 - 2.0 * u)
+    power = np.abs(np.fft.rfft(spline(j + u))) ** 2
+    power.flags.writeable = False  # cached: shared by every caller
+    return power
+
+
+def variation_spectrum(sequences):
+    """Power spectrum of the repetitions' deviations from their mean, over figure phase.
+
+    Parameters
+    ----------
+    sequences : list of np.ndarray [shape=(T_i, D)]
+        At least two repetitions of one figure and group.
+
+    Returns
+    -------
+    power : np.ndarray [shape=(N // 2 + 1,)]
+        Mean over repetitions and features (each in units of its spread) of the squared
+        Fourier magnitudes at ``0 .. N // 2`` cycles per repetition; ``N`` is the shortest
+        repetition's number of frames, every repetition resampled to it
+        (:func:`~dancebench.motion.figures.mean_repetition`).
+    """
+    if len(sequences) < 2:
+        raise InputError(f"{len(sequences)} repetition has no variation; the variation "
+                         "spectrum needs at least 2")
+    n_frames = min(len(s) for s in sequences)
+    X = np.stack([mean_repetition([s], n_frames) for s in sequences])
+    dev = X - X.mean(axis=0)
+    dev = dev / np.maximum(dev.std(axis=(0, 1)), 1e-12)
+    return np.mean(np.abs(np.fft.rfft(dev, axis=1)) ** 2, axis=(0, 2))
+
+
+def count_poses(sequences, *, states=STATE_RANGE, holds=HOLD_GRID):
+    """Number of poses per repetition from how the repetitions vary (rule ``poses``).
+
+    A dancer repeating a figure does not reach its poses exactly alike: each repetition
+    misses each pose a little, and the motion between poses follows. If a repetition is a
+    smooth path through ``K`` poses (synthesis's own model of a figure: one cubic spline
+    through the poses, timed by holds and smoothstep moves), its deviation from the mean
+    repetition is such a path through ``K`` independent pose deviations, whose power
+    spectrum is that of the spline through one pose (:func:`_pose_response`; flat up to
+    about ``K / 2`` cycles per repetition, falling steeply beyond), over the white floor of
+    the capture noise. The spectrum of the repetitions' deviations
+    (:func:`variation_spectrum`) is fitted as ``A * response + F`` with ``A, F >= 0`` by
+    least squares on the relative error, for every candidate count and hold share, and
+    the count of the best fit is returned. Unlike the speed minima of
+    :func:`count_holds` this needs no stops: it counts the poses of motion that flows
+    through them.
+
+    Parameters
+    ----------
+    sequences : list of np.ndarray [shape=(T_i, D)]
+        At least two repetitions of one figure and group.
+    states : sequence of int
+        Candidate counts; those above half the shortest repetition's frames (which the
+        spectrum cannot resolve) are left out, the smallest candidate always stays.
+    holds : sequence of float or None
+        Timings the model is tried with: hold shares in ``[0, 1)``, None for flowing
+        motion (see :data:`HOLD_GRID`).
+
+    Returns
+    -------
+    n : int
+        The candidate count whose model fits best.
+    """
+    power = variation_spectrum(sequences)
+    n_frames = min(len(s) for s in sequences)
+    observed = power[1:]
+    if not observed.min() > 0:
+        return int(min(states))
+    candidates = [n for n in states if n <= n_frames // 2] or [int(min(states))]
+    best, best_err = candidates[0], np.inf
+    for n in candidates:
+        for hold in holds:
+            model = _pose_response(int(n), int(n_frames), hold)[1:]
+            A = np.column_stack([model / observed, 1.0 / observed])
+            coef = np.maximum(np.linalg.lstsq(A, np.ones(len(observed)), rcond=None)[0], 0)
+            err = float(np.sum((A @ coef - 1.0) ** 2))
+            if err < best_err:
+                best, best_err = int(n), err
+    return best
+
+
 def select_states(reps, body, *, states=STATE_RANGE, rule=RULES[0],
                   fraction=SATURATION_FRACTION, prominence=HOLD_PROMINENCE, progress=None,
-                  **hmm_options):
+                  curves=True, **hmm_options):
     """Sweep and select the state count of every figure and group.
 
     Parameters
@@ -186,15 +277,21 @@ def select_states(reps, body, *, states=STATE_RANGE, rule=RULES[0],
         ``figure -> (genre, [angles (T_i, n_dof), ...])``.
     body : dancebench.body.Body
     states : sequence of int
-    rule : {"holds", "saturation"}
-        ``holds``: the swept count nearest to :func:`count_holds` (of those that fit
-        the repetitions); ``saturation``: :func:`saturation_point` of the curve.
+    rule : {"poses", "holds", "saturation"}
+        ``poses``: :func:`count_poses` for a group resting less than
+        :data:`STILL_SHARE` of each interval, else as ``holds``; ``holds``: the swept
+        count nearest to :func:`count_holds` (of those that fit the repetitions);
+        ``saturation``: :func:`saturation_point` of the curve.
     fraction : float
         See :func:`saturation_point`.
     prominence : float
         See :func:`count_holds`.
     progress : callable, optional
         Called with ``(figure, group)`` before each sweep.
+    curves : bool
+        Sweep the likelihood curves. ``False`` (rules ``poses`` and ``holds`` only)
+        skips the sweep and returns no curves; the counts that fit are then those up to
+        the shortest repetition's number of frames.
     **hmm_options
         Passed to :class:`~dancebench.motion.figures.GroupHMM`.
 
@@ -203,17 +300,24 @@ def select_states(reps, body, *, states=STATE_RANGE, rule=RULES[0],
     chosen : dict
         ``(figure, group) -> int``.
     curves : dict
-        ``(figure, group) -> np.ndarray [shape=(len(states),)]``.
+        ``(figure, group) -> np.ndarray [shape=(len(states),)]``; empty without the
+        sweep.
     """
     if rule not in RULES:
         raise InputError(f"state rule {rule!r} is unknown; known: {', '.join(RULES)}")
-    chosen, curves = {}, {}
+    if not curves and rule == "saturation":
+        raise InputError(f"state rule {rule!r} reads the likelihood curves; sweep them")
+    chosen, swept = {}, {}
     for figure, (_, seqs) in reps.items():
         for group in GROUPS:
             if progress is not None:
                 progress(figure, group)
             feats = [group_features(s, body, group) for s in seqs]
-            curve = curves[figure, group] = sweep(feats, states=states, **hmm_options)
+            if curves:
+                curve = swept[figure, group] = sweep(feats, states=states, **hmm_options)
+            else:
+                shortest = min(len(f) for f in feats)
+                curve = np.where(np.asarray(states) <= shortest, 0.0, np.nan)
             if rule == "saturation":
                 chosen[figure, group] = saturation_point(states, curve, fraction=fraction)
             else:
@@ -222,9 +326,12 @@ def select_states(reps, body, *, states=STATE_RANGE, rule=RULES[0],
                     raise InputError(f"figure {figure!r}, group {group!r}: repetitions of "
                                      f"{min(len(s) for s in seqs)} frames are shorter than "
                                      f"every swept state count {list(states)}")
-                n = count_holds(feats, prominence=prominence)
+                if rule == "poses" and hold_share(feats, prominence=prominence) < STILL_SHARE:
+                    n = count_poses(feats, states=fitted)
+                else:
+                    n = count_holds(feats, prominence=prominence)
                 chosen[figure, group] = int(fitted[np.argmin(np.abs(fitted - n))])
-    return chosen, curves
+    return chosen, swept
 
 
 def plot_sweeps(states, curves, chosen, path):
