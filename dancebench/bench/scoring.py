@@ -234,7 +234,9 @@ def score_motion(takes, captures, model, out):
     metrics.update(fidelity)
     figures += pngs
     rule = json.loads((Path(model) / "selection.json").read_text())["rule"]["name"]
-    chosen = {"holds": "one state per pose the dancer holds (speed minima of the mean "
+    chosen = {"poses": "one state per pose: the holds where the motion rests, else the "
+                       "variation of the repetitions",
+              "holds": "one state per pose the dancer holds (speed minima of the mean "
                        "repetition)",
               "saturation": "where the average log-likelihood per frame saturates"}[rule]
     text = ("Three left-to-right HMMs per figure (torso, upper, lower), trained on the "
