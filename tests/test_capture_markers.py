@@ -118,3 +118,43 @@ def test_settings_are_used(body):
     centres = np.stack([20 + 20 * np.arange(15), np.full(15, 60.0)], axis=1)
     uv, _ = strict.detect(_draw(centres, [m.rgb for m in body.markers]))
     assert np.all(np.isnan(uv))   # 4 px discs are far below 500 px
+
+
+def _disc_image(body, radius_px, *, size=(240, 320)):
+    """Every marker colour as a disc of ``radius_px`` pixels, 20 px apart."""
+    img = np.full(size + (3,), 150, np.uint8)
+    for m, mk in enumerate(body.markers):
+        centre = (int((15 + 20 * m) * 2**SHIFT), int(60 * 2**SHIFT))
+        cv2.circle(img, centre, int(radius_px * 2**SHIFT), mk.rgb[::-1], -1, cv2.LINE_AA, SHIFT)
+    return img
+
+
+def test_least_area_follows_the_expected_marker_size(body):
+    # 0.9 px discs (about 4 px of area, antialiased) fall under the fixed 6 px floor but not
+    # under a quarter of their own expected area; 6 px discs are kept either way.
+    small = _disc_image(body, 0.9)
+    fixed = MarkerDetector(body)
+    adaptive = MarkerDetector(body, marker_radius_px=0.9)
+    assert adaptive.min_area == pytest.approx(max(1.0, 0.25 * np.pi * 0.9**2))
+    assert np.count_nonzero(np.isfinite(fixed.detect(small)[0][:, 0])) == 0
+    assert np.count_nonzero(np.isfinite(adaptive.detect(small)[0][:, 0])) == 15
+    # a near camera: 0.9 px specks are noise next to 6 px markers
+    near = MarkerDetector(body, marker_radius_px=6.0)
+    assert np.all(np.isnan(near.detect(small)[0]))
+    assert np.count_nonzero(np.isfinite(near.detect(_disc_image(body, 6.0))[0][:, 0])) == 15
+    with pytest.raises(InputError, match="marker_radius_px"):
+        MarkerDetector(body, marker_radius_px=0.0)
+
+
+def test_rig_centre_and_marker_radius_from_the_calibration():
+    from capture_world import ring_rig
+
+    from dancebench.capture.markers import marker_radius_px, rig_centre
+
+    rig = ring_rig(5, radius_m=3.0, height_m=1.4, focal_px=500.0, target=(0.2, -0.1, 0.9))
+    assert np.allclose(rig_centre(rig), [0.2, -0.1, 0.9], atol=1e-9)
+    depth = np.hypot(3.0, 0.5)          # every camera of the ring is this far from the target
+    radius = marker_radius_px(rig, 0.035, centre=[0.0, 0.0, 0.9])
+    assert len(radius) == 5 and np.allclose(radius, 500.0 * 0.035 / depth, rtol=0.05)
+    assert marker_radius_px(rig, None) == [None] * 5
+    assert rig_centre(rig.subset(["cam00"])) is None    # one axis pins no point down

@@ -53,7 +53,7 @@ TRACKERS = ("apf", "triangulate")
 SECTIONS = {"apf": APFSettings, "likelihood": LikelihoodSettings,
             "detector": DetectorSettings, "triangulate": TriangulateSettings}
 _MAY_BE_ZERO = {"velocity", "epipolar_weight", "prior_weight", "min_points"}
-_BELOW = {"survival": 1.0, "max_angle_deg": 90.0, "min_fill": 1.0}
+_BELOW = {"survival": 1.0, "max_angle_deg": 90.0, "min_fill": 1.0, "min_area_share": 1.0}
 
 
 @dataclass(frozen=True)

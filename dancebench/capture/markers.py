@@ -12,12 +12,23 @@ classifies a frame. The colours come from ``body.json`` only.
 
 Pixels of each colour are grouped into 8-connected components
 (``cv2.connectedComponentsWithStats``), kept when their area lies in
-``[min_area_px, max_area_px]``, their bounding box is at most ``max_aspect`` times longer
-than wide and they fill at least ``min_fill`` of it (a disc fills pi/4). The centroid is
+``[min_area, max_area_px]``, their bounding box is at most ``max_aspect`` times longer
+than wide and they fill at least ``min_fill`` of it (a disc fills pi/4).
+
+The least area adapts to the marker's size in the image. A marker ball of radius ``r``
+(``marker_radius_m`` of ``body.json``) at depth ``z`` in a camera of focal length ``f``
+(pixels) images as a disc of radius ``rho = f r / z`` (pinhole model). Over a rig whose
+cameras stand 2.5-5 m away with fields of view of 45-80 degrees, ``rho`` spans a factor of
+four or more, so one pixel count either drops the far cameras' markers or admits noise in
+the near ones. :func:`marker_radius_px` estimates ``rho`` per camera from the calibration
+alone, at the depth of the point the rig looks at (:func:`rig_centre`, the point nearest
+to every optical axis in the least-squares sense), and the detector keeps blobs of at
+least ``min_area_share * pi rho^2`` pixels (one pixel at the least). Without a marker
+radius or a usable rig centre, ``min_area_px`` is the least area. The centroid is
 sub-pixel: the mean of pixel centres weighted by the soft membership
 ``w = clip(1 - angle_distance / max_angle_deg, 0, 1) * clip(chroma / (2 min_chroma), 0, 1)``,
 which down-weights the blurred, desaturated rim left by chroma subsampling. Confidence is
-the mean membership times ``min(1, area / (4 min_area_px))``.
+the mean membership times ``min(1, area / (4 min_area))``.
 
 Several markers may share a colour (left and right sides): a colour shared by ``n``
 markers keeps its ``n`` most confident blobs, in no particular side order; the tracker
@@ -32,7 +43,8 @@ and 0 where empty. On disk this is ``markers2d.npz`` with arrays ``uv``, ``confi
 
 This module offers :class:`DetectorSettings`, :class:`MarkerDetector`
 (:meth:`MarkerDetector.detect` one image), :class:`MarkerDetections` (``save``/``load``,
-``candidates``) and :func:`marker_colour_groups`.
+``candidates``), :func:`marker_colour_groups`, :func:`rig_centre` and
+:func:`marker_radius_px`.
 """
 
 from __future__ import annotations
@@ -70,6 +82,64 @@ def marker_colour_groups(body):
     return np.array(index, dtype=int), np.array(colours, dtype=float).reshape(-1, 3)
 
 
+def rig_centre(cameras):
+    """The point nearest to every camera's optical axis (least squares), metres.
+
+    Solves ``sum_c (I - a_c a_c^T) (X - o_c) = 0`` for the camera centres ``o_c`` and unit
+    viewing directions ``a_c`` (the third row of ``R``).
+
+    Parameters
+    ----------
+    cameras : dancebench.capture.cameras.CameraGroup
+
+    Returns
+    -------
+    centre : np.ndarray [shape=(3,)] or None
+        None when the axes do not pin a point down (fewer than two cameras, parallel
+        axes) or the point lies behind a camera.
+    """
+    A, b = np.zeros((3, 3)), np.zeros(3)
+    for cam in cameras:
+        a = cam.R[2]
+        proj = np.eye(3) - np.outer(a, a)
+        A += proj
+        b += proj @ cam.center
+    if len(cameras) < 2 or np.linalg.cond(A) > 1e6:
+        return None
+    centre = np.linalg.solve(A, b)
+    if any(cam.to_camera(centre)[2] <= 0 for cam in cameras):
+        return None
+    return centre
+
+
+def marker_radius_px(cameras, radius_m, *, centre=None):
+    """Expected image radius of a marker ball in every camera, at the rig's centre.
+
+    ``rho_c = f_c r / z_c`` with ``f_c`` the mean focal length (pixels) and ``z_c`` the
+    depth of ``centre`` in camera ``c``.
+
+    Parameters
+    ----------
+    cameras : dancebench.capture.cameras.CameraGroup
+    radius_m : float or None
+        Marker radius (``marker_radius_m`` of ``body.json``); None when unknown.
+    centre : np.ndarray [shape=(3,)], optional
+        Where the subject is; default :func:`rig_centre`.
+
+    Returns
+    -------
+    radius_px : list of float or None
+        Per camera; None everywhere when the radius or the centre is unknown.
+    """
+    centre = rig_centre(cameras) if centre is None else np.asarray(centre, dtype=float)
+    if radius_m is None or centre is None:
+        return [None] * len(cameras)
+    if not radius_m > 0:
+        raise InputError(f"marker radius {radius_m!r} m: expected a positive number")
+    return [float(0.5 * (cam.matrix[0, 0] + cam.matrix[1, 1]) * radius_m
+                  / cam.to_camera(centre)[2]) for cam in cameras]
+
+
 @dataclass(frozen=True)
 class DetectorSettings:
     """Thresholds of the CbCr marker detector (see the module docstring)."""
@@ -77,6 +147,7 @@ class DetectorSettings:
     max_angle_deg: float = 16.0
     min_chroma: float = 40.0
     min_area_px: int = 6
+    min_area_share: float = 0.25
     max_area_px: int = 4000
     max_aspect: float = 3.0
     min_fill: float = 0.3
@@ -97,10 +168,23 @@ class MarkerDetector:
     body : dancebench.body.Body
         Supplies the marker colours (``body.json``), never their positions.
     settings : DetectorSettings, optional
+    marker_radius_px : float, optional
+        Expected image radius of a marker in this camera (:func:`marker_radius_px`);
+        the least blob area is then ``min_area_share * pi * marker_radius_px**2``
+        (at least 1), else ``settings.min_area_px``.
     """
 
-    def __init__(self, body, settings=None):
+    def __init__(self, body, settings=None, *, marker_radius_px=None):
         self.settings = settings or DetectorSettings()
+        if marker_radius_px is None:
+            #: least blob area (pixels)
+            self.min_area = float(self.settings.min_area_px)
+        elif marker_radius_px > 0:
+            self.min_area = max(1.0, self.settings.min_area_share * np.pi
+                                * marker_radius_px**2)
+        else:
+            raise InputError(f"marker_radius_px {marker_radius_px!r}: expected a positive "
+                             "number of pixels or None")
         self.colour, self.rgb = marker_colour_groups(body)
         self.slots = [np.flatnonzero(self.colour == k) for k in range(len(self.rgb))]
         angle, chroma = _chroma_angle(self.rgb)
@@ -157,7 +241,7 @@ class MarkerDetector:
             return uv, conf
         for k, slots in enumerate(self.slots):
             sel = cls[ys, xs] == k + 1
-            if np.count_nonzero(sel) < s.min_area_px:
+            if np.count_nonzero(sel) < self.min_area:
                 continue
             y0, y1 = ys[sel].min(), ys[sel].max() + 1
             x0, x1 = xs[sel].min(), xs[sel].max() + 1
@@ -166,7 +250,7 @@ class MarkerDetector:
             found = []
             for lab in range(1, n):
                 x, y, w, h, area = stats[lab]
-                if not s.min_area_px <= area <= s.max_area_px:
+                if not self.min_area <= area <= s.max_area_px:
                     continue
                 if max(w, h) > s.max_aspect * min(w, h) or area < s.min_fill * w * h:
                     continue
@@ -179,7 +263,7 @@ class MarkerDetector:
                 gy, gx = np.mgrid[0:h, 0:w]
                 cu = x0 + x + float((wgt * gx).sum()) / total
                 cv = y0 + y + float((wgt * gy).sum()) / total
-                c = total / area * min(1.0, area / (4.0 * s.min_area_px))
+                c = total / area * min(1.0, area / (4.0 * self.min_area))
                 found.append((c, cu, cv))
             found.sort(reverse=True)
             for slot, (c, cu, cv) in zip(slots, found, strict=False):

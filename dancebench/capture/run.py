@@ -1,15 +1,18 @@
 """Capture a take: detect markers in every video, track the pose, write the results.
 
 :func:`capture_take` streams the take frame by frame: it decodes frame ``t`` of every
-camera, detects the markers (:mod:`dancebench.capture.markers`), undistorts them and
-hands them to the tracker (``"apf"``: :mod:`dancebench.capture.apf`; ``"triangulate"``:
-the baseline of :mod:`dancebench.capture.triangulate`). It writes into ``OUT``:
+camera, detects the markers (:mod:`dancebench.capture.markers`; each camera's least blob
+area follows from ``marker_radius_m`` of ``body.json`` and the calibration), undistorts
+them and hands them to the tracker (``"apf"``: :mod:`dancebench.capture.apf`;
+``"triangulate"``: the baseline of :mod:`dancebench.capture.triangulate`). It writes into
+``OUT``:
 
 - ``angles.npy`` -- (T, 22) DoF values per frame in the DoF order of ``body.json``;
 - ``markers2d.npz`` -- the detections (:class:`~dancebench.capture.markers.MarkerDetections`);
 - ``capture.json`` -- ``status`` (``"complete"`` or ``"partial"``), ``frames_tracked``,
-  ``error``, the tracker, cameras and full settings, ``timing`` (CPU and wall seconds of
-  detection and tracking, frames per second of each, particle evaluations per frame),
+  ``error``, the tracker, cameras and full settings, ``min_blob_area_px`` (per camera),
+  ``timing`` (CPU and wall seconds of detection and tracking, frames per second of each,
+  particle evaluations per frame),
   and ``per_frame``: ``score`` (APF: log-likelihood of the estimate; baseline: RMS IK
   residual in metres), ``reprojection_px`` (mean distance of the estimate's markers to
   their nearest detection) and ``held`` (the frame kept the previous pose).
@@ -37,7 +40,7 @@ from tqdm import tqdm
 from dancebench.capture.apf import AnnealedParticleFilter
 from dancebench.capture.config import CaptureConfig, load_config
 from dancebench.capture.likelihood import FrameLikelihood
-from dancebench.capture.markers import MarkerDetections, MarkerDetector
+from dancebench.capture.markers import MarkerDetections, MarkerDetector, marker_radius_px
 from dancebench.capture.triangulate import TriangulationTracker
 from dancebench.errors import InputError
 from dancebench.files import atomic_write
@@ -105,7 +108,9 @@ def capture_take(take, out, *, tracker=None, config=None, progress=True):
     body = take.body
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    detector = MarkerDetector(body, config.detector)
+    radius_px = marker_radius_px(cameras, body.spec.get("marker_radius_m"))
+    detectors = [MarkerDetector(body, config.detector, marker_radius_px=r) for r in radius_px]
+    detector = detectors[0]
     C, T, S = len(cameras), take.n_frames, detector.n_slots
     uv = np.full((C, T, S, 2), np.nan)
     conf = np.zeros((C, T, S))
@@ -131,7 +136,7 @@ def capture_take(take, out, *, tracker=None, config=None, progress=True):
         for t in range(T):
             c0, w0 = time.process_time(), time.perf_counter()
             for c, stream in enumerate(streams):
-                uv[c, t], conf[c, t] = detector.detect(next(stream))
+                uv[c, t], conf[c, t] = detectors[c].detect(next(stream))
             frame_uv = np.stack([cam.undistort(u) for cam, u in zip(cameras, uv[:, t],
                                                                      strict=True)])
             c1, w1 = time.process_time(), time.perf_counter()
@@ -153,6 +158,7 @@ def capture_take(take, out, *, tracker=None, config=None, progress=True):
         for stream in streams:
             stream.close()
     summary = _summary(take, config, cameras, done, T, error, timing, score, reproj, held)
+    summary["min_blob_area_px"] = [d.min_area for d in detectors]
     detections = MarkerDetections(uv[:, :done], conf[:, :done], detector.colour,
                                   cameras.names, [m.name for m in body.markers])
     detections.save(out / "markers2d.npz")

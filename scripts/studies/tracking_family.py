@@ -77,6 +77,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="0-3", help="development seeds, e.g. 0-3,7")
     ap.add_argument("--scenario", default="salsa-test")
+    ap.add_argument("--takes", default=None,
+                    help="SCENARIO:SEED list instead of --scenario and --seeds, e.g. "
+                         "salsa-test:9,belly-test:7")
     ap.add_argument("--duration", type=float, default=4.0, help="seconds per take")
     ap.add_argument("--size", default="320x240", help="WIDTHxHEIGHT of every camera")
     ap.add_argument("--trackers", default="apf,triangulate")
@@ -84,30 +87,34 @@ def main(argv=None):
     ap.add_argument("--tag", default="default", help="name of this run's capture folders")
     ap.add_argument("--work", default=".cache/tracking_family", type=Path)
     args = ap.parse_args(argv)
-    seeds = _seeds(args.seeds)
-    bad = [s for s in seeds if s >= REPORT_FIRST]
+    if args.takes:
+        jobs = [(name, int(seed)) for name, _, seed in
+                (item.partition(":") for item in args.takes.split(","))]
+    else:
+        jobs = [(args.scenario, seed) for seed in _seeds(args.seeds)]
+    bad = [s for _, s in jobs if s >= REPORT_FIRST]
     if bad:
         sys.exit(f"seeds {bad} are report seeds; this study tunes, use development seeds")
     width, height = (int(v) for v in args.size.lower().split("x"))
     rows = {}
-    for seed in seeds:
-        take = args.work / f"{args.scenario}-{seed}-{width}x{height}-{args.duration:g}s"
+    for scenario, seed in jobs:
+        take = args.work / f"{scenario}-{seed}-{width}x{height}-{args.duration:g}s"
         if not (take / "take.json").exists():
-            generate(args.scenario, preset="default", seed=seed, out=take, workers=1,
+            generate(scenario, preset="default", seed=seed, out=take, workers=1,
                      progress=False, duration_s=args.duration, width=width, height=height,
                      card="family", force=True)
         for tracker in args.trackers.split(","):
             row = study_take(take, take.parent / f"{take.name}-{args.tag}-{tracker}", tracker,
                              args.config)
-            rows.setdefault(tracker, []).append((seed, row))
-            print(f"{tracker:12s} seed {seed:5d} " + " ".join(
+            rows.setdefault(tracker, []).append((f"{scenario[0]}{seed}", row))
+            print(f"{tracker:12s} {scenario} {seed:5d} " + " ".join(
                 f"{k}={row[k]:.3g}" for k in COLUMNS), flush=True)
-    print(f"\n{args.scenario}, {args.duration:g} s, {width}x{height}, seeds {args.seeds}, "
-          f"config {args.config or 'default'}")
+    print(f"\n{args.duration:g} s, {width}x{height}, takes "
+          f"{', '.join(f'{n}:{s}' for n, s in jobs)}, config {args.config or 'default'}")
     print(f"{'tracker':12s} {'seed':>5s} " + " ".join(f"{k:>8s}" for k in COLUMNS))
     for tracker, table in rows.items():
         for seed, row in table:
-            print(f"{tracker:12s} {seed:5d} " + " ".join(f"{row[k]:8.3g}" for k in COLUMNS))
+            print(f"{tracker:12s} {seed:>5s} " + " ".join(f"{row[k]:8.3g}" for k in COLUMNS))
         mean = {k: np.mean([r[k] for _, r in table]) for k in COLUMNS}
         print(f"{tracker:12s} {'mean':>5s} " + " ".join(f"{mean[k]:8.3g}" for k in COLUMNS))
 
