@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from dancebench.capture.config import CaptureConfig, load_config
+from dancebench.capture.markers import marker_radius_px
 from dancebench.capture.run import capture_take
 from dancebench.cli import main
 from dancebench.errors import InputError, TakeError
@@ -52,6 +53,11 @@ def test_cli_capture_and_score(takes, tmp_path, capsys):
     assert np.load(out / "angles.npy").shape == (T, 22)
     assert len(summary["per_frame"]["score"]) == T
     assert summary["timing"]["track_fps_cpu"] > 0
+    # each camera's least blob area: a quarter of the marker's disc at the rig centre
+    take = load_take(takes["clean"])
+    radius_px = marker_radius_px(take.cameras, take.body.spec["marker_radius_m"])
+    assert summary["min_blob_area_px"] == pytest.approx(
+        [max(1.0, 0.25 * np.pi * r**2) for r in radius_px])
     with np.load(out / "markers2d.npz") as z:
         assert z["uv"].shape == (6, T, 15, 2)
     assert main(["score", "capture", str(takes["clean"]), str(out)]) == 0
