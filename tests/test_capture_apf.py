@@ -119,3 +119,23 @@ def test_first_frames_without_markers_start_at_rest(world):
 def test_bad_settings_are_named(kwargs, message):
     with pytest.raises(InputError, match=message):
         APFSettings(**kwargs)
+
+
+@pytest.mark.parametrize("focal_px", [1400.0, 2000.0])
+def test_cameras_that_see_part_of_the_dancer(world, focal_px):
+    # two of four cameras zoom onto the chest: a quarter to a third of the markers fall
+    # outside their images (never detected there) and the rest must carry the pose
+    import dataclasses
+
+    from dancebench.capture.cameras import CameraGroup
+
+    body, _, ref = world
+    wide = ring_rig(4, radius_m=3.5, focal_px=400.0)
+    zoom = ring_rig(4, radius_m=3.0, focal_px=focal_px, target=(0.0, 0.0, 1.2))
+    rig = CameraGroup([dataclasses.replace(c, name=f"c{i}") for i, c in
+                       enumerate([wide[0], zoom[1], wide[2], zoom[3]])])
+    det = synthetic_detections(body, rig, ref, noise_px=0.5, rng=3)
+    seen = np.isfinite(det.uv[..., 0]).mean(axis=(1, 2))
+    assert np.all(seen[[1, 3]] < 0.8) and np.all(seen[[0, 2]] == 1.0)
+    a, _, held = _track(body, rig, det)
+    assert _mpjpe(body, a, ref) < MPJPE_DEGRADED_MM and not held.any()
