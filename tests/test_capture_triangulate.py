@@ -80,3 +80,24 @@ def test_three_markers_per_colour_is_refused(world):
     body = world[0]
     with pytest.raises(InputError, match="at most two markers per colour"):
         PoseFitter(body, np.zeros(15, dtype=int))
+
+
+def test_inlier_distance_is_the_marker_radius_in_every_camera(world):
+    from dancebench.body import Body
+    from dancebench.capture.triangulate import inlier_thresholds
+
+    body = world[0]
+    near = ring_rig(3, radius_m=2.5, focal_px=800.0)
+    far = ring_rig(3, radius_m=5.0, focal_px=200.0)
+    radius = body.spec["marker_radius_m"]
+    for rig, dist in ((near, 2.5), (far, 5.0)):
+        depth = np.hypot(dist, 1.4 - 0.9)     # ring_rig: cameras at 1.4 m aim at 0.9 m
+        expect = rig[0].matrix[0, 0] * radius / depth
+        got = inlier_thresholds(rig, body, TriangulateSettings())
+        assert np.allclose(got, expect, rtol=1e-6)
+        assert np.allclose(inlier_thresholds(rig, body, TriangulateSettings(inlier_share=0.5)),
+                           0.5 * expect)
+    # without a marker size the fixed pixel distance is used
+    spec = {k: v for k, v in body.spec.items() if k != "marker_radius_m"}
+    assert np.all(inlier_thresholds(far, Body(spec), TriangulateSettings(inlier_px=4.0)) == 4.0)
+

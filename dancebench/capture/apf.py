@@ -61,6 +61,7 @@ from dancebench.capture.likelihood import FrameLikelihood, LikelihoodSettings
 from dancebench.capture.triangulate import (
     PoseFitter,
     TriangulateSettings,
+    inlier_thresholds,
     track_frames,
     triangulate_frame,
 )
@@ -232,6 +233,7 @@ class AnnealedParticleFilter:
         self.rng = np.random.default_rng(rng)
         self.sigma = self.settings.sigmas(body)
         self.fundamental = cameras.fundamental_matrices()
+        self.init_inlier_px = inlier_thresholds(cameras, body, self.init)
         root, limbs = body_partitions(body)
         if self.settings.partitioned:
             self.stages = [[root], limbs] if limbs else [[root]]
@@ -257,7 +259,7 @@ class AnnealedParticleFilter:
         uv : np.ndarray [shape=(C, S, 2)]
         """
         colour = self.candidates[:, 0]  # a colour's slots share their first candidate
-        points, _ = triangulate_frame(self.cameras, uv, colour, inlier_px=self.init.inlier_px)
+        points, _ = triangulate_frame(self.cameras, uv, colour, inlier_px=self.init_inlier_px)
         if np.count_nonzero(np.isfinite(points[:, 0])) < self.init.min_points:
             return False
         pose, _ = PoseFitter(self.body, colour, prior_weight=self.init.prior_weight).fit(points)

@@ -10,7 +10,13 @@ particle filter:
    cameras, then smallest summed error) is re-triangulated by DLT over its inlier blobs,
    those blobs are removed, and the search repeats for the next marker sharing the
    colour (left/right). A point needs at least two supporting cameras; otherwise NaN.
-   The resulting points are unlabelled within a colour.
+   The resulting points are unlabelled within a colour. The inlier distance of each camera
+   is ``inlier_share`` times the marker's expected image radius there
+   (:func:`dancebench.capture.markers.marker_radius_px`: a supporting blob's centre lies
+   within the imaged ball), so it means the same distance in metres in every camera;
+   ``inlier_px`` when the marker size or the rig centre is unknown
+   (:func:`inlier_thresholds`). A fixed pixel count would accept the ghost crossing of two
+   same-coloured markers' rays in a far, wide camera where a pixel spans centimetres.
 2. **Inverse kinematics** by bounded least squares (``scipy.optimize.least_squares``,
    trust-region reflective, joint limits as bounds) of the model markers against the
    triangulated points, warm-started from the previous frame. Points of a shared colour
@@ -26,7 +32,8 @@ A frame with fewer than ``min_points`` triangulated markers keeps the previous p
 is flagged. Conventions: metres, radians, DoF order of ``body.json``; detections as in
 :mod:`dancebench.capture.markers`.
 
-This module offers :class:`TriangulateSettings`, :func:`triangulate_frame`,
+This module offers :class:`TriangulateSettings`, :func:`inlier_thresholds`,
+:func:`triangulate_frame`,
 :class:`PoseFitter` (IK), :class:`TriangulationTracker` (the baseline) and
 :func:`track_frames` (any tracker over stored detections).
 """
@@ -38,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
+from dancebench.capture.markers import marker_radius_px
 from dancebench.errors import InputError
 
 #: Weight of a squared bone-length mismatch against a squared distance to the warm start
@@ -53,6 +61,26 @@ class TriangulateSettings:
     inlier_px: float = 6.0
     min_points: int = 4
     prior_weight: float = 0.01
+    inlier_share: float = 1.0
+
+
+def inlier_thresholds(cameras, body, settings):
+    """Inlier distance of every camera (pixels), see the module docstring.
+
+    Parameters
+    ----------
+    cameras : dancebench.capture.cameras.CameraGroup
+    body : dancebench.body.Body
+        Its ``marker_radius_m`` (``body.json``), when given, sets the scale.
+    settings : TriangulateSettings
+
+    Returns
+    -------
+    inlier_px : np.ndarray [shape=(C,)]
+    """
+    radius = marker_radius_px(cameras, body.spec.get("marker_radius_m"))
+    return np.array([settings.inlier_px if r is None else settings.inlier_share * r
+                     for r in radius])
 
 
 def triangulate_frame(cameras, uv, colour, *, inlier_px=6.0):
@@ -65,8 +93,9 @@ def triangulate_frame(cameras, uv, colour, *, inlier_px=6.0):
         Detections per camera and slot (NaN where none).
     colour : np.ndarray [shape=(S,), dtype=int]
         Colour of each slot.
-    inlier_px : float
-        Reprojection distance under which a blob supports a hypothesis.
+    inlier_px : float or np.ndarray [shape=(C,)]
+        Reprojection distance under which a blob supports a hypothesis, per camera when
+        an array (:func:`inlier_thresholds`).
 
     Returns
     -------
@@ -302,6 +331,7 @@ class TriangulationTracker:
         self.colour = np.asarray(colour, dtype=int)
         self.settings = settings or TriangulateSettings()
         self.fitter = PoseFitter(body, self.colour, prior_weight=self.settings.prior_weight)
+        self.inlier_px = inlier_thresholds(cameras, body, self.settings)
         self.pose = None
 
     def step(self, uv):
@@ -319,8 +349,7 @@ class TriangulationTracker:
             RMS marker residual of the fit (NaN when held).
         held : bool
         """
-        points, _ = triangulate_frame(self.cameras, uv, self.colour,
-                                      inlier_px=self.settings.inlier_px)
+        points, _ = triangulate_frame(self.cameras, uv, self.colour, inlier_px=self.inlier_px)
         if np.count_nonzero(np.isfinite(points[:, 0])) < self.settings.min_points:
             if self.pose is None:
                 return self.body.rest_pose(), float("nan"), True
