@@ -158,3 +158,6 @@ def test_rig_centre_and_marker_radius_from_the_calibration():
     assert len(radius) == 5 and np.allclose(radius, 500.0 * 0.035 / depth, rtol=0.05)
     assert marker_radius_px(rig, None) == [None] * 5
     assert rig_centre(rig.subset(["cam00"])) is None    # one axis pins no point down
+    for bad in (0.0, -0.01, float("nan"), "3.5 cm", True):
+        with pytest.raises(InputError, match="marker_radius_m"):
+            marker_radius_px(rig, bad)

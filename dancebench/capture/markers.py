@@ -130,12 +130,20 @@ def marker_radius_px(cameras, radius_m, *, centre=None):
     -------
     radius_px : list of float or None
         Per camera; None everywhere when the radius or the centre is unknown.
+
+    Raises
+    ------
+    InputError
+        A radius that is not a positive finite number.
     """
+    if radius_m is not None and (isinstance(radius_m, bool)
+                                 or not isinstance(radius_m, int | float)
+                                 or not np.isfinite(radius_m) or radius_m <= 0):
+        raise InputError(f"body.json marker_radius_m = {radius_m!r}: expected a positive "
+                         "number of metres (the radius of the marker balls)")
     centre = rig_centre(cameras) if centre is None else np.asarray(centre, dtype=float)
     if radius_m is None or centre is None:
         return [None] * len(cameras)
-    if not radius_m > 0:
-        raise InputError(f"marker radius {radius_m!r} m: expected a positive number")
     return [float(0.5 * (cam.matrix[0, 0] + cam.matrix[1, 1]) * radius_m
                   / cam.to_camera(centre)[2]) for cam in cameras]
 
