@@ -1,7 +1,8 @@
 """Study: how the trackers fare on the rig and dancer family, at development seeds only.
 
 For every development seed (0-9999; report seeds are never used for tuning) this writes a
-short family-card take (``--scenario``, ``--duration``, ``--size``), captures it with each
+short family-card take (``--scenario``, ``--duration``, ``--size``; or the
+``--takes SCENARIO:SEED`` list), captures it with each
 tracker (``--trackers``, optional ``--config`` capture settings) and prints, per take, the
 rig (camera count, nearest and farthest camera distance to the dancer, narrowest and
 widest horizontal field of view), the dancer's height, marker detection recall and
@@ -13,6 +14,11 @@ redone each run (``--tag`` names the capture folder, so settings can be compared
 
     nice -n 10 python scripts/studies/tracking_family.py --seeds 0-3 --size 320x240
     nice -n 10 python scripts/studies/tracking_family.py --seeds 0-3 --config my.toml --tag my
+    nice -n 10 python scripts/studies/tracking_family.py --takes salsa-test:9,belly-test:7 \
+        --size 640x480 --duration 6
+
+The numbers measured with it, and the seeds, are in
+``docs/decisions/0003-tracking-on-the-rig-family.md``.
 """
 
 from __future__ import annotations
