@@ -18,7 +18,7 @@ redone each run (``--tag`` names the capture folder, so settings can be compared
         --size 640x480 --duration 6
 
 The numbers measured with it, and the seeds, are in
-``docs/decisions/0003-tracking-on-the-rig-family.md``.
+``docs/decisions/0005-tracking-on-the-rig-family.md``.
 """
 
 from __future__ import annotations
