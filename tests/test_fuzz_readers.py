@@ -137,7 +137,7 @@ def _figure_model(body, rng):
         hmm = GroupHMM(2)
         hmm._set_fitted(np.array([1.0, 0.0]), np.array([[0.9, 0.1], [0.0, 1.0]]),
                         rng.normal(size=(2, d)), np.stack([np.eye(d)] * 2))
-        hmm.phases_, hmm.offset_ = np.array([0.0, 0.5, 1.0]), 0.0
+        hmm.phases_, hmm.offset_, hmm.hold_share_ = np.array([0.0, 0.5, 1.0]), 0.0, 0.5
         groups[g] = hmm
     return FigureModel("basic", "salsa", groups, 8, 185.0, np.zeros(6), 3)
 
