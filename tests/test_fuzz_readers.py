@@ -298,7 +298,6 @@ MODEL_READERS_OPEN = pytest.mark.xfail(
 NO_SHRINK = settings(FUZZ, phases=[Phase.explicit, Phase.reuse, Phase.generate])
 
 
-@MODEL_READERS_OPEN
 @NO_SHRINK
 @given(data=st.data())
 def test_fuzz_figures_model(figures_model, tmp_path_factory, data):

@@ -58,6 +58,7 @@ from __future__ import annotations
 import json
 import logging
 import warnings
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -69,7 +70,7 @@ from threadpoolctl import threadpool_limits
 
 from dancebench.body import GROUPS, expmap_to_matrix, matrix_to_expmap
 from dancebench.errors import InputError, ModelError, NotFittedError
-from dancebench.files import atomic_write, sha256_file
+from dancebench.files import atomic_write, check_input_file, read_json, sha256_file, short_repr
 
 MODEL_SCHEMA = 3
 #: Variance floor added to every state covariance (m^2 or rad^2): 3 mm or 0.2 degrees.
@@ -681,20 +682,40 @@ def load_figures(directory, *, body=None):
     """
     directory = Path(directory)
     meta_path = directory / "figures.json"
-    try:
-        doc = json.loads(meta_path.read_text())
-    except FileNotFoundError:
+    if not meta_path.exists():
         raise ModelError(f"{meta_path}: not found; is {directory} a model from "
-                         "`dancebench train`?") from None
-    except json.JSONDecodeError as err:
-        raise ModelError(f"{meta_path}: not valid JSON ({err})") from None
-    if doc.get("schema") != MODEL_SCHEMA:
-        raise ModelError(f"{meta_path}: schema {doc.get('schema')!r}, expected {MODEL_SCHEMA}")
+                         "`dancebench train`?")
+    try:
+        return _read_figures(directory, meta_path, body)
+    except ModelError:
+        raise
+    except InputError as err:  # the file readers' own refusals: not JSON, not a file, too big
+        raise ModelError(str(err)) from None
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError, TypeError,
+            IndexError, AttributeError) as err:
+        raise ModelError(f"{directory}: the figure model is damaged ({type(err).__name__}: "
+                         f"{short_repr(str(err))}); retrain it with `dancebench train`") from None
+
+
+def _read_figures(directory, meta_path, body):
+    """:func:`load_figures` without its translation of damage into :class:`ModelError`."""
+    doc = read_json(meta_path, "figure model (figures.json)")
+    if not isinstance(doc, dict) or doc.get("schema") != MODEL_SCHEMA:
+        schema = doc.get("schema") if isinstance(doc, dict) else doc
+        raise ModelError(f"{meta_path}: schema {short_repr(schema)}, expected {MODEL_SCHEMA}")
     if body is not None and doc["body_layout"] != _layout(body):
         raise ModelError(f"{meta_path}: trained for the body layout {doc['body_layout']} "
                          f"which differs from {body.source}; retrain for this body")
-    npz = directory / doc["arrays"]["file"]
-    if not npz.exists() or sha256_file(npz) != doc["arrays"]["sha256"]:
+    name = doc["arrays"]["file"]
+    if not isinstance(name, str) or Path(name).name != name or name in ("", ".", ".."):
+        raise ModelError(f"{meta_path}: arrays file {short_repr(name)} must be a file name "
+                         "inside the model folder")
+    npz = directory / name
+    if not npz.exists():
+        raise ModelError(f"{npz}: missing or its sha256 differs from {meta_path}; the model "
+                         "was modified or copied incompletely")
+    check_input_file(npz, "figure model arrays")
+    if sha256_file(npz) != doc["arrays"]["sha256"]:
         raise ModelError(f"{npz}: missing or its sha256 differs from {meta_path}; the model "
                          "was modified or copied incompletely")
     sizes = {g: sum(1 for _, grp in doc["body_layout"] if grp == g) for g in GROUPS}
