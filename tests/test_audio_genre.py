@@ -196,7 +196,7 @@ def test_bad_use_raises(classifier, tmp_path):
         GenreClassifier(reject_smoothing=0).fit([np.zeros(SR)], ["a"])
     with pytest.raises(InputError, match="transpose_semitones must be"):
         GenreClassifier(transpose_semitones=(0.0, 2.0)).fit([np.zeros(SR)], ["a"])
-    with pytest.raises(ModelError, match="cannot read a genre model"):
+    with pytest.raises(ModelError, match="genre.json.*not found"):
         GenreClassifier.load(tmp_path / "missing")
     classifier.save(tmp_path / "m")
     meta = json.loads((tmp_path / "m" / "genre.json").read_text())
@@ -216,6 +216,40 @@ def test_bad_use_raises(classifier, tmp_path):
     np.savez(tmp_path / "m" / "genre.npz", **arrays)
     with pytest.raises(ModelError, match="occupancy arrays do not match"):
         GenreClassifier.load(tmp_path / "m")
+
+
+@pytest.mark.parametrize("damage", ["truncated npz", "garbage npz", "npz is a folder",
+                                    "json is a list", "unknown setting", "bad setting type",
+                                    "nan mean", "wrong transmat shape"])
+def test_damaged_models_raise_model_error_naming_the_file(classifier, tmp_path, damage):
+    folder = tmp_path / "m"
+    classifier.save(folder)
+    meta_path, npz = folder / "genre.json", folder / "genre.npz"
+    meta = json.loads(meta_path.read_text())
+    with np.load(npz) as data:
+        arrays = {k: data[k] for k in data.files}
+    if damage == "truncated npz":
+        npz.write_bytes(npz.read_bytes()[:len(npz.read_bytes()) // 2])
+    elif damage == "garbage npz":
+        npz.write_bytes(b"PK\x03\x04" + b"\x00" * 40)
+    elif damage == "npz is a folder":
+        npz.unlink()
+        npz.mkdir()
+    elif damage == "json is a list":
+        meta_path.write_text("[1, 2]")
+    elif damage in ("unknown setting", "bad setting type"):
+        meta["settings"].update({"colour": 1} if damage == "unknown setting"
+                                else {"n_states": "six"})
+        meta_path.write_text(json.dumps(meta))
+    else:
+        if damage == "nan mean":
+            arrays["mean"][3] = np.nan
+        else:
+            arrays["salsa.transmat"] = arrays["salsa.transmat"][:, :-1]
+        np.savez(npz, **arrays)
+    with pytest.raises(ModelError) as caught:
+        GenreClassifier.load(folder)
+    assert str(folder) in str(caught.value)
 
 
 def test_windows_straddling_a_change_follow_their_centre(classifier):

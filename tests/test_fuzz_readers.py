@@ -313,7 +313,6 @@ def test_fuzz_figures_model(figures_model, tmp_path_factory, data):
     loads_or_refuses(load_figures, folder)
 
 
-@MODEL_READERS_OPEN
 @NO_SHRINK
 @given(data=st.data())
 def test_fuzz_genre_model(genre_model, tmp_path_factory, data):

@@ -172,6 +172,8 @@ import json
 import os
 import shutil
 import tempfile
+import zipfile
+import zlib
 from pathlib import Path
 
 import librosa
@@ -183,6 +185,7 @@ from threadpoolctl import threadpool_limits
 
 from dancebench.audio.onsets import validate_samples
 from dancebench.errors import InputError, ModelError, NotFittedError
+from dancebench.files import check_input_file, read_json, short_repr
 
 SAMPLE_RATE = 16000
 N_MFCC = 13
@@ -193,6 +196,11 @@ FORMAT_VERSION = 3
 VOTE_S = 0.5
 VOTE_SMOOTH_S = 0.1
 OCCUPANCY_FLOOR = 0.01
+#: Largest ``genre.npz`` :meth:`GenreClassifier.load` reads (bytes): a few genres of a few
+#: states are kilobytes.
+MAX_MODEL_BYTES = 64 * 2**20
+#: Largest whole-number setting a stored model may carry (states, iterations, windows).
+MAX_STORED_INT = 10_000
 _SETTINGS = ("n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr",
              "reject_occupancy", "reject_smoothing", "transpose_semitones", "seed")
 
@@ -666,6 +674,16 @@ class GenreClassifier:
         """The HMM saved under ``prefix`` in ``arrays``, checked by hmmlearn."""
         m = self._new_model(index)
         m.n_features = N_FEATURES
+        n = int(self.n_states)
+        shapes = {"startprob": (n,), "transmat": (n, n), "means": (n, N_FEATURES),
+                  "covars": (n, N_FEATURES)}
+        for name, shape in shapes.items():
+            a = arrays[f"{prefix}.{name}"]
+            if a.shape != shape or a.dtype.kind != "f" or not np.all(np.isfinite(a)):
+                raise ValueError(f"{prefix}.{name}: {a.dtype} array of shape {a.shape}, "
+                                 f"expected finite floats of shape {shape}")
+        if not np.all(arrays[f"{prefix}.covars"] > 0):
+            raise ValueError(f"{prefix}.covars: variances must be positive")
         m.startprob_ = arrays[f"{prefix}.startprob"]
         m.transmat_ = arrays[f"{prefix}.transmat"]
         m.means_ = arrays[f"{prefix}.means"]
@@ -676,6 +694,11 @@ class GenreClassifier:
     @classmethod
     def load(cls, directory):
         """Read a classifier written by :meth:`save`.
+
+        Both files are checked (:func:`dancebench.files.check_input_file`: regular
+        files of sensible size) before they are read; the settings are checked as
+        :meth:`fit` checks them, every array for its shape and finite values, every
+        HMM by hmmlearn.
 
         Parameters
         ----------
@@ -690,39 +713,91 @@ class GenreClassifier:
         Raises
         ------
         ModelError
-            If a file is missing, from another format version, or inconsistent.
+            If a file is missing, damaged, from another format version, or inconsistent;
+            the message names the file.
         """
         directory = Path(directory)
+        meta_path, npz_path = directory / "genre.json", directory / "genre.npz"
         try:
-            meta = json.loads((directory / "genre.json").read_text())
-            with np.load(directory / "genre.npz", allow_pickle=False) as data:
-                arrays = {k: data[k] for k in data.files}
-        except (OSError, ValueError) as err:
-            raise ModelError(f"{directory}: cannot read a genre model ({err}); expected "
-                             "genre.json and genre.npz written by GenreClassifier.save"
-                             ) from None
-        if meta.get("format_version") != FORMAT_VERSION:
-            raise ModelError(f"{directory / 'genre.json'}: format version "
-                             f"{meta.get('format_version')!r}, expected {FORMAT_VERSION}")
+            meta = read_json(meta_path, "genre model (genre.json)")
+            check_input_file(npz_path, "genre model arrays (genre.npz)",
+                             max_bytes=MAX_MODEL_BYTES)
+        except InputError as err:
+            raise ModelError(f"{err}; expected genre.json and genre.npz written by "
+                             "GenreClassifier.save") from None
+        if not isinstance(meta, dict) or meta.get("format_version") != FORMAT_VERSION:
+            version = meta.get("format_version") if isinstance(meta, dict) else None
+            raise ModelError(f"{meta_path}: format version {short_repr(version)}, expected "
+                             f"{FORMAT_VERSION}")
         try:
-            self = cls(**meta["settings"])
-            self.genres_ = list(meta["genres"])
-            self.mean_, self.scale_ = arrays["mean"], arrays["scale"]
-            models, self.occupancy_ = {}, {}
-            for index, g in enumerate(self.genres_):
-                m, reference = (self._stored_model(arrays, prefix, index)
-                                for prefix in (g, f"{g}.occupancy"))
-                models[g] = m
-                occupancy = (arrays[f"{g}.occupancy_mean"], arrays[f"{g}.occupancy_scale"])
-                if not all(a.shape == (reference.n_components,) for a in occupancy):
-                    raise ValueError(f"{g}: occupancy arrays do not match its "
-                                     f"{reference.n_components} states")
-                self.occupancy_[g] = (reference, *occupancy)
-            self.models_ = models
-        except (KeyError, TypeError, ValueError) as err:
-            raise ModelError(f"{directory}: genre model is incomplete or inconsistent "
-                             f"({err!r}); was it written by GenreClassifier.save?") from None
-        if self.mean_.shape != (N_FEATURES,) or self.scale_.shape != (N_FEATURES,):
-            raise ModelError(f"{directory / 'genre.npz'}: feature statistics of shape "
-                             f"{self.mean_.shape}, expected ({N_FEATURES},)")
+            with np.load(npz_path, allow_pickle=False) as data:
+                arrays = {k: np.asarray(data[k]) for k in data.files}
+        except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error
+                ) as err:
+            raise ModelError(f"{npz_path}: cannot read the genre model arrays "
+                             f"({short_repr(err, 120)}); expected an npz written by "
+                             "GenreClassifier.save") from None
+        try:
+            self = cls._from_stored(meta, arrays)
+        except (InputError, KeyError, TypeError, ValueError, OverflowError,
+                AttributeError) as err:
+            raise ModelError(f"{directory}: genre model (genre.json, genre.npz) is incomplete "
+                             f"or inconsistent ({short_repr(err, 160)}); was it written by "
+                             "GenreClassifier.save?") from None
         return self
+
+    @classmethod
+    def _from_stored(cls, meta, arrays):
+        """The classifier of a parsed ``genre.json`` and its arrays, every part checked."""
+        settings, genres = meta["settings"], meta["genres"]
+        if not isinstance(settings, dict) or set(settings) != set(_SETTINGS):
+            raise ValueError(f"settings must name exactly {', '.join(_SETTINGS)}")
+        if (not isinstance(genres, list) or not genres or len(set(genres)) != len(genres)
+                or not all(isinstance(g, str) and g and g != UNKNOWN for g in genres)):
+            raise ValueError(f"genres must be distinct names other than {UNKNOWN!r}, got "
+                             f"{short_repr(genres)}")
+        self = cls(**settings)
+        self._check_stored_settings()
+        self.genres_ = list(genres)
+        self.mean_, self.scale_ = arrays["mean"], arrays["scale"]
+        if self.mean_.shape != (N_FEATURES,) or self.scale_.shape != (N_FEATURES,):
+            raise ValueError(f"feature statistics of shape {self.mean_.shape}, expected "
+                             f"({N_FEATURES},)")
+        if not (np.all(np.isfinite(self.mean_)) and np.all(self.scale_ > 0)
+                and np.all(np.isfinite(self.scale_))):
+            raise ValueError("feature statistics must be finite with positive scales")
+        models, self.occupancy_ = {}, {}
+        for index, g in enumerate(self.genres_):
+            m, reference = (self._stored_model(arrays, prefix, index)
+                            for prefix in (g, f"{g}.occupancy"))
+            models[g] = m
+            occupancy = (arrays[f"{g}.occupancy_mean"], arrays[f"{g}.occupancy_scale"])
+            if not all(a.shape == (reference.n_components,) and a.dtype.kind == "f"
+                       and np.all(np.isfinite(a)) for a in occupancy) \
+                    or not np.all(occupancy[1] > 0):
+                raise ValueError(f"{g}: occupancy arrays do not match its "
+                                 f"{reference.n_components} states")
+            self.occupancy_[g] = (reference, *occupancy)
+        self.models_ = models
+        return self
+
+    def _check_stored_settings(self):
+        """:meth:`_check_settings` plus the types a stored file may have got wrong."""
+        for name in ("n_states", "n_iter", "smoothing", "reject_smoothing", "seed"):
+            value, top = getattr(self, name), 2**32 - 1 if name == "seed" else MAX_STORED_INT
+            if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= top:
+                raise ValueError(f"setting {name} must be a whole number in 0-{top}, got "
+                                 f"{short_repr(value)}")
+        for name in ("window_s", "hop_s", "reject_llr", "reject_occupancy"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float) \
+                    or np.isnan(value):
+                raise ValueError(f"setting {name} must be a number, got {short_repr(value)}")
+        if not (np.isfinite(self.window_s) and np.isfinite(self.hop_s)):
+            raise ValueError("settings window_s and hop_s must be finite")
+        shifts = self.transpose_semitones
+        if not isinstance(shifts, list) or not all(
+                isinstance(k, int | float) and not isinstance(k, bool) for k in shifts):
+            raise ValueError(f"setting transpose_semitones must be a list of numbers, got "
+                             f"{short_repr(shifts)}")
+        self._check_settings()

@@ -1,0 +1,161 @@
+"""Genre classification on the world's music family, at development seeds only.
+
+For every world seed the study builds in memory (:func:`synth_data.scenarios.build`,
+card ``family``, nothing rendered) what the bench trains the genre classifier on: the
+``salsa-train`` and ``belly-train`` takes' audio and ``--music`` ``salsa-music`` /
+``belly-music`` tracks per genre (options ``index`` 0 ..), as
+:func:`dancebench.motion.pipeline.train_model` does; it fits a
+:class:`dancebench.audio.genre.GenreClassifier` with ``--set`` options and classifies
+the same world's held-out ``salsa-test``, ``belly-test``, ``mixed`` and ``tempo-ramp``
+tracks and one ``unknown`` track per unseen style (:data:`synth_data.music.UNKNOWN_STYLES`,
+option ``style``). All tracks of a seed share its world card (genre tempi, meters, chord
+rhythm, swing, timing). Scores: :func:`dancebench.metrics.genre.evaluate` (window
+accuracy; on an unknown track, the share of windows rejected as ``unknown``).
+
+Printed: per track kind the mean and worst over the worlds, the worst world, and with
+``--stats`` the rejection statistics (margin, occupancy z) per kind.
+
+Seeds: ``--seeds`` must be development seeds (0-9999, :data:`dancebench.bench.seeds.DEV_SEEDS`)
+-- report seeds are never used for tuning.
+
+Usage (default-preset lengths; about a minute per world on one core)::
+
+    nice -n 10 python scripts/studies/genre_family.py --seeds 100-111
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from dancebench.audio.genre import GenreClassifier
+from dancebench.bench.seeds import DEV_SEEDS
+from dancebench.metrics.genre import evaluate
+from synth_data import music
+from synth_data.scenarios import build
+
+KINDS = ("salsa-test", "belly-test", "mixed", "tempo-ramp",
+         *(f"unknown:{s}" for s in music.UNKNOWN_STYLES))
+
+
+def seed_list(text):
+    """Seeds from ``A-B`` (inclusive) or ``A,B,C``."""
+    if "-" in text:
+        low, high = (int(x) for x in text.split("-"))
+        return list(range(low, high + 1))
+    return [int(x) for x in text.split(",")]
+
+
+def audio_of(name, seed, duration_s, cache=None, **options):
+    """Audio, rate and reference genre intervals of a scenario built in memory.
+
+    With ``cache`` (a folder) the three are kept in ``cache/SEED-NAME-OPTIONS.npz`` and
+    read back on the next run, so that a study of classifier options builds nothing.
+    """
+    label = "-".join([str(seed), name, *map(str, options.values()), f"{duration_s:g}"])
+    path = Path(cache) / f"{label}.npz" if cache else None
+    if path is not None and path.exists():
+        with np.load(path, allow_pickle=False) as data:
+            genres = [(float(a), float(b), str(g)) for a, b, g in data["genres"]]
+            return data["audio"], int(data["sr"]), genres
+    made = build(name, preset="default", seed=seed, duration_s=float(duration_s),
+                 card="family", **options)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(path, audio=made.audio, sr=made.sample_rate,
+                 genres=np.array([[str(x) for x in g] for g in made.genres]))
+    return made.audio, made.sample_rate, made.genres
+
+
+def world(seed, args, options):
+    """Train on one world's training audio, score its held-out tracks: rows per kind."""
+    tracks, labels = [], []
+    for genre in ("salsa", "belly"):
+        recordings = [(f"{genre}-train", args.train_s, {})] + [
+            (f"{genre}-music", args.music_s, {"index": i}) for i in range(args.music)]
+        for name, length, extra in recordings:
+            audio, sr, _ = audio_of(name, seed, length, args.cache, **extra)
+            tracks.append(audio)
+            labels.append(genre)
+    classifier = GenreClassifier(**options).fit(tracks, labels, sr)
+    rows = []
+    for kind in args.kinds:
+        name, _, style = kind.partition(":")
+        extra = {"style": style} if style else {}
+        length = args.test_s if name.endswith("-test") else args.track_s
+        audio, sr, reference = audio_of(name, seed, length, args.cache, **extra)
+        windows = classifier.predict_windows(audio, sr)
+        scores = evaluate(reference, windows, known_genres=classifier.genres_)
+        row = {"seed": seed, "kind": kind, **scores,
+               "labels": {g: sum(w[2] == g for w in windows)
+                          for g in [*classifier.genres_, "unknown"]}}
+        if args.stats:
+            row.update(classifier.rejection_statistics(audio, sr))
+        rows.append(row)
+    return rows
+
+
+def table(rows):
+    """Print mean, worst and the worst world per track kind."""
+    by_kind = defaultdict(list)
+    for row in rows:
+        by_kind[row["kind"]].append(row)
+    print(f"{'kind':18s} {'n':>3s} {'mean':>6s} {'worst':>6s} worst seed  labels (worst)")
+    for kind in KINDS:
+        if kind not in by_kind:
+            continue
+        part = by_kind[kind]
+        acc = np.array([r["window_accuracy"] for r in part])
+        worst = part[int(np.argmin(acc))]
+        print(f"{kind:18s} {len(part):3d} {acc.mean():6.3f} {acc.min():6.3f} "
+              f"{worst['seed']:10d}  {worst['labels']}")
+    known = [r["window_accuracy"] for r in rows if not r["kind"].startswith("unknown")]
+    unknown = [r["window_accuracy"] for r in rows if r["kind"].startswith("unknown")]
+    print(f"{'known (all)':18s} {len(known):3d} {np.mean(known):6.3f} {np.min(known):6.3f}")
+    print(f"{'unknown (all)':18s} {len(unknown):3d} {np.mean(unknown):6.3f} "
+          f"{np.min(unknown):6.3f}")
+
+
+def main(argv=None):
+    """Run the study and print its table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=seed_list, default=seed_list("100-111"),
+                        help="development world seeds, A-B or A,B,C")
+    parser.add_argument("--train-s", type=float, default=20.0)
+    parser.add_argument("--music", type=int, default=3)
+    parser.add_argument("--music-s", type=float, default=20.0)
+    parser.add_argument("--test-s", type=float, default=20.0)
+    parser.add_argument("--track-s", type=float, default=60.0)
+    parser.add_argument("--kinds", nargs="*", default=list(KINDS))
+    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=JSON",
+                        help="GenreClassifier options, e.g. reject_llr=5")
+    parser.add_argument("--stats", action="store_true",
+                        help="also the rejection statistics per track")
+    parser.add_argument("--json", help="write every row to this file")
+    parser.add_argument("--cache", help="folder keeping the built audio between runs")
+    args = parser.parse_args(argv)
+    if any(seed not in DEV_SEEDS for seed in args.seeds):
+        parser.error("a report seed was given; studies use "
+                     f"development seeds {DEV_SEEDS.start}-{DEV_SEEDS.stop - 1}")
+    options = {k: json.loads(v) for k, v in (s.split("=", 1) for s in args.set)}
+    rows = []
+    for seed in args.seeds:
+        began = time.process_time()
+        part = world(seed, args, options)
+        rows += part
+        print(f"seed {seed}: " + ", ".join(f"{r['kind']} {r['window_accuracy']:.3f}"
+                                           for r in part)
+              + f" ({time.process_time() - began:.0f} s)", flush=True)
+    table(rows)
+    if args.json:
+        with open(args.json, "w") as handle:
+            json.dump(rows, handle, indent=1, default=float)
+
+
+if __name__ == "__main__":
+    main()
