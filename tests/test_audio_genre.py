@@ -7,6 +7,7 @@ import pytest
 
 from dancebench.audio.genre import (
     FORMAT_VERSION,
+    MIN_MARGIN,
     UNKNOWN,
     GenreClassifier,
     _background_loglik,
@@ -77,7 +78,8 @@ def _rejected(classifier, clip):
 @pytest.mark.parametrize("genre", ["rock", "waltz"])
 def test_neither_genre_is_mostly_unknown(classifier, genre):
     assert _rejected(classifier, _track(genre, 7)) >= MIN_REJECTED
-    off = _with_settings(classifier, reject_llr=-np.inf, reject_occupancy=np.inf)
+    off = _with_settings(classifier, reject_llr=-np.inf, reject_share=0.0,
+                         reject_occupancy=np.inf)
     assert _rejected(off, _track(genre, 7)) == 0.0
 
 
@@ -89,6 +91,22 @@ def test_each_statistic_catches_its_own_music(classifier, genre, settings):
     one_test = _with_settings(classifier, **settings)
     assert _rejected(one_test, _track(genre, 7)) >= MIN_REJECTED
     assert _rejected(one_test, _track("salsa", 7)) == 0.0
+
+
+def test_margin_share_is_the_margin_over_the_typical_training_margin(classifier):
+    stats = [classifier.rejection_statistics(_track("salsa", s)) for s in (0, 1)]
+    own = np.concatenate([np.asarray(st["margin"])[np.asarray(st["genre"]) == "salsa"]
+                          for st in stats])
+    scale = classifier.margin_scale_["salsa"]
+    assert scale == pytest.approx(max(np.median(own), MIN_MARGIN), rel=1e-9)
+    salsa = np.asarray(stats[0]["genre"]) == "salsa"
+    assert salsa.any()
+    assert np.allclose(np.asarray(stats[0]["margin_share"])[salsa],
+                       np.asarray(stats[0]["margin"])[salsa] / scale, rtol=1e-12)
+    # a share above every window's rejects everything, whatever the other statistics say
+    strict = _with_settings(classifier, reject_llr=-np.inf, reject_occupancy=np.inf,
+                            reject_share=float(np.max(stats[0]["margin_share"])) + 1.0)
+    assert _rejected(strict, _track("salsa", 0)) == 1.0
 
 
 def test_rival_is_the_best_other_genre_or_the_background():

@@ -270,6 +270,7 @@ def genre_model(tmp_path_factory):
     """A stored genre classifier with planted (not fitted) parameters: fitting is slow."""
     model = GenreClassifier(n_states=2, transpose_semitones=[])
     model.genres_, model.models_, model.occupancy_ = ["belly", "salsa"], {}, {}
+    model.margin_scale_ = {"belly": 1.0, "salsa": 1.0}
     model.mean_, model.scale_ = np.zeros(N_FEATURES), np.ones(N_FEATURES)
     for index, genre in enumerate(model.genres_):
         hmm = model._new_model(index)

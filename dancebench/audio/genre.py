@@ -192,17 +192,19 @@ N_MFCC = 13
 N_FEATURES = 3 * N_MFCC
 FRAME_RATE = 100.0
 UNKNOWN = "unknown"
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 VOTE_S = 0.5
 VOTE_SMOOTH_S = 0.1
 OCCUPANCY_FLOOR = 0.01
+#: Least typical margin of a genre (nats per frame), so that a share of it is defined.
+MIN_MARGIN = 1.0
 #: Largest ``genre.npz`` :meth:`GenreClassifier.load` reads (bytes): a few genres of a few
 #: states are kilobytes.
 MAX_MODEL_BYTES = 64 * 2**20
 #: Largest whole-number setting a stored model may carry (states, iterations, windows).
 MAX_STORED_INT = 10_000
 _SETTINGS = ("n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr",
-             "reject_occupancy", "reject_smoothing", "transpose_semitones", "seed")
+             "reject_share", "reject_occupancy", "reject_smoothing", "transpose_semitones", "seed")
 
 
 def features(samples, sr=SAMPLE_RATE):
@@ -370,6 +372,10 @@ class GenreClassifier:
         (over the one-Gaussian background when there is one genre), averaged over
         ``reject_smoothing`` neighbouring windows; a window below it is ``"unknown"``
         (``-inf`` disables this test).
+    reject_share : float
+        Least margin as a share of the genre's typical margin on its own training clips
+        (the median of their windows' smoothed margins, ``margin_scale_``); a window
+        below it is ``"unknown"`` (0 disables this test).
     reject_occupancy : float
         Largest RMS z-score of the window's state occupancy against its genre's training
         windows, averaged likewise; a window above it is ``"unknown"`` (``inf``
@@ -386,14 +392,15 @@ class GenreClassifier:
     """
 
     def __init__(self, *, n_states=6, n_iter=15, window_s=3.0, hop_s=0.5, smoothing=1,
-                 reject_llr=7.0, reject_occupancy=2.5, reject_smoothing=13,
-                 transpose_semitones=(-2.0, 2.0), seed=0):
+                 reject_llr=7.0, reject_share=0.0, reject_occupancy=2.5,
+                 reject_smoothing=13, transpose_semitones=(-2.0, 2.0), seed=0):
         self.n_states = n_states
         self.n_iter = n_iter
         self.window_s = window_s
         self.hop_s = hop_s
         self.smoothing = smoothing
         self.reject_llr = reject_llr
+        self.reject_share = reject_share
         self.reject_occupancy = reject_occupancy
         self.reject_smoothing = reject_smoothing
         self.transpose_semitones = transpose_semitones
@@ -491,6 +498,15 @@ class GenreClassifier:
             occupancy = np.concatenate(occupancy)
             self.occupancy_[g] = (model, occupancy.mean(axis=0),
                                   occupancy.std(axis=0) + OCCUPANCY_FLOOR)
+        self.margin_scale_ = None
+        margins = {g: [] for g in self.genres_}
+        for f, label in zip(feats, labels, strict=True):
+            if len(f) >= window:
+                _, _, best, margin, _, _ = self._decide(None, sr, f)
+                margins[label].append(margin[np.asarray(best) == self.genres_.index(label)])
+        self.margin_scale_ = {g: float(max(np.median(np.concatenate(m)) if m and
+                                           np.concatenate(m).size else 1.0, MIN_MARGIN))
+                              for g, m in margins.items()}
         return self
 
     # --------------------------------------------------------------- prediction
@@ -498,7 +514,7 @@ class GenreClassifier:
         if not hasattr(self, "models_"):
             raise NotFittedError("GenreClassifier is not fitted: call fit() or load() first")
 
-    def _score(self, samples, sr):
+    def _score(self, samples, sr, feats=None):
         """Spans, window scores, quarter scores, votes and occupancy z-scores.
 
         Shapes (W, 2), (W, G + 1), (W, 4, G + 1), (W,) and (W, 3, G). The background is
@@ -508,7 +524,8 @@ class GenreClassifier:
         two halves under every genre's model (:meth:`_occupancy_z`).
         """
         self._check_fitted()
-        feats = (features(samples, sr) - self.mean_) / self.scale_
+        if feats is None:
+            feats = (features(samples, sr) - self.mean_) / self.scale_
         window = min(int(round(self.window_s * FRAME_RATE)), len(feats))
         starts = _windows(len(feats), window, max(1, int(round(self.hop_s * FRAME_RATE))))
         bounds = np.unique(np.clip(np.round(window * np.arange(1, 5) / 4).astype(int), 1,
@@ -533,7 +550,7 @@ class GenreClassifier:
                             mode="edge")
             scores = np.stack([np.convolve(padded[:, j], kernel, mode="valid")
                                for j in range(scores.shape[1])], axis=1)
-        duration = len(samples) / sr
+        duration = len(samples) / sr if samples is not None else len(feats) / FRAME_RATE
         spans = np.column_stack([starts / FRAME_RATE,
                                  np.minimum((starts + window) / FRAME_RATE, duration)])
         return spans, scores, quarters, votes, occupancy_z
@@ -612,7 +629,21 @@ class GenreClassifier:
             ``genre`` is :data:`UNKNOWN` when the rejection rule fires; log-likelihoods
             are per frame, in nats (the background is not listed).
         """
-        spans, scores, quarters, votes, occupancy_z = self._score(samples, sr)
+        spans, scores, best, margin, share, z = self._decide(samples, sr)
+        reject = ((margin < self.reject_llr) | (share < self.reject_share)
+                  | (z > self.reject_occupancy))
+        return [(float(start), float(end),
+                 UNKNOWN if low else self.genres_[g],
+                 {name: float(v) for name, v in zip(self.genres_, row[:-1], strict=True)})
+                for (start, end), g, low, row in zip(spans, best, reject, scores, strict=True)]
+
+    def _decide(self, samples, sr, feats=None):
+        """Spans, scores, best genre index, smoothed margin, margin share, occupancy z.
+
+        The margin share is the margin divided by the typical margin of the best
+        genre's own training clips (``margin_scale_``; 1 before it is known).
+        """
+        spans, scores, quarters, votes, occupancy_z = self._score(samples, sr, feats)
         halves = np.stack([quarters[:, :2].mean(axis=1), quarters[:, 2:].mean(axis=1)], axis=1)
         windows = np.arange(len(spans))
         best = np.argmax(scores[:, :-1], axis=1)
@@ -626,11 +657,32 @@ class GenreClassifier:
         width = int(self.reject_smoothing)
         margin = uniform_filter1d(margin, width, mode="nearest")
         z = uniform_filter1d(z, width, mode="nearest")
-        reject = (margin < self.reject_llr) | (z > self.reject_occupancy)
-        return [(float(start), float(end),
-                 UNKNOWN if low else self.genres_[g],
-                 {name: float(v) for name, v in zip(self.genres_, row[:-1], strict=True)})
-                for (start, end), g, low, row in zip(spans, best, reject, scores, strict=True)]
+        scale = getattr(self, "margin_scale_", None)
+        share = margin / (np.array([scale[g] for g in self.genres_])[best] if scale else 1.0)
+        return spans, scores, best, margin, share, z
+
+    def rejection_statistics(self, samples, sr=SAMPLE_RATE):
+        """The two statistics the rejection rule compares with its thresholds.
+
+        Parameters
+        ----------
+        samples : np.ndarray [shape=(N,)]
+            Mono audio at ``sr`` Hz.
+        sr : int
+            Sample rate in Hz.
+
+        Returns
+        -------
+        statistics : dict
+            ``genre``, the best genre of every window before rejection (list of str),
+            and the ``margin`` (nats per frame) and ``occupancy_z`` of that genre, each
+            averaged over ``reject_smoothing`` windows, as float arrays (W,); a window
+            is ``"unknown"`` when ``margin < reject_llr`` or
+            ``occupancy_z > reject_occupancy``.
+        """
+        _, _, best, margin, share, z = self._decide(samples, sr)
+        return {"genre": [self.genres_[g] for g in best], "margin": margin,
+                "margin_share": share, "occupancy_z": z}
 
     # ------------------------------------------------------------------ storage
     def save(self, directory):
@@ -652,7 +704,8 @@ class GenreClassifier:
                                f"{prefix}.transmat": model.transmat_,
                                f"{prefix}.means": model.means_,
                                f"{prefix}.covars": model.covars_.diagonal(axis1=1, axis2=2)})
-            arrays.update({f"{g}.occupancy_mean": mean, f"{g}.occupancy_scale": scale})
+            arrays.update({f"{g}.occupancy_mean": mean, f"{g}.occupancy_scale": scale,
+                           f"{g}.margin_scale": np.array(self.margin_scale_[g])})
         meta = {"format_version": FORMAT_VERSION, "kind": "dancebench.audio.genre",
                 "genres": self.genres_, "settings": {k: getattr(self, k) for k in _SETTINGS}}
         tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
@@ -766,7 +819,7 @@ class GenreClassifier:
         if not (np.all(np.isfinite(self.mean_)) and np.all(self.scale_ > 0)
                 and np.all(np.isfinite(self.scale_))):
             raise ValueError("feature statistics must be finite with positive scales")
-        models, self.occupancy_ = {}, {}
+        models, self.occupancy_, self.margin_scale_ = {}, {}, {}
         for index, g in enumerate(self.genres_):
             m, reference = (self._stored_model(arrays, prefix, index)
                             for prefix in (g, f"{g}.occupancy"))
@@ -778,6 +831,11 @@ class GenreClassifier:
                 raise ValueError(f"{g}: occupancy arrays do not match its "
                                  f"{reference.n_components} states")
             self.occupancy_[g] = (reference, *occupancy)
+            scale = arrays[f"{g}.margin_scale"]
+            if scale.shape != () or scale.dtype.kind != "f" or not scale >= MIN_MARGIN \
+                    or not np.isfinite(scale):
+                raise ValueError(f"{g}.margin_scale must be a finite float >= {MIN_MARGIN}")
+            self.margin_scale_[g] = float(scale)
         self.models_ = models
         return self
 
@@ -788,7 +846,7 @@ class GenreClassifier:
             if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= top:
                 raise ValueError(f"setting {name} must be a whole number in 0-{top}, got "
                                  f"{short_repr(value)}")
-        for name in ("window_s", "hop_s", "reject_llr", "reject_occupancy"):
+        for name in ("window_s", "hop_s", "reject_llr", "reject_share", "reject_occupancy"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) \
                     or np.isnan(value):

@@ -95,7 +95,14 @@ def world(seed, args, options):
                "labels": {g: sum(w[2] == g for w in windows)
                           for g in [*classifier.genres_, "unknown"]}}
         if args.stats:
-            row.update(classifier.rejection_statistics(audio, sr))
+            stats = classifier.rejection_statistics(audio, sr)
+            centres = [(w[0] + w[1]) / 2 for w in windows]
+            truth = [next((g for a, b, g in reference if a <= c < b), None) for c in centres]
+            stats["expected"] = [None if t is None else t if t in classifier.genres_
+                                 else "unknown" for t in truth]
+            row["margin_scale"] = classifier.margin_scale_
+            row["stats"] = {k: list(map(str, v)) if k in ("genre", "expected")
+                            else [float(x) for x in v] for k, v in stats.items()}
         rows.append(row)
     return rows
 
@@ -121,6 +128,33 @@ def table(rows):
           f"{np.min(unknown):6.3f}")
 
 
+def sweep(rows, llrs, occupancies):
+    """Print window accuracy under other thresholds, from the stored statistics.
+
+    Exact for the thresholds (the statistics do not depend on them); the smoothing and
+    everything else are those the rows were measured with.
+    """
+    print(f"{'reject_llr':>10s} {'occupancy':>9s}  known mean/worst  unknown mean/worst  "
+          "worst kind")
+    for llr in llrs:
+        for occupancy in occupancies:
+            accuracy = defaultdict(list)
+            for row in rows:
+                st = row["stats"]
+                margin, z = np.array(st["margin"]), np.array(st["occupancy_z"])
+                label = np.where((margin < llr) | (z > occupancy), "unknown",
+                                 np.array(st["genre"]))
+                keep = np.array([e != "None" for e in st["expected"]])
+                right = label[keep] == np.array(st["expected"])[keep]
+                accuracy[row["kind"]].append(right.mean())
+            known = [a for k, v in accuracy.items() if not k.startswith("unknown") for a in v]
+            unknown = [a for k, v in accuracy.items() if k.startswith("unknown") for a in v]
+            worst = min(accuracy, key=lambda k: np.mean(accuracy[k]))
+            print(f"{llr:10.2f} {occupancy:9.2f}  {np.mean(known):6.3f}/{np.min(known):5.3f}"
+                  f"      {np.mean(unknown):6.3f}/{np.min(unknown):5.3f}       {worst} "
+                  f"{np.mean(accuracy[worst]):.3f}")
+
+
 def main(argv=None):
     """Run the study and print its table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -138,7 +172,16 @@ def main(argv=None):
                         help="also the rejection statistics per track")
     parser.add_argument("--json", help="write every row to this file")
     parser.add_argument("--cache", help="folder keeping the built audio between runs")
+    parser.add_argument("--sweep", metavar="JSON",
+                        help="instead of measuring, sweep the thresholds over the rows of a "
+                        "--stats --json run")
+    parser.add_argument("--llr", type=float, nargs="*", default=[3, 4, 5, 6, 7, 8])
+    parser.add_argument("--occupancy", type=float, nargs="*", default=[2.0, 2.25, 2.5, 3.0])
     args = parser.parse_args(argv)
+    if args.sweep:
+        with open(args.sweep) as handle:
+            sweep(json.load(handle), args.llr, args.occupancy)
+        return
     if any(seed not in DEV_SEEDS for seed in args.seeds):
         parser.error("a report seed was given; studies use "
                      f"development seeds {DEV_SEEDS.start}-{DEV_SEEDS.stop - 1}")
