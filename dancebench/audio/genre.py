@@ -20,148 +20,89 @@ per-frame log-likelihood under every genre model (a forward pass over all window
 once; it equals hmmlearn's ``score``), optionally averaged over ``smoothing``
 neighbouring windows, and takes the genre of the highest score.
 
+Change voting
+-------------
 A window straddling a change of genre is scored against the change, not as a whole: when
 the best genre of its first half (given the pass so far) differs from that of its second
 half, the window takes the genre most frames near its centre vote for (each frame's
 winner under the per-frame state mixture of every model, :func:`_frame_loglik`, averaged
-over ``VOTE_SMOOTH_S`` = 0.1 s; the vote over ``VOTE_S`` = 0.5 s either side of the
-centre). Frames, not nats: a window's mean log-likelihood is ruled by the genre that
-fits the *other* genre's frames least badly (belly's model scores salsa frames ~36 nats
-below salsa's, salsa's scores belly frames ~22 below belly's), so a window whose centre
-is just inside the belly part was called salsa. Measured when the classifier learnt from
-the training takes alone (one classifier on train seeds 0-1, held-out seeds 10-15):
-window accuracy on ``mixed`` 0.943-0.971 -> 1.0 on every seed, change delay at most 0.44
-s (was 0.71 s).
+over ``VOTE_SMOOTH_S``; the vote over ``VOTE_S`` either side of the centre). Frames, not
+nats: a window's mean log-likelihood is ruled by the genre that fits the *other* genre's
+frames least badly, so a window whose centre is just inside one genre's part could be
+called the other.
 
 Transposed training copies
 --------------------------
 Beyond the paper. The genre models learn from every training clip and from its copies
-played ``transpose_semitones`` (-2 and +2) semitones away, like a tape run slower or
-faster (:func:`_transposed`: resampled, so every pitch and the tempo scale by 2^(k/12)
-and the attacks stay sharp). MFCCs of pitched sound follow the pitch: the high
-coefficients (c8-c12) say which mel bands the harmonics of a melody or a drone fall in.
-A seed's few recordings of a genre play in few of the world's twelve keys, and belly's
-melody walks an octave from its key, so held-out belly music can play where no training
-clip did: training seed 13 (belly keys MIDI 56-61), held-out seed 23 plays its melody at
-MIDI 67-74; there the median frame scored -64 nats under belly's model, below the 1 %
-quantile of its training frames (-63; c11 alone 2.3 deviations off), and windows were
-called salsa, or ``unknown`` by a margin below ``reject_llr`` (belly-test 0.600). Six
-training music tracks per genre instead of three did not help (0.343, then rejected by
-the occupancy test); the copies do (1.000). Not kept (each on training seeds 12-13
-unless said): a variance floor on the states (0.1 or 0.3 of the feature's variance:
-belly-test 0.600, 0.514); phase-vocoder pitch shifts (librosa ``pitch_shift``, tempo
-kept), whose smeared attacks let waltz fit salsa (waltz rejected 0.196, against 1.000
-with resampled copies); copies at +-3 or at +-2 and +-4 semitones (no better: ``mixed``
-0.902, 0.900 against 0.896); transposing the test audio's spectrum instead, each window
-taking the best of -2, 0 and +2 semitones (belly-test 0.657). The occupancy test keeps
-models of the clips alone (next section): the occupancy of the transposed models tells
-waltz from salsa less well (waltz rejected 0.864 on training seeds 0-9 and 0.733 on
-10-19, worst 0.000; 0.970 with the occupancy statistics of the clips alone under the
-transposed models, worst 0.391 on training seeds 0-19, and a ``tempo-ramp`` track at
-0.948). Fitting takes about three times as long; prediction is unchanged.
+played ``transpose_semitones`` semitones away, like a tape run slower or faster
+(:func:`_transposed`: resampled, so every pitch and the tempo scale by 2^(k/12) and the
+attacks stay sharp). MFCCs of pitched sound follow the pitch: the high coefficients say
+which mel bands the harmonics of a melody or a drone fall in, and a few recordings of a
+genre play in few keys, so held-out music of the genre can play where no training clip
+did. Resampling keeps the attacks that a phase-vocoder pitch shift would smear. The
+occupancy test (below) keeps models of the clips alone: a transposed copy's sounds land
+in other states and blur the occupancy profile.
 
 Rejection ("unknown")
 ---------------------
 Beyond the paper, for its third demonstration (music of neither genre); the rule is
-this project's. A window is reported ``"unknown"`` (:data:`UNKNOWN`) when either of two
-statistics of its genre, each averaged over ``reject_smoothing`` (13)
-neighbouring windows (+-3 s at the 0.5 s hop), is out of bounds:
+this project's. A window is reported ``"unknown"`` (:data:`UNKNOWN`) when any of three
+statistics of its genre, each averaged over ``reject_smoothing`` neighbouring windows,
+is out of bounds:
 
-- *margin* below ``reject_llr`` (7.0 nats per frame): the window's genre score minus
-  that of the best other genre (:func:`_rival`; cohort normalisation, as in speaker
+- *margin* below ``reject_llr`` (nats per frame): the window's genre score minus that
+  of the best other genre (:func:`_rival`; cohort normalisation, as in speaker
   verification). A genre's own music fits its model far better than the other
-  genre's; music of neither fits both about equally badly (rock's drums are belly's
-  kind of sound, its bass and chords salsa's). With a single genre the rival is the
-  one-Gaussian *background*, the diagonal Gaussian of all training frames (the
-  standard normal of the standardised features, :func:`_background_loglik`).
-- *occupancy z-score* above ``reject_occupancy`` (2.5): each frame's posterior over
-  the states of the genre's *occupancy model* (fitted as the genre model is, on the
+  genre's; music of neither fits both about equally badly. With a single genre the
+  rival is the one-Gaussian *background*, the diagonal Gaussian of all training frames
+  (the standard normal of the standardised features, :func:`_background_loglik`).
+- *margin share* below ``reject_share``: the margin divided by the genre's typical
+  margin, the median smoothed margin of the windows of its own training clips
+  (``margin_scale_``, at least ``MIN_MARGIN``). How far apart two genres' models lie
+  depends on the two genres' sounds, which differ from one collection of recordings
+  to the next; a share is a threshold that moves with them (score normalisation by
+  the training set's own statistics, as in speaker verification's Z-norm).
+- *occupancy z-score* above ``reject_occupancy``: each frame's posterior over the
+  states of the genre's *occupancy model* (fitted as the genre model is, on the
   training clips alone) from its emissions alone, averaged over the window (the share
   of time spent in each state, :func:`_window_occupancy`), against the mean and
-  deviation (plus ``OCCUPANCY_FLOOR`` = 0.01) of the same over the genre's sliding
-  training windows; the RMS over states of the z-scores. Music built from a subset of
-  a genre's sounds fits those states well but never visits the others: waltz (plucked
-  strings only) fits salsa's bass and piano states, far better than belly's. Models of
-  the clips alone keep their states apart (a transposed copy's plucks land in other
-  states); without transpositions the occupancy model is the genre model.
+  deviation (plus ``OCCUPANCY_FLOOR``) of the same over the genre's sliding training
+  windows; the RMS over states of the z-scores. Music built from a subset of a genre's
+  sounds fits those states well but never visits the others.
 
-For a window straddling a change (above) both statistics are those of its better half
+For a window straddling a change (above) the statistics are those of its better half
 (the larger margin, the smaller z-score): it fits neither genre model as a whole while
-one clean half is enough.
-
-Measured with :func:`dancebench.metrics.genre.measure` (the bench's setting: per
-genre one 20 s training take and three 20 s music tracks, one classifier per training
-seed, each scored on held-out seeds +10 and +20: 20 s test takes, 60 s ``mixed``,
-``tempo-ramp`` and ``unknown`` tracks, rock and waltz both). Window accuracy (right
-genre, or ``unknown`` for rock and waltz), mean and worst of the 20 tracks of training
-seeds 0-9 each; "clips alone" is this rule without the transposed copies (format 2);
-the last two columns were measured without them too:
-
-=============  =============  =============  ================  ================
-scenario       this rule      clips alone    background        pooled HMM
-                                             margin >= 6,      background,
-                                             occupancy <=      margin >= -1.5
-                                             2.5, 9 windows
-=============  =============  =============  ================  ================
-salsa-test     1.000 (1.000)  1.000 (1.000)  1.000 (1.000)     1.000 (1.000)
-belly-test     1.000 (1.000)  0.999 (0.971)  0.994 (0.886)     0.999 (0.971)
-mixed          1.000 (0.991)  0.997 (0.957)  0.996 (0.930)     0.997 (0.957)
-tempo-ramp     1.000 (1.000)  1.000 (1.000)  0.993 (0.870)     1.000 (1.000)
-rock           1.000 (1.000)  1.000 (1.000)  0.842 (0.148)     0.777 (0.009)
-waltz          1.000 (1.000)  1.000 (1.000)  0.997 (0.957)     0.262 (0.000)
-=============  =============  =============  ================  ================
-
-No salsa, belly or ``tempo-ramp`` window is rejected by this rule; genre changes on
-``mixed`` are found within 0.50 s. The statistics, smoothed, over those tracks:
-margins of known music >= 10.2 (``tempo-ramp``; held-out belly takes >= 10.6,
-``mixed`` >= 10.4), of rock at most 6.8 (90 % quantile of its windows, worst track;
-5.4 with the clips alone); occupancy z of known music at most 2.18 (``tempo-ramp``: a
-ramp visits the states in other proportions), of waltz at least 2.41 (10 % quantile,
-worst track). A margin threshold of 8 instead of 7 changes nothing there but rejects
-more of ``mixed`` on training seed 13 (0.878 against 0.904).
-
-Measured with the clips alone: each statistic alone, the margin rejects rock 1.000 but
-waltz 0.058 (it fits salsa far better than belly); the occupancy rejects waltz 1.000
-(worst 0.99) but rock 0.207. Margin thresholds 6 to 8 and occupancy 2.2 give the same
-table; occupancy 2.8 lets waltz through (0.860, worst 0.03); 9 windows of smoothing
-instead of 13 reject waltz 0.996 (worst 0.96). The background-margin column (the first
-version of this rule) normalised by the one-Gaussian background instead of the rival
-genre: its margins of held-out belly takes (5.6 on one seed) overlap those of rock (up
-to 6.7). Also not kept: a per-genre threshold calibrated on held-out recordings (four
-folds, each leaving one recording per genre out) put the background margin's 2 %
-quantile for belly at -2.2 to 9.6 nats on different seeds, too loose to reject rock; 8
-or 10 states per genre (with the background-margin rule on seeds 0-5: 8 reject rock
-0.97 but waltz 0.85, one track not at all; 10 reject 49 % of one belly take).
-
-The thresholds were chosen on training seeds 0-9. On training seeds 10-19 (held-out +10
-and +20; 10-13 were first looked at with the clips alone) salsa-test, belly-test,
-``tempo-ramp``, rock and waltz are 1.000 on every track, ``mixed`` 0.978 (worst 0.678,
-changes found within 0.50 s). With the clips alone: belly-test 0.980 (worst 0.600, the
-track above) and ``mixed`` 0.974 (worst 0.652, a change found after 2.41 s), the rest
-1.000. What remains wrong is the belly part of ``mixed`` on training seeds 12 and 13
-(0.678, 0.904): played in key 66, three semitones above every belly clip of seed 12
-(60-63) and five above seed 13's, it is called belly now, but with smoothed margins of
-4-7 nats and, on seed 12, an occupancy z of 2.8-4.0 (it visits the states of the
-occupancy model in other proportions), so ``unknown``. On the ``smoke`` bench preset (9
-s takes, two 9 s music tracks, 7 s test takes, 20 s tracks; training seeds 0-3): rock
-and waltz rejected 1.000, salsa-test, belly-test and ``tempo-ramp`` 1.000, ``mixed``
-0.971 (worst 0.771 on seed 21, whose belly section scores higher under salsa; 0.975 and
-0.800 with the clips alone). On the ``paper`` preset (300 s takes, three 60 s music
-tracks, 60 s test takes, 120 s tracks; training seeds 0-1): salsa-test, belly-test,
-``tempo-ramp`` and ``mixed`` 1.000 (0.999 with the clips alone), rock rejected 1.000,
-waltz 0.927 (worst 0.706, as with the clips alone).
-Prediction runs at 750-1300x real time on one core (CPU time).
+one clean half is enough. :meth:`GenreClassifier.rejection_statistics` returns the
+statistics, so that thresholds can be studied without classifying again. How the
+thresholds were chosen, and what they achieve, is in
+``docs/decisions/0006-genre-on-the-family.md``.
 
 Storage
 -------
 :meth:`GenreClassifier.save` writes ``DIR/genre.json`` (settings, genres, format
 version) and ``DIR/genre.npz`` (feature ``mean`` and ``scale`` (39,); per model
 ``{g}.startprob`` (S,), ``{g}.transmat`` (S, S), ``{g}.means`` and ``{g}.covars``
-(S, 39), the occupancy model's the same under ``{g}.occupancy.*``, and
-``{g}.occupancy_mean`` and ``{g}.occupancy_scale`` (S,)), never a pickle; format
-version 3 (version 2 had no occupancy model: its genre models learnt from the clips
-alone; version 1 held a pooled background HMM instead of the occupancies);
-:meth:`GenreClassifier.load` reads them back and checks them.
+(S, 39), the occupancy model's the same under ``{g}.occupancy.*``,
+``{g}.occupancy_mean`` and ``{g}.occupancy_scale`` (S,), and ``{g}.margin_scale`` ()),
+never a pickle; format version 4 (3 had no margin scale; 2 no occupancy model; 1 a
+pooled background HMM). :meth:`GenreClassifier.load` checks both files before reading
+them and every value after, and turns any damaged model into
+:class:`~dancebench.errors.ModelError` naming the file.
+
+References
+----------
+C. Bagci and E. Erzin, "Automatic classification of musical genres using inter-genre
+similarity", IEEE Signal Processing Letters 14(8), 2007.
+
+F. Ofli et al., "Audio-driven human body
+motion analysis and synthesis", ICASSP 2008.
+
+L. R. Rabiner, "A tutorial on hidden Markov models and selected applications in speech
+recognition", Proceedings of the IEEE 77(2), 1989 (the scaled forward recursion).
+
+R. Auckenthaler, M. Carey and H. Lloyd-Thomas, "Score normalization for
+text-independent speaker verification systems", Digital Signal Processing 10, 2000
+(cohort and Z-norm score normalisation).
 
 Offers :func:`features`, :class:`GenreClassifier` and :data:`UNKNOWN`.
 """
@@ -392,7 +333,7 @@ class GenreClassifier:
     """
 
     def __init__(self, *, n_states=6, n_iter=15, window_s=3.0, hop_s=0.5, smoothing=1,
-                 reject_llr=7.0, reject_share=0.0, reject_occupancy=2.5,
+                 reject_llr=7.0, reject_share=0.4, reject_occupancy=2.5,
                  reject_smoothing=13, transpose_semitones=(-2.0, 2.0), seed=0):
         self.n_states = n_states
         self.n_iter = n_iter

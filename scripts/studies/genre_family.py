@@ -26,6 +26,7 @@ Usage (default-preset lengths; about a minute per world on one core)::
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import time
 from collections import defaultdict
@@ -128,31 +129,32 @@ def table(rows):
           f"{np.min(unknown):6.3f}")
 
 
-def sweep(rows, llrs, occupancies):
+def sweep(rows, llrs, shares, occupancies):
     """Print window accuracy under other thresholds, from the stored statistics.
 
     Exact for the thresholds (the statistics do not depend on them); the smoothing and
     everything else are those the rows were measured with.
     """
-    print(f"{'reject_llr':>10s} {'occupancy':>9s}  known mean/worst  unknown mean/worst  "
-          "worst kind")
-    for llr in llrs:
-        for occupancy in occupancies:
-            accuracy = defaultdict(list)
-            for row in rows:
-                st = row["stats"]
-                margin, z = np.array(st["margin"]), np.array(st["occupancy_z"])
-                label = np.where((margin < llr) | (z > occupancy), "unknown",
-                                 np.array(st["genre"]))
-                keep = np.array([e != "None" for e in st["expected"]])
-                right = label[keep] == np.array(st["expected"])[keep]
-                accuracy[row["kind"]].append(right.mean())
-            known = [a for k, v in accuracy.items() if not k.startswith("unknown") for a in v]
-            unknown = [a for k, v in accuracy.items() if k.startswith("unknown") for a in v]
-            worst = min(accuracy, key=lambda k: np.mean(accuracy[k]))
-            print(f"{llr:10.2f} {occupancy:9.2f}  {np.mean(known):6.3f}/{np.min(known):5.3f}"
-                  f"      {np.mean(unknown):6.3f}/{np.min(unknown):5.3f}       {worst} "
-                  f"{np.mean(accuracy[worst]):.3f}")
+    print(f"{'reject_llr':>10s} {'share':>5s} {'occupancy':>9s}  known mean/worst  "
+          "unknown mean/worst  worst kind")
+    for llr, share, occupancy in itertools.product(llrs, shares, occupancies):
+        accuracy = defaultdict(list)
+        for row in rows:
+            st = row["stats"]
+            margin, z = np.array(st["margin"]), np.array(st["occupancy_z"])
+            low = (margin < llr) | (np.array(st["margin_share"]) < share)
+            label = np.where(low | (z > occupancy), "unknown",
+                             np.array(st["genre"]))
+            keep = np.array([e != "None" for e in st["expected"]])
+            right = label[keep] == np.array(st["expected"])[keep]
+            accuracy[row["kind"]].append(right.mean())
+        known = [a for k, v in accuracy.items() if not k.startswith("unknown") for a in v]
+        unknown = [a for k, v in accuracy.items() if k.startswith("unknown") for a in v]
+        worst = min(accuracy, key=lambda k: np.mean(accuracy[k]))
+        print(f"{llr:10.2f} {share:5.2f} {occupancy:9.2f}  "
+              f"{np.mean(known):6.3f}/{np.min(known):5.3f}"
+              f"      {np.mean(unknown):6.3f}/{np.min(unknown):5.3f}       {worst} "
+              f"{np.mean(accuracy[worst]):.3f}")
 
 
 def main(argv=None):
@@ -176,11 +178,12 @@ def main(argv=None):
                         help="instead of measuring, sweep the thresholds over the rows of a "
                         "--stats --json run")
     parser.add_argument("--llr", type=float, nargs="*", default=[3, 4, 5, 6, 7, 8])
+    parser.add_argument("--share", type=float, nargs="*", default=[0.0, 0.5, 0.6])
     parser.add_argument("--occupancy", type=float, nargs="*", default=[2.0, 2.25, 2.5, 3.0])
     args = parser.parse_args(argv)
     if args.sweep:
         with open(args.sweep) as handle:
-            sweep(json.load(handle), args.llr, args.occupancy)
+            sweep(json.load(handle), args.llr, args.share, args.occupancy)
         return
     if any(seed not in DEV_SEEDS for seed in args.seeds):
         parser.error("a report seed was given; studies use "
