@@ -717,8 +717,9 @@ class GenreClassifier:
             check_input_file(npz_path, "genre model arrays (genre.npz)",
                              max_bytes=MAX_MODEL_BYTES)
         except InputError as err:
-            raise ModelError(f"{err}; expected genre.json and genre.npz written by "
-                             "GenreClassifier.save") from None
+            raise ModelError(f"{directory}: cannot read a genre model ({err}); expected "
+                             "genre.json and genre.npz written by GenreClassifier.save"
+                             ) from None
         if not isinstance(meta, dict) or meta.get("format_version") != FORMAT_VERSION:
             version = meta.get("format_version") if isinstance(meta, dict) else None
             raise ModelError(f"{meta_path}: format version {short_repr(version)}, expected "

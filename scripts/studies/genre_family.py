@@ -155,6 +155,11 @@ def sweep(rows, llrs, shares, occupancies):
               f"{np.mean(known):6.3f}/{np.min(known):5.3f}"
               f"      {np.mean(unknown):6.3f}/{np.min(unknown):5.3f}       {worst} "
               f"{np.mean(accuracy[worst]):.3f}")
+    if len(llrs) * len(shares) * len(occupancies) == 1:  # one rule: its table per kind
+        for kind in KINDS:
+            if kind in accuracy:
+                print(f"  {kind:18s} {np.mean(accuracy[kind]):6.3f} "
+                      f"{np.min(accuracy[kind]):6.3f}")
 
 
 def main(argv=None):
