@@ -109,188 +109,41 @@ Offers :func:`features`, :class:`GenreClassifier` and :data:`UNKNOWN`.
 
 from __future__ import annotations
 
-import json
-import os
-import shutil
-import tempfile
-import zipfile
-import zlib
-from pathlib import Path
-
-import librosa
 import numpy as np
 from hmmlearn.hmm import GaussianHMM
 from scipy.cluster.vq import kmeans2
 from scipy.ndimage import uniform_filter1d
 from threadpoolctl import threadpool_limits
 
-from dancebench.audio.onsets import validate_samples
-from dancebench.errors import InputError, ModelError, NotFittedError
-from dancebench.files import check_input_file, read_json, short_repr
+from dancebench.audio import genre_storage
+from dancebench.audio.genre_features import (  # noqa: F401  (public names of this module)
+    FRAME_RATE,
+    N_FEATURES,
+    N_MFCC,
+    SAMPLE_RATE,
+    _transposed,
+    features,
+)
+from dancebench.audio.genre_hmm import (  # noqa: F401
+    _chunks,
+    _frame_loglik,
+    _log_emissions,
+    _window_loglik,
+    _windows,
+)
+from dancebench.audio.genre_rejection import (  # noqa: F401
+    MIN_MARGIN,
+    OCCUPANCY_FLOOR,
+    UNKNOWN,
+    _background_loglik,
+    _rival,
+    _window_occupancy,
+)
+from dancebench.audio.genre_storage import FORMAT_VERSION  # noqa: F401
+from dancebench.errors import InputError, NotFittedError
 
-SAMPLE_RATE = 16000
-N_MFCC = 13
-N_FEATURES = 3 * N_MFCC
-FRAME_RATE = 100.0
-UNKNOWN = "unknown"
-FORMAT_VERSION = 4
 VOTE_S = 0.5
 VOTE_SMOOTH_S = 0.1
-OCCUPANCY_FLOOR = 0.01
-#: Least typical margin of a genre (nats per frame), so that a share of it is defined.
-MIN_MARGIN = 1.0
-#: Largest ``genre.npz`` :meth:`GenreClassifier.load` reads (bytes): a few genres of a few
-#: states are kilobytes.
-MAX_MODEL_BYTES = 64 * 2**20
-#: Largest whole-number setting a stored model may carry (states, iterations, windows).
-MAX_STORED_INT = 10_000
-_SETTINGS = ("n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr",
-             "reject_share", "reject_occupancy", "reject_smoothing", "transpose_semitones", "seed")
-
-
-def features(samples, sr=SAMPLE_RATE):
-    """MFCC, delta and delta-delta features of a mono clip.
-
-    Parameters
-    ----------
-    samples : np.ndarray [shape=(N,)]
-        Mono audio, finite.
-    sr : int
-        Sample rate in Hz; resampled to 16 kHz when different.
-
-    Returns
-    -------
-    feats : np.ndarray [shape=(T, 39)]
-        One row per 10 ms frame: 13 MFCCs, 13 deltas, 13 delta-deltas.
-
-    Raises
-    ------
-    InputError
-        If the clip is not finite mono audio or is shorter than one 25 ms window.
-    """
-    samples = validate_samples(samples)
-    if sr != SAMPLE_RATE:
-        samples = librosa.resample(samples, orig_sr=int(sr), target_sr=SAMPLE_RATE,
-                                   res_type="soxr_hq")
-    if samples.size < 400:
-        raise InputError(f"audio of {samples.size} samples at 16 kHz is shorter than one "
-                         "25 ms MFCC window (400 samples)")
-    mfcc = librosa.feature.mfcc(y=samples, sr=SAMPLE_RATE, n_mfcc=N_MFCC, n_fft=400,
-                                win_length=400, hop_length=160, window="hamming", n_mels=40)
-    width = min(9, mfcc.shape[1] - (1 - mfcc.shape[1] % 2))
-    if width < 3:
-        deltas = np.zeros((2 * N_MFCC, mfcc.shape[1]))
-    else:
-        deltas = np.vstack([librosa.feature.delta(mfcc, width=width, order=1, mode="nearest"),
-                            librosa.feature.delta(mfcc, width=width, order=2, mode="nearest")])
-    return np.vstack([mfcc, deltas]).T.astype(np.float64)
-
-
-def _transposed(samples, sr, semitones):
-    """The clip played ``semitones`` higher and as much faster, like a tape (N', ).
-
-    Resampled to ``sr * 2 ** (-semitones / 12)`` Hz and read at ``sr``: every pitch and
-    the tempo scale by ``2 ** (semitones / 12)``, the sounds keep their attacks.
-    """
-    return librosa.resample(validate_samples(samples), orig_sr=int(sr),
-                            target_sr=sr * 2.0 ** (-semitones / 12.0), res_type="soxr_hq")
-
-
-def _windows(n_frames, window, hop):
-    """Start frames of the windows over ``n_frames`` frames (one if the clip is short)."""
-    if n_frames <= window:
-        return np.array([0])
-    return np.arange(0, n_frames - window + 1, hop)
-
-
-def _log_emissions(model, feats):
-    """Log density of every frame under every state's diagonal Gaussian (T, S)."""
-    var = model.covars_.diagonal(axis1=1, axis2=2) if model.covars_.ndim == 3 else model.covars_
-    precision = 1.0 / var
-    return -0.5 * (np.sum(np.log(2 * np.pi * var) + model.means_ ** 2 * precision, axis=1)
-                   + feats ** 2 @ precision.T - 2.0 * feats @ (model.means_ * precision).T)
-
-
-def _frame_loglik(model, feats):
-    """Log-likelihood of each frame alone under the model's states (T,).
-
-    The states mixed by their long-run occupancy (the rows of a high power of the
-    transition matrix): no forward pass, so it localises a change to a frame.
-    """
-    occupancy = np.linalg.matrix_power(model.transmat_, 64).mean(axis=0)
-    log_b = _log_emissions(model, feats) + np.log(np.maximum(occupancy, 1e-300))
-    peak = log_b.max(axis=1)
-    return peak + np.log(np.exp(log_b - peak[:, None]).sum(axis=1))
-
-
-def _background_loglik(feats):
-    """Log density of every standardised frame under the one-Gaussian background (T,).
-
-    The standard normal: the features are standardised by their training frames, so it
-    is the single diagonal Gaussian fitted to all training frames of every genre.
-    """
-    return -0.5 * (np.sum(feats ** 2, axis=1) + feats.shape[1] * np.log(2 * np.pi))
-
-
-def _window_occupancy(model, feats, starts, parts):
-    """Mean state responsibility of each frame alone over parts of each window.
-
-    Each frame's state posterior from its emissions only (uniform prior, no forward
-    pass), averaged over frames ``s + a`` to ``s + b`` for every ``(a, b)`` in ``parts``
-    and window start ``s`` in ``starts``: shape (W, len(parts), S), rows summing to 1.
-    """
-    log_b = _log_emissions(model, feats)
-    post = np.exp(log_b - log_b.max(axis=1, keepdims=True))
-    post /= post.sum(axis=1, keepdims=True)
-    cum = np.vstack([np.zeros(post.shape[1]), np.cumsum(post, axis=0)])
-    return np.stack([(cum[starts + b] - cum[starts + a]) / (b - a) for a, b in parts], axis=1)
-
-
-def _window_loglik(model, feats, starts, length, *, checkpoints=()):
-    """Mean per-frame log-likelihood of ``model`` on each window, by one forward pass.
-
-    Windows ``feats[s:s + length]`` for ``s`` in ``starts``; returns shape (W,), or with
-    ``checkpoints`` (frame counts, increasing, each in 1..length) also the summed
-    log-likelihood of each window's first ``c`` frames for every checkpoint ``c``,
-    shape (W, C). The scaled forward recursion runs on all windows at once (emissions
-    shifted by their per-frame maximum, so nothing underflows).
-    """
-    log_b = _log_emissions(model, feats)
-    peak = log_b.max(axis=1)
-    emission = np.exp(log_b - peak[:, None])
-    alpha = model.startprob_ * emission[starts]
-    total = np.zeros(len(starts))
-    marks = {c: i for i, c in enumerate(checkpoints)}
-    partial = np.zeros((len(starts), len(checkpoints)))
-    for t in range(length):
-        if t:
-            alpha = (alpha @ model.transmat_) * emission[starts + t]
-        norm = alpha.sum(axis=1)
-        alpha /= norm[:, None]
-        total += np.log(norm) + peak[starts + t]
-        if t + 1 in marks:
-            partial[:, marks[t + 1]] = total
-    return total / length if not checkpoints else (total / length, partial)
-
-
-def _chunks(feats, labels, genre, window):
-    """The clips of ``genre`` cut into consecutive pieces of ``window`` frames."""
-    return [f[s:s + window] for f, g in zip(feats, labels, strict=True) if g == genre
-            for s in range(0, len(f), window)]
-
-
-def _rival(scores, best):
-    """Score of the best model other than genre ``best`` per window (..., G + 1) -> (...).
-
-    The other genres' best, or the background (last column) when there is one genre.
-    ``best`` indexes the first axis; the genres are the last axis but its last entry.
-    """
-    if scores.shape[-1] == 2:
-        return scores[..., -1]
-    others = scores[..., :-1].copy()
-    index = np.arange(len(best))
-    others[index, ..., best] = -np.inf
-    return others.max(axis=-1)
 
 
 class GenreClassifier:
@@ -627,72 +480,19 @@ class GenreClassifier:
 
     # ------------------------------------------------------------------ storage
     def save(self, directory):
-        """Write the fitted classifier to ``directory`` (created or replaced atomically).
+        """Write the fitted classifier to ``directory`` (:func:`genre_storage.save`).
 
         Parameters
         ----------
         directory : str or Path
-            Target folder; receives ``genre.json`` and ``genre.npz``.
+            Target folder, created or replaced atomically; receives ``genre.json`` and
+            ``genre.npz``.
         """
-        self._check_fitted()
-        directory = Path(directory)
-        directory.parent.mkdir(parents=True, exist_ok=True)
-        arrays = {"mean": self.mean_, "scale": self.scale_}
-        for g, m in self.models_.items():
-            reference, mean, scale = self.occupancy_[g]
-            for prefix, model in ((g, m), (f"{g}.occupancy", reference)):
-                arrays.update({f"{prefix}.startprob": model.startprob_,
-                               f"{prefix}.transmat": model.transmat_,
-                               f"{prefix}.means": model.means_,
-                               f"{prefix}.covars": model.covars_.diagonal(axis1=1, axis2=2)})
-            arrays.update({f"{g}.occupancy_mean": mean, f"{g}.occupancy_scale": scale,
-                           f"{g}.margin_scale": np.array(self.margin_scale_[g])})
-        meta = {"format_version": FORMAT_VERSION, "kind": "dancebench.audio.genre",
-                "genres": self.genres_, "settings": {k: getattr(self, k) for k in _SETTINGS}}
-        tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
-        try:
-            np.savez(tmp / "genre.npz", **arrays)
-            (tmp / "genre.json").write_text(json.dumps(meta, indent=2))
-            if directory.exists():
-                old = directory.with_name(f".{directory.name}.old")
-                shutil.rmtree(old, ignore_errors=True)
-                os.replace(directory, old)
-                os.replace(tmp, directory)
-                shutil.rmtree(old)
-            else:
-                os.replace(tmp, directory)
-        finally:
-            shutil.rmtree(tmp, ignore_errors=True)
-
-    def _stored_model(self, arrays, prefix, index):
-        """The HMM saved under ``prefix`` in ``arrays``, checked by hmmlearn."""
-        m = self._new_model(index)
-        m.n_features = N_FEATURES
-        n = int(self.n_states)
-        shapes = {"startprob": (n,), "transmat": (n, n), "means": (n, N_FEATURES),
-                  "covars": (n, N_FEATURES)}
-        for name, shape in shapes.items():
-            a = arrays[f"{prefix}.{name}"]
-            if a.shape != shape or a.dtype.kind != "f" or not np.all(np.isfinite(a)):
-                raise ValueError(f"{prefix}.{name}: {a.dtype} array of shape {a.shape}, "
-                                 f"expected finite floats of shape {shape}")
-        if not np.all(arrays[f"{prefix}.covars"] > 0):
-            raise ValueError(f"{prefix}.covars: variances must be positive")
-        m.startprob_ = arrays[f"{prefix}.startprob"]
-        m.transmat_ = arrays[f"{prefix}.transmat"]
-        m.means_ = arrays[f"{prefix}.means"]
-        m.covars_ = arrays[f"{prefix}.covars"]
-        m._check()
-        return m
+        genre_storage.save(self, directory)
 
     @classmethod
     def load(cls, directory):
-        """Read a classifier written by :meth:`save`.
-
-        Both files are checked (:func:`dancebench.files.check_input_file`: regular
-        files of sensible size) before they are read; the settings are checked as
-        :meth:`fit` checks them, every array for its shape and finite values, every
-        HMM by hmmlearn.
+        """Read a classifier written by :meth:`save` (:func:`genre_storage.load`).
 
         Parameters
         ----------
@@ -710,94 +510,4 @@ class GenreClassifier:
             If a file is missing, damaged, from another format version, or inconsistent;
             the message names the file.
         """
-        directory = Path(directory)
-        meta_path, npz_path = directory / "genre.json", directory / "genre.npz"
-        try:
-            meta = read_json(meta_path, "genre model (genre.json)")
-            check_input_file(npz_path, "genre model arrays (genre.npz)",
-                             max_bytes=MAX_MODEL_BYTES)
-        except InputError as err:
-            raise ModelError(f"{directory}: cannot read a genre model ({err}); expected "
-                             "genre.json and genre.npz written by GenreClassifier.save"
-                             ) from None
-        if not isinstance(meta, dict) or meta.get("format_version") != FORMAT_VERSION:
-            version = meta.get("format_version") if isinstance(meta, dict) else None
-            raise ModelError(f"{meta_path}: format version {short_repr(version)}, expected "
-                             f"{FORMAT_VERSION}")
-        try:
-            with np.load(npz_path, allow_pickle=False) as data:
-                arrays = {k: np.asarray(data[k]) for k in data.files}
-        except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error
-                ) as err:
-            raise ModelError(f"{npz_path}: cannot read the genre model arrays "
-                             f"({short_repr(err, 120)}); expected an npz written by "
-                             "GenreClassifier.save") from None
-        try:
-            self = cls._from_stored(meta, arrays)
-        except (InputError, KeyError, TypeError, ValueError, OverflowError,
-                AttributeError) as err:
-            raise ModelError(f"{directory}: genre model (genre.json, genre.npz) is incomplete "
-                             f"or inconsistent ({short_repr(err, 160)}); was it written by "
-                             "GenreClassifier.save?") from None
-        return self
-
-    @classmethod
-    def _from_stored(cls, meta, arrays):
-        """The classifier of a parsed ``genre.json`` and its arrays, every part checked."""
-        settings, genres = meta["settings"], meta["genres"]
-        if not isinstance(settings, dict) or set(settings) != set(_SETTINGS):
-            raise ValueError(f"settings must name exactly {', '.join(_SETTINGS)}")
-        if (not isinstance(genres, list) or not genres or len(set(genres)) != len(genres)
-                or not all(isinstance(g, str) and g and g != UNKNOWN for g in genres)):
-            raise ValueError(f"genres must be distinct names other than {UNKNOWN!r}, got "
-                             f"{short_repr(genres)}")
-        self = cls(**settings)
-        self._check_stored_settings()
-        self.genres_ = list(genres)
-        self.mean_, self.scale_ = arrays["mean"], arrays["scale"]
-        if self.mean_.shape != (N_FEATURES,) or self.scale_.shape != (N_FEATURES,):
-            raise ValueError(f"feature statistics of shape {self.mean_.shape}, expected "
-                             f"({N_FEATURES},)")
-        if not (np.all(np.isfinite(self.mean_)) and np.all(self.scale_ > 0)
-                and np.all(np.isfinite(self.scale_))):
-            raise ValueError("feature statistics must be finite with positive scales")
-        models, self.occupancy_, self.margin_scale_ = {}, {}, {}
-        for index, g in enumerate(self.genres_):
-            m, reference = (self._stored_model(arrays, prefix, index)
-                            for prefix in (g, f"{g}.occupancy"))
-            models[g] = m
-            occupancy = (arrays[f"{g}.occupancy_mean"], arrays[f"{g}.occupancy_scale"])
-            if not all(a.shape == (reference.n_components,) and a.dtype.kind == "f"
-                       and np.all(np.isfinite(a)) for a in occupancy) \
-                    or not np.all(occupancy[1] > 0):
-                raise ValueError(f"{g}: occupancy arrays do not match its "
-                                 f"{reference.n_components} states")
-            self.occupancy_[g] = (reference, *occupancy)
-            scale = arrays[f"{g}.margin_scale"]
-            if scale.shape != () or scale.dtype.kind != "f" or not scale >= MIN_MARGIN \
-                    or not np.isfinite(scale):
-                raise ValueError(f"{g}.margin_scale must be a finite float >= {MIN_MARGIN}")
-            self.margin_scale_[g] = float(scale)
-        self.models_ = models
-        return self
-
-    def _check_stored_settings(self):
-        """:meth:`_check_settings` plus the types a stored file may have got wrong."""
-        for name in ("n_states", "n_iter", "smoothing", "reject_smoothing", "seed"):
-            value, top = getattr(self, name), 2**32 - 1 if name == "seed" else MAX_STORED_INT
-            if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= top:
-                raise ValueError(f"setting {name} must be a whole number in 0-{top}, got "
-                                 f"{short_repr(value)}")
-        for name in ("window_s", "hop_s", "reject_llr", "reject_share", "reject_occupancy"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) \
-                    or np.isnan(value):
-                raise ValueError(f"setting {name} must be a number, got {short_repr(value)}")
-        if not (np.isfinite(self.window_s) and np.isfinite(self.hop_s)):
-            raise ValueError("settings window_s and hop_s must be finite")
-        shifts = self.transpose_semitones
-        if not isinstance(shifts, list) or not all(
-                isinstance(k, int | float) and not isinstance(k, bool) for k in shifts):
-            raise ValueError(f"setting transpose_semitones must be a list of numbers, got "
-                             f"{short_repr(shifts)}")
-        self._check_settings()
+        return genre_storage.load(cls, directory)

@@ -1,0 +1,73 @@
+"""MFCC features of the genre classifier, and tape-like transpositions of its training clips.
+
+:func:`features`: 13 MFCCs (c0 included) from a 25 ms Hamming window every 10 ms at
+16 kHz, plus deltas and delta-deltas (librosa): 39 values per 10 ms frame, the features
+of Bagci & Erzin (2007). :func:`_transposed` plays a clip some semitones higher and as
+much faster (resampling, so attacks stay sharp).
+
+References
+----------
+C. Bagci and E. Erzin, "Automatic classification of musical genres using inter-genre
+similarity", IEEE Signal Processing Letters 14(8), 2007.
+"""
+
+from __future__ import annotations
+
+import librosa
+import numpy as np
+
+from dancebench.audio.onsets import validate_samples
+from dancebench.errors import InputError
+
+SAMPLE_RATE = 16000
+N_MFCC = 13
+N_FEATURES = 3 * N_MFCC
+FRAME_RATE = 100.0
+
+
+def features(samples, sr=SAMPLE_RATE):
+    """MFCC, delta and delta-delta features of a mono clip.
+
+    Parameters
+    ----------
+    samples : np.ndarray [shape=(N,)]
+        Mono audio, finite.
+    sr : int
+        Sample rate in Hz; resampled to 16 kHz when different.
+
+    Returns
+    -------
+    feats : np.ndarray [shape=(T, 39)]
+        One row per 10 ms frame: 13 MFCCs, 13 deltas, 13 delta-deltas.
+
+    Raises
+    ------
+    InputError
+        If the clip is not finite mono audio or is shorter than one 25 ms window.
+    """
+    samples = validate_samples(samples)
+    if sr != SAMPLE_RATE:
+        samples = librosa.resample(samples, orig_sr=int(sr), target_sr=SAMPLE_RATE,
+                                   res_type="soxr_hq")
+    if samples.size < 400:
+        raise InputError(f"audio of {samples.size} samples at 16 kHz is shorter than one "
+                         "25 ms MFCC window (400 samples)")
+    mfcc = librosa.feature.mfcc(y=samples, sr=SAMPLE_RATE, n_mfcc=N_MFCC, n_fft=400,
+                                win_length=400, hop_length=160, window="hamming", n_mels=40)
+    width = min(9, mfcc.shape[1] - (1 - mfcc.shape[1] % 2))
+    if width < 3:
+        deltas = np.zeros((2 * N_MFCC, mfcc.shape[1]))
+    else:
+        deltas = np.vstack([librosa.feature.delta(mfcc, width=width, order=1, mode="nearest"),
+                            librosa.feature.delta(mfcc, width=width, order=2, mode="nearest")])
+    return np.vstack([mfcc, deltas]).T.astype(np.float64)
+
+
+def _transposed(samples, sr, semitones):
+    """The clip played ``semitones`` higher and as much faster, like a tape (N', ).
+
+    Resampled to ``sr * 2 ** (-semitones / 12)`` Hz and read at ``sr``: every pitch and
+    the tempo scale by ``2 ** (semitones / 12)``, the sounds keep their attacks.
+    """
+    return librosa.resample(validate_samples(samples), orig_sr=int(sr),
+                            target_sr=sr * 2.0 ** (-semitones / 12.0), res_type="soxr_hq")

@@ -1,0 +1,59 @@
+"""Statistics of the genre classifier's open-set rejection ("unknown").
+
+The one-Gaussian background (:func:`_background_loglik`), the best rival model of a
+window (:func:`_rival`, cohort normalisation) and the state occupancy of a window
+(:func:`_window_occupancy`); :mod:`dancebench.audio.genre` explains the rule.
+
+References
+----------
+R. Auckenthaler, M. Carey and H. Lloyd-Thomas, "Score normalization for
+text-independent speaker verification systems", Digital Signal Processing 10, 2000.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dancebench.audio.genre_hmm import _log_emissions
+
+UNKNOWN = "unknown"
+OCCUPANCY_FLOOR = 0.01
+#: Least typical margin of a genre (nats per frame), so that a share of it is defined.
+MIN_MARGIN = 1.0
+
+
+def _background_loglik(feats):
+    """Log density of every standardised frame under the one-Gaussian background (T,).
+
+    The standard normal: the features are standardised by their training frames, so it
+    is the single diagonal Gaussian fitted to all training frames of every genre.
+    """
+    return -0.5 * (np.sum(feats ** 2, axis=1) + feats.shape[1] * np.log(2 * np.pi))
+
+
+def _window_occupancy(model, feats, starts, parts):
+    """Mean state responsibility of each frame alone over parts of each window.
+
+    Each frame's state posterior from its emissions only (uniform prior, no forward
+    pass), averaged over frames ``s + a`` to ``s + b`` for every ``(a, b)`` in ``parts``
+    and window start ``s`` in ``starts``: shape (W, len(parts), S), rows summing to 1.
+    """
+    log_b = _log_emissions(model, feats)
+    post = np.exp(log_b - log_b.max(axis=1, keepdims=True))
+    post /= post.sum(axis=1, keepdims=True)
+    cum = np.vstack([np.zeros(post.shape[1]), np.cumsum(post, axis=0)])
+    return np.stack([(cum[starts + b] - cum[starts + a]) / (b - a) for a, b in parts], axis=1)
+
+
+def _rival(scores, best):
+    """Score of the best model other than genre ``best`` per window (..., G + 1) -> (...).
+
+    The other genres' best, or the background (last column) when there is one genre.
+    ``best`` indexes the first axis; the genres are the last axis but its last entry.
+    """
+    if scores.shape[-1] == 2:
+        return scores[..., -1]
+    others = scores[..., :-1].copy()
+    index = np.arange(len(best))
+    others[index, ..., best] = -np.inf
+    return others.max(axis=-1)
