@@ -9,7 +9,8 @@ The audio half of Ofli et al. (ICASSP 2008). Modules:
   librosa's tracker for comparison;
 - :mod:`~dancebench.audio.harmony` -- chord changes in the bass: every how many beats
   the harmony changes;
-- :mod:`~dancebench.audio.genre` -- 39-D MFCC features and the per-genre HMM classifier.
+- :mod:`~dancebench.audio.genre` -- 39-D MFCC features and the per-genre HMM classifier
+  (its parts: ``genre_features``, ``genre_hmm``, ``genre_rejection``, ``genre_storage``).
 
 The entry point is :func:`analyze`, which runs the three rhythm stages on samples at
 16 kHz mono (:func:`dancebench.io.load_audio` reads and resamples files) and returns an
