@@ -7,6 +7,7 @@ import pytest
 
 from dancebench.audio.genre import (
     FORMAT_VERSION,
+    MIN_MARGIN,
     UNKNOWN,
     GenreClassifier,
     _background_loglik,
@@ -77,7 +78,8 @@ def _rejected(classifier, clip):
 @pytest.mark.parametrize("genre", ["rock", "waltz"])
 def test_neither_genre_is_mostly_unknown(classifier, genre):
     assert _rejected(classifier, _track(genre, 7)) >= MIN_REJECTED
-    off = _with_settings(classifier, reject_llr=-np.inf, reject_occupancy=np.inf)
+    off = _with_settings(classifier, reject_llr=-np.inf, reject_share=0.0,
+                         reject_occupancy=np.inf)
     assert _rejected(off, _track(genre, 7)) == 0.0
 
 
@@ -89,6 +91,22 @@ def test_each_statistic_catches_its_own_music(classifier, genre, settings):
     one_test = _with_settings(classifier, **settings)
     assert _rejected(one_test, _track(genre, 7)) >= MIN_REJECTED
     assert _rejected(one_test, _track("salsa", 7)) == 0.0
+
+
+def test_margin_share_is_the_margin_over_the_typical_training_margin(classifier):
+    stats = [classifier.rejection_statistics(_track("salsa", s)) for s in (0, 1)]
+    own = np.concatenate([np.asarray(st["margin"])[np.asarray(st["genre"]) == "salsa"]
+                          for st in stats])
+    scale = classifier.margin_scale_["salsa"]
+    assert scale == pytest.approx(max(np.median(own), MIN_MARGIN), rel=1e-9)
+    salsa = np.asarray(stats[0]["genre"]) == "salsa"
+    assert salsa.any()
+    assert np.allclose(np.asarray(stats[0]["margin_share"])[salsa],
+                       np.asarray(stats[0]["margin"])[salsa] / scale, rtol=1e-12)
+    # a share above every window's rejects everything, whatever the other statistics say
+    strict = _with_settings(classifier, reject_llr=-np.inf, reject_occupancy=np.inf,
+                            reject_share=float(np.max(stats[0]["margin_share"])) + 1.0)
+    assert _rejected(strict, _track("salsa", 0)) == 1.0
 
 
 def test_rival_is_the_best_other_genre_or_the_background():
@@ -196,7 +214,7 @@ def test_bad_use_raises(classifier, tmp_path):
         GenreClassifier(reject_smoothing=0).fit([np.zeros(SR)], ["a"])
     with pytest.raises(InputError, match="transpose_semitones must be"):
         GenreClassifier(transpose_semitones=(0.0, 2.0)).fit([np.zeros(SR)], ["a"])
-    with pytest.raises(ModelError, match="cannot read a genre model"):
+    with pytest.raises(ModelError, match="genre.json.*not found"):
         GenreClassifier.load(tmp_path / "missing")
     classifier.save(tmp_path / "m")
     meta = json.loads((tmp_path / "m" / "genre.json").read_text())
@@ -216,6 +234,40 @@ def test_bad_use_raises(classifier, tmp_path):
     np.savez(tmp_path / "m" / "genre.npz", **arrays)
     with pytest.raises(ModelError, match="occupancy arrays do not match"):
         GenreClassifier.load(tmp_path / "m")
+
+
+@pytest.mark.parametrize("damage", ["truncated npz", "garbage npz", "npz is a folder",
+                                    "json is a list", "unknown setting", "bad setting type",
+                                    "nan mean", "wrong transmat shape"])
+def test_damaged_models_raise_model_error_naming_the_file(classifier, tmp_path, damage):
+    folder = tmp_path / "m"
+    classifier.save(folder)
+    meta_path, npz = folder / "genre.json", folder / "genre.npz"
+    meta = json.loads(meta_path.read_text())
+    with np.load(npz) as data:
+        arrays = {k: data[k] for k in data.files}
+    if damage == "truncated npz":
+        npz.write_bytes(npz.read_bytes()[:len(npz.read_bytes()) // 2])
+    elif damage == "garbage npz":
+        npz.write_bytes(b"PK\x03\x04" + b"\x00" * 40)
+    elif damage == "npz is a folder":
+        npz.unlink()
+        npz.mkdir()
+    elif damage == "json is a list":
+        meta_path.write_text("[1, 2]")
+    elif damage in ("unknown setting", "bad setting type"):
+        meta["settings"].update({"colour": 1} if damage == "unknown setting"
+                                else {"n_states": "six"})
+        meta_path.write_text(json.dumps(meta))
+    else:
+        if damage == "nan mean":
+            arrays["mean"][3] = np.nan
+        else:
+            arrays["salsa.transmat"] = arrays["salsa.transmat"][:, :-1]
+        np.savez(npz, **arrays)
+    with pytest.raises(ModelError) as caught:
+        GenreClassifier.load(folder)
+    assert str(folder) in str(caught.value)
 
 
 def test_windows_straddling_a_change_follow_their_centre(classifier):

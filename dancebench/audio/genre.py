@@ -20,326 +20,130 @@ per-frame log-likelihood under every genre model (a forward pass over all window
 once; it equals hmmlearn's ``score``), optionally averaged over ``smoothing``
 neighbouring windows, and takes the genre of the highest score.
 
+Change voting
+-------------
 A window straddling a change of genre is scored against the change, not as a whole: when
 the best genre of its first half (given the pass so far) differs from that of its second
 half, the window takes the genre most frames near its centre vote for (each frame's
 winner under the per-frame state mixture of every model, :func:`_frame_loglik`, averaged
-over ``VOTE_SMOOTH_S`` = 0.1 s; the vote over ``VOTE_S`` = 0.5 s either side of the
-centre). Frames, not nats: a window's mean log-likelihood is ruled by the genre that
-fits the *other* genre's frames least badly (belly's model scores salsa frames ~36 nats
-below salsa's, salsa's scores belly frames ~22 below belly's), so a window whose centre
-is just inside the belly part was called salsa. Measured when the classifier learnt from
-the training takes alone (one classifier on train seeds 0-1, held-out seeds 10-15):
-window accuracy on ``mixed`` 0.943-0.971 -> 1.0 on every seed, change delay at most 0.44
-s (was 0.71 s).
+over ``VOTE_SMOOTH_S``; the vote over ``VOTE_S`` either side of the centre). Frames, not
+nats: a window's mean log-likelihood is ruled by the genre that fits the *other* genre's
+frames least badly, so a window whose centre is just inside one genre's part could be
+called the other.
 
 Transposed training copies
 --------------------------
 Beyond the paper. The genre models learn from every training clip and from its copies
-played ``transpose_semitones`` (-2 and +2) semitones away, like a tape run slower or
-faster (:func:`_transposed`: resampled, so every pitch and the tempo scale by 2^(k/12)
-and the attacks stay sharp). MFCCs of pitched sound follow the pitch: the high
-coefficients (c8-c12) say which mel bands the harmonics of a melody or a drone fall in.
-A seed's few recordings of a genre play in few of the world's twelve keys, and belly's
-melody walks an octave from its key, so held-out belly music can play where no training
-clip did: training seed 13 (belly keys MIDI 56-61), held-out seed 23 plays its melody at
-MIDI 67-74; there the median frame scored -64 nats under belly's model, below the 1 %
-quantile of its training frames (-63; c11 alone 2.3 deviations off), and windows were
-called salsa, or ``unknown`` by a margin below ``reject_llr`` (belly-test 0.600). Six
-training music tracks per genre instead of three did not help (0.343, then rejected by
-the occupancy test); the copies do (1.000). Not kept (each on training seeds 12-13
-unless said): a variance floor on the states (0.1 or 0.3 of the feature's variance:
-belly-test 0.600, 0.514); phase-vocoder pitch shifts (librosa ``pitch_shift``, tempo
-kept), whose smeared attacks let waltz fit salsa (waltz rejected 0.196, against 1.000
-with resampled copies); copies at +-3 or at +-2 and +-4 semitones (no better: ``mixed``
-0.902, 0.900 against 0.896); transposing the test audio's spectrum instead, each window
-taking the best of -2, 0 and +2 semitones (belly-test 0.657). The occupancy test keeps
-models of the clips alone (next section): the occupancy of the transposed models tells
-waltz from salsa less well (waltz rejected 0.864 on training seeds 0-9 and 0.733 on
-10-19, worst 0.000; 0.970 with the occupancy statistics of the clips alone under the
-transposed models, worst 0.391 on training seeds 0-19, and a ``tempo-ramp`` track at
-0.948). Fitting takes about three times as long; prediction is unchanged.
+played ``transpose_semitones`` semitones away, like a tape run slower or faster
+(:func:`_transposed`: resampled, so every pitch and the tempo scale by 2^(k/12) and the
+attacks stay sharp). MFCCs of pitched sound follow the pitch: the high coefficients say
+which mel bands the harmonics of a melody or a drone fall in, and a few recordings of a
+genre play in few keys, so held-out music of the genre can play where no training clip
+did. Resampling keeps the attacks that a phase-vocoder pitch shift would smear. The
+occupancy test (below) keeps models of the clips alone: a transposed copy's sounds land
+in other states and blur the occupancy profile.
 
 Rejection ("unknown")
 ---------------------
 Beyond the paper, for its third demonstration (music of neither genre); the rule is
-this project's. A window is reported ``"unknown"`` (:data:`UNKNOWN`) when either of two
-statistics of its genre, each averaged over ``reject_smoothing`` (13)
-neighbouring windows (+-3 s at the 0.5 s hop), is out of bounds:
+this project's. A window is reported ``"unknown"`` (:data:`UNKNOWN`) when any of three
+statistics of its genre, each averaged over ``reject_smoothing`` neighbouring windows,
+is out of bounds:
 
-- *margin* below ``reject_llr`` (7.0 nats per frame): the window's genre score minus
-  that of the best other genre (:func:`_rival`; cohort normalisation, as in speaker
+- *margin* below ``reject_llr`` (nats per frame): the window's genre score minus that
+  of the best other genre (:func:`_rival`; cohort normalisation, as in speaker
   verification). A genre's own music fits its model far better than the other
-  genre's; music of neither fits both about equally badly (rock's drums are belly's
-  kind of sound, its bass and chords salsa's). With a single genre the rival is the
-  one-Gaussian *background*, the diagonal Gaussian of all training frames (the
-  standard normal of the standardised features, :func:`_background_loglik`).
-- *occupancy z-score* above ``reject_occupancy`` (2.5): each frame's posterior over
-  the states of the genre's *occupancy model* (fitted as the genre model is, on the
+  genre's; music of neither fits both about equally badly. With a single genre the
+  rival is the one-Gaussian *background*, the diagonal Gaussian of all training frames
+  (the standard normal of the standardised features, :func:`_background_loglik`).
+- *margin share* below ``reject_share``: the margin divided by the genre's typical
+  margin, the median smoothed margin of the windows of its own training clips
+  (``margin_scale_``, at least ``MIN_MARGIN``). How far apart two genres' models lie
+  depends on the two genres' sounds, which differ from one collection of recordings
+  to the next; a share is a threshold that moves with them (score normalisation by
+  the training set's own statistics, as in speaker verification's Z-norm).
+- *occupancy z-score* above ``reject_occupancy``: each frame's posterior over the
+  states of the genre's *occupancy model* (fitted as the genre model is, on the
   training clips alone) from its emissions alone, averaged over the window (the share
   of time spent in each state, :func:`_window_occupancy`), against the mean and
-  deviation (plus ``OCCUPANCY_FLOOR`` = 0.01) of the same over the genre's sliding
-  training windows; the RMS over states of the z-scores. Music built from a subset of
-  a genre's sounds fits those states well but never visits the others: waltz (plucked
-  strings only) fits salsa's bass and piano states, far better than belly's. Models of
-  the clips alone keep their states apart (a transposed copy's plucks land in other
-  states); without transpositions the occupancy model is the genre model.
+  deviation (plus ``OCCUPANCY_FLOOR``) of the same over the genre's sliding training
+  windows; the RMS over states of the z-scores. Music built from a subset of a genre's
+  sounds fits those states well but never visits the others.
 
-For a window straddling a change (above) both statistics are those of its better half
+For a window straddling a change (above) the statistics are those of its better half
 (the larger margin, the smaller z-score): it fits neither genre model as a whole while
-one clean half is enough.
-
-Measured with :func:`dancebench.metrics.genre.measure` (the bench's setting: per
-genre one 20 s training take and three 20 s music tracks, one classifier per training
-seed, each scored on held-out seeds +10 and +20: 20 s test takes, 60 s ``mixed``,
-``tempo-ramp`` and ``unknown`` tracks, rock and waltz both). Window accuracy (right
-genre, or ``unknown`` for rock and waltz), mean and worst of the 20 tracks of training
-seeds 0-9 each; "clips alone" is this rule without the transposed copies (format 2);
-the last two columns were measured without them too:
-
-=============  =============  =============  ================  ================
-scenario       this rule      clips alone    background        pooled HMM
-                                             margin >= 6,      background,
-                                             occupancy <=      margin >= -1.5
-                                             2.5, 9 windows
-=============  =============  =============  ================  ================
-salsa-test     1.000 (1.000)  1.000 (1.000)  1.000 (1.000)     1.000 (1.000)
-belly-test     1.000 (1.000)  0.999 (0.971)  0.994 (0.886)     0.999 (0.971)
-mixed          1.000 (0.991)  0.997 (0.957)  0.996 (0.930)     0.997 (0.957)
-tempo-ramp     1.000 (1.000)  1.000 (1.000)  0.993 (0.870)     1.000 (1.000)
-rock           1.000 (1.000)  1.000 (1.000)  0.842 (0.148)     0.777 (0.009)
-waltz          1.000 (1.000)  1.000 (1.000)  0.997 (0.957)     0.262 (0.000)
-=============  =============  =============  ================  ================
-
-No salsa, belly or ``tempo-ramp`` window is rejected by this rule; genre changes on
-``mixed`` are found within 0.50 s. The statistics, smoothed, over those tracks:
-margins of known music >= 10.2 (``tempo-ramp``; held-out belly takes >= 10.6,
-``mixed`` >= 10.4), of rock at most 6.8 (90 % quantile of its windows, worst track;
-5.4 with the clips alone); occupancy z of known music at most 2.18 (``tempo-ramp``: a
-ramp visits the states in other proportions), of waltz at least 2.41 (10 % quantile,
-worst track). A margin threshold of 8 instead of 7 changes nothing there but rejects
-more of ``mixed`` on training seed 13 (0.878 against 0.904).
-
-Measured with the clips alone: each statistic alone, the margin rejects rock 1.000 but
-waltz 0.058 (it fits salsa far better than belly); the occupancy rejects waltz 1.000
-(worst 0.99) but rock 0.207. Margin thresholds 6 to 8 and occupancy 2.2 give the same
-table; occupancy 2.8 lets waltz through (0.860, worst 0.03); 9 windows of smoothing
-instead of 13 reject waltz 0.996 (worst 0.96). The background-margin column (the first
-version of this rule) normalised by the one-Gaussian background instead of the rival
-genre: its margins of held-out belly takes (5.6 on one seed) overlap those of rock (up
-to 6.7). Also not kept: a per-genre threshold calibrated on held-out recordings (four
-folds, each leaving one recording per genre out) put the background margin's 2 %
-quantile for belly at -2.2 to 9.6 nats on different seeds, too loose to reject rock; 8
-or 10 states per genre (with the background-margin rule on seeds 0-5: 8 reject rock
-0.97 but waltz 0.85, one track not at all; 10 reject 49 % of one belly take).
-
-The thresholds were chosen on training seeds 0-9. On training seeds 10-19 (held-out +10
-and +20; 10-13 were first looked at with the clips alone) salsa-test, belly-test,
-``tempo-ramp``, rock and waltz are 1.000 on every track, ``mixed`` 0.978 (worst 0.678,
-changes found within 0.50 s). With the clips alone: belly-test 0.980 (worst 0.600, the
-track above) and ``mixed`` 0.974 (worst 0.652, a change found after 2.41 s), the rest
-1.000. What remains wrong is the belly part of ``mixed`` on training seeds 12 and 13
-(0.678, 0.904): played in key 66, three semitones above every belly clip of seed 12
-(60-63) and five above seed 13's, it is called belly now, but with smoothed margins of
-4-7 nats and, on seed 12, an occupancy z of 2.8-4.0 (it visits the states of the
-occupancy model in other proportions), so ``unknown``. On the ``smoke`` bench preset (9
-s takes, two 9 s music tracks, 7 s test takes, 20 s tracks; training seeds 0-3): rock
-and waltz rejected 1.000, salsa-test, belly-test and ``tempo-ramp`` 1.000, ``mixed``
-0.971 (worst 0.771 on seed 21, whose belly section scores higher under salsa; 0.975 and
-0.800 with the clips alone). On the ``paper`` preset (300 s takes, three 60 s music
-tracks, 60 s test takes, 120 s tracks; training seeds 0-1): salsa-test, belly-test,
-``tempo-ramp`` and ``mixed`` 1.000 (0.999 with the clips alone), rock rejected 1.000,
-waltz 0.927 (worst 0.706, as with the clips alone).
-Prediction runs at 750-1300x real time on one core (CPU time).
+one clean half is enough. :meth:`GenreClassifier.rejection_statistics` returns the
+statistics, so that thresholds can be studied without classifying again. How the
+thresholds were chosen, and what they achieve, is in
+``docs/decisions/0006-genre-on-the-family.md``.
 
 Storage
 -------
 :meth:`GenreClassifier.save` writes ``DIR/genre.json`` (settings, genres, format
 version) and ``DIR/genre.npz`` (feature ``mean`` and ``scale`` (39,); per model
 ``{g}.startprob`` (S,), ``{g}.transmat`` (S, S), ``{g}.means`` and ``{g}.covars``
-(S, 39), the occupancy model's the same under ``{g}.occupancy.*``, and
-``{g}.occupancy_mean`` and ``{g}.occupancy_scale`` (S,)), never a pickle; format
-version 3 (version 2 had no occupancy model: its genre models learnt from the clips
-alone; version 1 held a pooled background HMM instead of the occupancies);
-:meth:`GenreClassifier.load` reads them back and checks them.
+(S, 39), the occupancy model's the same under ``{g}.occupancy.*``,
+``{g}.occupancy_mean`` and ``{g}.occupancy_scale`` (S,), and ``{g}.margin_scale`` ()),
+never a pickle; format version 4 (3 had no margin scale; 2 no occupancy model; 1 a
+pooled background HMM). :meth:`GenreClassifier.load` checks both files before reading
+them and every value after, and turns any damaged model into
+:class:`~dancebench.errors.ModelError` naming the file.
+
+References
+----------
+C. Bagci and E. Erzin, "Automatic classification of musical genres using inter-genre
+similarity", IEEE Signal Processing Letters 14(8), 2007.
+
+F. Ofli et al., "Audio-driven human body
+motion analysis and synthesis", ICASSP 2008.
+
+L. R. Rabiner, "A tutorial on hidden Markov models and selected applications in speech
+recognition", Proceedings of the IEEE 77(2), 1989 (the scaled forward recursion).
+
+R. Auckenthaler, M. Carey and H. Lloyd-Thomas, "Score normalization for
+text-independent speaker verification systems", Digital Signal Processing 10, 2000
+(cohort and Z-norm score normalisation).
 
 Offers :func:`features`, :class:`GenreClassifier` and :data:`UNKNOWN`.
 """
 
 from __future__ import annotations
 
-import json
-import os
-import shutil
-import tempfile
-from pathlib import Path
-
-import librosa
 import numpy as np
 from hmmlearn.hmm import GaussianHMM
 from scipy.cluster.vq import kmeans2
 from scipy.ndimage import uniform_filter1d
 from threadpoolctl import threadpool_limits
 
-from dancebench.audio.onsets import validate_samples
-from dancebench.errors import InputError, ModelError, NotFittedError
+from dancebench.audio import genre_storage
+from dancebench.audio.genre_features import (  # noqa: F401  (public names of this module)
+    FRAME_RATE,
+    N_FEATURES,
+    N_MFCC,
+    SAMPLE_RATE,
+    _transposed,
+    features,
+)
+from dancebench.audio.genre_hmm import (  # noqa: F401
+    _chunks,
+    _frame_loglik,
+    _log_emissions,
+    _window_loglik,
+    _windows,
+)
+from dancebench.audio.genre_rejection import (  # noqa: F401
+    MIN_MARGIN,
+    OCCUPANCY_FLOOR,
+    UNKNOWN,
+    _background_loglik,
+    _rival,
+    _window_occupancy,
+)
+from dancebench.audio.genre_storage import FORMAT_VERSION  # noqa: F401
+from dancebench.errors import InputError, NotFittedError
 
-SAMPLE_RATE = 16000
-N_MFCC = 13
-N_FEATURES = 3 * N_MFCC
-FRAME_RATE = 100.0
-UNKNOWN = "unknown"
-FORMAT_VERSION = 3
 VOTE_S = 0.5
 VOTE_SMOOTH_S = 0.1
-OCCUPANCY_FLOOR = 0.01
-_SETTINGS = ("n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr",
-             "reject_occupancy", "reject_smoothing", "transpose_semitones", "seed")
-
-
-def features(samples, sr=SAMPLE_RATE):
-    """MFCC, delta and delta-delta features of a mono clip.
-
-    Parameters
-    ----------
-    samples : np.ndarray [shape=(N,)]
-        Mono audio, finite.
-    sr : int
-        Sample rate in Hz; resampled to 16 kHz when different.
-
-    Returns
-    -------
-    feats : np.ndarray [shape=(T, 39)]
-        One row per 10 ms frame: 13 MFCCs, 13 deltas, 13 delta-deltas.
-
-    Raises
-    ------
-    InputError
-        If the clip is not finite mono audio or is shorter than one 25 ms window.
-    """
-    samples = validate_samples(samples)
-    if sr != SAMPLE_RATE:
-        samples = librosa.resample(samples, orig_sr=int(sr), target_sr=SAMPLE_RATE,
-                                   res_type="soxr_hq")
-    if samples.size < 400:
-        raise InputError(f"audio of {samples.size} samples at 16 kHz is shorter than one "
-                         "25 ms MFCC window (400 samples)")
-    mfcc = librosa.feature.mfcc(y=samples, sr=SAMPLE_RATE, n_mfcc=N_MFCC, n_fft=400,
-                                win_length=400, hop_length=160, window="hamming", n_mels=40)
-    width = min(9, mfcc.shape[1] - (1 - mfcc.shape[1] % 2))
-    if width < 3:
-        deltas = np.zeros((2 * N_MFCC, mfcc.shape[1]))
-    else:
-        deltas = np.vstack([librosa.feature.delta(mfcc, width=width, order=1, mode="nearest"),
-                            librosa.feature.delta(mfcc, width=width, order=2, mode="nearest")])
-    return np.vstack([mfcc, deltas]).T.astype(np.float64)
-
-
-def _transposed(samples, sr, semitones):
-    """The clip played ``semitones`` higher and as much faster, like a tape (N', ).
-
-    Resampled to ``sr * 2 ** (-semitones / 12)`` Hz and read at ``sr``: every pitch and
-    the tempo scale by ``2 ** (semitones / 12)``, the sounds keep their attacks.
-    """
-    return librosa.resample(validate_samples(samples), orig_sr=int(sr),
-                            target_sr=sr * 2.0 ** (-semitones / 12.0), res_type="soxr_hq")
-
-
-def _windows(n_frames, window, hop):
-    """Start frames of the windows over ``n_frames`` frames (one if the clip is short)."""
-    if n_frames <= window:
-        return np.array([0])
-    return np.arange(0, n_frames - window + 1, hop)
-
-
-def _log_emissions(model, feats):
-    """Log density of every frame under every state's diagonal Gaussian (T, S)."""
-    var = model.covars_.diagonal(axis1=1, axis2=2) if model.covars_.ndim == 3 else model.covars_
-    precision = 1.0 / var
-    return -0.5 * (np.sum(np.log(2 * np.pi * var) + model.means_ ** 2 * precision, axis=1)
-                   + feats ** 2 @ precision.T - 2.0 * feats @ (model.means_ * precision).T)
-
-
-def _frame_loglik(model, feats):
-    """Log-likelihood of each frame alone under the model's states (T,).
-
-    The states mixed by their long-run occupancy (the rows of a high power of the
-    transition matrix): no forward pass, so it localises a change to a frame.
-    """
-    occupancy = np.linalg.matrix_power(model.transmat_, 64).mean(axis=0)
-    log_b = _log_emissions(model, feats) + np.log(np.maximum(occupancy, 1e-300))
-    peak = log_b.max(axis=1)
-    return peak + np.log(np.exp(log_b - peak[:, None]).sum(axis=1))
-
-
-def _background_loglik(feats):
-    """Log density of every standardised frame under the one-Gaussian background (T,).
-
-    The standard normal: the features are standardised by their training frames, so it
-    is the single diagonal Gaussian fitted to all training frames of every genre.
-    """
-    return -0.5 * (np.sum(feats ** 2, axis=1) + feats.shape[1] * np.log(2 * np.pi))
-
-
-def _window_occupancy(model, feats, starts, parts):
-    """Mean state responsibility of each frame alone over parts of each window.
-
-    Each frame's state posterior from its emissions only (uniform prior, no forward
-    pass), averaged over frames ``s + a`` to ``s + b`` for every ``(a, b)`` in ``parts``
-    and window start ``s`` in ``starts``: shape (W, len(parts), S), rows summing to 1.
-    """
-    log_b = _log_emissions(model, feats)
-    post = np.exp(log_b - log_b.max(axis=1, keepdims=True))
-    post /= post.sum(axis=1, keepdims=True)
-    cum = np.vstack([np.zeros(post.shape[1]), np.cumsum(post, axis=0)])
-    return np.stack([(cum[starts + b] - cum[starts + a]) / (b - a) for a, b in parts], axis=1)
-
-
-def _window_loglik(model, feats, starts, length, *, checkpoints=()):
-    """Mean per-frame log-likelihood of ``model`` on each window, by one forward pass.
-
-    Windows ``feats[s:s + length]`` for ``s`` in ``starts``; returns shape (W,), or with
-    ``checkpoints`` (frame counts, increasing, each in 1..length) also the summed
-    log-likelihood of each window's first ``c`` frames for every checkpoint ``c``,
-    shape (W, C). The scaled forward recursion runs on all windows at once (emissions
-    shifted by their per-frame maximum, so nothing underflows).
-    """
-    log_b = _log_emissions(model, feats)
-    peak = log_b.max(axis=1)
-    emission = np.exp(log_b - peak[:, None])
-    alpha = model.startprob_ * emission[starts]
-    total = np.zeros(len(starts))
-    marks = {c: i for i, c in enumerate(checkpoints)}
-    partial = np.zeros((len(starts), len(checkpoints)))
-    for t in range(length):
-        if t:
-            alpha = (alpha @ model.transmat_) * emission[starts + t]
-        norm = alpha.sum(axis=1)
-        alpha /= norm[:, None]
-        total += np.log(norm) + peak[starts + t]
-        if t + 1 in marks:
-            partial[:, marks[t + 1]] = total
-    return total / length if not checkpoints else (total / length, partial)
-
-
-def _chunks(feats, labels, genre, window):
-    """The clips of ``genre`` cut into consecutive pieces of ``window`` frames."""
-    return [f[s:s + window] for f, g in zip(feats, labels, strict=True) if g == genre
-            for s in range(0, len(f), window)]
-
-
-def _rival(scores, best):
-    """Score of the best model other than genre ``best`` per window (..., G + 1) -> (...).
-
-    The other genres' best, or the background (last column) when there is one genre.
-    ``best`` indexes the first axis; the genres are the last axis but its last entry.
-    """
-    if scores.shape[-1] == 2:
-        return scores[..., -1]
-    others = scores[..., :-1].copy()
-    index = np.arange(len(best))
-    others[index, ..., best] = -np.inf
-    return others.max(axis=-1)
 
 
 class GenreClassifier:
@@ -362,6 +166,10 @@ class GenreClassifier:
         (over the one-Gaussian background when there is one genre), averaged over
         ``reject_smoothing`` neighbouring windows; a window below it is ``"unknown"``
         (``-inf`` disables this test).
+    reject_share : float
+        Least margin as a share of the genre's typical margin on its own training clips
+        (the median of their windows' smoothed margins, ``margin_scale_``); a window
+        below it is ``"unknown"`` (0 disables this test).
     reject_occupancy : float
         Largest RMS z-score of the window's state occupancy against its genre's training
         windows, averaged likewise; a window above it is ``"unknown"`` (``inf``
@@ -378,14 +186,15 @@ class GenreClassifier:
     """
 
     def __init__(self, *, n_states=6, n_iter=15, window_s=3.0, hop_s=0.5, smoothing=1,
-                 reject_llr=7.0, reject_occupancy=2.5, reject_smoothing=13,
-                 transpose_semitones=(-2.0, 2.0), seed=0):
+                 reject_llr=7.0, reject_share=0.4, reject_occupancy=2.5,
+                 reject_smoothing=13, transpose_semitones=(-2.0, 2.0), seed=0):
         self.n_states = n_states
         self.n_iter = n_iter
         self.window_s = window_s
         self.hop_s = hop_s
         self.smoothing = smoothing
         self.reject_llr = reject_llr
+        self.reject_share = reject_share
         self.reject_occupancy = reject_occupancy
         self.reject_smoothing = reject_smoothing
         self.transpose_semitones = transpose_semitones
@@ -483,6 +292,15 @@ class GenreClassifier:
             occupancy = np.concatenate(occupancy)
             self.occupancy_[g] = (model, occupancy.mean(axis=0),
                                   occupancy.std(axis=0) + OCCUPANCY_FLOOR)
+        self.margin_scale_ = None
+        margins = {g: [] for g in self.genres_}
+        for f, label in zip(feats, labels, strict=True):
+            if len(f) >= window:
+                _, _, best, margin, _, _ = self._decide(None, sr, f)
+                margins[label].append(margin[np.asarray(best) == self.genres_.index(label)])
+        self.margin_scale_ = {g: float(max(np.median(np.concatenate(m)) if m and
+                                           np.concatenate(m).size else 1.0, MIN_MARGIN))
+                              for g, m in margins.items()}
         return self
 
     # --------------------------------------------------------------- prediction
@@ -490,7 +308,7 @@ class GenreClassifier:
         if not hasattr(self, "models_"):
             raise NotFittedError("GenreClassifier is not fitted: call fit() or load() first")
 
-    def _score(self, samples, sr):
+    def _score(self, samples, sr, feats=None):
         """Spans, window scores, quarter scores, votes and occupancy z-scores.
 
         Shapes (W, 2), (W, G + 1), (W, 4, G + 1), (W,) and (W, 3, G). The background is
@@ -500,7 +318,8 @@ class GenreClassifier:
         two halves under every genre's model (:meth:`_occupancy_z`).
         """
         self._check_fitted()
-        feats = (features(samples, sr) - self.mean_) / self.scale_
+        if feats is None:
+            feats = (features(samples, sr) - self.mean_) / self.scale_
         window = min(int(round(self.window_s * FRAME_RATE)), len(feats))
         starts = _windows(len(feats), window, max(1, int(round(self.hop_s * FRAME_RATE))))
         bounds = np.unique(np.clip(np.round(window * np.arange(1, 5) / 4).astype(int), 1,
@@ -525,7 +344,7 @@ class GenreClassifier:
                             mode="edge")
             scores = np.stack([np.convolve(padded[:, j], kernel, mode="valid")
                                for j in range(scores.shape[1])], axis=1)
-        duration = len(samples) / sr
+        duration = len(samples) / sr if samples is not None else len(feats) / FRAME_RATE
         spans = np.column_stack([starts / FRAME_RATE,
                                  np.minimum((starts + window) / FRAME_RATE, duration)])
         return spans, scores, quarters, votes, occupancy_z
@@ -604,7 +423,21 @@ class GenreClassifier:
             ``genre`` is :data:`UNKNOWN` when the rejection rule fires; log-likelihoods
             are per frame, in nats (the background is not listed).
         """
-        spans, scores, quarters, votes, occupancy_z = self._score(samples, sr)
+        spans, scores, best, margin, share, z = self._decide(samples, sr)
+        reject = ((margin < self.reject_llr) | (share < self.reject_share)
+                  | (z > self.reject_occupancy))
+        return [(float(start), float(end),
+                 UNKNOWN if low else self.genres_[g],
+                 {name: float(v) for name, v in zip(self.genres_, row[:-1], strict=True)})
+                for (start, end), g, low, row in zip(spans, best, reject, scores, strict=True)]
+
+    def _decide(self, samples, sr, feats=None):
+        """Spans, scores, best genre index, smoothed margin, margin share, occupancy z.
+
+        The margin share is the margin divided by the typical margin of the best
+        genre's own training clips (``margin_scale_``; 1 before it is known).
+        """
+        spans, scores, quarters, votes, occupancy_z = self._score(samples, sr, feats)
         halves = np.stack([quarters[:, :2].mean(axis=1), quarters[:, 2:].mean(axis=1)], axis=1)
         windows = np.arange(len(spans))
         best = np.argmax(scores[:, :-1], axis=1)
@@ -618,64 +451,48 @@ class GenreClassifier:
         width = int(self.reject_smoothing)
         margin = uniform_filter1d(margin, width, mode="nearest")
         z = uniform_filter1d(z, width, mode="nearest")
-        reject = (margin < self.reject_llr) | (z > self.reject_occupancy)
-        return [(float(start), float(end),
-                 UNKNOWN if low else self.genres_[g],
-                 {name: float(v) for name, v in zip(self.genres_, row[:-1], strict=True)})
-                for (start, end), g, low, row in zip(spans, best, reject, scores, strict=True)]
+        scale = getattr(self, "margin_scale_", None)
+        share = margin / (np.array([scale[g] for g in self.genres_])[best] if scale else 1.0)
+        return spans, scores, best, margin, share, z
+
+    def rejection_statistics(self, samples, sr=SAMPLE_RATE):
+        """The two statistics the rejection rule compares with its thresholds.
+
+        Parameters
+        ----------
+        samples : np.ndarray [shape=(N,)]
+            Mono audio at ``sr`` Hz.
+        sr : int
+            Sample rate in Hz.
+
+        Returns
+        -------
+        statistics : dict
+            ``genre``, the best genre of every window before rejection (list of str),
+            and the ``margin`` (nats per frame) and ``occupancy_z`` of that genre, each
+            averaged over ``reject_smoothing`` windows, as float arrays (W,); a window
+            is ``"unknown"`` when ``margin < reject_llr`` or
+            ``occupancy_z > reject_occupancy``.
+        """
+        _, _, best, margin, share, z = self._decide(samples, sr)
+        return {"genre": [self.genres_[g] for g in best], "margin": margin,
+                "margin_share": share, "occupancy_z": z}
 
     # ------------------------------------------------------------------ storage
     def save(self, directory):
-        """Write the fitted classifier to ``directory`` (created or replaced atomically).
+        """Write the fitted classifier to ``directory`` (:func:`genre_storage.save`).
 
         Parameters
         ----------
         directory : str or Path
-            Target folder; receives ``genre.json`` and ``genre.npz``.
+            Target folder, created or replaced atomically; receives ``genre.json`` and
+            ``genre.npz``.
         """
-        self._check_fitted()
-        directory = Path(directory)
-        directory.parent.mkdir(parents=True, exist_ok=True)
-        arrays = {"mean": self.mean_, "scale": self.scale_}
-        for g, m in self.models_.items():
-            reference, mean, scale = self.occupancy_[g]
-            for prefix, model in ((g, m), (f"{g}.occupancy", reference)):
-                arrays.update({f"{prefix}.startprob": model.startprob_,
-                               f"{prefix}.transmat": model.transmat_,
-                               f"{prefix}.means": model.means_,
-                               f"{prefix}.covars": model.covars_.diagonal(axis1=1, axis2=2)})
-            arrays.update({f"{g}.occupancy_mean": mean, f"{g}.occupancy_scale": scale})
-        meta = {"format_version": FORMAT_VERSION, "kind": "dancebench.audio.genre",
-                "genres": self.genres_, "settings": {k: getattr(self, k) for k in _SETTINGS}}
-        tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
-        try:
-            np.savez(tmp / "genre.npz", **arrays)
-            (tmp / "genre.json").write_text(json.dumps(meta, indent=2))
-            if directory.exists():
-                old = directory.with_name(f".{directory.name}.old")
-                shutil.rmtree(old, ignore_errors=True)
-                os.replace(directory, old)
-                os.replace(tmp, directory)
-                shutil.rmtree(old)
-            else:
-                os.replace(tmp, directory)
-        finally:
-            shutil.rmtree(tmp, ignore_errors=True)
-
-    def _stored_model(self, arrays, prefix, index):
-        """The HMM saved under ``prefix`` in ``arrays``, checked by hmmlearn."""
-        m = self._new_model(index)
-        m.n_features = N_FEATURES
-        m.startprob_ = arrays[f"{prefix}.startprob"]
-        m.transmat_ = arrays[f"{prefix}.transmat"]
-        m.means_ = arrays[f"{prefix}.means"]
-        m.covars_ = arrays[f"{prefix}.covars"]
-        m._check()
-        return m
+        genre_storage.save(self, directory)
 
     @classmethod
     def load(cls, directory):
-        """Read a classifier written by :meth:`save`.
+        """Read a classifier written by :meth:`save` (:func:`genre_storage.load`).
 
         Parameters
         ----------
@@ -690,39 +507,7 @@ class GenreClassifier:
         Raises
         ------
         ModelError
-            If a file is missing, from another format version, or inconsistent.
+            If a file is missing, damaged, from another format version, or inconsistent;
+            the message names the file.
         """
-        directory = Path(directory)
-        try:
-            meta = json.loads((directory / "genre.json").read_text())
-            with np.load(directory / "genre.npz", allow_pickle=False) as data:
-                arrays = {k: data[k] for k in data.files}
-        except (OSError, ValueError) as err:
-            raise ModelError(f"{directory}: cannot read a genre model ({err}); expected "
-                             "genre.json and genre.npz written by GenreClassifier.save"
-                             ) from None
-        if meta.get("format_version") != FORMAT_VERSION:
-            raise ModelError(f"{directory / 'genre.json'}: format version "
-                             f"{meta.get('format_version')!r}, expected {FORMAT_VERSION}")
-        try:
-            self = cls(**meta["settings"])
-            self.genres_ = list(meta["genres"])
-            self.mean_, self.scale_ = arrays["mean"], arrays["scale"]
-            models, self.occupancy_ = {}, {}
-            for index, g in enumerate(self.genres_):
-                m, reference = (self._stored_model(arrays, prefix, index)
-                                for prefix in (g, f"{g}.occupancy"))
-                models[g] = m
-                occupancy = (arrays[f"{g}.occupancy_mean"], arrays[f"{g}.occupancy_scale"])
-                if not all(a.shape == (reference.n_components,) for a in occupancy):
-                    raise ValueError(f"{g}: occupancy arrays do not match its "
-                                     f"{reference.n_components} states")
-                self.occupancy_[g] = (reference, *occupancy)
-            self.models_ = models
-        except (KeyError, TypeError, ValueError) as err:
-            raise ModelError(f"{directory}: genre model is incomplete or inconsistent "
-                             f"({err!r}); was it written by GenreClassifier.save?") from None
-        if self.mean_.shape != (N_FEATURES,) or self.scale_.shape != (N_FEATURES,):
-            raise ModelError(f"{directory / 'genre.npz'}: feature statistics of shape "
-                             f"{self.mean_.shape}, expected ({N_FEATURES},)")
-        return self
+        return genre_storage.load(cls, directory)
