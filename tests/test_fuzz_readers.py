@@ -291,11 +291,6 @@ def _damage_npz(data, npz):
     return hashlib.sha256(blob).hexdigest()
 
 
-#: Owned by motion-robust and audio-robust (dancebench/motion, dancebench/audio): the model
-#: readers let exceptions of numpy's npz reader and of missing or mistyped JSON keys
-#: through. Not strict, so the tests pass again once those readers are fixed.
-MODEL_READERS_OPEN = pytest.mark.xfail(
-    strict=False, reason="model loaders leak non-InputError exceptions; see the report")
 NO_SHRINK = settings(FUZZ, phases=[Phase.explicit, Phase.reuse, Phase.generate])
 
 

@@ -18,8 +18,8 @@ expects the prediction ``"unknown"``.
 Offers those, and :func:`measure`, which trains classifiers as the bench does (each
 training seed's takes and genre music, at a bench preset's lengths) and scores them on
 held-out tracks (:data:`TEST_TRACKS`: the test takes, ``mixed``, ``tempo-ramp`` and
-``unknown`` as rock and as waltz). The numbers in :mod:`dancebench.audio.genre` come
-from ``measure(train_seeds=range(10))`` and ``measure(train_seeds=range(10, 20))``.
+``unknown`` as rock and as waltz). The measurements on the world family are in
+``docs/decisions/0006-genre-on-the-family.md``.
 """
 
 from __future__ import annotations
