@@ -69,14 +69,16 @@ def test_detections_of_unknown_cameras_are_refused(take, tmp_path):
         scoring.detection_scores(take, cap)
 
 
-def test_true_tempo_comes_from_world_json(take, tmp_path):
+def test_true_tempo_is_the_average_of_the_true_beats(take, tmp_path):
     copy = shutil.copytree(take, tmp_path / "take")
     (copy / "truth" / "keyposes.json").write_text(json.dumps(
         {"fig": {"beats": 4, "torso": 5, "upper": 6, "lower": 7}}))
-    (copy / "truth" / "world.json").write_text(json.dumps(
-        {"schema": 1, "scenario": "salsa-train", "seed": 4, "config": {"bpm": 150.0}}))
+    # beats 0.4 s apart, then 0.5 s apart: a drifting tempo averages to 60 / 0.45 BPM
+    times = [0.0, 0.4, 0.8, 1.3, 1.8]
+    (copy / "truth" / "beats.csv").write_text(
+        "time_s,bar_position\n" + "".join(f"{t},1\n" for t in times))
     keyposes, bpm = scoring._keyposes({"salsa-train": copy})
-    assert keyposes["fig"]["upper"] == 6 and bpm == {"fig": 150.0}
+    assert keyposes["fig"]["upper"] == 6 and bpm == {"fig": pytest.approx(60 / 0.45)}
 
 
 def test_truth_beat_align_reference_rows(take):

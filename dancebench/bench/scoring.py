@@ -23,7 +23,7 @@ from dancebench.body import Body
 from dancebench.errors import InputError
 from dancebench.metrics import detection, tracking
 from dancebench.metrics import synthesis as synth_metrics
-from dancebench.metrics.truth import load_truth, load_world
+from dancebench.metrics.truth import load_truth
 from dancebench.motion.kinematics import motion_beats
 
 #: The detection scores that go into ``metrics.json`` (the others only into the table).
@@ -135,15 +135,21 @@ def score_tracking(takes, captures, out):
 
 
 def _keyposes(takes):
+    """Key-pose truth and the average tempo (BPM) each training take's figure was danced at.
+
+    The average tempo is the one the paper reports per genre: 60 over the mean true beat
+    interval of the take (the tempo curve may drift; its nominal tempo would not be it).
+    """
     keyposes, bpm = {}, {}
     for scenario, take in takes.items():
         if not scenario.endswith("-train"):
             continue
         truth = load_truth(take)
         keyposes.update(truth["keyposes"])
-        true_bpm = load_world(take)["config"].get("bpm")
-        if true_bpm is not None:
-            bpm.update({figure: float(true_bpm) for figure in truth["keyposes"]})
+        times = truth["beats"][:, 0]
+        if len(times) >= 2:
+            average = 60.0 / float(np.mean(np.diff(times)))
+            bpm.update({figure: average for figure in truth["keyposes"]})
     return keyposes, bpm
 
 
