@@ -1,13 +1,13 @@
 """The world's dancers: a 1.75 m default humanoid and a family of proportions, 22 DoF each.
 
-The layout follows DESIGN.md: torso = root translation (3) + root exp-map (3); upper =
+The layout follows docs/take-format.md: torso = root translation (3) + root exp-map (3); upper =
 left/right shoulder exp-map (3) + elbow hinge (1); lower = left/right hip exp-map (3) +
 knee hinge (1). Spine, neck and head are rigid to the pelvis. Markers sit on the 15
 joint centres; left and right markers of a pair share a colour (the tracker resolves
 sides), the three midline markers have colours of their own. Colours are saturated
 hues spread around the CbCr plane, far from the grey of skin, floor and background.
 
-Dancers of the family (issue 12) differ in proportions, never in layout, joint limits or
+Dancers of the family differ in proportions, never in layout, joint limits or
 markers: :func:`body_spec` scales every segment by ``height_m / 1.75`` and each limb by
 its own ratio (:data:`LIMBS`), then lengthens or shortens the trunk so the standing
 height is ``height_m`` exactly. :func:`draw_body_spec` draws a dancer uniformly from

@@ -1,7 +1,7 @@
 """World cards: the world of one seed, drawn from the family or set to the paper's.
 
-A *world card* fixes what every scenario of one seed shares (issue 12, "world
-families"): per dance genre the figure (beats, key poses per body group, the share of
+A *world card* fixes what every scenario of one seed shares (the world
+families): per dance genre the figure (beats, key poses per body group, the share of
 time each key pose is held, the seed of its procedural key poses), the music (typical
 tempo, its spread per take, the style and a slow tempo drift), the style of the unknown
 track, the studio's rig and whether dancers are drawn. Train and test takes, the genre

@@ -1,11 +1,12 @@
 """The studio's renderer: pyrender offscreen (headless EGL), one video per camera.
 
-Each camera of the rig films the humanoid's geoms (:meth:`synth_data.humanoid.Humanoid.geoms`
-and their per-frame world poses) against a plain background over a grey floor. The body
-is lit and shaded (one key and one fill directional light from above, ambient light);
-markers are emissive on a black, fully metallic base with ``emissiveFactor =
-(rgb / 255) ** 1.1``, which pyrender's shader turns into exactly the requested RGB
-(SETUP-NOTES), antialiased only at their edges. To keep the lights' specular (Fresnel)
+Each camera of the rig films the humanoid's geoms
+(:meth:`synth_data.humanoid.Humanoid.geoms` and their per-frame world poses) against a
+plain background over a grey floor. The body is lit and shaded (one key and one fill
+directional light from above, ambient light); markers are emissive on a black, fully
+metallic base with ``emissiveFactor = (rgb / 255) ** 1.1``, which pyrender's shader
+turns into exactly the requested RGB (pyrender squares the emissive factor and applies a
+1/2.2 gamma), antialiased only at their edges. To keep the lights' specular (Fresnel)
 term off them -- the output gamma would lift a zero channel by a few levels -- marker
 balls are posed without rotation, their vertex normals point straight down, away from
 every light, and their surface is smooth (roughness 0.05), so the specular lobe is nil.

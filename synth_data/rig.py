@@ -3,7 +3,7 @@
 The world shares no code with the system's camera model (:mod:`dancebench.capture.cameras`):
 its cameras are small records (:class:`Camera`: name, size, intrinsic matrix ``K``,
 distortions, Rodrigues ``rvec`` and ``tvec``), projected by ``cv2.projectPoints``, and
-:meth:`Rig.dump` writes ``cameras.toml`` itself in the anipose/OpenCV layout of DESIGN.md
+:meth:`Rig.dump` writes ``cameras.toml`` itself in the anipose/OpenCV layout of docs/take-format.md
 (``[cam_N]`` tables with ``name``, ``size``, ``matrix``, ``distortions``, ``rotation``,
 ``translation``), so a mistake in the system's reading of the file shows in the scores.
 

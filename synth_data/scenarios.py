@@ -321,7 +321,7 @@ def random_take(preset, rng, *, card=None, tempo_bpm=None, knot_interval_s=1.0):
                        keyposes={}, config={"tempo_bpm": bpm, "knot_interval_s": knot_interval_s})
 
 
-# The paper's scenarios (issue 3): factories in synth_data.dances.
+# The paper's scenarios: factories in synth_data.dances.
 for _name, _kind, _tags, _factory in (
         ("salsa-train", "take", ("dance", "train", "paper"), dances.salsa_train_take),
         ("belly-train", "take", ("dance", "train", "paper"), dances.belly_train_take),

@@ -6,7 +6,7 @@ shows up in the scores instead of cancelling out. A :class:`Skeleton` only parse
 validates the spec; it has no kinematics of its own: joint and marker positions come
 from MuJoCo (:meth:`synth_data.humanoid.Humanoid.kinematics`).
 
-The spec (DESIGN.md, schema 1) is a tree of joints listed parents first, each with a
+The spec (docs/take-format.md, schema 1) is a tree of joints listed parents first, each with a
 ``kind``: ``free`` (the root only: translation then exponential map, 6 DoF), ``ball``
 (exponential map, 3 DoF), ``hinge`` (one angle about a unit ``axis``, 1 DoF) or
 ``fixed`` (0 DoF); an ``offset`` (m) in the parent's frame at rest; a list of DoF in

@@ -1,6 +1,6 @@
 """The take writer: a performance or a track on disk, atomically, with its ground truth.
 
-Layout (DESIGN.md; the contract between the world, the system and the metrics)::
+Layout (docs/take-format.md; the contract between the world, the system and the metrics)::
 
     TAKE/  take.json body.json cameras.toml video/camNN.{mp4,mkv} audio.wav segments.csv
            truth/ angles.npy joints3d.npy markers3d.npy markers2d.npz beats.csv

@@ -11,7 +11,7 @@ from synth_data.scenarios import generate
 
 pytestmark = pytest.mark.smoke
 
-#: take.json of a real recording (DESIGN.md): nothing of how a world made it.
+#: take.json of a real recording (docs/take-format.md): nothing of how a world made it.
 RECORDING_FIELDS = ("schema", "kind", "fps", "sample_rate", "n_frames", "n_samples", "size",
                     "cameras", "videos", "files")
 #: Two repetitions of an 8-beat salsa figure need about 6 s; 3 cameras of 160x120 show the

@@ -35,7 +35,7 @@ the avatar holds still). The functions are pure and validate their input.
   (:func:`~dancebench.motion.figures.torso_features`) and the arm and leg angles.
 - :func:`evaluate` -- all timeline and beat scores as an ordered mapping.
 - :func:`reproduction_table` -- the paper's numbers (:data:`PAPER`), the generator's
-  truth and the trained model side by side (issue 6, requirement 7).
+  truth and the trained model side by side.
 - :func:`measure_beat_alignment` -- Beat Align Score of synthesis against the dancers'
   own on world takes without rendering (the table in :mod:`dancebench.motion.synthesis`).
 """

@@ -1,11 +1,11 @@
 """The metrics' reader of ground truth: a take's or track's ``truth/`` folder.
 
-Layout (DESIGN.md). Takes and tracks both have ``beats.csv`` (time_s, bar_position),
+Layout (docs/take-format.md). Takes and tracks both have ``beats.csv`` (time_s, bar_position),
 ``tempo.csv`` (time_s, bpm) and ``genre.csv`` (start_s, end_s, genre); takes add
 ``angles.npy`` (T, 22), ``joints3d.npy`` (T, J, 3), ``markers3d.npy`` (T, M, 3),
 ``markers2d.npz`` (``uv`` (C, T, M, 2) pixels, ``visible`` (C, T, M) bool, ``dropped``
 (C, T, M) bool) and ``keyposes.json``. Units: seconds, BPM, metres, radians, pixels.
-``world.json`` records how the world made the recording (CONTRACTS.md): ``schema``,
+``world.json`` records how the world made the recording (``docs/take-format.md``): ``schema``,
 ``generator``, ``scenario``, ``card``, ``preset``, ``seed``, ``config`` (the scenario's
 options, e.g. ``bpm``) and ``world`` (the world card drawn for the seed). A real
 recording has no ``truth/``: it runs through every system command but cannot be scored,
@@ -122,7 +122,7 @@ def load_world(path):
     Returns
     -------
     world : dict
-        The parsed file (format in CONTRACTS.md); at least ``scenario``, ``seed`` and
+        The parsed file (format in ``docs/take-format.md``); at least ``scenario``, ``seed`` and
         ``config`` (the scenario's options).
 
     Raises

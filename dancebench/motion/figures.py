@@ -32,14 +32,14 @@ middles 0.03-0.07 beats after their key poses, belly 0.03-0.04; now within +-0.0
 the legs and arms, the torso's within +-0.1 either way).
 
 Every repetition starts in state 0 and may only stay or move to the next state
-(``startprob_`` and ``transmat_`` set by hand, ``init_params=""``; SETUP-NOTES). Means
-and covariances start from a uniform split of every repetition into ``n`` segments,
-which is deterministic. After fitting, each state's share of the figure is measured on
-the Viterbi paths of the training repetitions (:attr:`GroupHMM.phases_`, boundaries in
-``[0, 1]``): synthesis scales these shares to the beat period. How long the dancer
-rests at each pose, the share of an interval synthesis holds a state's mean
-(:attr:`GroupHMM.hold_share_`), is measured on the same repetitions
-(:func:`hold_share`).
+(``startprob_`` and ``transmat_`` set by hand and ``init_params=""``, a structure
+hmmlearn 0.3 keeps through EM). Means and covariances start from a uniform split of
+every repetition into ``n`` segments, which is deterministic. After fitting, each
+state's share of the figure is measured on the Viterbi paths of the training repetitions
+(:attr:`GroupHMM.phases_`, boundaries in ``[0, 1]``): synthesis scales these shares to
+the beat period. How long the dancer rests at each pose, the share of an interval
+synthesis holds a state's mean (:attr:`GroupHMM.hold_share_`), is measured on the same
+repetitions (:func:`hold_share`).
 
 Models are stored as plain arrays + JSON (``figures.npz`` loaded with
 ``allow_pickle=False``, ``figures.json`` with the body layout and the npz's sha256);
