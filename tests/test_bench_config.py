@@ -26,6 +26,7 @@ def test_config_file_overrides_stage_settings(tmp_path):
     ({"motion": {"n_states": 0}}, r"state counts \[0\] must be integers in 1..40"),
     ({"motion": {"covariance": "diag"}}, r"\[motion\]: unknown keys \['covariance'\]"),
     ({"audio": {"states": 3}}, r"\[audio\]: unknown keys \['states'\]"),
+    ({"audio": {"reject_share": 1.5}}, "reject_share = 1.5, expected 0 <= x < 1"),
     ({"motion": {"align": "yes"}}, r"\[motion\]: align = 'yes', expected true or false"),
 ])
 def test_bad_config_is_refused(data, message):
