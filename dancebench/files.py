@@ -126,6 +126,18 @@ def _read_text(path, what, max_bytes):
         raise InputError(f"{path}: not UTF-8 text ({err}); expected a {what}") from None
 
 
+def _parse(path, what, max_bytes, loads, language):
+    """Checked text of ``path`` parsed by ``loads``; parse failures become InputError."""
+    path = Path(path)
+    text = _read_text(path, what, max_bytes)
+    try:
+        return loads(text)
+    except RecursionError:
+        raise InputError(f"{path}: nested too deeply to parse; expected a {what}") from None
+    except ValueError as err:  # a decode error, or an integer beyond Python's digit limit
+        raise InputError(f"{path}: not valid {language} ({err}); expected a {what}") from None
+
+
 def read_json(path, what="file", *, max_bytes=MAX_TEXT_BYTES):
     """Parse a JSON file.
 
@@ -142,23 +154,9 @@ def read_json(path, what="file", *, max_bytes=MAX_TEXT_BYTES):
     InputError
         The file is missing, not a regular file, too large, or is not JSON.
     """
-    path = Path(path)
-    text = _read_text(path, what, max_bytes)
-    try:
-        return json.loads(text)
-    except RecursionError:
-        raise InputError(f"{path}: nested too deeply to parse; expected a {what}") from None
-    except ValueError as err:  # JSONDecodeError, or an integer beyond Python's digit limit
-        raise InputError(f"{path}: not valid JSON ({err}); expected a {what}") from None
+    return _parse(path, what, max_bytes, json.loads, "JSON")
 
 
 def read_toml(path, what="file", *, max_bytes=MAX_TEXT_BYTES):
     """Parse a TOML file; checks and errors as :func:`read_json`."""
-    path = Path(path)
-    text = _read_text(path, what, max_bytes)
-    try:
-        return tomllib.loads(text)
-    except RecursionError:
-        raise InputError(f"{path}: nested too deeply to parse; expected a {what}") from None
-    except ValueError as err:  # TOMLDecodeError, or an integer beyond Python's digit limit
-        raise InputError(f"{path}: not valid TOML ({err}); expected a {what}") from None
+    return _parse(path, what, max_bytes, tomllib.loads, "TOML")
