@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 
 from dancebench.audio import NOISE_Z, analyze
-from dancebench.audio.beats import beat_presence, beat_tempo_curve, librosa_beats, track_beats
+from dancebench.audio.beats import beat_presence, beat_tempo_curve, track_beats
 from dancebench.audio.harmony import bass_chroma, chord_novelty, harmonic_period
 from dancebench.audio.onsets import spectral_flux, validate_samples
+from dancebench.audio.peers import librosa_beats
 from dancebench.audio.tempo import (
     parabolic_offset,
     periodicity,

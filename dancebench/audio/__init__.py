@@ -5,8 +5,9 @@ The audio half of Ofli et al. (ICASSP 2008). Modules:
 - :mod:`~dancebench.audio.onsets` -- spectral energy flux onset envelope;
 - :mod:`~dancebench.audio.tempo` -- autocorrelation periodicity, global tempo with an
   octave-error remedy, local tempo curve;
-- :mod:`~dancebench.audio.beats` -- pulse-train phase and tempo-following beats, and
-  librosa's tracker for comparison;
+- :mod:`~dancebench.audio.beats` -- pulse-train phase and tempo-following beats;
+- :mod:`~dancebench.audio.levels` -- the metrical level of the beat, per stretch of music;
+- :mod:`~dancebench.audio.peers` -- peer trackers (librosa) for the side-by-side tables;
 - :mod:`~dancebench.audio.harmony` -- chord changes in the bass: every how many beats
   the harmony changes;
 - :mod:`~dancebench.audio.genre` -- 39-D MFCC features and the per-genre HMM classifier
@@ -44,9 +45,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dancebench.audio.beats import beat_presence, beat_tempo_curve, choose_level, librosa_beats
+from dancebench.audio.beats import beat_presence, beat_tempo_curve
 from dancebench.audio.harmony import bass_chroma, chord_novelty, harmonic_period
+from dancebench.audio.levels import choose_level
 from dancebench.audio.onsets import spectral_flux, validate_samples
+from dancebench.audio.peers import librosa_beats
 from dancebench.audio.tempo import global_tempo, pulse_evidence, tempo_curves
 from dancebench.errors import InputError
 
@@ -92,7 +95,7 @@ class AudioAnalysis:
         (a drone, no beats, too few of them).
     librosa : dict or None
         With ``compare=True``: ``beats``, ``tempo_bpm`` and ``seconds`` of
-        :func:`~dancebench.audio.beats.librosa_beats` on the same samples.
+        :func:`~dancebench.audio.peers.librosa_beats` on the same samples.
     """
 
     envelope: np.ndarray
@@ -127,7 +130,7 @@ def analyze(samples, sr, *, bpm_min=60.0, bpm_max=200.0, compare=False, onset_op
     onset_options, tempo_options, beat_options : dict or None
         Keyword options of :func:`~dancebench.audio.onsets.spectral_flux`,
         :func:`~dancebench.audio.tempo.tempo_curves` and
-        :func:`~dancebench.audio.beats.choose_level` (and through it
+        :func:`~dancebench.audio.levels.choose_level` (and through it
         :func:`~dancebench.audio.beats.track_beats`).
 
     Returns

@@ -22,7 +22,7 @@ twos, makes ``3b/2`` and ``2b/3`` periodic as well. Periodicity alone cannot set
 metrical level. This module therefore returns the best tempo path *with its
 multiples*, the duple and triple relations and the dotted ones (x1/4, x1/3, x1/2,
 x2/3, x1, x3/2, x2, x3, x4, those in range), and their comb scores; the level is
-settled by :func:`dancebench.audio.beats.choose_level` with a second test, that the
+settled by :func:`dancebench.audio.levels.choose_level` with a second test, that the
 beat is *sounded*: beats tracked at the true level meet an onset nearly every time,
 beats at 2x, 3x or 3/2x the tempo find silence on some pulses between the beats. The
 fastest level passing both tests wins, stretch by stretch of music. Music that sounds

@@ -101,7 +101,7 @@ def _train_unit(args):
 
 def librosa_summary(audio_path):
     """Beats, tempo and wall time of librosa's beat tracker on an audio file (JSON-ready)."""
-    from dancebench.audio.beats import librosa_beats
+    from dancebench.audio.peers import librosa_beats
     from dancebench.io import load_audio
 
     beats, bpm, seconds = librosa_beats(*load_audio(audio_path))
@@ -111,8 +111,8 @@ def librosa_summary(audio_path):
 def _audio_unit(args):
     cache_root, fresh, key, audio_path, model = args
     from dancebench.audio import analyze
-    from dancebench.audio.beats import librosa_beats
     from dancebench.audio.outputs import analyze_file
+    from dancebench.audio.peers import librosa_beats
 
     def build(d):
         # Warm the compiled kernels (numba) so the speed figures exclude compilation.

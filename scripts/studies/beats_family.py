@@ -5,7 +5,7 @@ from :func:`synth_data.music.draw_style`): genre uniform over salsa, belly and t
 unknown styles, tempo uniform in 60-200 BPM, half of the tracks at a constant tempo and
 half with a slow ``drift`` (:func:`synth_data.tempo.tempo_curve`), length uniform in
 20-30 s. Each track is analysed by :func:`dancebench.audio.analyze` and by librosa's
-tracker (:func:`dancebench.audio.beats.librosa_beats`) and scored with
+tracker (:func:`dancebench.audio.peers.librosa_beats`) and scored with
 :func:`dancebench.metrics.beats.evaluate` (mir_eval). Also white noise, pink noise and
 silence clips, where the right answer is "no beat".
 
@@ -36,7 +36,7 @@ from collections import defaultdict
 import numpy as np
 
 from dancebench.audio import SAMPLE_RATE, analyze
-from dancebench.audio.beats import librosa_beats
+from dancebench.audio.peers import librosa_beats
 from dancebench.bench.seeds import DEV_SEEDS
 from dancebench.metrics.beats import evaluate, world_tracks
 from synth_data import music

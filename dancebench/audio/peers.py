@@ -1,0 +1,51 @@
+"""Peer beat trackers run beside ours on the same samples, for the side-by-side tables.
+
+Offers :func:`librosa_beats` (``librosa.beat.beat_track``, Ellis 2007).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def librosa_beats(samples, sr, *, hop_length=128, start_bpm=130.0, tightness=100.0):
+    """Beats and tempo from ``librosa.beat.beat_track``, for the side-by-side table.
+
+    Tuned for the 60-200 BPM range: a 128-sample hop at 16 kHz (the same 8 ms as the
+    spectral flux) and a tempo prior centred at 130 BPM (librosa's default 120 BPM
+    prior with a 512-sample hop halves a 185 BPM track).
+
+    Parameters
+    ----------
+    samples : np.ndarray [shape=(N,)]
+        Mono audio.
+    sr : int
+        Sample rate in Hz.
+    hop_length : int
+        Onset-envelope hop in samples.
+    start_bpm : float
+        Centre of librosa's tempo prior in BPM.
+    tightness : float
+        librosa's penalty on beats that stray from the tempo.
+
+    Returns
+    -------
+    beats : np.ndarray [shape=(B,)]
+        Beat times in seconds.
+    bpm : float or None
+        librosa's tempo estimate, ``None`` when it finds no beat.
+    seconds : float
+        Wall-clock time of the call.
+    """
+    import time
+
+    import librosa
+
+    began = time.perf_counter()
+    tempo, frames = librosa.beat.beat_track(y=np.asarray(samples, dtype=np.float32), sr=sr,
+                                            hop_length=hop_length, start_bpm=start_bpm,
+                                            tightness=tightness, units="frames")
+    seconds = time.perf_counter() - began
+    bpm = float(np.atleast_1d(tempo)[0])
+    times = librosa.frames_to_time(frames, sr=sr, hop_length=hop_length)
+    return times, (bpm if bpm > 0 and len(times) else None), seconds
