@@ -33,7 +33,8 @@ from dancebench.capture.config import load_config
 from dancebench.errors import InputError
 from dancebench.files import check_input_file, read_json
 from dancebench.io import check_take, load_take
-from dancebench.motion.figures import FigureModel, GroupHMM, load_figures, save_figures
+from dancebench.motion.figures import FigureModel, load_figures, save_figures
+from dancebench.motion.hmm import GroupHMM
 from synth_data.bodies import default_body_spec
 from synth_data.scenarios import generate
 

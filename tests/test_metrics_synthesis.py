@@ -127,12 +127,9 @@ def test_figure_fidelity_against_held_out_repetitions():
     from motion_fixtures import default_body, make_take
 
     from dancebench.metrics.synthesis import figure_fidelity
-    from dancebench.motion.figures import (
-        fit_figures,
-        group_features,
-        merge_repetitions,
-        repetitions,
-    )
+    from dancebench.motion.features import group_features
+    from dancebench.motion.figures import fit_figures
+    from dancebench.motion.repetitions import merge_repetitions, repetitions
     from dancebench.motion.timing import figure_timing
 
     body = default_body()

@@ -6,19 +6,10 @@ from motion_fixtures import default_body, make_take
 
 from dancebench.body import Body
 from dancebench.errors import InputError, ModelError, NotFittedError
-from dancebench.motion.figures import (
-    GroupHMM,
-    fit_figures,
-    group_features,
-    heading,
-    load_figures,
-    merge_repetitions,
-    read_segments,
-    repetitions,
-    save_figures,
-    torso_absolute,
-    torso_features,
-)
+from dancebench.motion.features import group_features, heading, torso_absolute, torso_features
+from dancebench.motion.figures import fit_figures, load_figures, save_figures
+from dancebench.motion.hmm import GroupHMM
+from dancebench.motion.repetitions import merge_repetitions, repetitions
 from dancebench.motion.timing import figure_timing
 from synth_data.bodies import default_body_spec
 
@@ -136,18 +127,6 @@ def test_bad_segments_are_named(take):
     one = repetitions(angles, [("a", "salsa", 0, 20)], source="seg.csv")
     with pytest.raises(InputError, match="seg.csv: figure 'a' has 1 repetition; an HMM needs"):
         merge_repetitions([(one, "seg.csv")])
-
-
-def test_read_segments(tmp_path):
-    path = tmp_path / "segments.csv"
-    path.write_text("figure,genre,start_frame,end_frame\nsalsa,salsa,0,78\nsalsa,salsa,78,156\n")
-    assert read_segments(path) == [("salsa", "salsa", 0, 78), ("salsa", "salsa", 78, 156)]
-    path.write_text("figure,genre,start,end\n")
-    with pytest.raises(InputError, match="segments.csv: header"):
-        read_segments(path)
-    path.write_text("figure,genre,start_frame,end_frame\nsalsa,salsa,0,x\n")
-    with pytest.raises(InputError, match="line 2: 'salsa,salsa,0,x' is not"):
-        read_segments(path)
 
 
 def test_group_hmm_errors():

@@ -4,8 +4,9 @@ from motion_fixtures import default_body, make_take
 
 from dancebench.cli import main
 from dancebench.errors import InputError
-from dancebench.motion.figures import fit_figures, merge_repetitions, repetitions, save_figures
+from dancebench.motion.figures import fit_figures, save_figures
 from dancebench.motion.pipeline import _genre_runs, _replace_dir, load_angles
+from dancebench.motion.repetitions import merge_repetitions, repetitions
 from dancebench.motion.timing import figure_timing
 
 

@@ -5,9 +5,9 @@ from motion_fixtures import FIGURES, default_body, make_take
 from dancebench.bench.config import bench_config_from_dict
 from dancebench.body import GROUPS, Body
 from dancebench.errors import InputError
-from dancebench.motion.figures import (
+from dancebench.motion.features import group_features
+from dancebench.motion.repetitions import (
     denoised_repetition,
-    group_features,
     hold_share,
     mean_repetition,
     merge_repetitions,

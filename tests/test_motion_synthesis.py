@@ -3,7 +3,8 @@ import pytest
 from motion_fixtures import default_body, make_take
 
 from dancebench.errors import InputError
-from dancebench.motion.figures import fit_figures, merge_repetitions, repetitions
+from dancebench.motion.figures import fit_figures
+from dancebench.motion.repetitions import merge_repetitions, repetitions
 from dancebench.motion.synthesis import IDLE, schedule, synthesize
 from dancebench.motion.timing import figure_timing
 

@@ -159,7 +159,7 @@ FIGURE5_DOFS = ("l_hip_ry", "l_knee", "l_shoulder_rx", "r_shoulder_ry")
 
 def _start_relative(angles, body):
     """Angles with the torso made relative to the first frame (as the figure HMMs see it)."""
-    from dancebench.motion.figures import torso_features
+    from dancebench.motion.features import torso_features
 
     torso = body.group_indices("torso")
     angles = np.array(angles, dtype=float)

@@ -32,7 +32,7 @@ the avatar holds still). The functions are pure and validate their input.
   the same error between pairs of realisations (their natural spread).
   :func:`figure_fidelity` applies it to a trained figure and the labelled repetitions of
   a held-out take, comparing the rotations only: the torso's start-relative rotation
-  (:func:`~dancebench.motion.figures.torso_features`) and the arm and leg angles.
+  (:func:`~dancebench.motion.features.torso_features`) and the arm and leg angles.
 - :func:`evaluate` -- all timeline and beat scores as an ordered mapping.
 - :func:`reproduction_table` -- the paper's numbers (:data:`PAPER`), the generator's
   truth and the trained model side by side.
@@ -50,7 +50,7 @@ from scipy.ndimage import gaussian_filter1d
 from scipy.signal import argrelextrema
 
 from dancebench.errors import InputError
-from dancebench.motion.figures import group_features
+from dancebench.motion.features import group_features
 from dancebench.motion.kinematics import motion_beats
 from dancebench.motion.synthesis import IDLE, UNKNOWN, figure_trajectory
 
@@ -476,7 +476,8 @@ def measure_beat_alignment(*, seeds=range(8), preset="default", angle_noise=0.02
         largest frame-to-frame step of the synthesis (rad or m).
     """
     from dancebench.body import GROUPS, Body
-    from dancebench.motion.figures import fit_figures, merge_repetitions, repetitions
+    from dancebench.motion.figures import fit_figures
+    from dancebench.motion.repetitions import merge_repetitions, repetitions
     from dancebench.motion.synthesis import synthesize
     from dancebench.motion.timing import figure_timing
     from synth_data.bodies import default_body_spec

@@ -41,13 +41,8 @@ from threadpoolctl import threadpool_limits
 from dancebench.body import Body
 from dancebench.errors import InputError
 from dancebench.files import atomic_write
-from dancebench.motion.figures import (
-    fit_figures,
-    load_figures,
-    merge_repetitions,
-    repetitions,
-    save_figures,
-)
+from dancebench.motion.figures import fit_figures, load_figures, save_figures
+from dancebench.motion.repetitions import merge_repetitions, repetitions
 from dancebench.motion.selection import (
     HOLD_PROMINENCE,
     RULES,

@@ -1,6 +1,6 @@
 """Number of HMM states per figure and group (Ofli et al., ICASSP 2008, Figure 4).
 
-For each figure and body group, a :class:`~dancebench.motion.figures.GroupHMM` is trained
+For each figure and body group, a :class:`~dancebench.motion.hmm.GroupHMM` is trained
 with every state count in ``2 .. 19`` on the labelled repetitions, and its average
 log-likelihood per frame on those repetitions is recorded (:func:`sweep`): the paper's
 Figure 4, plotted by :func:`plot_sweeps` with the selected counts circled. One of
@@ -8,7 +8,7 @@ Figure 4, plotted by :func:`plot_sweeps` with the selected counts circled. One o
 ``rule=``); a state stands for one pose of the figure, so every rule counts poses:
 
 - ``poses`` (default): a group whose motion rests less than :data:`STILL_SHARE` of each
-  interval between poses (:func:`~dancebench.motion.figures.hold_share`) is counted by
+  interval between poses (:func:`~dancebench.motion.repetitions.hold_share`) is counted by
   the variation of its repetitions (:func:`count_poses`), any other by its holds as
   ``holds`` does. Motion that flows through its poses has no stops to count, but each
   repetition misses each pose a little and the motion between poses follows: the power
@@ -23,7 +23,7 @@ Figure 4, plotted by :func:`plot_sweeps` with the selected counts circled. One o
   figure and moves between them has one speed minimum per key pose. The repetitions of
   one figure and group are resampled over figure phase to the shortest one's number of
   frames and averaged, and the average is filtered of what the repetitions disagree on
-  (:func:`~dancebench.motion.figures.denoised_repetition`, a Wiener filter whose noise
+  (:func:`~dancebench.motion.repetitions.denoised_repetition`, a Wiener filter whose noise
   is estimated from the repetitions: few long repetitions leave capture noise whose
   speed ripples would outnumber the holds). The speed of this mean repetition is taken
   by central differences, wrapping from the last frame to the first (a repetition ends
@@ -58,14 +58,9 @@ from scipy.interpolate import CubicSpline
 from dancebench.body import GROUPS
 from dancebench.errors import InputError
 from dancebench.files import atomic_write
-from dancebench.motion.figures import (
-    GroupHMM,
-    cyclic_peaks,
-    group_features,
-    hold_share,
-    mean_repetition,
-    phase_speed,
-)
+from dancebench.motion.features import group_features
+from dancebench.motion.hmm import GroupHMM
+from dancebench.motion.repetitions import cyclic_peaks, hold_share, mean_repetition, phase_speed
 
 #: State counts swept, as in the paper's Figure 4.
 STATE_RANGE = tuple(range(2, 20))
@@ -75,7 +70,7 @@ SATURATION_FRACTION = 0.8
 #: of the median speed below the lower of its two neighbouring maxima (its prominence).
 HOLD_PROMINENCE = 0.5
 #: Rule ``poses``: a figure whose motion rests less than this share of each interval
-#: (:func:`~dancebench.motion.figures.hold_share`) is counted by its variation spectrum
+#: (:func:`~dancebench.motion.repetitions.hold_share`) is counted by its variation spectrum
 #: (:func:`count_poses`), one that rests longer by its holds (:func:`count_holds`). A
 #: setting measured across the world family at development seeds (decision record 0004).
 STILL_SHARE = 0.2
@@ -98,7 +93,7 @@ def sweep(sequences, *, states=STATE_RANGE, **hmm_options):
     states : sequence of int
         State counts to try; counts above the shortest repetition are skipped (NaN).
     **hmm_options
-        Passed to :class:`~dancebench.motion.figures.GroupHMM`.
+        Passed to :class:`~dancebench.motion.hmm.GroupHMM`.
 
     Returns
     -------
@@ -203,7 +198,7 @@ def variation_spectrum(sequences):
         Mean over repetitions and features (each in units of its spread) of the squared
         Fourier magnitudes at ``0 .. N // 2`` cycles per repetition; ``N`` is the shortest
         repetition's number of frames, every repetition resampled to it
-        (:func:`~dancebench.motion.figures.mean_repetition`).
+        (:func:`~dancebench.motion.repetitions.mean_repetition`).
     """
     if len(sequences) < 2:
         raise InputError(f"{len(sequences)} repetition has no variation; the variation "
@@ -293,7 +288,7 @@ def select_states(reps, body, *, states=STATE_RANGE, rule=RULES[0],
         skips the sweep and returns no curves; the counts that fit are then those up to
         the shortest repetition's number of frames.
     **hmm_options
-        Passed to :class:`~dancebench.motion.figures.GroupHMM`.
+        Passed to :class:`~dancebench.motion.hmm.GroupHMM`.
 
     Returns
     -------

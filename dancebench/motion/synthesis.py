@@ -40,7 +40,7 @@ where the group's clock starts, :mod:`dancebench.motion.figures`, so the last st
 of a figure run on into the next beat span). A state is a
 stationary segment (one Gaussian), so its mean is *held* over the middle share
 ``GroupHMM.hold_share_`` of its interval, the share the captured dancer rests at a pose
-(:func:`dancebench.motion.figures.hold_share`; 0 for motion that never stops): two key
+(:func:`dancebench.motion.repetitions.hold_share`; 0 for motion that never stops): two key
 frames with the mean, at the ends of that middle part (one, for a share of 0).
 Between holds the body moves along a path and on a timing, as animators separate them:
 the path is one C2 cubic spline per DoF through the poses (a knot at each hold's
@@ -99,7 +99,7 @@ goes between poses further apart than the states of one figure, so it is given
 either side, are left out (on the 60 s ``mixed`` track the largest step between frames
 at a change of genre was 1.07 rad, 0.65 rad without holds; it is now below the
 dancers' own). The torso key frames are mapped
-from the figure's own frame (:func:`~dancebench.motion.figures.torso_absolute`) with the
+from the figure's own frame (:func:`~dancebench.motion.features.torso_absolute`) with the
 origin carried from figure to figure by each figure's closing offset. With
 ``variability > 0`` each key frame is drawn from its state's Gaussian, scaled by
 ``variability``, from ``rng``; ``variability=0`` plays the state means.
@@ -125,7 +125,7 @@ from scipy.interpolate import CubicSpline
 from dancebench.body import GROUPS
 from dancebench.errors import InputError
 from dancebench.files import atomic_write
-from dancebench.motion.figures import heading, torso_absolute, yaw_matrix
+from dancebench.motion.features import heading, torso_absolute, yaw_matrix
 from dancebench.motion.kinematics import beat_warp, motion_beats
 
 IDLE = "idle"

@@ -34,7 +34,8 @@ import numpy as np
 
 from dancebench.body import GROUPS, Body
 from dancebench.motion import selection
-from dancebench.motion.figures import group_features, hold_share, merge_repetitions, repetitions
+from dancebench.motion.features import group_features
+from dancebench.motion.repetitions import hold_share, merge_repetitions, repetitions
 from dancebench.motion.timing import figure_timing
 from synth_data import scenarios
 from synth_data.bodies import default_body_spec

@@ -9,11 +9,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the motion fixtu
 from motion_fixtures import default_body, make_take  # noqa: E402
 
 from dancebench.animate.bvh import bvh_text  # noqa: E402
-from dancebench.motion.figures import (  # noqa: E402
-    fit_figures,
-    merge_repetitions,
-    repetitions,
-)
+from dancebench.motion.figures import fit_figures  # noqa: E402
+from dancebench.motion.repetitions import merge_repetitions, repetitions
 from dancebench.motion.selection import select_states  # noqa: E402
 from dancebench.motion.synthesis import synthesize  # noqa: E402
 from dancebench.motion.timing import figure_timing  # noqa: E402
