@@ -188,7 +188,7 @@ def _cmd_score_synthesis(args):
     from dancebench.metrics.synthesis import evaluate
     from dancebench.metrics.truth import load_truth
     from dancebench.motion.figures import load_figures
-    from dancebench.motion.synthesis import read_timeline
+    from dancebench.motion.schedule import read_timeline
 
     truth = load_truth(args.track)  # first: without truth there is nothing to score
     model, out = Path(args.model), Path(args.synthesis)

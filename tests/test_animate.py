@@ -9,7 +9,7 @@ from motion_fixtures import default_body
 from dancebench.animate.bvh import bvh_text, write_bvh
 from dancebench.animate.stick import render_frames, write_animation
 from dancebench.errors import InputError
-from dancebench.motion.synthesis import Entry
+from dancebench.motion.schedule import Entry
 from synth_data.bvh import AXES, parse_bvh
 
 #: BVH values are written with 6 decimals: joint positions agree to about a micrometre.

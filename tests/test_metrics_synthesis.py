@@ -16,7 +16,7 @@ from dancebench.metrics.synthesis import (
     reproduction_table,
     tempo_following,
 )
-from dancebench.motion.synthesis import Entry
+from dancebench.motion.schedule import Entry
 
 FPS = 30.0
 #: The state-mean trajectory of the test figure (fast moves between random key poses,

@@ -5,7 +5,8 @@ from motion_fixtures import default_body, make_take
 from dancebench.errors import InputError
 from dancebench.motion.figures import fit_figures
 from dancebench.motion.repetitions import merge_repetitions, repetitions
-from dancebench.motion.synthesis import IDLE, schedule, synthesize
+from dancebench.motion.schedule import IDLE, schedule
+from dancebench.motion.synthesis import synthesize
 from dancebench.motion.timing import figure_timing
 
 FPS = 30.0
@@ -148,13 +149,13 @@ def test_poses_passed_through_keep_the_paths_pace():
     # travelled at the pace of time (it does not stop at each pose).
     from scipy.interpolate import CubicSpline
 
-    from dancebench.motion.synthesis import _eased_spline
+    from dancebench.motion.path import eased_spline
 
     times = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
     values = np.array([[0.0], [0.1], [0.3], [0.35], [0.4]])  # gentle: the spline is kept
     t = np.linspace(0.0, 4.0, 81)
-    np.testing.assert_allclose(_eased_spline(times, values, t), CubicSpline(times, values)(t),
+    np.testing.assert_allclose(eased_spline(times, values, t), CubicSpline(times, values)(t),
                                atol=1e-9)
-    held = _eased_spline(np.repeat(times, 2) + np.tile([-0.2, 0.2], 5), np.repeat(values, 2, 0),
+    held = eased_spline(np.repeat(times, 2) + np.tile([-0.2, 0.2], 5), np.repeat(values, 2, 0),
                          t)
     assert np.all(held[(t > 0.8) & (t < 1.2)] == values[1])  # a held pose stays still

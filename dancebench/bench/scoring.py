@@ -279,7 +279,7 @@ def _truth_beat_align(takes):
 def _stills(body, synths, out, *, n=4):
     """Stick-figure stills of the synthesised dance on the first track, one per figure start."""
     from dancebench.animate.stick import render_frames
-    from dancebench.motion.synthesis import read_timeline
+    from dancebench.motion.schedule import read_timeline
 
     scenario = next(iter(synths))
     motion = np.load(Path(synths[scenario]) / "motion.npy")
@@ -303,7 +303,7 @@ def score_synthesis(takes, tracks, synths, model, out):
     body = Body.load(Path(model) / "body.json")
     summary = json.loads((Path(model) / "model.json").read_text())
     known = {f["genre"] for f in summary["figures"].values()}
-    from dancebench.motion.synthesis import read_timeline
+    from dancebench.motion.schedule import read_timeline
 
     metrics, rows, figures = {}, [], []
     for scenario, d in synths.items():

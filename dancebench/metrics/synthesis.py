@@ -52,7 +52,8 @@ from scipy.signal import argrelextrema
 from dancebench.errors import InputError
 from dancebench.motion.features import group_features
 from dancebench.motion.kinematics import motion_beats
-from dancebench.motion.synthesis import IDLE, UNKNOWN, figure_trajectory
+from dancebench.motion.schedule import IDLE, UNKNOWN
+from dancebench.motion.synthesis import figure_trajectory
 
 #: Width of the Beat Align Score kernel (s).
 SIGMA_S = 0.05

@@ -11,8 +11,11 @@
   number of states: one per held pose (default) or where the likelihood saturates;
 - :mod:`dancebench.motion.timing` -- each figure's length in beats and tempo from
   detected beats;
-- :mod:`dancebench.motion.synthesis` -- figures scheduled on the beats of new music,
-  postures from the coupled HMMs, smooth trajectories;
+- :mod:`dancebench.motion.schedule` -- figures placed on the beats of new music by genre;
+  ``timeline.csv``;
+- :mod:`dancebench.motion.path` -- postures from the coupled HMMs, a spline path timed by
+  holds and eased moves;
+- :mod:`dancebench.motion.synthesis` -- the dance: schedule, path and beat alignment;
 - :mod:`dancebench.motion.pipeline` -- the ``train`` and ``synthesize`` stages on files
   (takes and captures to a model folder; music and a model to motion, BVH and video).
 """

@@ -43,6 +43,7 @@ from dancebench.errors import InputError
 from dancebench.files import atomic_write
 from dancebench.motion.figures import fit_figures, load_figures, save_figures
 from dancebench.motion.repetitions import merge_repetitions, repetitions
+from dancebench.motion.schedule import write_timeline
 from dancebench.motion.selection import (
     HOLD_PROMINENCE,
     RULES,
@@ -52,7 +53,7 @@ from dancebench.motion.selection import (
     plot_sweeps,
     select_states,
 )
-from dancebench.motion.synthesis import synthesize, write_timeline
+from dancebench.motion.synthesis import synthesize
 from dancebench.motion.timing import combine_timings, figure_timing
 
 MODEL_SCHEMA = 1
