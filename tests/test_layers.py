@@ -13,7 +13,10 @@ def test_pyproject_declares_the_layer_contracts():
     contracts = {tuple(c["source_modules"]): c["forbidden_modules"] for c in config["contracts"]}
     assert contracts[("synth_data",)] == ["dancebench"]
     system = next(k for k in contracts if "dancebench.capture" in k)
-    assert {"synth_data", "dancebench.bench", "dancebench.metrics"} <= set(contracts[system])
+    assert {"synth_data", "dancebench.bench", "dancebench.metrics",
+            "dancebench.studies"} <= set(contracts[system])
+    assert {"synth_data", "dancebench.studies", "dancebench.bench"} <= set(
+        contracts[("dancebench.metrics",)])
 
 
 def test_import_contracts_are_kept(monkeypatch, capsys):

@@ -10,11 +10,10 @@ from dancebench.metrics.beats import (
     beat_scores,
     evaluate,
     local_tempo_within,
-    markdown_table,
     reference_tempo,
-    summarize,
     tempo_error_bpm,
 )
+from dancebench.studies.beats import markdown_table, summarize
 
 REF = np.arange(0.0, 30.0, 0.5)  # 120 BPM for 30 s
 CURVE = np.array([[0.0, 120.0], [30.0, 120.0]])

@@ -7,10 +7,10 @@ from dancebench.errors import InputError
 from dancebench.metrics.genre import (
     change_delays,
     evaluate,
-    measure,
     unknown_rate,
     window_accuracy,
 )
+from dancebench.studies.genre import measure
 
 MIXED = [(0.0, 10.0, "salsa"), (10.0, 20.0, "belly"), (20.0, 30.0, "salsa")]
 #: A held-out salsa take of the smoke bench (a classifier of one take, two music tracks).

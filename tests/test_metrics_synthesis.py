@@ -12,11 +12,11 @@ from dancebench.metrics.synthesis import (
     figure_accuracy,
     figure_reproduction,
     kinematic_beats_aist,
-    measure_beat_alignment,
     reproduction_table,
     tempo_following,
 )
 from dancebench.motion.schedule import Entry
+from dancebench.studies.synthesis import measure_beat_alignment
 
 FPS = 30.0
 #: The state-mean trajectory of the test figure (fast moves between random key poses,

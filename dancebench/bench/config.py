@@ -72,7 +72,7 @@ class BenchPreset:
         the length (s) of each. The genre models learn from these and the training
         takes' audio; one take per genre is too little music (measured: held-out belly
         windows 0-100 % right with one 20 s take, 100 % on every seed with three more
-        20 s tracks; ``dancebench.metrics.genre.measure``).
+        20 s tracks; ``dancebench.studies.genre.measure``).
     worlds : int
         Worlds of the family per bench (consecutive report seeds): the report gives every
         metric's distribution over them.

@@ -14,7 +14,7 @@ meter, chord_every, swing, tempo band, genre and tempo curve; the worst tracks; 
 "no beat" rate on the noise clips; our confidence on music and on noise.
 
 With ``--paper SEED ...`` also the world's old music (the paper card) of
-:func:`dancebench.metrics.beats.world_tracks` at those seeds: the constant-tempo sweep
+:func:`dancebench.studies.beats.world_tracks` at those seeds: the constant-tempo sweep
 (salsa, belly, rock, waltz at 60-200 BPM) and the scenario tracks, ours only.
 
 Seeds: track ``i`` draws everything from ``np.random.default_rng([first_seed, i])``;
@@ -38,7 +38,8 @@ import numpy as np
 from dancebench.audio import SAMPLE_RATE, analyze
 from dancebench.audio.peers import librosa_beats
 from dancebench.bench.seeds import DEV_SEEDS
-from dancebench.metrics.beats import evaluate, world_tracks
+from dancebench.metrics.beats import evaluate
+from dancebench.studies.beats import world_tracks
 from synth_data import music
 from synth_data.tempo import DRIFT_DEPTH, tempo_curve
 
