@@ -89,6 +89,7 @@ def _cmd_score_capture(args):
 
 
 def _cmd_gate(args):
+    from dancebench.bench import baseline as bench_baseline
     from dancebench.bench import gate
 
     if args.update:
@@ -100,7 +101,7 @@ def _cmd_gate(args):
               + (f" and {len(base['paper'])} on the paper world" if base.get("paper") else "")
               + (f"; defined in fewer worlds: {', '.join(partial)}" if partial else ""))
         return 0
-    result = gate.check(gate.load_run(args.metrics), gate.load_baseline(args.baseline))
+    result = gate.check(gate.load_run(args.metrics), bench_baseline.load_baseline(args.baseline))
     rows = result["rows"]
     print(gate.format_table(rows))
     if args.verbose:
@@ -115,7 +116,7 @@ def _cmd_gate(args):
     if result["unlisted"]:
         print(f"FAIL: {len(result['unlisted'])} metric(s) neither gated by the baseline nor "
               f"listed in UNGATED: {', '.join(result['unlisted'])} (add a gate rule or a "
-              "reason in dancebench/bench/gate.py, then --update the baseline)")
+              "reason in dancebench/bench/gate_rules.py, then --update the baseline)")
     if result["invalid"]:
         print(f"FAIL: invalid values: {'; '.join(result['invalid'])}")
     return 0 if result["ok"] else 1

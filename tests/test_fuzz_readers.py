@@ -25,6 +25,7 @@ from hypothesis import strategies as st
 
 import dancebench
 from dancebench.audio.genre import N_FEATURES, GenreClassifier
+from dancebench.bench import baseline as bench_baseline
 from dancebench.bench import gate
 from dancebench.bench.config import load_bench_config
 from dancebench.body import GROUPS, Body
@@ -342,14 +343,14 @@ def test_the_gate_fixtures_load(tmp_path):
     _write_json(tmp_path / "m.json", RUN)
     _write_json(tmp_path / "b.json", BASELINE)
     assert gate.load_run(tmp_path / "m.json")["seeds"] == [10000, 10001]
-    assert gate.load_baseline(tmp_path / "b.json")["gates"]
+    assert bench_baseline.load_baseline(tmp_path / "b.json")["gates"]
 
 
 @FUZZ
 @given(data=st.data(), which=st.sampled_from(["run", "baseline"]))
 def test_fuzz_metrics_and_baseline(tmp_path_factory, data, which):
     path = tmp_path_factory.mktemp("gate") / f"{which}.json"
-    doc, read = (RUN, gate.load_run) if which == "run" else (BASELINE, gate.load_baseline)
+    doc, read = (RUN, gate.load_run) if which == "run" else (BASELINE, bench_baseline.load_baseline)
     if data.draw(st.integers(0, 4)) == 0:
         path.write_bytes(data.draw(st.binary(max_size=200)))
     else:
@@ -364,7 +365,7 @@ READERS = {"take.json": lambda p: load_take(p.parent),
            "bench.toml": load_bench_config,
            "capture.toml": load_config,
            "metrics.json": gate.load_run,
-           "baseline.json": gate.load_baseline}
+           "baseline.json": bench_baseline.load_baseline}
 
 
 @pytest.mark.parametrize("name", sorted(READERS))

@@ -3,7 +3,8 @@ import math
 
 import pytest
 
-from dancebench.bench import gate, stats
+from dancebench.bench import baseline as bench_baseline
+from dancebench.bench import gate, gate_rules, stats
 from dancebench.errors import InputError
 
 SEEDS = [10000, 10001, 10002]
@@ -102,7 +103,7 @@ def rows_by_name(result):
 
 def test_every_metric_the_bench_writes_is_gated_or_has_a_reason(tmp_path):
     run = load(tmp_path, run_data())
-    base = gate.make_baseline(run)
+    base = bench_baseline.make_baseline(run)
     result = gate.check(run, base)
     assert result["ok"] and not result["unlisted"] and not result["invalid"]
     g = base["gates"]
@@ -117,21 +118,21 @@ def test_every_metric_the_bench_writes_is_gated_or_has_a_reason(tmp_path):
                  "synthesis.unknown.beat_align_aist", "synthesis.unknown.tempo_following_share",
                  "tracking.salsa-test.apf.n_frames", "motion.salsa.states_lower"):
         assert name not in g and name in result["ungated"], name
-    assert all(reason.strip() for _, reason in gate.UNGATED)
+    assert all(reason.strip() for _, reason in gate_rules.UNGATED)
 
 
 def test_every_table_entry_is_used_by_a_metric_the_bench_writes():
     import fnmatch
 
     names = set(world(0)) | set(world(1))
-    for pattern, *_ in gate.UNGATED + gate.GATE_RULES:
+    for pattern, *_ in gate_rules.UNGATED + gate_rules.GATE_RULES:
         assert any(fnmatch.fnmatchcase(n, pattern) for n in names), pattern
 
 
 def test_every_rule_gates_a_metric_with_the_right_better_end():
-    for pattern, rel, absolute in gate.GATE_RULES:
+    for pattern, rel, absolute in gate_rules.GATE_RULES:
         name = pattern.replace("*", "x")
-        assert gate.gate_rule(name) is not None, pattern
+        assert gate_rules.gate_rule(name) is not None, pattern
         lower = any(w in name for w in ("error", "_mm", "_ms", "_deg", "delay", "frames_over"))
         assert stats.direction(name) == ("lower" if lower else "higher"), pattern
         assert rel >= 0 and absolute >= 0
@@ -140,7 +141,7 @@ def test_every_rule_gates_a_metric_with_the_right_better_end():
 def test_thresholds_from_the_spread_over_worlds(tmp_path):
     worlds = {str(s): {MPJPE: v, F: f} for s, v, f in zip(SEEDS, (4.0, 4.1, 4.2),
                                                           (0.9, 0.5, 0.7), strict=True)}
-    base = gate.make_baseline(load(tmp_path, run_data(worlds)))
+    base = bench_baseline.make_baseline(load(tmp_path, run_data(worlds)))
     m = base["gates"][MPJPE]
     assert m["direction"] == "lower" and m["n"] == 3
     assert m["mean"] == pytest.approx(4.1) and m["worst"] == pytest.approx(4.2)
@@ -159,8 +160,8 @@ def test_byte_identical_rerun_passes_and_baseline_round_trips(tmp_path):
     path = write(tmp_path / "metrics.json", run_data())
     bpath = tmp_path / "baseline.json"
     base = gate.update_baseline(path, bpath)
-    assert gate.load_baseline(bpath) == base
-    result = gate.check(gate.load_run(path), gate.load_baseline(bpath))
+    assert bench_baseline.load_baseline(bpath) == base
+    result = gate.check(gate.load_run(path), bench_baseline.load_baseline(bpath))
     assert result["ok"]
     assert all(r["mean_margin"] >= 0 and r["worst_margin"] >= 0 for r in result["rows"])
 
@@ -170,7 +171,7 @@ def test_byte_identical_rerun_passes_and_baseline_round_trips(tmp_path):
                                   "detection.salsa-test.px_error_median"])
 def test_a_ten_percent_tracking_regression_fails(tmp_path, name):
     data = run_data()
-    base = gate.make_baseline(load(tmp_path, data))
+    base = bench_baseline.make_baseline(load(tmp_path, data))
     worse = load(tmp_path, planted(data, name, 1.10), "worse.json")
     result = gate.check(worse, base)
     row = rows_by_name(result)[name]
@@ -182,7 +183,7 @@ def test_a_ten_percent_tracking_regression_fails(tmp_path, name):
 
 def test_a_wide_family_hides_the_regression_in_the_mean_not_in_the_worst_world(tmp_path):
     worlds = {str(s): {MPJPE: v} for s, v in zip(SEEDS, (4.0, 5.0, 9.0), strict=True)}
-    base = gate.make_baseline(load(tmp_path, run_data(worlds)))
+    base = bench_baseline.make_baseline(load(tmp_path, run_data(worlds)))
     result = gate.check(load(tmp_path, planted(run_data(worlds), MPJPE, 1.1), "w.json"), base)
     row = rows_by_name(result)[MPJPE]
     assert row["mean_margin"] >= 0 and row["worst_margin"] < 0 and not row["ok"]
@@ -190,7 +191,7 @@ def test_a_wide_family_hides_the_regression_in_the_mean_not_in_the_worst_world(t
 
 def test_a_mean_regression_fails_though_the_worst_world_holds(tmp_path):
     worlds = {str(s): {MPJPE: v} for s, v in zip(SEEDS, (4.0, 4.1, 4.2), strict=True)}
-    base = gate.make_baseline(load(tmp_path, run_data(worlds)))
+    base = bench_baseline.make_baseline(load(tmp_path, run_data(worlds)))
     worse = {str(s): {MPJPE: v} for s, v in zip(SEEDS, (4.35, 4.4, 4.2), strict=True)}
     row = rows_by_name(gate.check(load(tmp_path, run_data(worse), "w.json"), base))[MPJPE]
     assert row["worst_margin"] >= 0 and row["mean_margin"] < 0 and not row["ok"]
@@ -203,13 +204,13 @@ def test_a_mean_regression_fails_though_the_worst_world_holds(tmp_path):
     ("genre.mixed.max_change_delay_s", 2.0), ("synthesis.tempo-ramp.beat_align_aist", 0.5)])
 def test_new_rules_catch_their_regressions(tmp_path, name, factor):
     data = run_data()
-    base = gate.make_baseline(load(tmp_path, data))
+    base = bench_baseline.make_baseline(load(tmp_path, data))
     result = gate.check(load(tmp_path, planted(data, name, factor), "w.json"), base)
     assert [r["name"] for r in result["rows"] if not r["ok"]] == [name]
 
 
 def test_other_preset_card_or_seeds_are_refused_naming_both(tmp_path):
-    base = gate.make_baseline(load(tmp_path, run_data()))
+    base = bench_baseline.make_baseline(load(tmp_path, run_data()))
     with pytest.raises(InputError, match="preset 'default' but the baseline was made on "
                                          "preset 'smoke'"):
         gate.check(load(tmp_path, run_data(preset="default")), base)
@@ -223,15 +224,15 @@ def test_other_preset_card_or_seeds_are_refused_naming_both(tmp_path):
 def test_development_seeds_are_refused(tmp_path):
     dev = load(tmp_path, run_data(seeds=[0, 1, 2]))
     with pytest.raises(InputError, match="seed 0 is a development seed"):
-        gate.make_baseline(dev)
-    base = gate.make_baseline(load(tmp_path, run_data()))
+        bench_baseline.make_baseline(dev)
+    base = bench_baseline.make_baseline(load(tmp_path, run_data()))
     with pytest.raises(InputError, match="seed 0 is a development seed"):
         gate.check(dev, dict(base, seeds=[0, 1, 2]))
 
 
 def test_an_integer_beyond_any_float_is_not_a_finite_number(tmp_path):
     data = run_data()
-    base = gate.make_baseline(load(tmp_path, data))
+    base = bench_baseline.make_baseline(load(tmp_path, data))
     (tmp_path / "big.json").write_text(json.dumps(data).replace(
         f'"{MPJPE}": 4.0', f'"{MPJPE}": 1{"0" * 400}', 1))
     row = rows_by_name(gate.check(gate.load_run(tmp_path / "big.json"), base))[MPJPE]
@@ -240,7 +241,7 @@ def test_an_integer_beyond_any_float_is_not_a_finite_number(tmp_path):
 
 def test_unlisted_metric_fails_and_a_new_rule_metric_needs_a_baseline(tmp_path):
     data = run_data()
-    base = gate.make_baseline(load(tmp_path, data))
+    base = bench_baseline.make_baseline(load(tmp_path, data))
     new = json.loads(json.dumps(data))
     new["worlds"]["10001"]["tracking.salsa-test.apf.wobble"] = 1.0
     new["metrics"]["audio.rock.f_measure"] = 0.9  # a gate rule matches, the baseline lacks it
@@ -248,13 +249,13 @@ def test_unlisted_metric_fails_and_a_new_rule_metric_needs_a_baseline(tmp_path):
     assert not result["ok"] and all(r["ok"] for r in result["rows"])
     assert result["unlisted"] == ["audio.rock.f_measure", "tracking.salsa-test.apf.wobble"]
     with pytest.raises(InputError, match=r"1 metric\(s\) neither gated nor listed .*wobble"):
-        gate.make_baseline(load(tmp_path, planted(new, F, 1.0)))
+        bench_baseline.make_baseline(load(tmp_path, planted(new, F, 1.0)))
 
 
 @pytest.mark.parametrize("value", [-math.inf, math.inf, math.nan, -5.0, True, None, "4.0"])
 def test_nonsense_tracking_error_fails(tmp_path, value):
     data = run_data()
-    base = gate.make_baseline(load(tmp_path, data))
+    base = bench_baseline.make_baseline(load(tmp_path, data))
     bad = json.loads(json.dumps(data))
     bad["worlds"]["10002"][MPJPE] = value
     if isinstance(value, str | bool):
@@ -272,7 +273,7 @@ def test_nonsense_tracking_error_fails(tmp_path, value):
                                         ("detection.salsa-test.recall", 1.01)])
 def test_impossible_scores_fail(tmp_path, name, value):
     data = run_data()
-    base = gate.make_baseline(load(tmp_path, data))
+    base = bench_baseline.make_baseline(load(tmp_path, data))
     bad = json.loads(json.dumps(data))
     bad["worlds"]["10000"][name] = value
     row = rows_by_name(gate.check(load(tmp_path, bad), base))[name]
@@ -281,7 +282,7 @@ def test_impossible_scores_fail(tmp_path, name, value):
 
 def test_impossible_ungated_values_and_nonfinite_gated_means_fail(tmp_path):
     data = run_data()
-    base = gate.make_baseline(load(tmp_path, data))
+    base = bench_baseline.make_baseline(load(tmp_path, data))
     bad = json.loads(json.dumps(data))
     bad["worlds"]["10001"]["audio.mixed.librosa.f_measure"] = 1.5
     bad["metrics"][MPJPE] = -math.inf
@@ -298,14 +299,14 @@ def test_update_refuses_nonfinite_gated_values_naming_them(tmp_path):
     bad["worlds"]["10002"][F] = math.inf
     with pytest.raises(InputError, match=f"{F} in world 10002: not a finite number "
                                          rf"\(inf\); {MPJPE} in world 10001: not a finite"):
-        gate.make_baseline(load(tmp_path, bad))
+        bench_baseline.make_baseline(load(tmp_path, bad))
 
 
 def test_a_metric_undefined_in_some_worlds_is_gated_where_defined(tmp_path):
     name = "motion.belly.model_rms_deg"  # no Figure 5 fidelity without 2 repetitions
     data = run_data()
     del data["worlds"]["10001"][name]
-    base = gate.make_baseline(load(tmp_path, data))
+    base = bench_baseline.make_baseline(load(tmp_path, data))
     assert base["gates"][name]["worlds"] == ["10000", "10002"]
     assert base["gates"][name]["n"] == 2 and base["gates"][MPJPE]["n"] == 3
     assert gate.check(load(tmp_path, data), base)["ok"]
@@ -319,7 +320,7 @@ def test_a_metric_undefined_in_some_worlds_is_gated_where_defined(tmp_path):
 
 def test_paper_world_is_gated_beside_the_family(tmp_path):
     data = run_data(paper=world(0))
-    base = gate.make_baseline(load(tmp_path, data))
+    base = bench_baseline.make_baseline(load(tmp_path, data))
     assert base["paper"][MPJPE]["n"] == 1
     assert base["paper"][MPJPE]["mean_threshold"] == pytest.approx(4.2)
     worse = json.loads(json.dumps(data))
@@ -331,7 +332,7 @@ def test_paper_world_is_gated_beside_the_family(tmp_path):
     missing = json.loads(json.dumps(data))
     del missing["paper"]
     assert not gate.check(load(tmp_path, missing), base)["ok"]
-    no_paper = gate.make_baseline(load(tmp_path, run_data()))
+    no_paper = bench_baseline.make_baseline(load(tmp_path, run_data()))
     assert gate.check(load(tmp_path, data), no_paper)["unlisted"]
 
 
@@ -357,14 +358,14 @@ def test_schema_1_metrics_are_from_an_older_bench(tmp_path):
 ])
 def test_baselines_of_the_wrong_shape_are_refused(tmp_path, data, match):
     with pytest.raises(InputError, match=match):
-        gate.load_baseline(write(tmp_path / "baseline.json", data))
+        bench_baseline.load_baseline(write(tmp_path / "baseline.json", data))
 
 
 def test_baseline_with_a_nonfinite_threshold_is_refused(tmp_path):
-    base = gate.make_baseline(load(tmp_path, run_data()))
+    base = bench_baseline.make_baseline(load(tmp_path, run_data()))
     base["gates"][MPJPE]["worst_threshold"] = math.inf
     with pytest.raises(InputError, match=f"gate '{MPJPE}' should have"):
-        gate.load_baseline(write(tmp_path / "baseline.json", base))
+        bench_baseline.load_baseline(write(tmp_path / "baseline.json", base))
 
 
 def test_cli_gate(tmp_path, capsys):
@@ -417,7 +418,7 @@ WRONG = ["x", None, True, [], {}, [1], {"a": 1}, math.nan, -1]
 
 @pytest.mark.parametrize("key", ["schema", "seeds", "metrics", "worlds", "paper"])
 def test_every_top_level_key_of_metrics_of_the_wrong_type_is_refused_or_fails(tmp_path, key):
-    base = gate.make_baseline(load(tmp_path, run_data()))
+    base = bench_baseline.make_baseline(load(tmp_path, run_data()))
     for value in WRONG:
         try:
             run = load(tmp_path, dict(run_data(), **{key: value}))
@@ -431,9 +432,9 @@ def test_every_top_level_key_of_metrics_of_the_wrong_type_is_refused_or_fails(tm
                                     ("paper", {"a": 1}, False))
 
 
-@pytest.mark.parametrize("field", gate._GATE_FIELDS)
+@pytest.mark.parametrize("field", bench_baseline.GATE_FIELDS)
 def test_every_gate_field_of_the_wrong_type_is_refused(tmp_path, field):
-    base = gate.make_baseline(load(tmp_path, run_data()))
+    base = bench_baseline.make_baseline(load(tmp_path, run_data()))
     for value in ["x", None, True, [], {}, math.nan, math.inf, -1, 0.5]:
         if value in (-1, 0.5) and field not in ("n", "spread", "margin"):
             continue  # a threshold may be negative or fractional
@@ -442,4 +443,4 @@ def test_every_gate_field_of_the_wrong_type_is_refused(tmp_path, field):
         broken = json.loads(json.dumps(base))
         broken["gates"][MPJPE][field] = value
         with pytest.raises(InputError, match=f"gate '{MPJPE}' should have"):
-            gate.load_baseline(write(tmp_path / "baseline.json", broken))
+            bench_baseline.load_baseline(write(tmp_path / "baseline.json", broken))
