@@ -5,6 +5,7 @@ import hashlib
 import numpy as np
 import pytest
 
+from synth_data import mix as mixing
 from synth_data import music
 from synth_data.errors import InputError
 from synth_data.tempo import DRIFT_PERIODS_S, phase_to_time, tempo_curve
@@ -117,7 +118,7 @@ def test_expressive_timing_has_the_stated_spread_and_does_not_accumulate():
     half = len(deviation) // 2  # no drift: the late notes are no farther off than the early
     assert abs(np.mean(deviation[half:])) < 4 * sd / np.sqrt(half)
     default = _perform("rock", 120.0, 1.0, None, rng=3).timing_sd
-    assert music.TIMING_SD_RANGE_S[0] <= default <= music.TIMING_SD_RANGE_S[1]
+    assert mixing.TIMING_SD_RANGE_S[0] <= default <= mixing.TIMING_SD_RANGE_S[1]
 
 
 @pytest.mark.parametrize("every", [1, 2, 4, 8])
@@ -134,7 +135,7 @@ def test_irregular_chords_last_drawn_numbers_of_beats():
     np.testing.assert_array_equal(changed, mix.changes[(mix.changes > 0)
                                                        & (mix.changes <= phases[-1])])
     lengths = np.diff(np.r_[0, changed])
-    assert set(lengths) <= set(music.IRREGULAR_CHORD_BEATS) and len(set(lengths)) >= 3
+    assert set(lengths) <= set(mixing.IRREGULAR_CHORD_BEATS) and len(set(lengths)) >= 3
     # a 6/8 bar is two beats, so the genre's once-a-bar harmony changes every two beats
     phases, _, notes = _perform("rock", 120.0, 8.0, {"meter": "6/8"}).notes("bass")
     np.testing.assert_array_equal(phases[1:][np.diff(notes) != 0], np.arange(2, 16, 2))
