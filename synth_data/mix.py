@@ -164,7 +164,7 @@ class Mix:
         return out * self.envelope(duration_s, tau_s)
 
     def noise(self, duration_s, tau_s, band_hz):
-        """A decaying burst of noise band-passed to ``band_hz`` (a second-order Butterworth band-pass)."""
+        """A decaying burst of noise band-passed to ``band_hz`` (second-order Butterworth)."""
         lo, hi = band_hz
         nyq = self.sr / 2
         sos = butter(2, [lo / nyq, min(hi, 0.95 * nyq) / nyq], btype="band", output="sos")
