@@ -51,7 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
-from synth_data import family, figures, music
+from synth_data import choreography, family, figures, music
 from synth_data.bodies import default_body_spec, draw_body_spec
 from synth_data.bvh import load_bvh, resample, retarget
 from synth_data.errors import InputError
@@ -224,7 +224,7 @@ def performance(genre, preset, rng, *, scenario, card=None, bpm=None, variabilit
     tempo_rng, music_rng, motion_rng = rng.spawn(3)
     spec = draw_body_spec(rng.spawn(1)[0]) if card["dancer"] == "family" else None
     body = _body(spec)
-    figure = figures.card_figure(genre, entry, body)
+    figure = choreography.card_figure(genre, entry, body)
     spread = entry["tempo_spread"]
     bpm = entry["bpm"] * (1 + tempo_rng.uniform(-spread, spread)) if bpm is None else bpm
     duration = preset.n_frames / preset.fps

@@ -59,7 +59,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from synth_data import figures, music, rig, tempo
+from synth_data import choreography, figures, music, rig, tempo
 from synth_data.errors import InputError
 from synth_data.skeleton import GROUPS
 
@@ -154,7 +154,7 @@ def world_card(seed, card="family"):
 def _paper(seed):
     genres = {}
     for genre in GENRES:
-        beats, counts = figures.PAPER_FIGURES[genre]
+        beats, counts = choreography.PAPER_FIGURES[genre]
         genres[genre] = {"beats": beats, "key_poses": dict(counts),
                          "hold_share": figures.DWELL, "bpm": music.GENRES[genre]["bpm"],
                          "tempo_spread": TEMPO_SPREAD, "drift": 0.0, "style": None,

@@ -5,8 +5,8 @@ import pytest
 
 from synth_data import dances, family, scenarios
 from synth_data.bodies import default_body_spec
+from synth_data.choreography import default_figure
 from synth_data.errors import InputError, UnknownNameError
-from synth_data.figures import default_figure
 from synth_data.humanoid import Humanoid
 from synth_data.scenarios import PRESETS, Preset
 from synth_data.skeleton import Skeleton

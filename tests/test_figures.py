@@ -3,8 +3,9 @@ import pytest
 
 from synth_data import family
 from synth_data.bodies import default_body_spec
+from synth_data.choreography import card_figure, default_figure
 from synth_data.errors import InputError
-from synth_data.figures import DWELL, card_figure, default_figure, motion, realise
+from synth_data.figures import DWELL, motion, realise
 from synth_data.skeleton import GROUPS, Skeleton
 
 #: Velocity continuity across a repetition boundary, rad (or m) per beat, with h = 1e-4 beat.

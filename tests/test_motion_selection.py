@@ -22,7 +22,7 @@ from dancebench.motion.selection import (
     select_states,
     sweep,
 )
-from synth_data import figures as world_figures
+from synth_data import choreography as world_figures
 from synth_data.dances import dance
 from synth_data.tempo import tempo_curve
 
