@@ -2,16 +2,18 @@ import numpy as np
 import pytest
 
 from dancebench.errors import InputError
-from dancebench.metrics.synthesis import (
+from dancebench.metrics.beat_alignment import (
     beat_align,
     beat_align_aist,
     beat_align_score,
+    kinematic_beats_aist,
+)
+from dancebench.metrics.synthesis import (
     boundary_offsets_ms,
     dtw_rms_deg,
     evaluate,
     figure_accuracy,
     figure_reproduction,
-    kinematic_beats_aist,
     reproduction_table,
     tempo_following,
 )

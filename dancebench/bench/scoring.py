@@ -21,7 +21,7 @@ from dancebench.bench import plots
 from dancebench.bench.report import Section, Table
 from dancebench.body import Body
 from dancebench.errors import InputError
-from dancebench.metrics import detection, tracking
+from dancebench.metrics import beat_alignment, detection, tracking
 from dancebench.metrics import synthesis as synth_metrics
 from dancebench.metrics.truth import load_truth
 from dancebench.motion.kinematics import motion_beats
@@ -269,9 +269,9 @@ def _truth_beat_align(takes):
             truth = load_truth(take)
             fps = float(json.loads((Path(take) / "take.json").read_text())["fps"])
             kinematic = motion_beats(truth["joints3d"], fps)
-            for k, v in synth_metrics.beat_align(truth["beats"][:, 0], kinematic).items():
+            for k, v in beat_alignment.beat_align(truth["beats"][:, 0], kinematic).items():
                 out[f"synthesis.{scenario}-truth.beat_align_{k}"] = float(v)
-            out[f"synthesis.{scenario}-truth.beat_align_aist"] = synth_metrics.beat_align_aist(
+            out[f"synthesis.{scenario}-truth.beat_align_aist"] = beat_alignment.beat_align_aist(
                 truth["beats"][:, 0], truth["joints3d"], fps=fps)
     return out
 

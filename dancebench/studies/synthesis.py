@@ -10,7 +10,8 @@ from collections import OrderedDict
 
 import numpy as np
 
-from dancebench.metrics.synthesis import PAPER, beat_align
+from dancebench.metrics.beat_alignment import beat_align
+from dancebench.metrics.synthesis import PAPER
 from dancebench.motion.kinematics import motion_beats
 
 
