@@ -77,12 +77,12 @@ def test_true_tempo_is_the_average_of_the_true_beats(take, tmp_path):
     times = [0.0, 0.4, 0.8, 1.3, 1.8]
     (copy / "truth" / "beats.csv").write_text(
         "time_s,bar_position\n" + "".join(f"{t},1\n" for t in times))
-    keyposes, bpm = scoring._keyposes({"salsa-train": copy})
+    keyposes, bpm = scoring.motion.true_keyposes({"salsa-train": copy})
     assert keyposes["fig"]["upper"] == 6 and bpm == {"fig": pytest.approx(60 / 0.45)}
 
 
 def test_truth_beat_align_reference_rows(take):
-    ref = scoring._truth_beat_align({"random-train": take, "random-test": take})
+    ref = scoring.motion.truth_beat_align({"random-train": take, "random-test": take})
     assert sorted(ref) == sorted(f"synthesis.random-train-truth.beat_align_{k}" for k in (
         "motion_to_music", "music_to_motion", "harmonic_mean", "aist"))
     assert 0.0 <= ref["synthesis.random-train-truth.beat_align_aist"] <= 1.0

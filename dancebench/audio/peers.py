@@ -1,6 +1,7 @@
 """Peer beat trackers run beside ours on the same samples, for the side-by-side tables.
 
-Offers :func:`librosa_beats` (``librosa.beat.beat_track``, Ellis 2007).
+Offers :func:`librosa_beats` (``librosa.beat.beat_track``, Ellis 2007) and
+:func:`librosa_summary` (the same on an audio file, JSON-ready).
 """
 
 from __future__ import annotations
@@ -49,3 +50,11 @@ def librosa_beats(samples, sr, *, hop_length=128, start_bpm=130.0, tightness=100
     bpm = float(np.atleast_1d(tempo)[0])
     times = librosa.frames_to_time(frames, sr=sr, hop_length=hop_length)
     return times, (bpm if bpm > 0 and len(times) else None), seconds
+
+
+def librosa_summary(audio_path):
+    """Beats, tempo and wall time of librosa's beat tracker on an audio file (JSON-ready)."""
+    from dancebench.io import load_audio
+
+    beats, bpm, seconds = librosa_beats(*load_audio(audio_path))
+    return {"beats": [round(float(b), 4) for b in beats], "tempo_bpm": bpm, "seconds": seconds}

@@ -99,20 +99,11 @@ def _train_unit(args):
     return _run_unit(cache_root, fresh, "train", key, build)
 
 
-def librosa_summary(audio_path):
-    """Beats, tempo and wall time of librosa's beat tracker on an audio file (JSON-ready)."""
-    from dancebench.audio.peers import librosa_beats
-    from dancebench.io import load_audio
-
-    beats, bpm, seconds = librosa_beats(*load_audio(audio_path))
-    return {"beats": [round(float(b), 4) for b in beats], "tempo_bpm": bpm, "seconds": seconds}
-
-
 def _audio_unit(args):
     cache_root, fresh, key, audio_path, model = args
     from dancebench.audio import analyze
     from dancebench.audio.outputs import analyze_file
-    from dancebench.audio.peers import librosa_beats
+    from dancebench.audio.peers import librosa_beats, librosa_summary
 
     def build(d):
         # Warm the compiled kernels (numba) so the speed figures exclude compilation.
