@@ -9,10 +9,10 @@ from dancebench.audio.beats import beat_presence, beat_tempo_curve, track_beats
 from dancebench.audio.harmony import bass_chroma, chord_novelty, harmonic_period
 from dancebench.audio.onsets import spectral_flux, validate_samples
 from dancebench.audio.peers import librosa_beats
+from dancebench.audio.pulse import pulse_evidence
 from dancebench.audio.tempo import (
     parabolic_offset,
     periodicity,
-    pulse_evidence,
     tempo_curves,
     tempo_grid,
 )

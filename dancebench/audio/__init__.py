@@ -5,6 +5,7 @@ The audio half of Ofli et al. (ICASSP 2008). Modules:
 - :mod:`~dancebench.audio.onsets` -- spectral energy flux onset envelope;
 - :mod:`~dancebench.audio.tempo` -- autocorrelation periodicity, global tempo with an
   octave-error remedy, local tempo curve;
+- :mod:`~dancebench.audio.pulse` -- whether there is a beat at all (surrogate test);
 - :mod:`~dancebench.audio.beats` -- pulse-train phase and tempo-following beats;
 - :mod:`~dancebench.audio.levels` -- the metrical level of the beat, per stretch of music;
 - :mod:`~dancebench.audio.peers` -- peer trackers (librosa) for the side-by-side tables;
@@ -20,7 +21,7 @@ The entry point is :func:`analyze`, which runs the three rhythm stages on sample
 No beat, and the confidence of a beat
 -------------------------------------
 Every result carries its pulse evidence ``confidence``
-(:func:`~dancebench.audio.tempo.pulse_evidence`): how many standard deviations the
+(:func:`~dancebench.audio.pulse.pulse_evidence`): how many standard deviations the
 periodicity of its onsets stands above that of the same onsets shuffled in blocks,
 surrogates with every onset and no beat. "No beat" is reserved for audio whose pulse
 is indistinguishable from such noise, not for music below a score fitted on some music:
@@ -50,7 +51,8 @@ from dancebench.audio.harmony import bass_chroma, chord_novelty, harmonic_period
 from dancebench.audio.levels import choose_level
 from dancebench.audio.onsets import spectral_flux, validate_samples
 from dancebench.audio.peers import librosa_beats
-from dancebench.audio.tempo import global_tempo, pulse_evidence, tempo_curves
+from dancebench.audio.pulse import pulse_evidence
+from dancebench.audio.tempo import global_tempo, tempo_curves
 from dancebench.errors import InputError
 
 SAMPLE_RATE = 16000
@@ -85,7 +87,7 @@ class AudioAnalysis:
         Why no beat was found, else ``None``.
     confidence : float
         Pulse evidence in standard deviations above block-shuffled surrogates of the
-        envelope (:func:`~dancebench.audio.tempo.pulse_evidence`); 0 for a silent or
+        envelope (:func:`~dancebench.audio.pulse.pulse_evidence`); 0 for a silent or
         too short clip. No beat is reported below ``NOISE_Z``.
     presence : float
         :func:`~dancebench.audio.beats.beat_presence` of the beats (0 without beats).
