@@ -14,19 +14,6 @@ beats to within half a frame and consecutive segments touch.
 Feet stay on the floor: :func:`plant_feet` sets the root height so the lower ankle is at
 its rest height (0.07 m for the default body).
 
-Tracks (music only) for the synthesis demonstrations:
-
-- :func:`mixed_track` -- salsa, then belly, then salsa, with the genre intervals;
-- :func:`tempo_ramp_track` -- salsa slowed down, then sped up (``slow-fast`` curve);
-- :func:`unknown_track` -- music of neither training genre (genre ``none``): the card's
-  unknown style, one no rule was designed against (card ``paper``: rock or waltz).
-
-And music to train the genre models on (a labelled music collection, as the paper's
-genre HMMs had): :func:`salsa_music_track` and :func:`belly_music_track`, one genre at
-its typical tempo, option ``index`` (0, 1, ...) picking one of a seed's independent
-tracks; their streams are derived with ``MUSIC_KEY``, so they never repeat the music of
-a take or of a test track of any seed.
-
 And :func:`bvh_take`, a take driven by a motion-capture clip (:mod:`synth_data.bvh`).
 
 Every dance take and track is made from a *world card* (:mod:`synth_data.family`), the
@@ -51,40 +38,29 @@ from pathlib import Path
 
 import numpy as np
 
-from synth_data import choreography, family, figures, music
+from synth_data import choreography, figures, music
 from synth_data.bodies import default_body_spec, draw_body_spec
 from synth_data.bvh import load_bvh, resample, retarget
 from synth_data.errors import InputError
 from synth_data.humanoid import Humanoid
-from synth_data.performance import Performance, Track
+from synth_data.options import (
+    held_out_stream,
+    no_more_options,
+    option_float,
+    section_tempo,
+    typical_tempo,
+    world_of,
+)
+from synth_data.performance import Performance
 from synth_data.skeleton import Skeleton
 from synth_data.tempo import phase_to_time, tempo_curve, time_to_phase
 
-#: A ``ramp`` tempo curve of a performance ends this many times faster than it starts.
-RAMP_END = 1.1
 #: The first beat falls within this interval (s) after the start of the audio.
 FIRST_BEAT_S = (0.2, 0.6)
-#: Spawn key of the held-out (``*-test``) streams.
-HELD_OUT_KEY = 7919
-#: Spawn key of the genre training music (``*-music``) streams.
-MUSIC_KEY = 7927
-#: Genres of the ``unknown`` track of the paper's card.
-UNKNOWN_GENRES = ("rock", "waltz")
 
 
 def _body(spec=None):
     return Skeleton(spec or default_body_spec(), source="dancer" if spec else "default body")
-
-
-def _card(card):
-    """The world card a factory was given: a card dict, ``"paper"`` or None (the paper's)."""
-    if card is None or card == "paper":
-        return family.world_card(None, "paper")
-    if isinstance(card, str):
-        raise InputError(f"option card={card!r}: a factory needs the drawn card of a seed "
-                         f"(synth_data.family.world_card(seed, {card!r})), or 'paper'; "
-                         f"scenarios.generate and build draw it from the seed")
-    return family.check_card(card)
 
 
 def plant_feet(body, angles):
@@ -165,32 +141,6 @@ def dance(figure, body, tempo, *, n_frames, fps, first_beat_s, variability=1.0, 
     return angles, segments
 
 
-def _float(options, key, default):
-    value = options.pop(key, default)
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"option {key}={value!r}: expected a number") from None
-
-
-def _no_more(options, scenario):
-    if options:
-        raise InputError(f"scenario {scenario!r}: unknown options {sorted(options)}")
-
-
-def _held_out(rng, *key):
-    """An independent stream derived from ``rng`` (default: for the held-out test takes)."""
-    return np.random.default_rng(np.random.SeedSequence(int(rng.integers(2**63)),
-                                                        spawn_key=key or (HELD_OUT_KEY,)))
-
-
-def _tempo(kind, bpm, duration_s, entry, rng):
-    """The tempo curve of a take or section: ``kind``, a drift of the card's depth."""
-    if kind == "drift":
-        return tempo_curve("drift", bpm, duration_s, depth=entry["drift"], rng=rng)
-    return tempo_curve(kind, bpm, duration_s, end_bpm=RAMP_END * bpm)
-
-
 def performance(genre, preset, rng, *, scenario, card=None, bpm=None, variability=1.0,
                 tempo_kind=None):
     """A dancer performing the genre's figure to synthesised music.
@@ -219,7 +169,7 @@ def performance(genre, preset, rng, *, scenario, card=None, bpm=None, variabilit
         With the card, the dancer's ``body_spec`` (None: the default body) and the
         card's rig as ``rig_options``.
     """
-    card = _card(card)
+    card = world_of(card)
     entry = card["genres"][genre]
     tempo_rng, music_rng, motion_rng = rng.spawn(3)
     spec = draw_body_spec(rng.spawn(1)[0]) if card["dancer"] == "family" else None
@@ -231,7 +181,7 @@ def performance(genre, preset, rng, *, scenario, card=None, bpm=None, variabilit
     first_beat = float(tempo_rng.uniform(*FIRST_BEAT_S))
     if tempo_kind is None:
         tempo_kind = "drift" if entry["drift"] > 0 else "constant"
-    tempo = _tempo(tempo_kind, bpm, duration, entry, tempo_rng)
+    tempo = section_tempo(tempo_kind, bpm, duration, entry, tempo_rng)
     audio, beats = music.render(genre, tempo, duration_s=duration,
                                 sample_rate=preset.sample_rate, first_beat_s=first_beat,
                                 rng=music_rng, style=entry["style"])
@@ -251,11 +201,11 @@ def _dance_factory(genre, split):
     scenario = f"{genre}-{split}"
 
     def factory(preset, rng, *, card=None, **options):
-        bpm = _float(options, "bpm", None) if "bpm" in options else None
-        variability = _float(options, "variability", 1.0)
+        bpm = option_float(options, "bpm", None) if "bpm" in options else None
+        variability = option_float(options, "variability", 1.0)
         tempo_kind = options.pop("tempo_kind", None)
-        _no_more(options, scenario)
-        stream = _held_out(rng) if split == "test" else rng
+        no_more_options(options, scenario)
+        stream = held_out_stream(rng) if split == "test" else rng
         return performance(genre, preset, stream, scenario=scenario, card=card,
                            variability=variability, bpm=bpm,
                            tempo_kind=None if tempo_kind is None else str(tempo_kind))
@@ -272,126 +222,6 @@ belly_train_take = _dance_factory("belly", "train")
 belly_test_take = _dance_factory("belly", "test")
 
 
-# ---------------------------------------------------------------- tracks
-def _sections(parts, preset, rng, scenario, card):
-    """Music sections back to back, each ending on its own next beat.
-
-    ``parts`` lists ``(genre, tempo_kind, bpm, fraction of the duration)``; a dance
-    genre plays in the card's style, and a ``constant`` section drifts as the card says.
-    Returns a Track.
-    """
-    total = preset.n_frames / preset.fps
-    audio, beats, tempo, genres, start = [], [], [], [], 0.0
-    for i, ((genre, kind, bpm, share), part_rng) in enumerate(
-            zip(parts, rng.spawn(len(parts)), strict=True)):
-        first = float(part_rng.uniform(*FIRST_BEAT_S)) if i == 0 else 0.0
-        want = total - start if i == len(parts) - 1 else share * total
-        entry = card["genres"].get(genre, {"style": None, "drift": 0.0})
-        if kind == "constant" and entry["drift"] > 0:
-            kind = "drift"
-        curve = _tempo(kind, bpm, want, entry, part_rng)
-        if i < len(parts) - 1:  # end on the beat after the wanted length
-            n = np.ceil(time_to_phase(curve, [want], first_beat_s=first)[0])
-            want = float(phase_to_time(curve, [n], first_beat_s=first)[0])
-        samples = int(round((start + want) * preset.sample_rate)) - \
-            int(round(start * preset.sample_rate))
-        a, b = music.render(genre, curve, duration_s=samples / preset.sample_rate,
-                            sample_rate=preset.sample_rate, first_beat_s=first, rng=part_rng,
-                            style=entry["style"])
-        audio.append(a)
-        beats.append(b[b[:, 0] < want - 1e-9] + [start, 0.0])  # the next section's first beat
-        tempo.append(curve + [start, 0.0])
-        genres.append((start, start + want, genre))
-        start += want
-    return Track(scenario=scenario, audio=np.concatenate(audio)[:int(round(
-        total * preset.sample_rate))], sample_rate=preset.sample_rate,
-        beats=np.concatenate(beats), tempo=np.concatenate(tempo), genres=genres,
-        config={"sections": [list(p) for p in parts]}, card=card)
-
-
-def _typical(genre, rng, card):
-    """A take's tempo of a dance genre: the card's typical tempo within its spread."""
-    entry = card["genres"][genre]
-    spread = entry["tempo_spread"]
-    return entry["bpm"] * (1 + rng.uniform(-spread, spread))
-
-
-def mixed_track(preset, rng, *, card=None, **options):
-    """Salsa, then belly dance, then salsa (each about a third); genre intervals in truth."""
-    _no_more(options, "mixed")
-    card = _card(card)
-    parts = [(g, "constant", _typical(g, rng, card), 1 / 3) for g in ("salsa", "belly", "salsa")]
-    return _sections(parts, preset, rng, "mixed", card)
-
-
-def tempo_ramp_track(preset, rng, *, card=None, **options):
-    """Salsa slowed down, then sped up (option ``depth``, default 0.25 of the tempo)."""
-    depth = _float(options, "depth", 0.25)
-    _no_more(options, "tempo-ramp")
-    card = _card(card)
-    total = preset.n_frames / preset.fps
-    bpm = _typical("salsa", rng, card)
-    first = float(rng.uniform(*FIRST_BEAT_S))
-    curve = tempo_curve("slow-fast", bpm, total, depth=depth)
-    audio, beats = music.render("salsa", curve, duration_s=total,
-                                sample_rate=preset.sample_rate, first_beat_s=first, rng=rng,
-                                style=card["genres"]["salsa"]["style"])
-    return Track(scenario="tempo-ramp", audio=audio, sample_rate=preset.sample_rate,
-                 beats=beats, tempo=curve, genres=[(0.0, total, "salsa")],
-                 config={"bpm": float(bpm), "depth": depth, "first_beat_s": first}, card=card)
-
-
-def unknown_track(preset, rng, *, card=None, **options):
-    """Music of neither training genre (genre ``none``): the card's unknown style.
-
-    Option ``style`` picks one of the paper's (rock, waltz) or of the styles no rule
-    saw (:data:`synth_data.music.UNKNOWN_STYLES`). Without it the paper's card draws rock
-    or waltz from ``rng``. The tempo is the card's unknown tempo, or (paper) the style's
-    typical tempo within the paper's spread.
-    """
-    card = _card(card)
-    known = UNKNOWN_GENRES + tuple(music.UNKNOWN_STYLES)
-    style = options.pop("style", None) or card["unknown"]["style"] or \
-        UNKNOWN_GENRES[int(rng.integers(len(UNKNOWN_GENRES)))]
-    _no_more(options, "unknown")
-    if style not in known:
-        raise InputError(f"unknown: style {style!r} not one of {known}")
-    if card["unknown"]["bpm"] is not None:
-        bpm = card["unknown"]["bpm"]
-    else:
-        bpm = music.GENRES[style]["bpm"] * (1 + rng.uniform(-family.TEMPO_SPREAD,
-                                                             family.TEMPO_SPREAD))
-    track = _sections([(style, "constant", bpm, 1.0)], preset, rng, "unknown", card)
-    track.genres = [(a, b, "none") for a, b, _ in track.genres]
-    track.config["style"] = style
-    return track
-
-
-def _music_factory(genre):
-    scenario = f"{genre}-music"
-
-    def factory(preset, rng, *, card=None, **options):
-        index = _float(options, "index", 0)
-        _no_more(options, scenario)
-        if index < 0 or index != int(index):
-            raise InputError(f"{scenario}: option index={index:g} must be a whole number >= 0")
-        card = _card(card)
-        stream = _held_out(rng, MUSIC_KEY, int(index))
-        parts = [(genre, "constant", _typical(genre, stream, card), 1.0)]
-        track = _sections(parts, preset, stream, scenario, card)
-        track.config["index"] = int(index)
-        return track
-
-    factory.__name__ = f"{genre}_music_track"
-    factory.__doc__ = (f"{genre.capitalize()} music alone, at the card's typical tempo and in "
-                       f"its style, to train the genre models on (options: card, index).")
-    return factory
-
-
-salsa_music_track = _music_factory("salsa")
-belly_music_track = _music_factory("belly")
-
-
 # ---------------------------------------------------------------- real motion
 def bvh_take(preset, rng, *, card=None, **options):
     """A take driven by a motion-capture clip (option ``bvh=FILE``), to salsa music.
@@ -404,7 +234,7 @@ def bvh_take(preset, rng, *, card=None, **options):
     ``card`` is accepted and ignored.
     """
     path = options.pop("bvh", None)
-    _no_more(options, "bvh")
+    no_more_options(options, "bvh")
     if path is None:
         raise InputError("scenario 'bvh' needs a motion-capture file: --set bvh=FILE.bvh")
     body = _body()
@@ -414,7 +244,7 @@ def bvh_take(preset, rng, *, card=None, **options):
     angles = angles[np.minimum(np.arange(n), len(angles) - 1)]
     duration = n / preset.fps
     first = float(rng.uniform(*FIRST_BEAT_S))
-    tempo = tempo_curve("constant", _typical("salsa", rng, _card(None)), duration)
+    tempo = tempo_curve("constant", typical_tempo("salsa", rng, world_of(None)), duration)
     audio, beats = music.render("salsa", tempo, duration_s=duration,
                                 sample_rate=preset.sample_rate, first_beat_s=first, rng=rng)
     return Performance(

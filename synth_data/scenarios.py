@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth_data import dances, family
+from synth_data import dances, family, tracks
 from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError, UnknownNameError
 from synth_data.motion import random_motion
@@ -328,9 +328,9 @@ for _name, _kind, _tags, _factory in (
         ("salsa-test", "take", ("dance", "test", "paper"), dances.salsa_test_take),
         ("belly-test", "take", ("dance", "test", "paper"), dances.belly_test_take),
         ("bvh", "take", ("dance", "real"), dances.bvh_take),
-        ("mixed", "track", ("music", "demo", "paper"), dances.mixed_track),
-        ("tempo-ramp", "track", ("music", "demo", "paper"), dances.tempo_ramp_track),
-        ("unknown", "track", ("music", "demo", "paper"), dances.unknown_track),
-        ("salsa-music", "track", ("music", "train"), dances.salsa_music_track),
-        ("belly-music", "track", ("music", "train"), dances.belly_music_track)):
+        ("mixed", "track", ("music", "demo", "paper"), tracks.mixed_track),
+        ("tempo-ramp", "track", ("music", "demo", "paper"), tracks.tempo_ramp_track),
+        ("unknown", "track", ("music", "demo", "paper"), tracks.unknown_track),
+        ("salsa-music", "track", ("music", "train"), tracks.salsa_music_track),
+        ("belly-music", "track", ("music", "train"), tracks.belly_music_track)):
     register(_name, kind=_kind, tags=_tags)(_factory)

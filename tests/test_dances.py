@@ -3,7 +3,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from synth_data import dances, family, scenarios
+from synth_data import dances, family, scenarios, tracks
 from synth_data.bodies import default_body_spec
 from synth_data.choreography import default_figure
 from synth_data.errors import InputError, UnknownNameError
@@ -86,7 +86,7 @@ def test_held_out_takes_differ_from_training_takes_of_the_same_seed():
 
 @pytest.mark.parametrize("seed", range(4))
 def test_mixed_track_is_salsa_then_belly_then_salsa(seed):
-    track = dances.mixed_track(SHORT, np.random.default_rng(seed))
+    track = tracks.mixed_track(SHORT, np.random.default_rng(seed))
     assert [g for _, _, g in track.genres] == ["salsa", "belly", "salsa"]
     edges = [track.genres[0][0]] + [e for _, e, _ in track.genres]
     assert edges[0] == 0.0 and edges[-1] == pytest.approx(SHORT.duration_s)
@@ -100,7 +100,7 @@ def test_mixed_track_is_salsa_then_belly_then_salsa(seed):
 
 
 def test_tempo_ramp_slows_down_then_speeds_up():
-    track = dances.tempo_ramp_track(SHORT, np.random.default_rng(0))
+    track = tracks.tempo_ramp_track(SHORT, np.random.default_rng(0))
     bpm = 60.0 / np.diff(track.beats[:, 0])
     slow, fast = np.argmin(bpm), np.argmax(bpm)
     assert 0 < slow < fast
@@ -108,8 +108,8 @@ def test_tempo_ramp_slows_down_then_speeds_up():
 
 
 def test_unknown_track_is_neither_genre():
-    for style in dances.UNKNOWN_GENRES:
-        track = dances.unknown_track(SHORT, np.random.default_rng(0), style=style)
+    for style in tracks.UNKNOWN_GENRES:
+        track = tracks.unknown_track(SHORT, np.random.default_rng(0), style=style)
         assert track.genres == [(0.0, pytest.approx(SHORT.duration_s), "none")]
         assert track.config["style"] == style
 
@@ -122,7 +122,7 @@ def test_music_tracks_are_one_genre_and_new_music_for_every_index(genre):
     assert not np.array_equal(first.audio, second.audio)
     # never the music of a take, or of a test track, of the same seed
     n = len(first.audio) // 3
-    mixed = dances.mixed_track(SHORT, np.random.default_rng(0))
+    mixed = tracks.mixed_track(SHORT, np.random.default_rng(0))
     take = scenarios.get(f"{genre}-train").factory(SHORT, np.random.default_rng(0))
     for other in (mixed.audio[:n], mixed.audio[n:2 * n], take.audio[:n]):
         assert abs(np.corrcoef(first.audio[:n], other[:n])[0, 1]) < 0.5
@@ -154,7 +154,7 @@ def test_options_are_converted_and_checked():
     with pytest.raises(InputError, match="unknown tempo curve kind 'jumpy'"):
         dances.belly_train_take(PRESETS["smoke"], np.random.default_rng(0), tempo_kind="jumpy")
     with pytest.raises(InputError, match="style 'polka' not one of"):
-        dances.unknown_track(PRESETS["smoke"], np.random.default_rng(0), style="polka")
+        tracks.unknown_track(PRESETS["smoke"], np.random.default_rng(0), style="polka")
 
 
 def test_more_key_poses_than_frames_per_repetition_is_rejected(body):
