@@ -6,9 +6,10 @@ the renderer nor the take writer, so the tracker is tested on known detections.
 
 import numpy as np
 
-from dancebench.body import Body, matrix_to_expmap
+from dancebench.body import Body
 from dancebench.capture.cameras import Camera, CameraGroup
 from dancebench.capture.markers import MarkerDetections, marker_colour_groups
+from dancebench.rotations import matrix_to_expmap
 from synth_data.bodies import default_body_spec
 
 

@@ -1,8 +1,9 @@
 import numpy as np
 import pytest
 
-from dancebench.body import Body, expmap_to_matrix, matrix_to_expmap
+from dancebench.body import Body
 from dancebench.errors import InputError
+from dancebench.rotations import expmap_to_matrix, matrix_to_expmap
 from synth_data.bodies import default_body_spec
 
 

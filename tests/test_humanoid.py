@@ -2,7 +2,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from dancebench.body import Body, expmap_to_matrix
+from dancebench.body import Body
+from dancebench.rotations import expmap_to_matrix
 from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError
 from synth_data.humanoid import MARKER_GAP_M, Humanoid, build_mjcf, expmap_to_quat

@@ -2,9 +2,10 @@ import numpy as np
 import pytest
 from capture_world import default_body, smooth_motion
 
-from dancebench.body import Body, expmap_to_matrix, matrix_to_expmap
+from dancebench.body import Body
 from dancebench.errors import InputError
 from dancebench.metrics import tracking
+from dancebench.rotations import expmap_to_matrix, matrix_to_expmap
 from synth_data.bodies import default_body_spec
 from synth_data.humanoid import Humanoid
 from synth_data.skeleton import Skeleton

@@ -39,8 +39,8 @@ import cv2
 import numpy as np
 import tomli_w
 
-from dancebench.body import expmap_to_matrix
 from dancebench.errors import InputError
+from dancebench.rotations import expmap_to_matrix
 
 _FIELDS = ("name", "size", "matrix", "distortions", "rotation", "translation")
 

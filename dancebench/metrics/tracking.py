@@ -52,8 +52,9 @@ from collections import OrderedDict
 
 import numpy as np
 
-from dancebench.body import GROUPS, expmap_to_matrix
+from dancebench.body import GROUPS
 from dancebench.errors import InputError
+from dancebench.rotations import expmap_to_matrix
 
 THRESHOLD_MM = 50.0
 

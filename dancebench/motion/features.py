@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dancebench.body import expmap_to_matrix, matrix_to_expmap
 from dancebench.errors import InputError
+from dancebench.rotations import expmap_to_matrix, matrix_to_expmap
 
 
 def heading(rotvec):

@@ -1,0 +1,72 @@
+"""Rotations as exponential maps (rotation vectors): Rodrigues' formula both ways, vectorised.
+
+An exponential map ``v`` is a rotation about the unit axis ``v / |v|`` by the angle
+``|v|`` radians (Grassia, "Practical parameterization of rotations using the exponential
+map", J. Graphics Tools 3(3), 1998). Both functions act on any leading shape.
+
+Offers :func:`expmap_to_matrix` and :func:`matrix_to_expmap`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def expmap_to_matrix(v):
+    """Rotation matrices from exponential maps (Rodrigues' formula).
+
+    Parameters
+    ----------
+    v : np.ndarray [shape=(..., 3)]
+        Rotation vectors: axis times angle in radians.
+
+    Returns
+    -------
+    R : np.ndarray [shape=(..., 3, 3)]
+        Rotation matrices. Near zero angle the second-order Taylor series is used.
+    """
+    v = np.asarray(v, dtype=float)
+    theta2 = np.einsum("...i,...i->...", v, v)
+    theta = np.sqrt(theta2)
+    small = theta2 < 1e-12
+    safe = np.where(small, 1.0, theta)
+    a = np.where(small, 1.0 - theta2 / 6.0, np.sin(safe) / safe)
+    b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / np.where(small, 1.0, theta2))
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    zero = np.zeros_like(x)
+    K = np.stack([zero, -z, y, z, zero, -x, -y, x, zero], axis=-1).reshape(v.shape[:-1] + (3, 3))
+    eye = np.broadcast_to(np.eye(3), K.shape)
+    return eye + a[..., None, None] * K + b[..., None, None] * (K @ K)
+
+
+def matrix_to_expmap(R):
+    """Exponential maps from rotation matrices, angle in ``[0, pi]``.
+
+    Parameters
+    ----------
+    R : np.ndarray [shape=(..., 3, 3)]
+        Rotation matrices.
+
+    Returns
+    -------
+    v : np.ndarray [shape=(..., 3)]
+        Rotation vectors. For angles within 1e-6 of pi the axis is taken from the
+        symmetric part of ``R``; its sign is then arbitrary.
+    """
+    R = np.asarray(R, dtype=float)
+    cos = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
+    theta = np.arccos(cos)
+    w = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
+                  R[..., 1, 0] - R[..., 0, 1]], axis=-1)
+    sin = np.sin(theta)
+    small = theta < 1e-8
+    scale = np.where(small, 0.5 + theta**2 / 12.0, theta / (2.0 * np.where(small, 1.0, sin)))
+    v = scale[..., None] * w
+    near_pi = np.pi - theta < 1e-6
+    if np.any(near_pi):
+        S = (R[near_pi] + np.eye(3)) / 2.0
+        diag = np.clip(np.diagonal(S, axis1=-2, axis2=-1), 0.0, None)
+        k = np.argmax(diag, axis=-1)
+        axis = S[np.arange(len(k)), k] / np.sqrt(diag[np.arange(len(k)), k])[:, None]
+        v[near_pi] = axis * theta[near_pi][:, None]
+    return v
