@@ -40,7 +40,7 @@ import numpy as np
 
 from synth_data import choreography, figures, music
 from synth_data.bodies import default_body_spec, draw_body_spec
-from synth_data.bvh import load_bvh, resample, retarget
+from synth_data.bvh import load_bvh, resample
 from synth_data.errors import InputError
 from synth_data.humanoid import Humanoid
 from synth_data.options import (
@@ -52,6 +52,7 @@ from synth_data.options import (
     world_of,
 )
 from synth_data.performance import Performance
+from synth_data.retarget import retarget
 from synth_data.skeleton import Skeleton
 from synth_data.tempo import phase_to_time, tempo_curve, time_to_phase
 
@@ -227,7 +228,7 @@ def bvh_take(preset, rng, *, card=None, **options):
     """A take driven by a motion-capture clip (option ``bvh=FILE``), to salsa music.
 
     The clip is resampled to the preset's fps, retargeted onto the default body
-    (:func:`synth_data.bvh.retarget`), its feet planted, and cut or held at its last
+    (:func:`synth_data.retarget.retarget`), its feet planted, and cut or held at its last
     frame to the preset's length. The music is synthesised salsa at the typical tempo;
     the motion is not locked to it, so there are no figure segments (one ``bvh``
     segment spans the take) and no key-pose truth. The clip is its own world: a

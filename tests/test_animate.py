@@ -10,7 +10,8 @@ from dancebench.animate.bvh import bvh_text, write_bvh
 from dancebench.animate.stick import render_frames, write_animation
 from dancebench.errors import InputError
 from dancebench.motion.schedule import Entry
-from synth_data.bvh import AXES, parse_bvh
+from synth_data.bvh import parse_bvh
+from synth_data.retarget import AXES
 
 #: BVH values are written with 6 decimals: joint positions agree to about a micrometre.
 BVH_POSITION_TOL_M = 1e-5

@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 
 from synth_data.bodies import default_body_spec
-from synth_data.bvh import body_frame, load_bvh, parse_bvh, resample, retarget
+from synth_data.bvh import load_bvh, parse_bvh, resample
 from synth_data.errors import InputError
 from synth_data.humanoid import Humanoid
+from synth_data.retarget import body_frame, retarget
 from synth_data.skeleton import Skeleton
 
 REALDATA = Path(__file__).resolve().parents[1].parent / "shared" / "realdata"
