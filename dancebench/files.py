@@ -65,7 +65,13 @@ def sha256_file(path, *, chunk=1 << 20):
 
 
 def short_repr(value, limit=60):
-    """``repr`` of a value read from a file, cut to ``limit`` characters for a message."""
+    """``repr`` of a value read from a file, cut to ``limit`` characters for a message.
+
+    Examples
+    --------
+    >>> short_repr("x" * 100, limit=10)
+    "'xxxxxx..."
+    """
     text = repr(value)
     return text if len(text) <= limit else text[:limit] + "..."
 

@@ -24,6 +24,15 @@ def expmap_to_matrix(v):
     -------
     R : np.ndarray [shape=(..., 3, 3)]
         Rotation matrices. Near zero angle the second-order Taylor series is used.
+
+    Examples
+    --------
+    A quarter turn about z takes x to y:
+
+    >>> import numpy as np
+    >>> R = expmap_to_matrix([0.0, 0.0, np.pi / 2])
+    >>> np.round(R @ [1.0, 0.0, 0.0], 6) + 0.0
+    array([0., 1., 0.])
     """
     v = np.asarray(v, dtype=float)
     theta2 = np.einsum("...i,...i->...", v, v)
@@ -52,6 +61,13 @@ def matrix_to_expmap(R):
     v : np.ndarray [shape=(..., 3)]
         Rotation vectors. For angles within 1e-6 of pi the axis is taken from the
         symmetric part of ``R``; its sign is then arbitrary.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> v = np.array([0.1, -0.2, 0.3])
+    >>> bool(np.allclose(matrix_to_expmap(expmap_to_matrix(v)), v))
+    True
     """
     R = np.asarray(R, dtype=float)
     cos = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)

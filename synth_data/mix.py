@@ -40,7 +40,13 @@ def layer(*sounds):
 
 
 def midi_hz(note):
-    """Frequency (Hz) of MIDI note numbers (A4 = 69 = 440 Hz)."""
+    """Frequency (Hz) of MIDI note numbers (A4 = 69 = 440 Hz).
+
+    Examples
+    --------
+    >>> float(midi_hz(69)), float(midi_hz(81))
+    (440.0, 880.0)
+    """
     return 440.0 * 2.0 ** ((np.asarray(note, dtype=float) - 69.0) / 12.0)
 
 

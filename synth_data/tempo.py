@@ -106,6 +106,12 @@ def tempo_curve(kind, bpm, duration_s, *, end_bpm=None, depth=None, rng=None):
     -------
     tempo : np.ndarray [shape=(K, 2)]
         Rows of ``(time_s, bpm)``, validated.
+
+    Examples
+    --------
+    >>> tempo_curve("ramp", 100.0, 10.0, end_bpm=120.0)
+    array([[  0., 100.],
+           [ 10., 120.]])
     """
     if not duration_s > 0:
         raise InputError(f"tempo curve duration must be > 0 s, got {duration_s}")

@@ -255,6 +255,16 @@ def beat_tempo_curve(beats, *, span=3):
     -------
     curve : np.ndarray [shape=(B - 1, 2)]
         Rows ``(time_s, bpm)`` at the midpoints between consecutive beats.
+
+    Examples
+    --------
+    Beats half a second apart are 120 BPM, dated between the beats:
+
+    >>> import numpy as np
+    >>> beat_tempo_curve(np.array([0.0, 0.5, 1.0, 1.5]))
+    array([[  0.25, 120.  ],
+           [  0.75, 120.  ],
+           [  1.25, 120.  ]])
     """
     intervals = np.diff(beats)
     padded = np.pad(intervals, span // 2, mode="edge")

@@ -84,6 +84,14 @@ def tempo_grid(bpm_min=60.0, bpm_max=200.0, *, step=0.005):
     -------
     bpm : np.ndarray [shape=(G,)]
         Candidate tempi, increasing, from ``bpm_min`` to ``bpm_max``.
+
+    Examples
+    --------
+    A log-spaced grid, one step of 0.5 % apart:
+
+    >>> grid = tempo_grid(60.0, 200.0)
+    >>> float(grid[0]), round(float(grid[1] / grid[0]), 3)
+    (60.0, 1.005)
     """
     if not 0 < bpm_min < bpm_max:
         raise InputError(f"tempo range must satisfy 0 < bpm_min < bpm_max, got "

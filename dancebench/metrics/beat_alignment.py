@@ -43,7 +43,15 @@ def check_times(x, name):
 
 
 def beat_align_score(events, targets, *, sigma_s=SIGMA_S):
-    """Mean Gaussian closeness of each event to its nearest target (module docstring)."""
+    """Mean Gaussian closeness of each event to its nearest target (module docstring).
+
+    Examples
+    --------
+    An event on a target scores 1, one sigma (50 ms) away ``exp(-1/2)``:
+
+    >>> round(beat_align_score([1.0, 2.05], [1.0, 2.0]), 4)
+    0.8033
+    """
     e, t = check_times(events, "events"), check_times(targets, "targets")
     if len(e) == 0:
         return float("nan")

@@ -76,6 +76,15 @@ def beat_scores(reference, estimated, *, trim_s=None):
     -------
     scores : OrderedDict
         ``f_measure``, ``cmlt``, ``amlt``, ``cemgil`` in [0, 1], and ``trim_s``.
+
+    Examples
+    --------
+    Beats 40 ms late are still within the 70 ms F-measure window:
+
+    >>> import numpy as np
+    >>> ref = np.arange(0.0, 10.0, 0.5)
+    >>> float(beat_scores(ref, ref + 0.04)["f_measure"])
+    1.0
     """
     reference = _beats(reference, "reference beats")
     estimated = _beats(estimated, "estimated beats")
@@ -112,6 +121,13 @@ def reference_tempo(curve):
     Returns
     -------
     bpm : float
+
+    Examples
+    --------
+    Four seconds at 120 BPM, then one at 180:
+
+    >>> reference_tempo([[0.0, 120.0], [4.0, 120.0], [4.01, 180.0], [5.0, 180.0]])
+    120.0
     """
     curve = _curve(curve, "reference tempo")
     grid = np.arange(curve[0, 0], curve[-1, 0] + GRID_S / 2, GRID_S)
@@ -119,19 +135,39 @@ def reference_tempo(curve):
 
 
 def tempo_error_bpm(reference_bpm, estimated_bpm):
-    """Estimated minus reference tempo in BPM (NaN when no tempo was estimated)."""
+    """Estimated minus reference tempo in BPM (NaN when no tempo was estimated).
+
+    Examples
+    --------
+    >>> tempo_error_bpm(120.0, 123.0), tempo_error_bpm(120.0, None)
+    (3.0, nan)
+    """
     return float("nan") if estimated_bpm is None else float(estimated_bpm - reference_bpm)
 
 
 def acc1(reference_bpm, estimated_bpm, *, tolerance=TEMPO_TOLERANCE):
-    """True when the estimate is within ``tolerance`` (relative) of the reference."""
+    """True when the estimate is within ``tolerance`` (relative) of the reference.
+
+    Examples
+    --------
+    >>> acc1(120.0, 124.0), acc1(120.0, 130.0), acc1(120.0, None)
+    (True, False, False)
+    """
     if estimated_bpm is None:
         return False
     return bool(abs(estimated_bpm / reference_bpm - 1.0) <= tolerance)
 
 
 def acc2(reference_bpm, estimated_bpm, *, tolerance=TEMPO_TOLERANCE):
-    """Acc1 against the reference times 1, 2, 1/2, 3 or 1/3 (octave errors forgiven)."""
+    """Acc1 against the reference times 1, 2, 1/2, 3 or 1/3 (octave errors forgiven).
+
+    Examples
+    --------
+    Half the tempo is an octave error, forgiven by Acc2 but not by Acc1:
+
+    >>> acc1(184.0, 92.0), acc2(184.0, 92.0)
+    (False, True)
+    """
     return any(acc1(reference_bpm * f, estimated_bpm, tolerance=tolerance)
                for f in ACC2_FACTORS)
 

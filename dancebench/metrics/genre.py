@@ -74,6 +74,15 @@ def window_accuracy(reference, windows, *, known_genres=None):
     -------
     accuracy : float
         In [0, 1]; NaN when no window centre lies inside the reference.
+
+    Examples
+    --------
+    Two of three window centres fall where the reference says salsa:
+
+    >>> ref = [(0.0, 6.0, "salsa")]
+    >>> windows = [(0.0, 2.0, "salsa"), (2.0, 4.0, "belly"), (4.0, 6.0, "salsa")]
+    >>> round(window_accuracy(ref, windows), 3)
+    0.667
     """
     reference = _intervals(reference)
     centres, genres = _centres(windows)
@@ -84,7 +93,13 @@ def window_accuracy(reference, windows, *, known_genres=None):
 
 
 def unknown_rate(windows):
-    """Share of windows labelled ``"unknown"``."""
+    """Share of windows labelled ``"unknown"``.
+
+    Examples
+    --------
+    >>> unknown_rate([(0.0, 3.0, "unknown"), (3.0, 6.0, "salsa")])
+    0.5
+    """
     _, genres = _centres(windows)
     return float(np.mean([g == UNKNOWN for g in genres]))
 

@@ -98,6 +98,16 @@ def mean_repetition(sequences, n_frames):
     Returns
     -------
     mean : np.ndarray [shape=(n_frames, D)]
+
+    Examples
+    --------
+    Two repetitions of different lengths, averaged over figure phase:
+
+    >>> import numpy as np
+    >>> a = np.array([[0.0], [1.0], [2.0], [1.0]])
+    >>> b = np.array([[0.0], [2.0], [0.0], [2.0], [4.0], [2.0]])
+    >>> mean_repetition([a, b], 2).ravel()
+    array([0., 2.])
     """
     phase = np.arange(n_frames) / n_frames
     return np.mean([np.stack([np.interp(phase * len(s), np.arange(len(s)), col, period=len(s))
