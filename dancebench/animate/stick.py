@@ -113,7 +113,7 @@ def write_animation(path, body, motion, fps, *, audio_path=None, timeline=(), **
     **view
         ``size``, ``azimuth_deg``, ``elevation_deg``, ``distance_m``.
     """
-    import imageio_ffmpeg
+    import imageio_ffmpeg  # heavy import (start-up time), loaded only when a video is muxed
 
     if audio_path is not None and not Path(audio_path).is_file():
         raise InputError(f"{audio_path}: audio to mux not found")

@@ -38,11 +38,11 @@ def plot_figure3(samples, sr, analysis, *, true_beats=None, span_s=None, path=No
     -------
     figure : matplotlib.figure.Figure
     """
-    import matplotlib
+    import matplotlib  # heavy import (start-up time), loaded only when a figure is drawn
 
     matplotlib.use("Agg")
-    import librosa
-    import matplotlib.pyplot as plt
+    import librosa  # heavy import, as above
+    import matplotlib.pyplot as plt  # heavy import, as above
 
     samples = np.asarray(samples, dtype=np.float32)
     start, end = span_s if span_s is not None else (0.0, len(samples) / sr)

@@ -6,7 +6,11 @@ Offers :func:`librosa_beats` (``librosa.beat.beat_track``, Ellis 2007) and
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
+
+from dancebench.io import load_audio
 
 
 def librosa_beats(samples, sr, *, hop_length=128, start_bpm=130.0, tightness=100.0):
@@ -38,9 +42,7 @@ def librosa_beats(samples, sr, *, hop_length=128, start_bpm=130.0, tightness=100
     seconds : float
         Wall-clock time of the call.
     """
-    import time
-
-    import librosa
+    import librosa  # heavy import (start-up time), loaded only when librosa is compared
 
     began = time.perf_counter()
     tempo, frames = librosa.beat.beat_track(y=np.asarray(samples, dtype=np.float32), sr=sr,
@@ -54,7 +56,5 @@ def librosa_beats(samples, sr, *, hop_length=128, start_bpm=130.0, tightness=100
 
 def librosa_summary(audio_path):
     """Beats, tempo and wall time of librosa's beat tracker on an audio file (JSON-ready)."""
-    from dancebench.io import load_audio
-
     beats, bpm, seconds = librosa_beats(*load_audio(audio_path))
     return {"beats": [round(float(b), 4) for b in beats], "tempo_bpm": bpm, "seconds": seconds}

@@ -16,9 +16,15 @@ every seed give a zero-width interval and are reported as not significant.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 from scipy import stats
+
+from dancebench.bench.executor import Executor
+from dancebench.bench.pipeline import run_bench
+from dancebench.bench.seeds import check_report_seeds
+from dancebench.errors import InputError
 
 CONFIDENCE = 0.95
 
@@ -95,8 +101,6 @@ def compare_table(names, runs):
 def _bench_unit(args):
     """One (configuration, seed) bench run in a worker; returns its flat metrics."""
     preset, seed, config, out, cache_root, dev = args
-    from dancebench.bench.executor import Executor
-    from dancebench.bench.pipeline import run_bench
 
     with Executor("serial", progress=False) as serial:
         return run_bench(preset, [seed], out, config=config, cache_root=cache_root,
@@ -128,16 +132,10 @@ def run_compare(configs, *, seeds, preset, out, executor, cache_root=".cache/ben
     table : str
         The markdown table (also written to ``OUT/compare.md``).
     """
-    from pathlib import Path
-
-    from dancebench.bench.seeds import check_report_seeds
-
     check_report_seeds(seeds, allow_dev=dev)
     out = Path(out)
     names = [c.name for c in configs]
     if len(set(names)) != len(names):
-        from dancebench.errors import InputError
-
         raise InputError(f"configuration names must differ to be compared: {names}")
     units = [(preset, seed, cfg, str(out / cfg.name / f"seed{seed}"), str(cache_root), dev)
              for cfg in configs for seed in seeds]

@@ -49,7 +49,7 @@ class Executor:
             self._pool = cf.ProcessPoolExecutor(max_workers=workers or os.cpu_count(),
                                                 mp_context=ctx)
         elif kind == "dask":
-            from distributed import Client
+            from distributed import Client  # optional and heavy: only for --scheduler
 
             try:
                 self._client = Client(address, timeout=f"{timeout_s}s")
@@ -93,7 +93,7 @@ class Executor:
                         "the system, e.g. out of memory, or crashed in a native library); "
                         "finished units are kept, so the same command resumes; --workers 1 "
                         "needs the least memory") from None
-            from distributed import as_completed
+            from distributed import as_completed  # optional and heavy: only for --scheduler
 
             futures = self._client.map(fn, items, pure=False)
             for _ in as_completed(futures):

@@ -41,6 +41,7 @@ from pathlib import Path
 
 import psutil
 
+from dancebench.bench.stats import direction, summarise
 from dancebench.files import atomic_write
 
 METRICS_SCHEMA = 1
@@ -198,8 +199,6 @@ def _finite(v):
 
 def _distribution_sections(doc):
     """One table per stage: every metric's distribution over the worlds."""
-    from dancebench.bench.stats import direction, summarise
-
     paper = doc.get("paper")
     header = ["metric", "worlds", "mean", "95 % interval", "p5 (worse end)", "worst", "best"]
     header += ["paper card"] if paper is not None else []

@@ -40,6 +40,7 @@ import numpy as np
 import tomli_w
 
 from dancebench.errors import InputError
+from dancebench.files import read_toml
 from dancebench.rotations import expmap_to_matrix
 
 _FIELDS = ("name", "size", "matrix", "distortions", "rotation", "translation")
@@ -332,8 +333,6 @@ class CameraGroup:
             The file is missing, is not TOML, or a camera lacks a field or has one of
             the wrong type, shape or range.
         """
-        from dancebench.files import read_toml
-
         path = Path(path)
         data = read_toml(path, "camera file")
         keys = [k for k in data if k.startswith("cam_")]

@@ -145,7 +145,7 @@ def dtw_rms_deg(reference, estimate):
     -------
     rms : float
     """
-    import librosa
+    import librosa  # heavy import (start-up time), loaded only when DTW is scored
 
     a, b = np.asarray(reference, dtype=float), np.asarray(estimate, dtype=float)
     if a.ndim != 2 or b.ndim != 2 or a.shape[1] != b.shape[1] or not len(a) or not len(b):

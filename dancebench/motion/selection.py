@@ -340,10 +340,10 @@ def plot_sweeps(states, curves, chosen, path):
     path : path
         Image file (PNG or PDF).
     """
-    import matplotlib
+    import matplotlib  # heavy import (start-up time), loaded only when the sweep is plotted
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # heavy import, as above
 
     figures = sorted({f for f, _ in curves})
     fig, axes = plt.subplots(1, len(figures), figsize=(5 * len(figures), 3.6), squeeze=False)

@@ -12,7 +12,11 @@ from collections import OrderedDict
 
 import numpy as np
 
+from dancebench.audio import analyze
 from dancebench.metrics.beats import evaluate
+from synth_data import music
+from synth_data import scenarios as registry
+from synth_data.tempo import tempo_curve
 
 
 def world_tracks(*, scenarios=("salsa-test", "belly-test", "tempo-ramp", "mixed", "unknown"),
@@ -45,10 +49,6 @@ def world_tracks(*, scenarios=("salsa-test", "belly-test", "tempo-ramp", "mixed"
         ``name``, ``seed``, ``audio`` (N,), ``sr``, ``beats`` (B,), ``tempo`` (K, 2) and
         ``genres`` (list of ``(start_s, end_s, genre)``).
     """
-    from synth_data import music
-    from synth_data import scenarios as registry
-    from synth_data.tempo import tempo_curve
-
     for seed in seeds:
         for name in scenarios:
             made = registry.build(name, preset=preset, seed=seed)
@@ -81,8 +81,6 @@ def measure(tracks, *, compare=True):
         "librosa"), the :func:`evaluate` scores and ``realtime_x`` (audio seconds per
         second of compute, tempo and beats).
     """
-    from dancebench.audio import analyze
-
     rows = []
     for track in tracks:
         result = analyze(track["audio"], track["sr"], compare=compare)

@@ -6,10 +6,14 @@ Offers :func:`measure` and its held-out tracks :data:`TEST_TRACKS` (the test tak
 
 from __future__ import annotations
 
+import time
 from collections import OrderedDict
 
+from dancebench.audio.genre import GenreClassifier
+from dancebench.bench.config import MUSIC, get_bench_preset
 from dancebench.errors import InputError
 from dancebench.metrics.genre import evaluate
+from synth_data.scenarios import build
 
 #: Held-out tracks of :func:`measure`: scenario and its options.
 TEST_TRACKS = (("salsa-test", {}), ("belly-test", {}), ("mixed", {}), ("tempo-ramp", {}),
@@ -18,8 +22,6 @@ TEST_TRACKS = (("salsa-test", {}), ("belly-test", {}), ("mixed", {}), ("tempo-ra
 
 def _scenario_audio(name, seed, world, duration_s, **options):
     """Audio of a scenario built in memory as ``dancebench generate`` seeds it (N,)."""
-    from synth_data.scenarios import build
-
     made = build(name, preset=world, seed=seed, duration_s=float(duration_s), **options)
     return made.audio, made.sample_rate, made.genres
 
@@ -56,11 +58,6 @@ def measure(*, train_seeds=(0, 1, 2, 3), test_offsets=(10, 20), bench="default",
         ``train_seed``, ``seed``, the :func:`evaluate` scores and ``realtime_x`` (audio
         seconds classified per second of compute).
     """
-    import time
-
-    from dancebench.audio.genre import GenreClassifier
-    from dancebench.bench.config import MUSIC, get_bench_preset
-
     p = get_bench_preset(bench)
     music = p.music if music is None else int(music)
     if 0 in test_offsets:

@@ -10,9 +10,16 @@ from collections import OrderedDict
 
 import numpy as np
 
+from dancebench.body import GROUPS, Body
 from dancebench.metrics.beat_alignment import beat_align
 from dancebench.metrics.synthesis import PAPER
+from dancebench.motion.figures import fit_figures
 from dancebench.motion.kinematics import motion_beats
+from dancebench.motion.repetitions import merge_repetitions, repetitions
+from dancebench.motion.synthesis import synthesize
+from dancebench.motion.timing import figure_timing
+from synth_data.bodies import default_body_spec
+from synth_data.scenarios import build
 
 
 def measure_beat_alignment(*, seeds=range(8), preset="default", angle_noise=0.02, align=True):
@@ -42,14 +49,6 @@ def measure_beat_alignment(*, seeds=range(8), preset="default", angle_noise=0.02
         take's true motion (``truth``) and of the synthesis (``synthesis``), and the
         largest frame-to-frame step of the synthesis (rad or m).
     """
-    from dancebench.body import GROUPS, Body
-    from dancebench.motion.figures import fit_figures
-    from dancebench.motion.repetitions import merge_repetitions, repetitions
-    from dancebench.motion.synthesis import synthesize
-    from dancebench.motion.timing import figure_timing
-    from synth_data.bodies import default_body_spec
-    from synth_data.scenarios import build
-
     body = Body(default_body_spec(), source="default body")
     rows = []
     for seed in seeds:

@@ -2,18 +2,24 @@
 
 from __future__ import annotations
 
+import csv
 import json
 from pathlib import Path
 
 import numpy as np
 
+from dancebench.audio import analyze
+from dancebench.audio.figure import plot_figure3
+from dancebench.audio.peers import librosa_summary
 from dancebench.bench import plots
 from dancebench.bench.report import Section, Table
+from dancebench.io import load_audio
+from dancebench.metrics import beats as beat_metrics
+from dancebench.metrics import genre as genre_metrics
 from dancebench.metrics.truth import load_truth
 
 
 def _read_rows(path):
-    import csv
 
     with open(path, newline="") as f:
         return list(csv.DictReader(f))
@@ -24,7 +30,6 @@ def _librosa_result(analysis_dir, audio_path):
     path = Path(analysis_dir) / "librosa.json"
     if path.exists():
         return json.loads(path.read_text())
-    from dancebench.audio.peers import librosa_summary
 
     return librosa_summary(audio_path)
 
@@ -48,9 +53,6 @@ def audio_scores(recording, analysis_dir, *, known_genres=None):
         evaluate`), ``genre`` scores when ``genre.csv`` exists, ``speed`` (times real
         time of both), and the parsed ``curve`` and ``windows``.
     """
-    from dancebench.metrics import beats as beat_metrics
-    from dancebench.metrics import genre as genre_metrics
-
     d = Path(analysis_dir)
     truth = load_truth(recording)
     info = json.loads((d / "analysis.json").read_text())
@@ -74,10 +76,6 @@ def audio_scores(recording, analysis_dir, *, known_genres=None):
 
 def score_audio(recordings, audio, model, out):
     """Tempo, beats (ours and librosa's) and genre of every analysed recording."""
-    from dancebench.audio import analyze
-    from dancebench.audio.figure import plot_figure3
-    from dancebench.io import load_audio
-
     known = {f["genre"] for f in json.loads((Path(model) / "model.json")
                                              .read_text())["figures"].values()}
     metrics, speed, rows, genre_rows, figures = {}, {}, [], [], []

@@ -10,6 +10,7 @@ import numpy as np
 from dancebench.bench import plots
 from dancebench.bench.report import Section, Table
 from dancebench.body import Body
+from dancebench.capture.markers import MarkerDetections
 from dancebench.errors import InputError
 from dancebench.metrics import detection, tracking
 from dancebench.metrics.truth import load_truth
@@ -48,8 +49,6 @@ def detection_scores(take, capture):
         :func:`dancebench.metrics.detection.evaluate` of the detections, the true
         projections taken in the detections' camera order.
     """
-    from dancebench.capture.markers import MarkerDetections
-
     truth = load_truth(take)
     found = MarkerDetections.load(Path(capture) / "markers2d.npz")
     names = json.loads((Path(take) / "take.json").read_text())["cameras"]

@@ -8,13 +8,20 @@ from pathlib import Path
 
 import numpy as np
 
+from dancebench.animate.stick import render_frames
 from dancebench.bench import plots
 from dancebench.bench.report import Section, Table
 from dancebench.body import Body
+from dancebench.io import load_take
 from dancebench.metrics import beat_alignment
 from dancebench.metrics import synthesis as synth_metrics
+from dancebench.metrics.synthesis import figure_fidelity
 from dancebench.metrics.truth import load_truth
+from dancebench.motion.features import torso_features
+from dancebench.motion.figures import load_figures
 from dancebench.motion.kinematics import motion_beats
+from dancebench.motion.schedule import read_timeline
+from dancebench.motion.synthesis import figure_trajectory
 
 
 def true_keyposes(takes):
@@ -42,8 +49,6 @@ FIGURE5_DOFS = ("l_hip_ry", "l_knee", "l_shoulder_rx", "r_shoulder_ry")
 
 def _start_relative(angles, body):
     """Angles with the torso made relative to the first frame (as the figure HMMs see it)."""
-    from dancebench.motion.features import torso_features
-
     torso = body.group_indices("torso")
     angles = np.array(angles, dtype=float)
     angles[:, torso] = torso_features(angles[:, torso])
@@ -52,11 +57,6 @@ def _start_relative(angles, body):
 
 def _figure5(takes, captures, model, out):
     """Figure 5 as numbers and a plot: state means vs the test takes' captured repetitions."""
-    from dancebench.io import load_take
-    from dancebench.metrics.synthesis import figure_fidelity
-    from dancebench.motion.figures import load_figures
-    from dancebench.motion.synthesis import figure_trajectory
-
     body = Body.load(Path(model) / "body.json")
     figures, _ = load_figures(model, body=body)
     metrics, rows, pngs = {}, [], []
@@ -161,9 +161,6 @@ def truth_beat_align(takes):
 
 def _stills(body, synths, out, *, n=4):
     """Stick-figure stills of the synthesised dance on the first track, one per figure start."""
-    from dancebench.animate.stick import render_frames
-    from dancebench.motion.schedule import read_timeline
-
     scenario = next(iter(synths))
     motion = np.load(Path(synths[scenario]) / "motion.npy")
     timeline = read_timeline(Path(synths[scenario]) / "timeline.csv")
@@ -186,7 +183,6 @@ def score_synthesis(takes, tracks, synths, model, out):
     body = Body.load(Path(model) / "body.json")
     summary = json.loads((Path(model) / "model.json").read_text())
     known = {f["genre"] for f in summary["figures"].values()}
-    from dancebench.motion.schedule import read_timeline
 
     metrics, rows, figures = {}, [], []
     for scenario, d in synths.items():
