@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from capture_world import default_body, ring_rig, smooth_motion, synthetic_detections
 
+from dancebench.capture.ik import PoseFitter
 from dancebench.capture.triangulate import (
-    PoseFitter,
     TriangulateSettings,
     TriangulationTracker,
     triangulate_frame,

@@ -57,9 +57,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from dancebench.capture.ik import PoseFitter
 from dancebench.capture.likelihood import FrameLikelihood, LikelihoodSettings
 from dancebench.capture.triangulate import (
-    PoseFitter,
     TriangulateSettings,
     inlier_thresholds,
     track_frames,

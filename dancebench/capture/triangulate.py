@@ -7,61 +7,66 @@ particle filter:
    of cameras and every pair of their blobs of one colour gives a two-view DLT
    hypothesis; it is reprojected into all cameras and supported by each camera holding
    a blob of that colour within ``inlier_px``. The best-supported hypothesis (most
-   cameras, then smallest summed error) is re-triangulated by DLT over its inlier blobs,
-   those blobs are removed, and the search repeats for the next marker sharing the
-   colour (left/right). A point needs at least two supporting cameras; otherwise NaN.
-   The resulting points are unlabelled within a colour. The inlier distance of each camera
-   is ``inlier_share`` times the marker's expected image radius there
-   (:func:`dancebench.capture.markers.marker_radius_px`: a supporting blob's centre lies
-   within the imaged ball), so it means the same distance in metres in every camera;
-   ``inlier_px`` when the marker size or the rig centre is unknown
-   (:func:`inlier_thresholds`). A fixed pixel count would accept the ghost crossing of two
-   same-coloured markers' rays in a far, wide camera where a pixel spans centimetres.
-2. **Inverse kinematics** by bounded least squares (``scipy.optimize.least_squares``,
-   trust-region reflective, joint limits as bounds) of the model markers against the
-   triangulated points, warm-started from the previous frame. Points of a shared colour
-   are assigned to the model markers by the cheaper of the two orders (distance to the
-   warm start plus ``BONE_WEIGHT`` times the bone-length mismatch to the parent marker,
-   both squared); a pair fitted worse than ``flip_m`` is re-fitted swapped. A small
-   Tikhonov term ``prior_weight * (x - x_start)`` keeps DoF the markers leave
-   unobserved (upper-arm twist with a straight elbow) at their previous value. With no
-   previous frame the fit starts from the rest pose at the triangulated pelvis, turned
-   to ``n_yaw_starts`` headings, and keeps the best.
+   cameras, then smallest summed error; the first in camera-pair order on a tie) is
+   re-triangulated by DLT over its inlier blobs, those blobs are removed, and the search
+   repeats for the next marker sharing the colour (left/right). A point needs at least
+   two supporting cameras; otherwise NaN. The resulting points are unlabelled within a
+   colour. The inlier distance of each camera is ``inlier_share`` times the marker's
+   expected image radius there (:func:`dancebench.capture.markers.marker_radius_px`: a
+   supporting blob's centre lies within the imaged ball), so it means the same distance
+   in metres in every camera; ``inlier_px`` when the marker size or the rig centre is
+   unknown (:func:`inlier_thresholds`). A fixed pixel count would accept the ghost
+   crossing of two same-coloured markers' rays in a far, wide camera where a pixel spans
+   centimetres.
+
+   The DLT is the inhomogeneous linear method (Hartley & Zisserman 2004, section 12.2):
+   the rows ``u P_3 - P_1`` and ``v P_3 - P_2`` of every view, with ``X = (x, y, z, 1)``,
+   solved in the least-squares sense by the 3 x 3 normal equations. Every hypothesis of
+   every colour and every frame of a chunk is solved in one batched call, and the
+   second marker of a shared colour reuses the hypotheses of the first with the taken
+   blobs masked out, so a chunk costs a few array operations instead of a Python loop
+   per hypothesis.
+2. **Inverse kinematics** (:class:`dancebench.capture.ik.PoseFitter`): a bounded
+   Levenberg-Marquardt fit with the chain's Jacobian in closed form, warm-started from
+   the previous frame. A warm fit whose RMS residual exceeds ``refit_m`` (a swap or a
+   fast turn the single start did not follow) is re-fitted from ``n_yaw_starts``
+   headings, and the better fit kept; so is the first frame.
 
 A frame with fewer than ``min_points`` triangulated markers keeps the previous pose and
 is flagged. Conventions: metres, radians, DoF order of ``body.json``; detections as in
-:mod:`dancebench.capture.markers`.
+:mod:`dancebench.capture.markers`, undistorted (pinhole pixels).
 
 This module offers :class:`TriangulateSettings`, :func:`inlier_thresholds`,
-:func:`triangulate_frame`,
-:class:`PoseFitter` (IK), :class:`TriangulationTracker` (the baseline) and
-:func:`track_frames` (any tracker over stored detections).
+:func:`triangulate_frames` (a chunk of frames), :func:`triangulate_frame` (one frame),
+:class:`TriangulationTracker` (the baseline), :func:`track_chunk` (any tracker over a
+chunk of frames) and :func:`track_frames` (over stored detections).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
-from scipy.optimize import least_squares
 
+from dancebench.capture.ik import PoseFitter
 from dancebench.capture.markers import marker_radius_px
-from dancebench.errors import InputError
-
-#: Weight of a squared bone-length mismatch against a squared distance to the warm start
-#: when ordering the points of a shared colour: a wrong order shows as centimetres of
-#: bone mismatch but may sit closer to a drifted warm start.
-BONE_WEIGHT = 100.0
 
 
 @dataclass(frozen=True)
 class TriangulateSettings:
-    """Settings of the triangulation baseline (see the module docstring)."""
+    """Settings of the triangulation baseline (see the module docstring).
+
+    ``refit_m`` is the warm fit's RMS residual (m) above which the multi-start fit is
+    tried; ``chunk_frames`` the number of frames triangulated in one batch.
+    """
 
     inlier_px: float = 6.0
     min_points: int = 4
     prior_weight: float = 0.01
     inlier_share: float = 1.0
+    refit_m: float = 0.03
+    chunk_frames: int = 32
 
 
 def inlier_thresholds(cameras, body, settings):
@@ -83,14 +88,14 @@ def inlier_thresholds(cameras, body, settings):
                      for r in radius])
 
 
-def triangulate_frame(cameras, uv, colour, *, inlier_px=6.0):
-    """Robustly triangulate the markers of one frame, unlabelled within a colour.
+def triangulate_frames(cameras, uv, colour, *, inlier_px=6.0):
+    """Robustly triangulate the markers of a chunk of frames, unlabelled within a colour.
 
     Parameters
     ----------
     cameras : dancebench.capture.cameras.CameraGroup
-    uv : np.ndarray [shape=(C, S, 2)]
-        Detections per camera and slot (NaN where none).
+    uv : np.ndarray [shape=(C, F, S, 2)]
+        Undistorted detections per camera, frame and slot (NaN where none).
     colour : np.ndarray [shape=(S,), dtype=int]
         Colour of each slot.
     inlier_px : float or np.ndarray [shape=(C,)]
@@ -99,215 +104,113 @@ def triangulate_frame(cameras, uv, colour, *, inlier_px=6.0):
 
     Returns
     -------
-    points : np.ndarray [shape=(S, 3)]
+    points : np.ndarray [shape=(F, S, 3)]
         One point per slot of each colour (unordered within the colour), NaN where
         fewer than two cameras agree.
-    n_views : np.ndarray [shape=(S,), dtype=int]
+    n_views : np.ndarray [shape=(F, S), dtype=int]
         Number of cameras each point was triangulated from.
     """
     uv = np.asarray(uv, dtype=float)
-    C, S = uv.shape[0], uv.shape[1]
-    points = np.full((S, 3), np.nan)
-    n_views = np.zeros(S, dtype=int)
+    colour = np.asarray(colour, dtype=int)
+    C, F, S = uv.shape[:3]
+    P = cameras.projection_matrices
+    threshold = np.broadcast_to(np.asarray(inlier_px, dtype=float), (C,))
+    points = np.full((F, S, 3), np.nan)
+    n_views = np.zeros((F, S), dtype=int)
+    groups = {}  # colours by number of slots, so each size is one batch
     for k in np.unique(colour):
         slots = np.flatnonzero(colour == k)
-        blobs = uv[:, slots]                                     # (C, n, 2)
-        free = np.isfinite(blobs[..., 0])
-        for slot in slots:
-            hyp = _hypotheses(blobs, free)
-            if hyp.shape[1] == 0:
-                break
-            X = cameras.triangulate(hyp)                         # (H, 3)
-            err = _blob_errors(cameras, X, blobs, free)          # (H, C, n)
-            best = err.min(axis=-1)                              # (H, C)
-            inl = best < inlier_px
-            support = inl.sum(axis=1)
-            score = support * 1e3 - np.where(inl, best, 0).sum(axis=1)
-            score[~np.isfinite(score)] = -np.inf
-            h = int(np.argmax(score))
-            if support[h] < 2:
-                break
-            pick = np.argmin(err[h], axis=-1)                    # (C,)
-            cams = np.flatnonzero(inl[h])
-            sel = np.full((C, 1, 2), np.nan)
-            sel[cams, 0] = blobs[cams, pick[cams]]
-            points[slot] = cameras.triangulate(sel)[0]
-            n_views[slot] = len(cams)
-            free[cams, pick[cams]] = False
+        groups.setdefault(len(slots), []).append(slots)
+    for members in groups.values():
+        slots = np.array(members)                                       # (G, n)
+        blobs = np.moveaxis(uv[:, :, slots], 0, 2)                      # (F, G, C, n, 2)
+        points[:, slots], n_views[:, slots] = _triangulate_colours(P, blobs, threshold)
     return points, n_views
 
 
-def _hypotheses(blobs, free):
-    """Two-view pixel sets of every camera pair and blob pair, shape (C, H, 2)."""
-    C, n = free.shape
-    rows = []
-    for a in range(C):
-        for b in range(a + 1, C):
-            for i in np.flatnonzero(free[a]):
-                for j in np.flatnonzero(free[b]):
-                    rows.append((a, i, b, j))
-    hyp = np.full((C, len(rows), 2), np.nan)
-    for h, (a, i, b, j) in enumerate(rows):
-        hyp[a, h], hyp[b, h] = blobs[a, i], blobs[b, j]
-    return hyp
+def triangulate_frame(cameras, uv, colour, *, inlier_px=6.0):
+    """:func:`triangulate_frames` of one frame ``uv`` (C, S, 2): points (S, 3), n_views (S,)."""
+    points, n_views = triangulate_frames(cameras, np.asarray(uv, dtype=float)[:, None],
+                                         colour, inlier_px=inlier_px)
+    return points[0], n_views[0]
 
 
-def _blob_errors(cameras, X, blobs, free):
-    """Distance (px) of each hypothesis's projection to each free blob, shape (H, C, n)."""
-    proj = cameras.project_batch(X[None])[0]                    # (C, H, 2)
-    d = np.linalg.norm(proj[:, :, None, :] - blobs[:, None, :, :], axis=-1)  # (C, H, n)
-    d = np.where(free[:, None, :] & np.isfinite(d), d, np.inf)
-    return d.transpose(1, 0, 2)
+@lru_cache(maxsize=32)
+def _hypothesis_views(C, n):
+    """Camera and blob of both views of every hypothesis, in (a, b, i, j) order, (4, H)."""
+    rows = [(a, i, b, j) for a in range(C) for b in range(a + 1, C)
+            for i in range(n) for j in range(n)]
+    return np.array(rows, dtype=int).reshape(-1, 4).T
 
 
-class PoseFitter:
-    """Inverse kinematics of the body markers to 3D points (see the module docstring).
+def _triangulate_colours(P, blobs, threshold):
+    """The module's robust triangulation of G colours of n slots each.
 
-    Parameters
-    ----------
-    body : dancebench.body.Body
-    colour : np.ndarray [shape=(M,), dtype=int]
-        Colour of each marker; markers sharing a colour are assigned by the fit.
-    prior_weight : float
-        Weight (m per rad or m per m) of the pull towards the starting pose.
-    n_yaw_starts : int
-        Headings tried when there is no previous pose.
-    max_nfev : int
-        Iteration cap of each least-squares fit.
-    flip_m : float
-        A shared-colour pair whose fitted residual exceeds this (m) is re-fitted with its
-        two points swapped, and the better fit kept.
+    ``blobs`` (F, G, C, n, 2) -> points (F, G, n, 3) and view counts (F, G, n).
     """
+    F, G, C, n = blobs.shape[:4]
+    a, i, b, j = _hypothesis_views(C, n)
+    free = np.isfinite(blobs[..., 0])                                   # (F, G, C, n)
+    pairs = np.stack([blobs[:, :, a, i], blobs[:, :, b, j]], axis=-2)   # (F, G, H, 2, 2)
+    X = _dlt(P[np.stack([a, b], axis=-1)], pairs)                       # (F, G, H, 3)
+    xc = np.einsum("cij,fghj->fghci", P[:, :, :3], X) + P[:, :, 3]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        proj = np.where(xc[..., 2:] > 0, xc[..., :2] / xc[..., 2:], np.nan)  # (F, G, H, C, 2)
+    dx = proj[..., 0, None] - blobs[:, :, None, :, :, 0]                  # (F, G, H, C, n)
+    dy = proj[..., 1, None] - blobs[:, :, None, :, :, 1]
+    dist2 = dx * dx + dy * dy
+    dist2[~np.isfinite(dist2)] = np.inf
+    points = np.full((F, G, n, 3), np.nan)
+    n_views = np.zeros((F, G, n), dtype=int)
+    f, g = np.indices((F, G))
+    threshold2 = threshold**2
+    for r in range(n):  # the r-th marker of each colour, from the blobs still free
+        pick = dist2.argmin(axis=-1)                                    # (F, G, H, C)
+        best2 = np.take_along_axis(dist2, pick[..., None], axis=-1)[..., 0]
+        inlier = best2 < threshold2
+        support = inlier.sum(axis=-1)
+        score = support * 1e3 - np.sqrt(np.where(inlier, best2, 0.0)).sum(axis=-1)
+        valid = free[:, :, a, i] & free[:, :, b, j]
+        h = np.argmax(np.where(valid, score, -np.inf), axis=-1)        # (F, G)
+        ok = valid[f, g, h] & (support[f, g, h] >= 2)
+        cams = inlier[f, g, h] & ok[..., None]                          # (F, G, C)
+        chosen = pick[f, g, h]
+        c = np.arange(C)
+        points[:, :, r] = _dlt(P, blobs[f[..., None], g[..., None], c, chosen], weights=cams)
+        n_views[:, :, r] = cams.sum(axis=-1)
+        taken = np.zeros_like(free)
+        taken[f[..., None], g[..., None], c, chosen] = cams
+        free &= ~taken
+        if r + 1 < n:
+            dist2[np.broadcast_to(taken[:, :, None], dist2.shape)] = np.inf
+    return points, n_views
 
-    def __init__(self, body, colour, *, prior_weight=0.01, n_yaw_starts=8, max_nfev=30,
-                 flip_m=0.03):
-        self.body = body
-        self.colour = np.asarray(colour, dtype=int)
-        self.prior_weight = float(prior_weight)
-        self.n_yaw_starts = int(n_yaw_starts)
-        self.max_nfev = int(max_nfev)
-        self.flip_m = float(flip_m)
-        self.pairs = [np.flatnonzero(self.colour == k) for k in np.unique(self.colour)
-                      if np.count_nonzero(self.colour == k) == 2]
-        if any(np.count_nonzero(self.colour == k) > 2 for k in np.unique(self.colour)):
-            raise InputError("the IK assigns at most two markers per colour; body.json "
-                             "gives more markers one colour")
-        self._yaw = next((i for i, d in enumerate(body.dofs) if d.name.endswith("rz")
-                          and d.joint == body.joint_names[0]), None)
-        # parent marker of each marker (on the nearest ancestor joint with one) and the
-        # rest-pose distance to it: a bone length when both sit on joint centres
-        joint_marker = {j: m for m, j in enumerate(body.marker_joints)}
-        self.parent_marker = np.full(len(self.colour), -1)
-        for m, j in enumerate(body.marker_joints):
-            p = body.parents[j]
-            while p >= 0 and p not in joint_marker:
-                p = body.parents[p]
-            self.parent_marker[m] = joint_marker.get(p, -1)
-        rest = body.marker_positions(body.rest_pose())
-        self.bone = np.where(self.parent_marker >= 0, np.linalg.norm(
-            rest - rest[self.parent_marker], axis=-1), 0.0)
-        self.pairs.sort(key=lambda pair: body.marker_joints[pair[0]])
 
-    def assign(self, pose, points):
-        """Reorder the points of each shared colour to the markers of ``pose``.
+def _dlt(P, uv, *, weights=None):
+    """Inhomogeneous linear triangulation of the module docstring, batched.
 
-        The order of a pair ``(i, j)`` minimises the squared distances to the model
-        markers of ``pose`` plus the squared bone-length mismatches to the (already
-        assigned) parent markers, so a knee point stays with its own hip.
-        """
-        model = self.body.marker_positions(pose)
-        out = points.copy()
-        for i, j in self.pairs:
-            a, b = points[i], points[j]
-            if self._order_cost(model, out, (i, j), (b, a)) < \
-                    self._order_cost(model, out, (i, j), (a, b)):
-                out[i], out[j] = b, a
-        return out
-
-    def _order_cost(self, model, assigned, markers, points):
-        """Cost of giving ``points`` to ``markers``: warm-start distance + bone mismatch."""
-        c = 0.0
-        for m, q in zip(markers, points, strict=True):
-            c += np.nansum((model[m] - q) ** 2)
-            if self.parent_marker[m] >= 0:
-                d = np.linalg.norm(q - assigned[self.parent_marker[m]]) - self.bone[m]
-                c += BONE_WEIGHT * d * d if np.isfinite(d) else 0.0
-        return c
-
-    def fit(self, points, start=None):
-        """Fit a pose to unlabelled 3D marker points.
-
-        Parameters
-        ----------
-        points : np.ndarray [shape=(M, 3)]
-            Triangulated markers (NaN where missing), unordered within a colour.
-        start : np.ndarray [shape=(n_dof,)], optional
-            Warm start (the previous frame); None tries ``n_yaw_starts`` headings.
-
-        Returns
-        -------
-        pose : np.ndarray [shape=(n_dof,)]
-        rms_m : float
-            Root-mean-square marker residual in metres over the points present.
-        """
-        if start is None:  # a few iterations from every heading, then refine the best
-            coarse = [self._solve(self.assign(s, points), s, max_nfev=6)
-                      for s in self._starts(points)]
-            start = min(coarse, key=lambda r: r[1])[0]
-        return self._fit_assigned(points, np.asarray(start, dtype=float))
-
-    def _starts(self, points):
-        body = self.body
-        pose = body.rest_pose()
-        root = body.joint_names[0]
-        pelvis = [i for i, m in enumerate(body.markers) if m.joint == root]
-        centre = np.nanmean(points[pelvis] if pelvis and np.all(np.isfinite(points[pelvis]))
-                            else points, axis=0)
-        pose[:3] = centre - body.offsets[0]
-        for yaw in np.linspace(-np.pi, np.pi, self.n_yaw_starts, endpoint=False):
-            p = pose.copy()
-            if self._yaw is not None:
-                p[self._yaw] = yaw
-            yield body.clip(p)
-
-    def _fit_assigned(self, points, start):
-        target = self.assign(start, points)
-        pose, rms = self._solve(target, start)
-        model = self.body.marker_positions(pose)
-        for i, j in self.pairs:  # a pair fitted badly may have been assigned the wrong way
-            bad = np.linalg.norm(model[[i, j]] - target[[i, j]], axis=-1)
-            if not np.all(np.isfinite(bad)) or bad.max() < self.flip_m:
-                continue
-            flipped = target.copy()
-            flipped[[i, j]] = target[[j, i]]
-            other = self._solve(flipped, start)
-            if other[1] < rms:
-                (pose, rms), target = other, flipped
-        return pose, rms
-
-    def _solve(self, target, start, *, max_nfev=None):
-        body = self.body
-        seen = np.all(np.isfinite(target), axis=-1)
-        tgt = target[seen]
-        w = self.prior_weight
-        x0 = np.clip(start, body.lower + 1e-9, body.upper - 1e-9)
-
-        def residuals(x):
-            return np.concatenate([(body.marker_positions(x)[seen] - tgt).ravel(),
-                                   w * (x - x0)])
-
-        def jacobian(x):
-            h = 1e-6
-            xs = x + np.vstack([np.zeros(body.n_dof), h * np.eye(body.n_dof)])
-            m = body.marker_positions(xs)[:, seen].reshape(body.n_dof + 1, -1)
-            J = ((m[1:] - m[0]) / h).T
-            return np.vstack([J, w * np.eye(body.n_dof)])
-
-        res = least_squares(residuals, x0, jac=jacobian, bounds=(body.lower, body.upper),
-                            method="trf", max_nfev=max_nfev or self.max_nfev, x_scale=1.0)
-        r = body.marker_positions(res.x)[seen] - tgt
-        rms = float(np.sqrt(np.mean(np.sum(r**2, axis=-1)))) if len(tgt) else float("inf")
-        return res.x, rms
+    ``P`` (..., V, 3, 4) and ``uv`` (..., V, 2) broadcast; ``weights`` (..., V) (0 drops
+    a view; default 1 for every finite pixel). Returns (..., 3), NaN with fewer than two
+    views.
+    """
+    seen = np.all(np.isfinite(uv), axis=-1)
+    w = np.where(seen, 1.0 if weights is None else weights, 0.0)
+    u = np.where(seen, uv[..., 0], 0.0)[..., None]
+    v = np.where(seen, uv[..., 1], 0.0)[..., None]
+    rows = np.stack([u * P[..., 2, :] - P[..., 0, :], v * P[..., 2, :] - P[..., 1, :]],
+                    axis=-2) * w[..., None, None]                       # (..., V, 2, 4)
+    A = rows.reshape(rows.shape[:-3] + (-1, 4))
+    M, rhs = A[..., :3], -A[..., 3]
+    normal = np.swapaxes(M, -1, -2) @ M
+    moment = np.einsum("...ki,...k->...i", M, rhs)
+    ok = np.count_nonzero(w > 0, axis=-1) >= 2
+    X = np.full(ok.shape + (3,), np.nan)
+    if np.any(ok):
+        try:
+            X[ok] = np.linalg.solve(normal[ok], moment[ok][..., None])[..., 0]
+        except np.linalg.LinAlgError:  # parallel rays: the least-norm solution
+            X[ok] = (np.linalg.pinv(normal[ok]) @ moment[ok][..., None])[..., 0]
+    return X
 
 
 class TriangulationTracker:
@@ -333,6 +236,8 @@ class TriangulationTracker:
         self.fitter = PoseFitter(body, self.colour, prior_weight=self.settings.prior_weight)
         self.inlier_px = inlier_thresholds(cameras, body, self.settings)
         self.pose = None
+        #: number of warm fits re-done from every heading (``refit_m``)
+        self.refits = 0
 
     def step(self, uv):
         """Fit one frame.
@@ -349,13 +254,44 @@ class TriangulationTracker:
             RMS marker residual of the fit (NaN when held).
         held : bool
         """
-        points, _ = triangulate_frame(self.cameras, uv, self.colour, inlier_px=self.inlier_px)
+        angles, residual, held = self.step_frames(np.asarray(uv, dtype=float)[:, None])
+        return angles[0], float(residual[0]), bool(held[0])
+
+    def step_frames(self, uv):
+        """Fit a chunk of frames in order (triangulated in one batch).
+
+        Parameters
+        ----------
+        uv : np.ndarray [shape=(C, F, S, 2)]
+            Undistorted detections.
+
+        Returns
+        -------
+        angles : np.ndarray [shape=(F, n_dof)]
+        residual_m : np.ndarray [shape=(F,)]
+        held : np.ndarray [shape=(F,), dtype=bool]
+        """
+        points, _ = triangulate_frames(self.cameras, uv, self.colour,
+                                       inlier_px=self.inlier_px)
+        F = points.shape[0]
+        angles, residual = np.empty((F, self.body.n_dof)), np.full(F, np.nan)
+        held = np.zeros(F, dtype=bool)
+        for t in range(F):
+            angles[t], residual[t], held[t] = self._fit(points[t])
+        return angles, residual, held
+
+    def _fit(self, points):
         if np.count_nonzero(np.isfinite(points[:, 0])) < self.settings.min_points:
-            if self.pose is None:
-                return self.body.rest_pose(), float("nan"), True
-            return self.pose.copy(), float("nan"), True
-        self.pose, residual = self.fitter.fit(points, self.pose)
-        return self.pose.copy(), residual, False
+            pose = self.body.rest_pose() if self.pose is None else self.pose
+            return pose.copy(), float("nan"), True
+        pose, rms = self.fitter.fit(points, self.pose)
+        if self.pose is not None and not rms <= self.settings.refit_m:
+            self.refits += 1
+            cold = self.fitter.fit(points)
+            if cold[1] < rms:
+                pose, rms = cold
+        self.pose = pose
+        return pose.copy(), rms, False
 
     def track(self, detections, *, progress=None):
         """Fit every frame of ``detections``.
@@ -366,11 +302,38 @@ class TriangulationTracker:
         residual_m : np.ndarray [shape=(T,)]
         held : np.ndarray [shape=(T,), dtype=bool]
         """
-        return track_frames(self, self.cameras, detections, progress)
+        return track_frames(self, self.cameras, detections, progress,
+                            chunk_frames=self.settings.chunk_frames)
 
 
-def track_frames(tracker, cameras, detections, progress=None):
-    """Run a tracker's ``step`` over every frame of ``detections`` (undistorted first).
+def track_chunk(tracker, uv):
+    """Advance a tracker over a chunk of frames: its ``step_frames``, else ``step`` per frame.
+
+    Parameters
+    ----------
+    tracker : TriangulationTracker or dancebench.capture.apf.AnnealedParticleFilter
+    uv : np.ndarray [shape=(C, F, S, 2)]
+        Undistorted detections.
+
+    Returns
+    -------
+    angles : np.ndarray [shape=(F, n_dof)]
+    score : np.ndarray [shape=(F,)]
+        The tracker's per-frame score (residual or log-likelihood).
+    held : np.ndarray [shape=(F,), dtype=bool]
+    """
+    if hasattr(tracker, "step_frames"):
+        return tracker.step_frames(uv)
+    F = uv.shape[1]
+    angles, score = np.empty((F, tracker.body.n_dof)), np.full(F, np.nan)
+    held = np.zeros(F, dtype=bool)
+    for t in range(F):
+        angles[t], score[t], held[t] = tracker.step(uv[:, t])
+    return angles, score, held
+
+
+def track_frames(tracker, cameras, detections, progress=None, *, chunk_frames=32):
+    """Run a tracker over every frame of ``detections`` (undistorted first), in chunks.
 
     Parameters
     ----------
@@ -379,6 +342,8 @@ def track_frames(tracker, cameras, detections, progress=None):
     detections : dancebench.capture.markers.MarkerDetections
     progress : callable, optional
         Called with the number of frames done.
+    chunk_frames : int
+        Frames handed to :func:`track_chunk` at once.
 
     Returns
     -------
@@ -392,8 +357,9 @@ def track_frames(tracker, cameras, detections, progress=None):
     angles = np.empty((T, tracker.body.n_dof))
     score = np.full(T, np.nan)
     held = np.zeros(T, dtype=bool)
-    for t in range(T):
-        angles[t], score[t], held[t] = tracker.step(uv[:, t])
+    for t0 in range(0, T, chunk_frames):
+        t1 = min(T, t0 + chunk_frames)
+        angles[t0:t1], score[t0:t1], held[t0:t1] = track_chunk(tracker, uv[:, t0:t1])
         if progress is not None:
-            progress(t + 1)
+            progress(t1)
     return angles, score, held
