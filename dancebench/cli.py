@@ -46,11 +46,13 @@ def _cmd_capture(args):
     from dancebench.capture.run import capture_take
 
     summary = capture_take(args.take, args.out, tracker=args.tracker, config=args.config,
-                           progress=not args.quiet)
+                           detections=args.detections, progress=not args.quiet)
     t = summary["timing"]
+    detection = (f"detections reused from {args.detections}" if t["detections_reused"]
+                 else f"detection {t['detect_fps_cpu']:.1f} frames/s")
     print(f"wrote {args.out}: {summary['frames_tracked']} frames, {summary['tracker']} "
-          f"tracking {t['track_fps_cpu']:.1f} frames/s (CPU), detection "
-          f"{t['detect_fps_cpu']:.1f} frames/s, {len(summary['held_frames'])} frames held")
+          f"tracking {t['track_fps_cpu']:.1f} frames/s (CPU), {detection}, "
+          f"{len(summary['held_frames'])} frames held")
     return 0
 
 
@@ -346,6 +348,9 @@ def _build_parser():
                    help="annealed particle filter (default) or the triangulation baseline")
     p.add_argument("--config", default=None, help="capture settings (TOML), e.g. "
                                                   "dancebench/configs/capture-default.toml")
+    p.add_argument("--detections", default=None, metavar="MARKERS2D",
+                   help="markers2d.npz of an earlier capture of this take (same [detector] "
+                        "settings): track from it instead of decoding and detecting")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_capture)
 

@@ -70,11 +70,11 @@ def _generate_unit(args):
 
 
 def _capture_unit(args):
-    cache_root, fresh, key, take_dir, config = args
+    cache_root, fresh, key, take_dir, config, detections = args
     from dancebench.capture.run import capture_take
 
     def build(d):
-        capture_take(take_dir, d, config=config, progress=False)
+        capture_take(take_dir, d, config=config, detections=detections, progress=False)
 
     return _run_unit(cache_root, fresh, "capture", key, build)
 
@@ -187,20 +187,26 @@ class Pipeline:
         self.keys = {}  # (stage, world label, subject) -> cache key
         self.reused = {}  # stage -> units reused / units
 
-    def _map(self, stage, fn, subjects, units):
+    def _map(self, stage, fn, subjects, units, *, waves=None):
         """Run a stage's units; ``subjects`` are ``(world label, subject)`` pairs.
 
         Returns ``{label: {subject: entry}}``. In a stage that runs compiled kernels the
         first unit still to build runs alone
-        (:meth:`~dancebench.bench.executor.Executor.map`, ``first_alone``).
+        (:meth:`~dancebench.bench.executor.Executor.map`, ``first_alone``). ``waves`` (a
+        number per unit, default all 0) runs the units wave by wave, for units that read
+        an earlier wave's entries.
         """
         monitor = StageMonitor()
         cache = StageCache(self.cache_root)
         todo = [self.fresh or not cache.path(stage, u[2]).exists() for u in units]
-        order = sorted(range(len(units)), key=lambda i: not todo[i])
+        waves = waves or [0] * len(units)
+        order = sorted(range(len(units)), key=lambda i: (waves[i], not todo[i]))
         with monitor:
-            ran = self.executor.map(fn, [units[i] for i in order], desc=stage,
-                                    first_alone=stage in COMPILING_STAGES)
+            ran = []
+            for wave in sorted(set(waves)):
+                batch = [units[i] for i in order if waves[i] == wave]
+                ran += self.executor.map(fn, batch, desc=stage,
+                                         first_alone=stage in COMPILING_STAGES)
         done = [r for _, r in sorted(zip(order, ran, strict=True), key=lambda p: p[0])]
         self.timings[stage] = monitor
         self.reused[stage] = f"{sum(r for _, r in done)}/{len(done)}"
@@ -232,10 +238,16 @@ class Pipeline:
         return {w: {s: e / "data" for s, e in d.items()} for w, d in entries.items()}
 
     def capture(self, recordings):
-        """Track every take with every tracker; returns ``{label: {(scenario, tracker): dir}}``."""
-        subjects, units = [], []
+        """Track every take with every tracker; returns ``{label: {(scenario, tracker): dir}}``.
+
+        The first tracker of a take decodes and detects; the others run after it from its
+        ``markers2d.npz`` (same detector settings, so the same detections).
+        """
+        subjects, units, waves = [], [], []
+        cache = StageCache(self.cache_root)
         for world in self.worlds:
             for scenario in self.preset.takes:
+                detections = None
                 for tracker in self.preset.trackers:
                     config = dataclasses.replace(self.config.capture, tracker=tracker)
                     key = stage_key("capture",
@@ -243,8 +255,11 @@ class Pipeline:
                                     config=config.to_dict())
                     subjects.append((world.label, (scenario, tracker)))
                     units.append((self.cache_root, self.fresh, key,
-                                  str(recordings[world.label][scenario]), config))
-        return self._map("capture", _capture_unit, subjects, units)
+                                  str(recordings[world.label][scenario]), config,
+                                  detections))
+                    waves.append(0 if detections is None else 1)
+                    detections = detections or str(cache.path("capture", key) / "markers2d.npz")
+        return self._map("capture", _capture_unit, subjects, units, waves=waves)
 
     def train(self, recordings, captures):
         """Train each world on its training takes' APF captures and genre training music.

@@ -27,6 +27,8 @@ A config file may set any subset of::
 
     [detector]               # dancebench.capture.markers.DetectorSettings
     [triangulate]            # dancebench.capture.triangulate.TriangulateSettings
+    refit_m = 0.03           # warm IK fit RMS (m) above which the multi-start fit is tried
+    chunk_frames = 32        # frames detected and triangulated per batch
 
 Unknown tables or keys, values of the wrong type and values out of range are errors
 (:class:`~dancebench.errors.InputError` naming the file, the key and what is

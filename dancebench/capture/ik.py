@@ -1,11 +1,11 @@
-"""Inverse kinematics of the body markers to 3D points, by a bounded Levenberg-Marquardt.
+r"""Inverse kinematics of the body markers to 3D points, by a bounded Levenberg-Marquardt.
 
 The model marker ``m`` of pose ``x`` sits at ``X_m(x) = p_j + R_j o_m`` (joint ``j``,
 offset ``o_m``; :mod:`dancebench.body`). The fit minimises
 
 .. math::
 
-    \\sum_{m \\text{ seen}} \\lVert X_m(x) - q_m \\rVert^2 + w^2 \\lVert x - x_0 \\rVert^2
+    \sum_{m \text{ seen}} \lVert X_m(x) - q_m \rVert^2 + w^2 \lVert x - x_0 \rVert^2
 
 over the joint limits, for targets ``q_m`` and a start ``x_0``. The small Tikhonov term
 keeps DoF the markers leave unobserved (upper-arm twist with a straight elbow) at their

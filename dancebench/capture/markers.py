@@ -6,9 +6,9 @@ that shading changes little; a pixel's chroma ``(Cb - 128, Cr - 128)`` is a vect
 *angle* is the hue and whose *length* the saturation. Shading scales the length but
 keeps the angle, so a pixel is assigned to the marker colour whose chroma angle is
 nearest, provided the angular distance is below ``max_angle_deg`` and the chroma length
-above ``min_chroma`` (grey skin, floor and background have little chroma). The
-classification is a 256 x 256 lookup table on ``(Cr, Cb)``, so one indexing operation
-classifies a frame. The colours come from ``body.json`` only.
+above ``min_chroma`` (grey skin, floor and background have little chroma). A 256 x 256
+lookup table on ``(Cr, Cb)`` classifies, read only where the chroma's L1 norm can reach
+``min_chroma``. The colours come from ``body.json`` only.
 
 Pixels of each colour are grouped into 8-connected components
 (``cv2.connectedComponentsWithStats``), kept when their area lies in
@@ -39,9 +39,10 @@ grouped by colour; the slots of a colour shared by markers ``i < j`` are ``i`` a
 but their contents are unordered. ``uv`` has shape (C, T, S, 2) in pixels (x right,
 y down, origin at the top-left pixel's centre), ``confidence`` (C, T, S) in [0, 1], NaN
 and 0 where empty. On disk this is ``markers2d.npz`` with arrays ``uv``, ``confidence``,
-``colour`` (S,), and the JSON-coded ``cameras`` and ``markers`` name lists.
+``colour`` (S,), the JSON-coded ``cameras`` and ``markers`` name lists and ``detector``
+(the :func:`detector_hash` of the settings, or null).
 
-This module offers :class:`DetectorSettings`, :class:`MarkerDetector`
+This module offers :class:`DetectorSettings`, :func:`detector_hash`, :class:`MarkerDetector`
 (:meth:`MarkerDetector.detect` one image), :class:`MarkerDetections` (``save``/``load``,
 ``candidates``), :func:`marker_colour_groups`, :func:`rig_centre` and
 :func:`marker_radius_px`.
@@ -49,6 +50,8 @@ This module offers :class:`DetectorSettings`, :class:`MarkerDetector`
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -161,6 +164,12 @@ class DetectorSettings:
     min_fill: float = 0.3
 
 
+def detector_hash(settings):
+    """16 hex digits of the SHA-256 of ``settings`` (:class:`DetectorSettings`) as sorted JSON."""
+    text = json.dumps(dataclasses.asdict(settings), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 def _chroma_angle(rgb):
     bgr = np.asarray(rgb, dtype=np.uint8)[..., ::-1].reshape(-1, 1, 3)
     ycc = cv2.cvtColor(bgr, cv2.COLOR_BGR2YCrCb).reshape(-1, 3).astype(float)
@@ -241,14 +250,13 @@ class MarkerDetector:
                              f"{image.dtype} {image.shape}")
         s = self.settings
         ycc = cv2.cvtColor(image, cv2.COLOR_BGR2YCrCb)
-        cls = self.lut_class[ycc[..., 1], ycc[..., 2]]
+        cls, ys, xs, labels_k = self._classify(ycc)
         uv = np.full((self.n_slots, 2), np.nan)
         conf = np.zeros(self.n_slots)
-        ys, xs = np.nonzero(cls)
         if ys.size == 0:
             return uv, conf
         for k, slots in enumerate(self.slots):
-            sel = cls[ys, xs] == k + 1
+            sel = labels_k == k + 1
             if np.count_nonzero(sel) < self.min_area:
                 continue
             y0, y1 = ys[sel].min(), ys[sel].max() + 1
@@ -265,12 +273,12 @@ class MarkerDetector:
                 patch = ycc[y0 + y:y0 + y + h, x0 + x:x0 + x + w]
                 inside = labels[y:y + h, x:x + w] == lab
                 wgt = self.lut_weight[patch[..., 1], patch[..., 2]] * inside
-                total = float(wgt.sum())
+                m = cv2.moments(wgt)
+                total = m["m00"]
                 if total <= 0:
                     continue
-                gy, gx = np.mgrid[0:h, 0:w]
-                cu = x0 + x + float((wgt * gx).sum()) / total
-                cv = y0 + y + float((wgt * gy).sum()) / total
+                cu = x0 + x + m["m10"] / total
+                cv = y0 + y + m["m01"] / total
                 c = total / area * min(1.0, area / (4.0 * self.min_area))
                 found.append((c, cu, cv))
             found.sort(reverse=True)
@@ -278,6 +286,25 @@ class MarkerDetector:
                 uv[slot] = (cu, cv)
                 conf[slot] = c
         return uv, conf
+
+
+    def _classify(self, ycc):
+        """Class image of a YCrCb frame, and the rows, columns and classes of its marker pixels.
+
+        Only pixels whose chroma L1 norm ``|Cr - 128| + |Cb - 128|`` reaches
+        ``floor(min_chroma)`` can have a chroma of ``min_chroma``: the table is read there.
+        """
+        _, cr, cb = cv2.split(ycc)
+        l1 = cv2.add(cv2.absdiff(cr, 128.0), cv2.absdiff(cb, 128.0))
+        idx = np.flatnonzero(l1 >= np.floor(self.settings.min_chroma))
+        cr, cb = cr.reshape(-1)[idx], cb.reshape(-1)[idx]
+        classes = self.lut_class[cr, cb]
+        keep = classes > 0
+        idx, classes = idx[keep], classes[keep]
+        cls = np.zeros(ycc.shape[0] * ycc.shape[1], dtype=np.uint8)
+        cls[idx] = classes
+        ys, xs = np.divmod(idx, ycc.shape[1])
+        return cls.reshape(ycc.shape[:2]), ys, xs, classes
 
 
 @dataclass
@@ -295,6 +322,8 @@ class MarkerDetections:
         Camera names, in the order of the first axis.
     markers : list of str
         Marker names of the slots.
+    detector : str, optional
+        :func:`detector_hash` of the settings that made them; None when unknown.
     """
 
     uv: np.ndarray
@@ -302,6 +331,7 @@ class MarkerDetections:
     colour: np.ndarray
     cameras: list
     markers: list
+    detector: str | None = None
 
     def __post_init__(self):
         self.uv = np.asarray(self.uv, dtype=float)
@@ -340,27 +370,30 @@ class MarkerDetections:
             raise InputError(f"cameras {missing} have no detections; known: {self.cameras}")
         idx = [self.cameras.index(c) for c in cameras]
         return MarkerDetections(self.uv[idx], self.confidence[idx], self.colour,
-                                list(cameras), self.markers)
+                                list(cameras), self.markers, self.detector)
 
     def frames(self, stop):
         """Detections of the first ``stop`` frames."""
         return MarkerDetections(self.uv[:, :stop], self.confidence[:, :stop], self.colour,
-                                self.cameras, self.markers)
+                                self.cameras, self.markers, self.detector)
 
     def save(self, path):
         """Write ``markers2d.npz`` atomically."""
         atomic_write(path, lambda f: np.savez_compressed(
             f, uv=self.uv, confidence=self.confidence, colour=self.colour,
-            cameras=json.dumps(self.cameras), markers=json.dumps(self.markers)))
+            cameras=json.dumps(self.cameras), markers=json.dumps(self.markers),
+            detector=json.dumps(self.detector)))
 
     @classmethod
     def load(cls, path):
-        """Read ``markers2d.npz`` written by :meth:`save`."""
+        """Read ``markers2d.npz`` written by :meth:`save` (``detector`` None if absent)."""
         path = Path(path)
         try:
             with np.load(path) as z:
+                detector = json.loads(str(z["detector"])) if "detector" in z else None
                 return cls(z["uv"], z["confidence"], z["colour"],
-                           json.loads(str(z["cameras"])), json.loads(str(z["markers"])))
+                           json.loads(str(z["cameras"])), json.loads(str(z["markers"])),
+                           detector)
         except FileNotFoundError:
             raise InputError(f"{path}: detections file not found") from None
         except (KeyError, ValueError, OSError) as err:
