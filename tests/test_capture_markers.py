@@ -7,6 +7,7 @@ from dancebench.capture.markers import (
     DetectorSettings,
     MarkerDetections,
     MarkerDetector,
+    detector_hash,
     marker_colour_groups,
 )
 from dancebench.errors import InputError
@@ -161,3 +162,30 @@ def test_rig_centre_and_marker_radius_from_the_calibration():
     for bad in (0.0, -0.01, float("nan"), "3.5 cm", True):
         with pytest.raises(InputError, match="marker_radius_m"):
             marker_radius_px(rig, bad)
+
+
+def test_classification_equals_a_lookup_of_every_pixel(body, detector):
+    rng = np.random.default_rng(3)
+    _, rgbs = marker_colour_groups(body)
+    img = _draw(rng.uniform(10, 230, (40, 2)), rgbs[rng.integers(0, len(rgbs), 40)])
+    img = np.clip(img + rng.normal(0, 20, img.shape), 0, 255).astype(np.uint8)
+    ycc = cv2.cvtColor(img, cv2.COLOR_BGR2YCrCb)
+    full = detector.lut_class[ycc[..., 1], ycc[..., 2]]
+    cls, ys, xs, classes = detector._classify(ycc)
+    assert np.count_nonzero(full) > 100                 # the image holds marker pixels
+    assert np.array_equal(cls, full)
+    assert np.array_equal(full[ys, xs], classes) and np.count_nonzero(full) == len(ys)
+
+
+def test_detector_hash_is_stored_with_the_detections(body, tmp_path):
+    colour, _ = marker_colour_groups(body)
+    a, b = detector_hash(DetectorSettings()), detector_hash(DetectorSettings(min_chroma=41.0))
+    assert a != b and a == detector_hash(DetectorSettings()) and len(a) == 16
+    det = MarkerDetections(np.zeros((1, 2, 15, 2)), np.ones((1, 2, 15)), colour, ["a"],
+                           [m.name for m in body.markers], detector=a)
+    det.save(tmp_path / "with.npz")
+    assert MarkerDetections.load(tmp_path / "with.npz").detector == a
+    old = dict(np.load(tmp_path / "with.npz"))
+    del old["detector"]                                 # a file written before the hash
+    np.savez(tmp_path / "without.npz", **old)
+    assert MarkerDetections.load(tmp_path / "without.npz").detector is None

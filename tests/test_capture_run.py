@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from dancebench.capture.config import CaptureConfig, load_config
-from dancebench.capture.markers import marker_radius_px
+from dancebench.capture.markers import DetectorSettings, MarkerDetections, marker_radius_px
 from dancebench.capture.run import capture_take
 from dancebench.cli import main
 from dancebench.errors import InputError, TakeError
@@ -155,3 +155,43 @@ def test_unknown_camera_in_config_is_named(takes, tmp_path):
         capture_take(takes["clean"], tmp_path, config=CaptureConfig(cameras=("cam09",)),
                      progress=False)
     assert load_config().cameras == ()
+
+
+def test_second_tracker_reuses_the_first_ones_detections(takes, tmp_path, capsys):
+    first = capture_take(takes["clean"], tmp_path / "a", tracker="triangulate", progress=False)
+    assert first["detections"]["source"] == "videos"
+    assert first["timing"]["detections_reused"] is False
+    detections = tmp_path / "a" / "markers2d.npz"
+    assert main(["capture", str(takes["clean"]), "--out", str(tmp_path / "b"), "--tracker",
+                 "triangulate", "--detections", str(detections), "--quiet"]) == 0
+    assert "detections reused from" in capsys.readouterr().out
+    summary = json.loads((tmp_path / "b" / "capture.json").read_text())
+    assert summary["detections"] == {"source": str(detections),
+                                     "detector_hash": first["detections"]["detector_hash"]}
+    assert summary["timing"]["detections_reused"] is True
+    assert summary["timing"]["detect_fps_cpu"] is None
+    assert np.array_equal(np.load(tmp_path / "a" / "angles.npy"),
+                          np.load(tmp_path / "b" / "angles.npy"))
+    with np.load(tmp_path / "a" / "markers2d.npz") as a, \
+            np.load(tmp_path / "b" / "markers2d.npz") as b:
+        assert np.array_equal(a["uv"], b["uv"], equal_nan=True)
+
+
+def test_detections_of_other_settings_or_another_take_are_refused(takes, tmp_path):
+    capture_take(takes["clean"], tmp_path / "a", tracker="triangulate", progress=False)
+    path = tmp_path / "a" / "markers2d.npz"
+    other = CaptureConfig(detector=DetectorSettings(min_chroma=45.0))
+    with pytest.raises(InputError, match="detector settings .* hash to"):
+        capture_take(takes["clean"], tmp_path / "b", config=other, detections=path,
+                     progress=False)
+    short = MarkerDetections.load(path).frames(3)
+    short.save(tmp_path / "short.npz")
+    with pytest.raises(InputError, match="3 frames of detections, the take has"):
+        capture_take(takes["clean"], tmp_path / "c", detections=tmp_path / "short.npz",
+                     progress=False)
+    fewer = MarkerDetections.load(path).subset(["cam00", "cam01"])
+    fewer.save(tmp_path / "fewer.npz")
+    with pytest.raises(InputError, match=r"cameras \['cam02'.* have no detections"):
+        capture_take(takes["clean"], tmp_path / "d", detections=tmp_path / "fewer.npz",
+                     progress=False)
+    assert not (tmp_path / "b").exists()               # refused before any work

@@ -2,16 +2,18 @@ import numpy as np
 import pytest
 from capture_world import default_body, ring_rig, smooth_motion, synthetic_detections
 
-from dancebench.capture.ik import PoseFitter
+from dancebench.capture.ik import Chain, PoseFitter
 from dancebench.capture.triangulate import (
     TriangulateSettings,
     TriangulationTracker,
     triangulate_frame,
+    triangulate_frames,
 )
 from dancebench.errors import InputError
 
 POINT_TOL_M = 0.006      # 0.3 px noise ~ 1.7 mm per view at 3 m; x2 for two-view geometry
 MPJPE_TOL_MM = 5.0
+JACOBIAN_TOL = 1e-6      # central differences at h = 1e-6 are good to ~1e-9 here
 
 
 @pytest.fixture(scope="module")
@@ -101,3 +103,49 @@ def test_inlier_distance_is_the_marker_radius_in_every_camera(world):
     spec = {k: v for k, v in body.spec.items() if k != "marker_radius_m"}
     assert np.all(inlier_thresholds(far, Body(spec), TriangulateSettings(inlier_px=4.0)) == 4.0)
 
+
+
+def test_chain_jacobian_matches_finite_differences(world):
+    body = world[0]
+    chain = Chain(body)
+    h = 1e-6
+    for x in [body.rest_pose(), *body.random_poses(3, rng=4)]:
+        X, dX = chain.jacobian(x)
+        assert np.allclose(X, body.marker_positions(x), atol=1e-12)
+        numeric = np.stack([(body.marker_positions(x + h * e) - body.marker_positions(x - h * e))
+                            / (2 * h) for e in np.eye(body.n_dof)], axis=-1)
+        assert np.abs(dX - numeric).max() < JACOBIAN_TOL
+
+
+def test_a_chunk_triangulates_as_its_frames_do(world):
+    body, rig, ref = world
+    det = synthetic_detections(body, rig, ref, noise_px=0.3, dropout=0.2, rng=2)
+    points, n_views = triangulate_frames(rig, det.uv, det.colour)
+    for t in range(0, 20, 7):
+        p, n = triangulate_frame(rig, det.uv[:, t], det.colour)
+        assert np.allclose(points[t], p, atol=1e-9, equal_nan=True)
+        assert np.array_equal(n_views[t], n)
+
+
+def test_chunked_tracking_equals_frame_by_frame(world):
+    body, rig, ref = world
+    det = synthetic_detections(body, rig, ref, noise_px=0.3, rng=1)
+    chunked = TriangulationTracker(body, rig, det.colour).step_frames(det.uv)
+    single = TriangulationTracker(body, rig, det.colour)
+    steps = [single.step(det.uv[:, t]) for t in range(20)]
+    assert np.allclose(chunked[0], [s[0] for s in steps], atol=1e-9)
+
+
+def test_poor_warm_fit_is_refitted_from_every_heading(world):
+    body, rig, ref = world
+    det = synthetic_detections(body, rig, ref[:2], noise_px=0.0, rng=1)
+    tracker = TriangulationTracker(body, rig, det.colour)
+    tracker.step(det.uv[:, 0])
+    yaw = body.dof_names.index("root_rz")
+    tracker.pose = tracker.pose.copy()
+    tracker.pose[yaw] += np.pi                   # a warm start facing the wrong way
+    pose, rms, _ = tracker.step(det.uv[:, 1])
+    assert tracker.refits == 1 and rms < 1e-3
+    err = 1000 * np.linalg.norm(body.marker_positions(pose) - body.marker_positions(ref[1]),
+                                axis=-1)
+    assert err.max() < MPJPE_TOL_MM
