@@ -50,10 +50,9 @@ This module offers :class:`DetectorSettings`, :func:`detector_hash`, :class:`Mar
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import cv2
@@ -164,9 +163,12 @@ class DetectorSettings:
     min_fill: float = 0.3
 
 
+_CHROMA_SUM = np.array([[0.0, 1.0, 1.0]], dtype=np.float32)  #: |Cr-128| + |Cb-128|, saturating
+
+
 def detector_hash(settings):
     """16 hex digits of the SHA-256 of ``settings`` (:class:`DetectorSettings`) as sorted JSON."""
-    text = json.dumps(dataclasses.asdict(settings), sort_keys=True)
+    text = json.dumps(asdict(settings), sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -291,14 +293,12 @@ class MarkerDetector:
     def _classify(self, ycc):
         """Class image of a YCrCb frame, and the rows, columns and classes of its marker pixels.
 
-        Only pixels whose chroma L1 norm ``|Cr - 128| + |Cb - 128|`` reaches
-        ``floor(min_chroma)`` can have a chroma of ``min_chroma``: the table is read there.
+        The table is read where ``|Cr - 128| + |Cb - 128| >= floor(min_chroma)`` (L1 >= L2).
         """
-        _, cr, cb = cv2.split(ycc)
-        l1 = cv2.add(cv2.absdiff(cr, 128.0), cv2.absdiff(cb, 128.0))
+        l1 = cv2.transform(cv2.absdiff(ycc, (128.0, 128.0, 128.0, 0.0)), _CHROMA_SUM)
         idx = np.flatnonzero(l1 >= np.floor(self.settings.min_chroma))
-        cr, cb = cr.reshape(-1)[idx], cb.reshape(-1)[idx]
-        classes = self.lut_class[cr, cb]
+        pixels = ycc.reshape(-1, 3)[idx]
+        classes = self.lut_class[pixels[:, 1], pixels[:, 2]]
         keep = classes > 0
         idx, classes = idx[keep], classes[keep]
         cls = np.zeros(ycc.shape[0] * ycc.shape[1], dtype=np.uint8)
