@@ -189,3 +189,14 @@ def test_detector_hash_is_stored_with_the_detections(body, tmp_path):
     del old["detector"]                                 # a file written before the hash
     np.savez(tmp_path / "without.npz", **old)
     assert MarkerDetections.load(tmp_path / "without.npz").detector is None
+
+
+@pytest.mark.parametrize("h, w", [(2, 2), (1, 3), (3, 1), (2, 3)])
+def test_blobs_of_a_few_pixels_are_found_at_their_centres(body, h, w):
+    # as a far camera of a 320x240 rig images a marker (OpenCV's moments would read a
+    # 2 x 2 float patch as two points: the centroid is computed here)
+    tiny = MarkerDetector(body, marker_radius_px=1.0)
+    img = np.full((60, 80, 3), 150, np.uint8)
+    img[30:30 + h, 40:40 + w] = body.markers[2].rgb[::-1]       # the head: one slot
+    uv, conf = tiny.detect(img)
+    assert np.allclose(uv[2], (40 + (w - 1) / 2, 30 + (h - 1) / 2)) and conf[2] > 0

@@ -274,13 +274,12 @@ class MarkerDetector:
                     continue
                 patch = ycc[y0 + y:y0 + y + h, x0 + x:x0 + x + w]
                 inside = labels[y:y + h, x:x + w] == lab
-                wgt = self.lut_weight[patch[..., 1], patch[..., 2]] * inside
-                m = cv2.moments(wgt)
-                total = m["m00"]
+                wgt = (self.lut_weight[patch[..., 1], patch[..., 2]] * inside).astype(float)
+                total = float(wgt.sum())
                 if total <= 0:
                     continue
-                cu = x0 + x + m["m10"] / total
-                cv = y0 + y + m["m01"] / total
+                cu = x0 + x + float(wgt.sum(axis=0) @ np.arange(w)) / total
+                cv = y0 + y + float(wgt.sum(axis=1) @ np.arange(h)) / total
                 c = total / area * min(1.0, area / (4.0 * self.min_area))
                 found.append((c, cu, cv))
             found.sort(reverse=True)
