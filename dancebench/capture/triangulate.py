@@ -19,13 +19,14 @@ particle filter:
    crossing of two same-coloured markers' rays in a far, wide camera where a pixel spans
    centimetres.
 
-   The DLT is the inhomogeneous linear method (Hartley & Zisserman 2004, section 12.2):
-   the rows ``u P_3 - P_1`` and ``v P_3 - P_2`` of every view, with ``X = (x, y, z, 1)``,
-   solved in the least-squares sense by the 3 x 3 normal equations. Every hypothesis of
-   every colour and every frame of a chunk is solved in one batched call, and the
-   second marker of a shared colour reuses the hypotheses of the first with the taken
-   blobs masked out, so a chunk costs a few array operations instead of a Python loop
-   per hypothesis.
+   The DLT (Hartley & Zisserman 2004, section 12.2) stacks the rows ``u P_3 - P_1`` and
+   ``v P_3 - P_2`` of every view. The two-view hypotheses, only scored, take the
+   inhomogeneous solution (``X = (x, y, z, 1)``, 3 x 3 normal equations); the final point
+   the homogeneous one (the right singular vector of the smallest singular value). Every
+   hypothesis of every colour and every frame of a chunk is solved in one batched call,
+   and the second marker of a shared colour reuses the hypotheses of the first with the
+   taken blobs masked out, so a chunk costs a few array operations instead of a Python
+   loop per hypothesis.
 2. **Inverse kinematics** (:class:`dancebench.capture.ik.PoseFitter`): a bounded
    Levenberg-Marquardt fit with the chain's Jacobian in closed form, warm-started from
    the previous frame. A warm fit whose RMS residual exceeds ``refit_m`` (a swap or a
@@ -176,7 +177,8 @@ def _triangulate_colours(P, blobs, threshold):
         cams = inlier[f, g, h] & ok[..., None]                          # (F, G, C)
         chosen = pick[f, g, h]
         c = np.arange(C)
-        points[:, :, r] = _dlt(P, blobs[f[..., None], g[..., None], c, chosen], weights=cams)
+        points[:, :, r] = _dlt(P, blobs[f[..., None], g[..., None], c, chosen], weights=cams,
+                               homogeneous=True)
         n_views[:, :, r] = cams.sum(axis=-1)
         taken = np.zeros_like(free)
         taken[f[..., None], g[..., None], c, chosen] = cams
@@ -186,12 +188,12 @@ def _triangulate_colours(P, blobs, threshold):
     return points, n_views
 
 
-def _dlt(P, uv, *, weights=None):
-    """Inhomogeneous linear triangulation of the module docstring, batched.
+def _dlt(P, uv, *, weights=None, homogeneous=False):
+    """The linear triangulation of the module docstring, batched.
 
     ``P`` (..., V, 3, 4) and ``uv`` (..., V, 2) broadcast; ``weights`` (..., V) (0 drops
-    a view; default 1 for every finite pixel). Returns (..., 3), NaN with fewer than two
-    views.
+    a view; default 1 for every finite pixel). ``homogeneous`` solves by SVD, else by the
+    inhomogeneous normal equations. Returns (..., 3), NaN with fewer than two views.
     """
     seen = np.all(np.isfinite(uv), axis=-1)
     w = np.where(seen, 1.0 if weights is None else weights, 0.0)
@@ -200,16 +202,23 @@ def _dlt(P, uv, *, weights=None):
     rows = np.stack([u * P[..., 2, :] - P[..., 0, :], v * P[..., 2, :] - P[..., 1, :]],
                     axis=-2) * w[..., None, None]                       # (..., V, 2, 4)
     A = rows.reshape(rows.shape[:-3] + (-1, 4))
-    M, rhs = A[..., :3], -A[..., 3]
-    normal = np.swapaxes(M, -1, -2) @ M
-    moment = np.einsum("...ki,...k->...i", M, rhs)
     ok = np.count_nonzero(w > 0, axis=-1) >= 2
     X = np.full(ok.shape + (3,), np.nan)
-    if np.any(ok):
-        try:
-            X[ok] = np.linalg.solve(normal[ok], moment[ok][..., None])[..., 0]
-        except np.linalg.LinAlgError:  # parallel rays: the least-norm solution
-            X[ok] = (np.linalg.pinv(normal[ok]) @ moment[ok][..., None])[..., 0]
+    if not np.any(ok):
+        return X
+    A = A[ok]
+    if homogeneous:
+        h = np.linalg.svd(A)[2][..., -1, :]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            X[ok] = h[..., :3] / h[..., 3:]
+        return X
+    M, rhs = A[..., :3], -A[..., 3]
+    normal = np.swapaxes(M, -1, -2) @ M
+    moment = np.einsum("...ki,...k->...i", M, rhs)[..., None]
+    try:
+        X[ok] = np.linalg.solve(normal, moment)[..., 0]
+    except np.linalg.LinAlgError:  # parallel rays: the least-norm solution
+        X[ok] = (np.linalg.pinv(normal) @ moment)[..., 0]
     return X
 
 
