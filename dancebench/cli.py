@@ -2,6 +2,9 @@
 
 Each subcommand is a ``_cmd_*`` function taking the parsed arguments; errors derived
 from :class:`~dancebench.errors.DancebenchError` are printed as one line and exit 2.
+Ctrl-C exits 130 and SIGTERM 143 (:func:`dancebench.outdir.signals_raise`); every
+output folder follows the contract of :class:`dancebench.outdir.OutputDir`
+(docs/outputs.md).
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ import sys
 
 from dancebench.bench.seeds import REPORT_FIRST
 from dancebench.errors import DancebenchError, InputError
+from dancebench.outdir import Terminated, signals_raise
 from synth_data.errors import WorldError
 
 
@@ -46,7 +50,7 @@ def _cmd_capture(args):
     from dancebench.capture.run import capture_take
 
     summary = capture_take(args.take, args.out, tracker=args.tracker, config=args.config,
-                           progress=not args.quiet)
+                           progress=not args.quiet, force=args.force)
     t = summary["timing"]
     print(f"wrote {args.out}: {summary['frames_tracked']} frames, {summary['tracker']} "
           f"tracking {t['track_fps_cpu']:.1f} frames/s (CPU), detection "
@@ -156,7 +160,7 @@ def _cmd_train(args):
         music.append((genre, path))
     summary = train_model(list(zip(args.take, args.capture, strict=True)), args.out,
                           states=range(args.min_states, args.max_states + 1), music=music,
-                          progress=None if args.quiet else print)
+                          progress=None if args.quiet else print, force=args.force)
     for name, f in summary["figures"].items():
         print(f"{name} ({f['genre']}): {f['beats']} beats at {f['bpm']:.1f} BPM, states "
               + ", ".join(f"{g} {n}" for g, n in f["states"].items()))
@@ -172,7 +176,8 @@ def _cmd_synthesize(args):
                                     video=not args.no_video,
                                     view={"azimuth_deg": args.azimuth,
                                           "elevation_deg": args.elevation},
-                                    progress=None if args.quiet else print)
+                                    progress=None if args.quiet else print,
+                                    force=args.force)
     danced = sorted({e.figure for e in syn.timeline})
     print(f"{len(syn.motion)} frames, {len(syn.timeline)} timeline rows ({', '.join(danced)}); "
           + ", ".join(f"{k} {v:.2f} s" for k, v in seconds.items()) + f"; written to {args.out}")
@@ -210,7 +215,8 @@ def _cmd_score_synthesis(args):
 def _cmd_analyze_audio(args):
     from dancebench.audio.outputs import analyze_file
 
-    result = analyze_file(args.audio, args.out, model=args.model, figure=args.figure)
+    result = analyze_file(args.audio, args.out, model=args.model, figure=args.figure,
+                          force=args.force)
     if result.tempo_bpm is None:
         print(f"{args.audio}: {result.reason}")
     else:
@@ -263,7 +269,8 @@ def _cmd_bench(args):
         print("development seeds, not a report")
     with make_executor(args.scheduler, workers=args.workers) as executor:
         metrics = run_bench(preset, seeds, args.out, config=config, cache_root=args.cache,
-                            fresh=args.fresh, executor=executor, dev=args.dev)
+                            fresh=args.fresh, executor=executor, dev=args.dev,
+                            force=args.force)
     print(f"wrote {args.out}/report.md, report.html and metrics.json ({len(metrics)} metrics, "
           f"{len(seeds)} worlds)")
     return 0
@@ -278,7 +285,8 @@ def _cmd_compare(args):
     configs = [load_bench_config(path) for path in args.configs]
     with make_executor(args.scheduler, workers=args.workers) as executor:
         table = run_compare(configs, seeds=seeds, preset=args.preset, out=args.out,
-                            executor=executor, cache_root=args.cache, dev=args.dev)
+                            executor=executor, cache_root=args.cache, dev=args.dev,
+                            force=args.force)
     print(table)
     print(f"wrote {args.out}/compare.md")
     return 0
@@ -299,6 +307,16 @@ def _add_run_options(p):
                         "then says it is not a report")
 
 
+def _add_out(p, what, **kwargs):
+    """``--out`` and ``--force`` of a command that writes the folder ``what``."""
+    p.add_argument("--out", help=f"{what}; written aside and renamed into place when "
+                                 "complete, an existing non-empty folder only with --force",
+                   **kwargs)
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing --out whole (only a folder dancebench made, "
+                        "holding a .dancebench file; never merged)")
+
+
 def _build_parser():
     parser = argparse.ArgumentParser(
         prog="dancebench",
@@ -313,8 +331,7 @@ def _build_parser():
     p.add_argument("scenario", help="registered scenario, e.g. random")
     p.add_argument("--preset", default="default", help="smoke, default or paper")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", required=True, help="take or track directory to write")
-    p.add_argument("--force", action="store_true", help="replace an existing directory")
+    _add_out(p, "take or track directory to write", required=True)
     p.add_argument("--workers", type=int, default=None, help="render processes (default 2)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="preset override (width, n_cameras, lossless, marker_dropout, "
@@ -332,7 +349,7 @@ def _build_parser():
 
     p = sub.add_parser("analyze-audio", help="tempo, beats, onsets (and genre) of a WAV/FLAC")
     p.add_argument("audio", help="WAV or FLAC file, any rate, mono or stereo")
-    p.add_argument("--out", required=True, help="folder for beats.csv, tempo.csv, onsets.npy")
+    _add_out(p, "folder for beats.csv, tempo.csv, onsets.npy", required=True)
     p.add_argument("--model", default=None,
                    help="genre model folder (MODEL/genre of a trained model) for genre.csv")
     p.add_argument("--figure", action="store_true", help="also write figure3.png")
@@ -340,8 +357,7 @@ def _build_parser():
 
     p = sub.add_parser("capture", help="track the 22 body parameters of a take from its videos")
     p.add_argument("take", help="take directory")
-    p.add_argument("--out", required=True, help="directory for angles.npy, markers2d.npz, "
-                                                "capture.json")
+    _add_out(p, "directory for angles.npy, markers2d.npz, capture.json", required=True)
     p.add_argument("--tracker", choices=("apf", "triangulate"), default=None,
                    help="annealed particle filter (default) or the triangulation baseline")
     p.add_argument("--config", default=None, help="capture settings (TOML), e.g. "
@@ -367,7 +383,7 @@ def _build_parser():
     p.add_argument("--worlds", type=int, default=None,
                    help="worlds of the family (default: the preset's, smoke 3, default 8, "
                         "paper 2)")
-    p.add_argument("--out", default=None, help="report folder (default reports/PRESET)")
+    _add_out(p, "report folder (default reports/PRESET)", default=None)
     p.add_argument("--config", default=None, help="bench config TOML (see dancebench/configs)")
     p.add_argument("--fresh", action="store_true", help="ignore the cache, rebuild every stage")
     p.set_defaults(func=_cmd_bench)
@@ -377,7 +393,8 @@ def _build_parser():
                                               "reference")
     _add_run_options(p)
     p.add_argument("--seeds", type=int, default=3, help="number of seeds (K)")
-    p.add_argument("--out", default="reports/compare", help="folder of the comparison")
+    _add_out(p, "folder of the comparison (default reports/compare)",
+             default="reports/compare")
     p.set_defaults(func=_cmd_compare)
 
     p = sub.add_parser("gate", help="compare a multi-world metrics.json with the committed "
@@ -407,7 +424,7 @@ def _build_parser():
     p.add_argument("--music", action="append", default=[], metavar="GENRE=AUDIO",
                    help="extra music of a take's genre for the genre models (WAV or FLAC); "
                         "repeatable")
-    p.add_argument("--out", required=True, help="model directory to write")
+    _add_out(p, "model directory to write", required=True)
     p.add_argument("--min-states", type=int, default=2, help="state sweep start (default 2)")
     p.add_argument("--max-states", type=int, default=19, help="state sweep end (default 19)")
     p.add_argument("--quiet", action="store_true", help="no progress messages")
@@ -416,8 +433,8 @@ def _build_parser():
     p = sub.add_parser("synthesize", help="make the avatar dance to a music file")
     p.add_argument("audio", help="WAV or FLAC")
     p.add_argument("--model", required=True, help="model directory from `dancebench train`")
-    p.add_argument("--out", required=True, help="directory for motion.npy, motion.bvh, "
-                                                "timeline.csv, animation.mp4")
+    _add_out(p, "directory for motion.npy, motion.bvh, timeline.csv, animation.mp4",
+             required=True)
     p.add_argument("--fps", type=float, default=30.0)
     p.add_argument("--switch", choices=("boundary", "beat"), default="beat",
                    help="genre changes switch figure at the next beat (default) or at the "
@@ -446,14 +463,16 @@ def main(argv=None):
     if getattr(args, "command", None) == "bench" and args.out is None:
         args.out = f"reports/{args.preset}"
     try:
-        return int(args.func(args) or 0)
+        with signals_raise():
+            return int(args.func(args) or 0)
     except (DancebenchError, WorldError) as err:
         print(f"dancebench {args.command}: error: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"dancebench {args.command}: interrupted; nothing half-written was kept",
-              file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:
+        what = "terminated" if isinstance(err, Terminated) else "interrupted"
+        print(f"dancebench {args.command}: {what}; the output folder keeps its previous "
+              "content", file=sys.stderr)
+        return 143 if isinstance(err, Terminated) else 130
 
 
 if __name__ == "__main__":

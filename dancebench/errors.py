@@ -8,6 +8,7 @@ likely, the cause.
 - :class:`InputError` -- a file or argument is missing, malformed or out of range.
 - :class:`TakeError` -- a take directory is inconsistent (an :class:`InputError`).
 - :class:`ModelError` -- a stored model is missing, tampered with or incompatible.
+- :class:`OutputError` -- an output folder may not be written or replaced as asked.
 - :class:`NotFittedError` -- an estimator was used before ``fit``.
 - :class:`UnknownNameError` -- a registry lookup failed; the message lists the known names.
 - :class:`WorkerError` -- a worker process of a parallel stage died (killed or crashed).
@@ -28,6 +29,10 @@ class TakeError(InputError):
 
 class ModelError(InputError):
     """A stored model is missing, tampered with or from another body layout."""
+
+
+class OutputError(InputError):
+    """An output folder may not be written or replaced as asked (see docs/outputs.md)."""
 
 
 class NotFittedError(DancebenchError, RuntimeError):

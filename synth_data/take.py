@@ -24,10 +24,13 @@ world's rig (NaN behind a camera), ``visible`` (C, T, M) from the rendered depth
 drawing (see :mod:`synth_data.render`) and ``dropped`` (C, T, M), the drawings painted
 as body.
 
-Atomicity: everything is written into a hidden sibling folder ``.NAME.partial-*`` of
-the target and renamed into place only when complete; on any error, a full disk or
-Ctrl-C the partial folder is removed and the target is untouched. An existing target
-is replaced only with ``force=True`` (renamed aside first, deleted after the swap).
+Atomicity follows the project's output-folder contract (docs/outputs.md): everything is
+written into a hidden sibling folder ``.NAME.tmp-PID-RANDOM`` holding the marker file
+``.dancebench`` and renamed into place only when complete; on any error, a full disk or
+Ctrl-C the hidden folder is removed and the target is untouched, and the marked
+leftovers of a killed run are removed by the next run beside them. An existing
+non-empty target is replaced whole only with ``force=True`` and only if it holds the
+marker (renamed aside first, deleted after the swap).
 
 This module offers :func:`write_take` and :func:`write_track`.
 """
@@ -38,8 +41,10 @@ import csv
 import hashlib
 import json
 import os
+import re
+import secrets
 import shutil
-import tempfile
+import signal
 import zipfile
 from contextlib import contextmanager
 from dataclasses import asdict
@@ -62,31 +67,78 @@ WORLD_SCHEMA = 1
 _ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
 
 
+#: Marker file inside every folder the project writes (docs/outputs.md): ``force``
+#: replaces only a folder that holds it.
+MARKER = ".dancebench"
+_HIDDEN = re.compile(r"^\.(?P<name>.+)\.(?P<kind>tmp|old)-(?P<pid>\d+)-[0-9a-f]{8}$")
+
+
+def _dead(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        return False
+    return False
+
+
+def _remove_stale(parent):
+    """Delete (or, for a swap killed halfway, put back) marked leftovers of dead runs."""
+    for path in parent.iterdir():
+        match = _HIDDEN.match(path.name)
+        if match and _dead(int(match["pid"])) and (path / MARKER).is_file():
+            target = parent / match["name"]
+            if match["kind"] == "old" and not target.exists():
+                os.replace(path, target)
+            else:
+                shutil.rmtree(path, ignore_errors=True)
+
+
+def _check_target(out, force):
+    """Refuse a non-empty ``out`` without ``force``, and one the project did not make."""
+    if out.is_symlink() or (out.exists() and not out.is_dir()):
+        raise InputError(f"{out} exists and is not a folder; choose another output folder")
+    if not out.exists() or not [p for p in out.iterdir() if p.name != MARKER]:
+        return
+    if not force:
+        raise InputError(f"{out} already exists; pass force=True (--force) to replace it")
+    if not (out / MARKER).is_file():
+        raise InputError(f"{out} was not made by dancebench (no {MARKER} file inside), so "
+                         "force does not delete it; move it away yourself")
+
+
 @contextmanager
 def _atomic_dir(out, *, force):
-    """Yield a fresh partial folder beside ``out``; rename it to ``out`` on success."""
-    out = Path(out)
-    if out.exists() and not force:
-        raise InputError(f"{out} already exists; pass force=True (--force) to replace it")
-    parent = out.parent if str(out.parent) else Path(".")
+    """Yield a fresh hidden folder beside ``out``; rename it to ``out`` on success."""
+    out = Path(os.path.abspath(out))
+    _check_target(out, force)
+    parent, tag = out.parent, f"{os.getpid()}-{secrets.token_hex(4)}"
+    partial, trash = parent / f".{out.name}.tmp-{tag}", parent / f".{out.name}.old-{tag}"
     try:
         parent.mkdir(parents=True, exist_ok=True)
-        partial = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=parent))
-        partial.chmod(0o755)  # mkdtemp makes it private
+        _remove_stale(parent)
+        partial.mkdir()
+        (partial / MARKER).write_text('{"made_by": "synth_data"}\n')
     except OSError as err:
+        shutil.rmtree(partial, ignore_errors=True)
         raise InputError(f"cannot write under {parent}: {err.strerror}; "
                          "is the output folder writable?") from None
     try:
         yield partial
-        if out.exists():
-            trash = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=parent))
-            os.replace(out, trash / out.name)
+        _check_target(out, force)
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, (signal.SIGINT, signal.SIGTERM))
+        try:
+            if out.exists():
+                os.replace(out, trash)
             os.replace(partial, out)
-            shutil.rmtree(trash, ignore_errors=True)
-        else:
-            os.replace(partial, out)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        shutil.rmtree(trash, ignore_errors=True)
     except OSError as err:
         shutil.rmtree(partial, ignore_errors=True)
+        if trash.exists() and not out.exists():
+            os.replace(trash, out)
         raise WorldError(f"writing {out} failed ({err}); nothing was kept "
                               "(is the disk full?)") from err
     except BaseException:
@@ -136,7 +188,7 @@ def _sha256(path):
 
 
 def _finish(folder, meta_name, meta):
-    files = sorted(p for p in folder.rglob("*") if p.is_file())
+    files = sorted(p for p in folder.rglob("*") if p.is_file() and p.name != MARKER)
     meta["files"] = {p.relative_to(folder).as_posix(): _sha256(p) for p in files}
     (folder / meta_name).write_text(json.dumps(meta, indent=2, default=str) + "\n")
 

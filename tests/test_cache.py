@@ -1,7 +1,11 @@
+import subprocess
+import sys
+
 import pytest
 
 from dancebench.bench import cache as cache_module
 from dancebench.bench.cache import STAGE_CODE, StageCache, stage_key
+from dancebench.outdir import MARKER
 
 
 def _writer(text, calls):
@@ -62,8 +66,12 @@ def test_failed_build_leaves_nothing(tmp_path):
 
 
 def test_leftovers_of_a_killed_build_are_removed(tmp_path):
-    stale = tmp_path / "gen" / ".k3.deadbeef.tmp"
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)
+    stale = tmp_path / "gen" / f".k3.tmp-{int(dead.stdout)}-deadbeef"
     stale.mkdir(parents=True)
     (stale / "half.txt").write_text("partial")
+    (stale / MARKER).write_text("{}")
     StageCache(tmp_path).run("gen", "k3", _writer("whole", []))
     assert sorted(p.name for p in (tmp_path / "gen").iterdir()) == ["k3"]
+    assert (tmp_path / "gen" / "k3" / MARKER).is_file()

@@ -48,7 +48,7 @@ def _world(path):
 
 
 def _leftovers(folder):
-    return sorted(p.name for p in folder.iterdir() if ".partial-" in p.name or ".old-" in p.name)
+    return sorted(p.name for p in folder.iterdir() if ".tmp-" in p.name or ".old-" in p.name)
 
 
 def test_take_layout_and_metadata(tiny):

@@ -479,16 +479,18 @@ class GenreClassifier:
                 "margin_share": share, "occupancy_z": z}
 
     # ------------------------------------------------------------------ storage
-    def save(self, directory):
+    def save(self, directory, *, force=False):
         """Write the fitted classifier to ``directory`` (:func:`genre_storage.save`).
 
         Parameters
         ----------
         directory : str or Path
-            Target folder, created or replaced atomically; receives ``genre.json`` and
-            ``genre.npz``.
+            Target folder, written aside and renamed into place; receives ``genre.json``
+            and ``genre.npz``.
+        force : bool
+            Replace an existing non-empty folder (one dancebench made) whole.
         """
-        genre_storage.save(self, directory)
+        genre_storage.save(self, directory, force=force)
 
     @classmethod
     def load(cls, directory):

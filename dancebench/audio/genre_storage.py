@@ -1,6 +1,7 @@
 """Storage of a fitted genre classifier: ``genre.json`` and ``genre.npz``, never a pickle.
 
-:func:`save` writes the folder atomically; :func:`load` checks both files before reading
+:func:`save` writes the folder by the output-folder contract
+(:class:`dancebench.outdir.OutputDir`); :func:`load` checks both files before reading
 them (:func:`dancebench.files.check_input_file`) and every value after, and turns any
 damaged model into :class:`~dancebench.errors.ModelError` naming the file. The layout is
 described in :mod:`dancebench.audio.genre`.
@@ -9,9 +10,6 @@ described in :mod:`dancebench.audio.genre`.
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
 import zipfile
 import zlib
 from pathlib import Path
@@ -22,6 +20,7 @@ from dancebench.audio.genre_features import N_FEATURES
 from dancebench.audio.genre_rejection import MIN_MARGIN, UNKNOWN
 from dancebench.errors import InputError, ModelError
 from dancebench.files import check_input_file, read_json, short_repr
+from dancebench.outdir import OutputDir
 
 FORMAT_VERSION = 4
 #: Largest ``genre.npz`` :func:`load` reads (bytes): a few genres of a few states are
@@ -34,8 +33,8 @@ SETTINGS = ("n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr"
             "seed")
 
 
-def save(classifier, directory):
-    """Write the fitted classifier to ``directory`` (created or replaced atomically).
+def save(classifier, directory, *, force=False):
+    """Write the fitted classifier to ``directory`` (:class:`~dancebench.outdir.OutputDir`).
 
     Parameters
     ----------
@@ -43,10 +42,11 @@ def save(classifier, directory):
         Fitted.
     directory : str or Path
         Target folder; receives ``genre.json`` and ``genre.npz``.
+    force : bool
+        Replace an existing non-empty folder (one dancebench made) whole.
     """
     classifier._check_fitted()
-    directory = Path(directory)
-    directory.parent.mkdir(parents=True, exist_ok=True)
+    target = OutputDir(directory, force=force, what="genre model")
     arrays = {"mean": classifier.mean_, "scale": classifier.scale_}
     for g, m in classifier.models_.items():
         reference, mean, scale = classifier.occupancy_[g]
@@ -59,20 +59,9 @@ def save(classifier, directory):
                        f"{g}.margin_scale": np.array(classifier.margin_scale_[g])})
     meta = {"format_version": FORMAT_VERSION, "kind": "dancebench.audio.genre",
             "genres": classifier.genres_, "settings": {k: getattr(classifier, k) for k in SETTINGS}}
-    tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
-    try:
+    with target as tmp:
         np.savez(tmp / "genre.npz", **arrays)
         (tmp / "genre.json").write_text(json.dumps(meta, indent=2))
-        if directory.exists():
-            old = directory.with_name(f".{directory.name}.old")
-            shutil.rmtree(old, ignore_errors=True)
-            os.replace(directory, old)
-            os.replace(tmp, directory)
-            shutil.rmtree(old)
-        else:
-            os.replace(tmp, directory)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _stored_model(classifier, arrays, prefix, index):

@@ -15,9 +15,10 @@ Layout of ``OUT/`` (times in seconds, tempi in BPM):
   ``loglik_<genre>`` per trained genre (mean log-likelihood per 10 ms frame, nats).
 
 Silence, noise and clips shorter than two beats are not errors: the tables are written
-empty and ``analysis.json`` says why. Files are written into a hidden sibling folder
-first and moved into ``OUT`` one by one with an atomic rename, so a failed run leaves
-no half-written file. Input: WAV or FLAC (checked by suffix), any rate, mono or
+empty and ``analysis.json`` says why. ``OUT`` follows the output-folder contract
+(:class:`dancebench.outdir.OutputDir`): written aside and renamed into place whole, so
+no file of an older analysis survives beside the new ones and a failed run leaves the
+old folder as it was. Input: WAV or FLAC (checked by suffix), any rate, mono or
 stereo, read by :func:`dancebench.io.load_audio` at 16 kHz mono.
 
 Offers :func:`analyze_file`.
@@ -27,15 +28,13 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from dancebench.audio import NOISE_Z, SAMPLE_RATE, analyze
 from dancebench.errors import InputError
+from dancebench.outdir import OutputDir
 
 SUFFIXES = (".wav", ".flac")
 
@@ -47,7 +46,7 @@ def _write_csv(path, header, rows):
         writer.writerows(rows)
 
 
-def analyze_file(audio_path, out, *, model=None, figure=False):
+def analyze_file(audio_path, out, *, model=None, figure=False, force=False):
     """Analyse one audio file and write the tables of the module docstring.
 
     Parameters
@@ -55,13 +54,15 @@ def analyze_file(audio_path, out, *, model=None, figure=False):
     audio_path : str or Path
         A ``.wav`` or ``.flac`` file.
     out : str or Path
-        Output folder (created if missing; files in it are replaced).
+        Output folder (:class:`dancebench.outdir.OutputDir`).
     model : str or Path or None
         A genre model folder written by
         :meth:`dancebench.audio.genre.GenreClassifier.save`, or a trained model folder
         holding one as ``genre/``; ``None`` skips ``genre.csv``.
     figure : bool
         Also write ``figure3.png`` (:func:`dancebench.audio.figure.plot_figure3`).
+    force : bool
+        Replace an existing non-empty ``out`` (one dancebench made) whole.
 
     Returns
     -------
@@ -74,7 +75,9 @@ def analyze_file(audio_path, out, *, model=None, figure=False):
         For an unsupported, missing, corrupt or truncated file, NaN samples, or a model
         folder that cannot be read.
     """
-    audio_path, out = Path(audio_path), Path(out)
+    audio_path = Path(audio_path)
+    target = OutputDir(out, force=force, what="audio analysis",
+                       inputs=[audio_path] + ([model] if model is not None else []))
     if audio_path.suffix.lower() not in SUFFIXES:
         raise InputError(f"{audio_path}: unsupported audio format {audio_path.suffix!r}; "
                          f"expected one of {', '.join(SUFFIXES)} (convert it with ffmpeg)")
@@ -93,9 +96,7 @@ def analyze_file(audio_path, out, *, model=None, figure=False):
         result = analyze(samples, sr)
     except InputError as err:
         raise InputError(f"{audio_path}: {err}") from None
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
+    with target as tmp:
         _write_csv(tmp / "beats.csv", ["time_s"], [[f"{t:.4f}"] for t in result.beats])
         _write_csv(tmp / "tempo.csv", ["time_s", "bpm"],
                    [[f"{t:.4f}", f"{b:.3f}"] for t, b in result.tempo_curve])
@@ -118,9 +119,4 @@ def analyze_file(audio_path, out, *, model=None, figure=False):
 
             plot_figure3(samples, sr, result, path=tmp / "figure3.png")
         (tmp / "analysis.json").write_text(json.dumps(meta, indent=2))
-        out.mkdir(exist_ok=True)
-        for item in sorted(tmp.iterdir()):
-            os.replace(item, out / item.name)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return result

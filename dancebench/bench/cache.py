@@ -4,10 +4,12 @@ Each stage output is a directory ``ROOT/STAGE/KEY/`` whose ``KEY`` is the sha256
 stage name, a fingerprint of the source code that computes it (:func:`code_fingerprint`:
 editing that code invalidates the entry) and a canonical JSON of the stage's inputs and
 settings (upstream entries enter by their own keys, so a change anywhere upstream
-changes every key below it). An entry is built in a hidden sibling directory and renamed
+changes every key below it). An entry is an output folder
+(:class:`dancebench.outdir.OutputDir`): built in a hidden sibling directory and renamed
 into place only when the build returned, with ``manifest.json`` recording the sha256 of
-every file. On reuse every file is hashed again: an entry with a missing or modified
-file is reported, deleted and rebuilt, so a report is never built from stale or partial
+every file; the leftovers of a killed build are removed by the next build beside it.
+On reuse every file is hashed again: an entry with a missing or modified file is
+reported, deleted and rebuilt, so a report is never built from stale or partial
 results.
 
 - :func:`code_fingerprint` -- hash of the source files a stage runs.
@@ -19,16 +21,16 @@ from __future__ import annotations
 
 import hashlib
 import json
-import shutil
 import sys
-import uuid
 from pathlib import Path
 
 import dancebench
 from dancebench.files import sha256_file
+from dancebench.outdir import OutputDir
 
 MANIFEST = "manifest.json"
-_COMMON = ("dancebench/body.py", "dancebench/errors.py", "dancebench/files.py")
+_COMMON = ("dancebench/body.py", "dancebench/errors.py", "dancebench/files.py",
+           "dancebench/outdir.py")
 _SYSTEM = (*_COMMON, "dancebench/io.py", "dancebench/bench/pipeline.py")
 #: Source each stage runs (relative to the folder holding the packages): editing a
 #: package re-runs only the stages that use it (a new HMM rule keeps the captures).
@@ -148,22 +150,11 @@ class StageCache:
                 self.hits.append((stage, key))
                 return entry
             self.log(f"cache: {stage}/{key} is corrupt ({reason}); rebuilding")
-        entry.parent.mkdir(parents=True, exist_ok=True)
-        for stale in entry.parent.glob(f".{key}.*.tmp"):  # left by a killed run
-            shutil.rmtree(stale, ignore_errors=True)
-        tmp = entry.parent / f".{key}.{uuid.uuid4().hex[:8]}.tmp"
-        tmp.mkdir()
-        try:
+        with OutputDir(entry, force=True, what=f"{stage} cache entry") as tmp:
             build(tmp)
             files = {str(p.relative_to(tmp)): sha256_file(p)
                      for p in sorted(tmp.rglob("*")) if p.is_file()}
             (tmp / MANIFEST).write_text(json.dumps({"stage": stage, "key": key,
                                                     "files": files}, indent=1))
-            if entry.exists():
-                shutil.rmtree(entry)
-            tmp.rename(entry)
-        finally:
-            if tmp.exists():
-                shutil.rmtree(tmp, ignore_errors=True)
         self.builds.append((stage, key))
         return entry

@@ -104,7 +104,7 @@ def _bench_unit(args):
 
 
 def run_compare(configs, *, seeds, preset, out, executor, cache_root=".cache/bench",
-                dev=False):
+                dev=False, force=False):
     """Run every configuration on the same seeds and tabulate the metrics.
 
     Parameters
@@ -115,39 +115,46 @@ def run_compare(configs, *, seeds, preset, out, executor, cache_root=".cache/ben
         Report seeds, one world each (development seeds only with ``dev``).
     preset : str
     out : path-like
-        Folder for the per-run reports and ``compare.md``.
+        Folder for the per-run reports ``NAME/seedS/`` and ``compare.md``, written whole
+        when every run is done (:class:`dancebench.outdir.OutputDir`).
     executor : dancebench.bench.executor.Executor
         Runs the (configuration, seed) units.
     cache_root : path-like
         Shared stage cache: configurations with equal world settings share the takes.
     dev : bool
         Accept development seeds (a study while tuning, never a report).
+    force : bool
+        Replace an existing non-empty ``out`` (one dancebench made) whole.
 
     Returns
     -------
     table : str
         The markdown table (also written to ``OUT/compare.md``).
     """
-    from pathlib import Path
-
     from dancebench.bench.seeds import check_report_seeds
+    from dancebench.errors import InputError
+    from dancebench.outdir import OutputDir, check_name
 
     check_report_seeds(seeds, allow_dev=dev)
-    out = Path(out)
-    names = [c.name for c in configs]
+    names = [check_name(c.name, "configuration name") for c in configs]
     if len(set(names)) != len(names):
-        from dancebench.errors import InputError
-
         raise InputError(f"configuration names must differ to be compared: {names}")
-    units = [(preset, seed, cfg, str(out / cfg.name / f"seed{seed}"), str(cache_root), dev)
-             for cfg in configs for seed in seeds]
-    flat = executor.map(_bench_unit, units, desc="compare", first_alone=True)
-    k = len(seeds)
-    runs = [flat[i * k:(i + 1) * k] for i in range(len(configs))]
+    target = OutputDir(out, force=force, what="comparison", inputs=[cache_root])
+    with target as folder:
+        units = [(preset, seed, cfg, str(folder / cfg.name / f"seed{seed}"), str(cache_root),
+                  dev) for cfg in configs for seed in seeds]
+        flat = executor.map(_bench_unit, units, desc="compare", first_alone=True)
+        table = _write_compare(folder, names, flat, len(seeds), preset, seeds, dev)
+    return table
+
+
+def _write_compare(folder, names, flat, k, preset, seeds, dev):
+    """Tabulate the flat metrics of every (configuration, seed) run into ``compare.md``."""
+    runs = [flat[i * k:(i + 1) * k] for i in range(len(names))]
     table = compare_table(names, runs)
     what = "development seeds, not a report" if dev else "report seeds"
     head = (f"# dancebench compare: preset {preset}, seeds {list(seeds)} ({what})\n\n"
             f"Mean ± 95 % t-interval half-width over seeds; differences are paired by seed "
             f"against {names[0]}; * marks p < 0.05 (paired t-test).\n\n")
-    (out / "compare.md").write_text(head + table + "\n")
+    (folder / "compare.md").write_text(head + table + "\n")
     return table

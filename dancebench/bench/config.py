@@ -47,6 +47,7 @@ from dancebench.capture.config import CaptureConfig, config_from_dict
 from dancebench.errors import InputError, UnknownNameError
 from dancebench.files import read_toml, short_repr
 from dancebench.motion.selection import RULES as STATE_RULES
+from dancebench.outdir import check_name
 
 TAKES = ("salsa-train", "belly-train", "salsa-test", "belly-test")
 TRACKS = ("mixed", "tempo-ramp", "unknown")
@@ -201,6 +202,7 @@ def bench_config_from_dict(data, *, source="config", name=None):
         raise InputError(f"{source}: unknown tables or keys {unknown}; known: {sorted(known)}")
     if not isinstance(data.get("name", ""), str):
         raise InputError(f"{source}: name = {short_repr(data['name'])}, expected a string")
+    check_name(data.get("name", name or "default"), f"{source}: name")
     motion = data.get("motion", {})
     states = [motion.get(k) for k in ("n_states", "min_states", "max_states")
               if isinstance(motion, dict) and k in motion]

@@ -9,6 +9,12 @@ own seed; nothing depends on scheduling order).
   Dask scheduler address such as ``"tcp://10.0.0.5:8786"``.
 - :class:`Executor` -- the interface: ``map(fn, items, *, desc=None) -> list`` with a
   progress bar, and ``close()``; usable as a context manager.
+
+Ctrl-C always wins: the local pool's workers ignore SIGINT (a terminal sends it to the
+whole process group, and a worker inside numba's compiled code may swallow it), the
+parent waits in short slices and checks :func:`dancebench.outdir.raise_if_interrupted`
+between them, and on an interrupt it terminates the workers at once instead of waiting
+for their units.
 """
 
 from __future__ import annotations
@@ -16,10 +22,20 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing
 import os
+import signal
 
 from tqdm import tqdm
 
 from dancebench.errors import InputError, WorkerError
+from dancebench.outdir import raise_if_interrupted
+
+#: How often (seconds) the parent looks for a swallowed Ctrl-C while units run.
+POLL_S = 0.2
+
+
+def _ignore_sigint():
+    """Worker initializer: Ctrl-C is the parent's to handle (it terminates the pool)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class Executor:
@@ -47,7 +63,7 @@ class Executor:
         if kind == "local":
             ctx = multiprocessing.get_context("spawn")
             self._pool = cf.ProcessPoolExecutor(max_workers=workers or os.cpu_count(),
-                                                mp_context=ctx)
+                                                mp_context=ctx, initializer=_ignore_sigint)
         elif kind == "dask":
             from distributed import Client
 
@@ -79,14 +95,15 @@ class Executor:
                 out = []
                 for item in items:
                     out.append(fn(item))
+                    raise_if_interrupted()
                     bar.update()
                 return out
             if self.kind == "local":
-                futures = [self._pool.submit(fn, item) for item in items]
                 try:
-                    for _ in cf.as_completed(futures):
-                        bar.update()
-                    return [f.result() for f in futures]
+                    return self._map_local(fn, items, bar)
+                except KeyboardInterrupt:
+                    self._terminate()
+                    raise
                 except cf.process.BrokenProcessPool:
                     raise WorkerError(
                         f"a worker process died during {desc or 'a unit of work'} (killed by "
@@ -96,11 +113,35 @@ class Executor:
             from distributed import as_completed
 
             futures = self._client.map(fn, items, pure=False)
-            for _ in as_completed(futures):
-                bar.update()
+            try:
+                for _ in as_completed(futures):
+                    raise_if_interrupted()
+                    bar.update()
+            except KeyboardInterrupt:
+                self._client.cancel(futures)
+                raise
             return self._client.gather(futures)
         finally:
             bar.close()
+
+    def _map_local(self, fn, items, bar):
+        """Submit every item to the pool; wait in slices of :data:`POLL_S`."""
+        futures = [self._pool.submit(fn, item) for item in items]
+        pending = set(futures)
+        while pending:
+            done, pending = cf.wait(pending, timeout=POLL_S,
+                                    return_when=cf.FIRST_COMPLETED)
+            raise_if_interrupted()
+            bar.update(len(done))
+        return [f.result() for f in futures]
+
+    def _terminate(self):
+        """Kill the pool's workers now: after Ctrl-C no unit may run on to its end."""
+        # ProcessPoolExecutor has no public way to stop running units before Python 3.14.
+        for process in list((self._pool._processes or {}).values()):
+            process.terminate()
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = None
 
     def close(self):
         """Release the pool or the client connection."""

@@ -33,9 +33,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
-import shutil
-import tempfile
 import time
 from pathlib import Path
 
@@ -46,6 +43,7 @@ from dancebench.bench.config import MUSIC, BenchConfig, get_bench_preset
 from dancebench.bench.report import StageMonitor
 from dancebench.bench.seeds import check_report_seeds
 from dancebench.errors import InputError
+from dancebench.outdir import OutputDir
 
 #: Stages whose units run numba kernels cached on disk (capture, librosa, the genre HMMs).
 COMPILING_STAGES = {"capture", "train", "audio", "synthesize"}
@@ -332,7 +330,7 @@ def bench_worlds(preset, seeds, *, paper=None, dev=False):
 
 
 def run_bench(preset, seeds, out, *, config=None, cache_root=".cache/bench", fresh=False,
-              executor, say=print, paper=None, dev=False):
+              executor, say=print, paper=None, dev=False, force=False):
     """Run the whole pipeline on every world and write the report into ``out``.
 
     Parameters
@@ -341,7 +339,8 @@ def run_bench(preset, seeds, out, *, config=None, cache_root=".cache/bench", fre
     seeds : sequence of int
         One world per seed (:func:`dancebench.bench.seeds.report_seeds`).
     out : path-like
-        Report directory (created; its report files are replaced).
+        Report directory, written whole when the run is complete
+        (:class:`dancebench.outdir.OutputDir`).
     config : BenchConfig, optional
     cache_root : path-like
     fresh : bool
@@ -352,6 +351,8 @@ def run_bench(preset, seeds, out, *, config=None, cache_root=".cache/bench", fre
         Run the paper card world too (default: the preset's ``paper_card``).
     dev : bool
         Accept development seeds; the report then says it is not a report.
+    force : bool
+        Replace an existing non-empty ``out`` (one dancebench made) whole.
 
     Returns
     -------
@@ -361,8 +362,7 @@ def run_bench(preset, seeds, out, *, config=None, cache_root=".cache/bench", fre
     worlds = bench_worlds(preset, seeds, paper=paper, dev=dev)
     pipe = Pipeline(preset, worlds, config=config, cache_root=cache_root, fresh=fresh,
                     executor=executor)
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    target = OutputDir(out, force=force, what="bench report", inputs=[cache_root])
     began = time.perf_counter()
     names = ", ".join(w.label for w in worlds)
     say(f"bench {pipe.preset.name}, worlds {names}: 1/6 generating the worlds")
@@ -376,24 +376,10 @@ def run_bench(preset, seeds, out, *, config=None, cache_root=".cache/bench", fre
     say("5/6 synthesising dances to the music tracks")
     synths = pipe.synthesize(recordings, models)
     say("6/6 scoring")
-    # The report is built aside and swapped in whole: a failed run leaves the old one intact.
-    build = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.tmp-"))
-    os.chmod(build, 0o755)
-    try:
+    with target as build:
         _report(pipe, build, recordings, captures, models, audio, synths, began=began, dev=dev)
-        _swap_dir(build, out)
-    finally:
-        shutil.rmtree(build, ignore_errors=True)
-    return json.loads((out / "metrics.json").read_text())["metrics"]
-
-
-def _swap_dir(new, out):
-    """Replace the folder ``out`` by ``new`` (two renames; the old one is then deleted)."""
-    old = out.with_name(f".{out.name}.old-{os.getpid()}")
-    if out.exists():
-        os.replace(out, old)
-    os.replace(new, out)
-    shutil.rmtree(old, ignore_errors=True)
+        metrics = json.loads((build / "metrics.json").read_text())["metrics"]
+    return metrics
 
 
 def _score_unit(args):

@@ -9,8 +9,8 @@ them and hands them to the tracker (``"apf"``: :mod:`dancebench.capture.apf`;
 
 - ``angles.npy`` -- (T, 22) DoF values per frame in the DoF order of ``body.json``;
 - ``markers2d.npz`` -- the detections (:class:`~dancebench.capture.markers.MarkerDetections`);
-- ``capture.json`` -- ``status`` (``"complete"`` or ``"partial"``), ``frames_tracked``,
-  ``error``, the tracker, cameras and full settings, ``min_blob_area_px`` (per camera),
+- ``capture.json`` -- ``status`` (``"complete"``), ``frames_tracked``, the tracker,
+  cameras and full settings, ``min_blob_area_px`` (per camera),
   ``timing`` (CPU and wall seconds of detection and tracking, frames per second of each,
   particle evaluations per frame),
   and ``per_frame``: ``score`` (APF: log-likelihood of the estimate; baseline: RMS IK
@@ -19,10 +19,11 @@ them and hands them to the tracker (``"apf"``: :mod:`dancebench.capture.apf`;
 
 Bad input: a camera of ``cameras.toml`` without a video or videos of unequal length are
 refused by :func:`dancebench.io.load_take` before any work. A frame in which no camera
-sees any marker holds the last pose and is flagged ``held`` (documented fallback). If a
-video stops decoding, or anything else fails mid-take, the frames already tracked are
-written (``angles.npy`` with ``frames_tracked`` rows, ``status = "partial"``, the error
-in ``capture.json``) before the error is raised. Every file is written atomically.
+sees any marker holds the last pose and is flagged ``held`` (documented fallback). ``OUT``
+follows the output-folder contract (:class:`dancebench.outdir.OutputDir`): it is checked
+before any work, written aside and renamed into place only when every frame was tracked;
+if a video stops decoding, anything else fails mid-take or the run is interrupted, the
+error is raised and ``OUT`` keeps what it held before.
 
 This module offers :func:`capture_take` and :func:`make_tracker`.
 """
@@ -32,7 +33,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
-from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
@@ -43,7 +43,7 @@ from dancebench.capture.likelihood import FrameLikelihood
 from dancebench.capture.markers import MarkerDetections, MarkerDetector, marker_radius_px
 from dancebench.capture.triangulate import TriangulationTracker
 from dancebench.errors import InputError
-from dancebench.files import atomic_write
+from dancebench.outdir import OutputDir
 
 CAPTURE_SCHEMA = 1
 
@@ -76,20 +76,22 @@ def _json_ready(values):
     return [None if not np.isfinite(v) else float(v) for v in values]
 
 
-def capture_take(take, out, *, tracker=None, config=None, progress=True):
+def capture_take(take, out, *, tracker=None, config=None, progress=True, force=False):
     """Capture the pose of every frame of a take from its videos alone.
 
     Parameters
     ----------
     take : str, Path or dancebench.io.Take
     out : str or Path
-        Output directory (created).
+        Output directory (created; see :class:`dancebench.outdir.OutputDir`).
     tracker : {"apf", "triangulate"}, optional
         Overrides ``config.tracker``.
     config : CaptureConfig, str or Path, optional
         Settings, or a TOML file of them; default settings when None.
     progress : bool
         Show a progress bar.
+    force : bool
+        Replace an existing non-empty ``out`` (one dancebench made) whole.
 
     Returns
     -------
@@ -106,8 +108,7 @@ def capture_take(take, out, *, tracker=None, config=None, progress=True):
         take = load_take(take)
     cameras = take.cameras.subset(list(config.cameras)) if config.cameras else take.cameras
     body = take.body
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    target = OutputDir(out, force=force, what="capture", inputs=[take.path])
     radius_px = marker_radius_px(cameras, body.spec.get("marker_radius_m"))
     detectors = [MarkerDetector(body, config.detector, marker_radius_px=r) for r in radius_px]
     detector = detectors[0]
@@ -157,19 +158,20 @@ def capture_take(take, out, *, tracker=None, config=None, progress=True):
         bar.close()
         for stream in streams:
             stream.close()
-    summary = _summary(take, config, cameras, done, T, error, timing, score, reproj, held)
+    if error is not None:
+        raise error
+    summary = _summary(take, config, cameras, done, T, timing, score, reproj, held)
     summary["min_blob_area_px"] = [d.min_area for d in detectors]
     detections = MarkerDetections(uv[:, :done], conf[:, :done], detector.colour,
                                   cameras.names, [m.name for m in body.markers])
-    detections.save(out / "markers2d.npz")
-    atomic_write(out / "angles.npy", lambda f: np.save(f, angles[:done]))
-    atomic_write(out / "capture.json", json.dumps(summary, indent=1))
-    if error is not None:
-        raise error
+    with target as folder:
+        detections.save(folder / "markers2d.npz")
+        np.save(folder / "angles.npy", angles[:done])
+        (folder / "capture.json").write_text(json.dumps(summary, indent=1))
     return summary
 
 
-def _summary(take, config, cameras, done, T, error, timing, score, reproj, held):
+def _summary(take, config, cameras, done, T, timing, score, reproj, held):
     tracked = max(done, 1)
     timing = dict(timing)
     timing["detect_fps_cpu"] = tracked / max(timing["detect_cpu_s"], 1e-9)
@@ -182,8 +184,7 @@ def _summary(take, config, cameras, done, T, error, timing, score, reproj, held)
         timing["particle_evaluations_per_frame"] = a.n_particles * a.n_layers * stages
     return {
         "schema": CAPTURE_SCHEMA,
-        "status": "complete" if error is None else "partial",
-        "error": None if error is None else f"{type(error).__name__}: {error}",
+        "status": "complete",
         "take": str(take.path),
         "tracker": config.tracker,
         "cameras": cameras.names,

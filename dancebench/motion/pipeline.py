@@ -9,7 +9,7 @@ are left out (and counted). The audio stage gives the beats for the figure timin
 genre classifier learns from the audio of each labelled genre run, and from any extra
 labelled music given as ``(genre, audio file)`` pairs (a music collection, as the paper's
 genre HMMs had: one take per genre is too little music to learn a genre from). The model folder
-(written aside, then renamed into place) holds::
+holds::
 
     MODEL/
       model.json       schema, takes, per figure: genre, beats, bpm, states, repetitions
@@ -21,7 +21,10 @@ genre HMMs had: one take per genre is too little music to learn a genre from). T
       genre/           the genre classifier (dancebench.audio.genre)
 
 Synthesis writes ``motion.npy`` (T, n_dof) at ``fps``, ``timeline.csv``, ``motion.bvh``
-and ``animation.mp4`` (the music muxed in) into the output folder.
+and ``animation.mp4`` (the music muxed in) into the output folder. Both folders follow
+the output-folder contract (:class:`dancebench.outdir.OutputDir`): checked before any
+work, written aside and renamed into place whole (a synthesis without video keeps no
+older ``animation.mp4``), the old folder intact on an error or an interruption.
 
 This module offers :func:`train_model` and :func:`synthesize_audio`.
 """
@@ -29,9 +32,6 @@ This module offers :func:`train_model` and :func:`synthesize_audio`.
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
 import time
 from pathlib import Path
 
@@ -59,6 +59,7 @@ from dancebench.motion.selection import (
 )
 from dancebench.motion.synthesis import synthesize, write_timeline
 from dancebench.motion.timing import combine_timings, figure_timing
+from dancebench.outdir import OutputDir
 
 MODEL_SCHEMA = 1
 SAMPLE_RATE = 16000
@@ -66,18 +67,6 @@ SAMPLE_RATE = 16000
 
 def _write_json(path, doc):
     atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(doc, indent=1)))
-
-
-def _replace_dir(tmp, out):
-    """Move the finished folder ``tmp`` onto ``out``, replacing an older one."""
-    out = Path(out)
-    old = None
-    if out.exists():
-        old = out.with_name(f".{out.name}.old-{os.getpid()}")
-        os.replace(out, old)
-    os.replace(tmp, out)
-    if old is not None:
-        shutil.rmtree(old)
 
 
 def load_angles(capture_dir, n_frames, n_dof):
@@ -109,7 +98,7 @@ def _genre_runs(samples, sr, segments, fps):
 
 
 def train_model(pairs, out, *, states=STATE_RANGE, rule=RULES[0], fraction=SATURATION_FRACTION,
-                genre_options=None, music=(), progress=None):
+                genre_options=None, music=(), progress=None, force=False):
     """Train figure HMMs, state sweeps, figure timing and the genre classifier.
 
     Parameters
@@ -117,7 +106,7 @@ def train_model(pairs, out, *, states=STATE_RANGE, rule=RULES[0], fraction=SATUR
     pairs : list of (path, path)
         ``(take directory, capture directory)`` per training take.
     out : path
-        The model folder to write (replaced if it exists).
+        The model folder to write (:class:`dancebench.outdir.OutputDir`).
     states : sequence of int
         State counts swept.
     rule : {"poses", "holds", "saturation"}
@@ -131,6 +120,8 @@ def train_model(pairs, out, *, states=STATE_RANGE, rule=RULES[0], fraction=SATUR
         the takes' genres.
     progress : callable, optional
         Called with a message string at each step.
+    force : bool
+        Replace an existing non-empty ``out`` (one dancebench made) whole.
 
     Returns
     -------
@@ -139,12 +130,14 @@ def train_model(pairs, out, *, states=STATE_RANGE, rule=RULES[0], fraction=SATUR
     """
     # One BLAS thread: the many small matrix operations of hmmlearn and librosa run several
     # times slower when threads contend for the cores (measured: genre fit 103 s -> 13 s).
+    inputs = [p for pair in pairs for p in pair] + [path for _, path in music]
+    target = OutputDir(out, force=force, what="model", inputs=inputs)
     with threadpool_limits(1):
-        return _train_model(pairs, out, states=states, rule=rule, fraction=fraction,
+        return _train_model(pairs, target, states=states, rule=rule, fraction=fraction,
                             genre_options=genre_options, music=music, progress=progress)
 
 
-def _train_model(pairs, out, *, states, rule, fraction, genre_options, music, progress):
+def _train_model(pairs, target, *, states, rule, fraction, genre_options, music, progress):
     from dancebench.audio import analyze
     from dancebench.audio.genre import GenreClassifier
     from dancebench.io import load_audio, load_take
@@ -195,10 +188,7 @@ def _train_model(pairs, out, *, states, rule, fraction, genre_options, music, pr
     figures = fit_figures(reps, body, chosen, timing)
     say("training the genre classifier")
     classifier = GenreClassifier(**(genre_options or {})).fit(audio, labels)
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.tmp-"))
-    try:
+    with target as tmp:
         save_figures(figures, body, tmp)
         _write_json(tmp / "body.json", body.to_dict())
         _write_json(tmp / "selection.json", {
@@ -219,16 +209,12 @@ def _train_model(pairs, out, *, states, rule, fraction, genre_options, music, pr
                                for f in figures}}
         summary["train_seconds"] = round(time.perf_counter() - began, 2)
         _write_json(tmp / "model.json", summary)
-        _replace_dir(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return summary
 
 
 def synthesize_audio(audio_path, model_dir, out_dir, *, fps=30.0, switch="beat",
                      variability=0.0, align=True, seed=0, video=True, view=None,
-                     progress=None):
+                     progress=None, force=False):
     """Dance to a music file with a trained model; writes the outputs of the module docstring.
 
     Parameters
@@ -238,6 +224,7 @@ def synthesize_audio(audio_path, model_dir, out_dir, *, fps=30.0, switch="beat",
     model_dir : path
         From :func:`train_model`.
     out_dir : path
+        The dance folder to write (:class:`dancebench.outdir.OutputDir`).
     fps : float
         Frame rate of the motion.
     switch : str
@@ -254,6 +241,8 @@ def synthesize_audio(audio_path, model_dir, out_dir, *, fps=30.0, switch="beat",
         Viewpoint of the video (``azimuth_deg``, ``elevation_deg``, ``distance_m``, ``size``;
         :func:`dancebench.animate.stick.render_frames`).
     progress : callable, optional
+    force : bool
+        Replace an existing non-empty ``out_dir`` (one dancebench made) whole.
 
     Returns
     -------
@@ -261,13 +250,14 @@ def synthesize_audio(audio_path, model_dir, out_dir, *, fps=30.0, switch="beat",
     seconds : dict
         Wall time of ``analysis``, ``synthesis`` and ``writing``.
     """
+    target = OutputDir(out_dir, force=force, what="dance", inputs=[audio_path, model_dir])
     with threadpool_limits(1):  # see train_model
-        return _synthesize_audio(audio_path, model_dir, out_dir, fps=fps, switch=switch,
+        return _synthesize_audio(audio_path, model_dir, target, fps=fps, switch=switch,
                                  variability=variability, align=align, seed=seed, video=video,
                                  view=view or {}, progress=progress)
 
 
-def _synthesize_audio(audio_path, model_dir, out_dir, *, fps, switch, variability, align, seed,
+def _synthesize_audio(audio_path, model_dir, target, *, fps, switch, variability, align, seed,
                       video, view, progress):
     from dancebench.animate.bvh import write_bvh
     from dancebench.animate.stick import write_animation
@@ -275,7 +265,7 @@ def _synthesize_audio(audio_path, model_dir, out_dir, *, fps, switch, variabilit
     from dancebench.io import load_audio
 
     say = progress or (lambda msg: None)
-    model_dir, out_dir = Path(model_dir), Path(out_dir)
+    model_dir = Path(model_dir)
     body = Body.load(model_dir / "body.json")
     figures, _ = load_figures(model_dir, body=body)
     from dancebench.audio.genre import GenreClassifier  # after the cheap model checks
@@ -290,18 +280,13 @@ def _synthesize_audio(audio_path, model_dir, out_dir, *, fps, switch, variabilit
     syn = synthesize(figures, body, analysis.beats, windows, len(samples) / sr, fps=fps,
                      switch=switch, variability=variability, align=align, rng=seed)
     t2 = time.perf_counter()
-    out_dir.mkdir(parents=True, exist_ok=True)
-
-    def save_npy(tmp):
-        with open(tmp, "wb") as fh:
-            np.save(fh, syn.motion)
-
-    atomic_write(out_dir / "motion.npy", save_npy)
-    write_timeline(out_dir / "timeline.csv", syn.timeline)
-    write_bvh(out_dir / "motion.bvh", body, syn.motion, fps)
-    if video:
-        say("rendering animation.mp4")
-        write_animation(out_dir / "animation.mp4", body, syn.motion, fps,
-                        audio_path=audio_path, timeline=syn.timeline, **view)
+    with target as out_dir:
+        np.save(out_dir / "motion.npy", syn.motion)
+        write_timeline(out_dir / "timeline.csv", syn.timeline)
+        write_bvh(out_dir / "motion.bvh", body, syn.motion, fps)
+        if video:
+            say("rendering animation.mp4")
+            write_animation(out_dir / "animation.mp4", body, syn.motion, fps,
+                            audio_path=audio_path, timeline=syn.timeline, **view)
     t3 = time.perf_counter()
     return syn, {"analysis": t1 - t0, "synthesis": t2 - t1, "writing": t3 - t2}
