@@ -130,7 +130,7 @@ class OutputDir:
         self.force, self.what = bool(force), what
         self._path = Path(os.path.abspath(self.out))
         self._tmp = None
-        if self._path.name in ("", ".", ".."):
+        if self.out.name in ("", ".", "..") or not self._path.name:
             raise OutputError(f"{out}: not a folder name; give the {what} folder to write, "
                               "e.g. --out runs/NAME")
         for item in inputs:
@@ -255,6 +255,7 @@ def signals_raise():
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
+        _received.clear()
 
 
 def raise_if_interrupted():

@@ -102,7 +102,8 @@ def _check_target(out, force):
     if not out.exists() or not [p for p in out.iterdir() if p.name != MARKER]:
         return
     if not force:
-        raise InputError(f"{out} already exists; pass force=True (--force) to replace it")
+        raise InputError(f"{out} already exists and is not empty; pass --force (force=True) "
+                         "to replace it whole")
     if not (out / MARKER).is_file():
         raise InputError(f"{out} was not made by dancebench (no {MARKER} file inside), so "
                          "force does not delete it; move it away yourself")

@@ -18,7 +18,7 @@ from dancebench.audio.genre import (
     _window_occupancy,
     features,
 )
-from dancebench.errors import InputError, ModelError, NotFittedError
+from dancebench.errors import InputError, ModelError, NotFittedError, OutputError
 from synth_data import music
 from synth_data.tempo import tempo_curve
 
@@ -184,11 +184,14 @@ def test_smoothing_and_short_clip(classifier):
 
 def test_save_load_round_trip(classifier, tmp_path):
     classifier.save(tmp_path / "genre")
-    classifier.save(tmp_path / "genre")  # replacing works
+    with pytest.raises(OutputError, match="not empty; pass --force"):
+        classifier.save(tmp_path / "genre")
+    classifier.save(tmp_path / "genre", force=True)  # replacing works
     loaded = GenreClassifier.load(tmp_path / "genre")
     clip = _track("belly", 9, 4.0)
     assert loaded.predict_windows(clip, SR) == classifier.predict_windows(clip, SR)
-    assert sorted(p.name for p in (tmp_path / "genre").iterdir()) == ["genre.json", "genre.npz"]
+    assert sorted(p.name for p in (tmp_path / "genre").iterdir()) == [
+        ".dancebench", "genre.json", "genre.npz"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
@@ -227,7 +230,7 @@ def test_bad_use_raises(classifier, tmp_path):
     (tmp_path / "m" / "genre.json").write_text(json.dumps(meta))
     with pytest.raises(ModelError, match="incomplete or inconsistent"):
         GenreClassifier.load(tmp_path / "m")
-    classifier.save(tmp_path / "m")
+    classifier.save(tmp_path / "m", force=True)
     with np.load(tmp_path / "m" / "genre.npz") as data:
         arrays = {k: data[k] for k in data.files}
     arrays["belly.occupancy_scale"] = arrays["belly.occupancy_scale"][:-1]

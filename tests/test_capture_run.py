@@ -130,7 +130,10 @@ def test_undecodable_video_is_refused(takes, tmp_path):
         capture_take(copy, tmp_path / "out", progress=False)
 
 
-def test_failure_mid_take_keeps_tracked_frames(takes, tmp_path):
+def test_failure_mid_take_keeps_the_previous_capture(takes, tmp_path):
+    out = tmp_path / "capture"
+    capture_take(takes["clean"], out, tracker="triangulate", progress=False)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
     take = load_take(takes["clean"])
     frames = take.frames
 
@@ -142,12 +145,9 @@ def test_failure_mid_take_keeps_tracked_frames(takes, tmp_path):
 
     take.frames = broken
     with pytest.raises(TakeError, match="decoding stopped after 5 frames"):
-        capture_take(take, tmp_path, progress=False)
-    summary = json.loads((tmp_path / "capture.json").read_text())
-    assert summary["status"] == "partial" and summary["frames_tracked"] == 5
-    assert "decoding stopped" in summary["error"]
-    assert np.load(tmp_path / "angles.npy").shape == (5, 22)
-    assert np.all(np.isfinite(np.load(tmp_path / "angles.npy")))
+        capture_take(take, out, tracker="triangulate", progress=False, force=True)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["capture"]
 
 
 def test_unknown_camera_in_config_is_named(takes, tmp_path):

@@ -5,7 +5,7 @@ from motion_fixtures import default_body, make_take
 from dancebench.cli import main
 from dancebench.errors import InputError
 from dancebench.motion.figures import fit_figures, merge_repetitions, repetitions, save_figures
-from dancebench.motion.pipeline import _genre_runs, _replace_dir, load_angles
+from dancebench.motion.pipeline import _genre_runs, load_angles
 from dancebench.motion.timing import figure_timing
 
 
@@ -35,7 +35,8 @@ def test_synthesize_names_a_missing_or_foreign_model(tmp_path, capsys):
     import json
 
     (model / "body.json").write_text(json.dumps(other))
-    assert main(["synthesize", str(wav), "--model", str(model), "--out", str(tmp_path)]) == 2
+    assert main(["synthesize", str(wav), "--model", str(model), "--out",
+                 str(tmp_path / "out")]) == 2
     assert "differs from" in capsys.readouterr().err
 
 
@@ -58,16 +59,6 @@ def test_genre_runs_join_consecutive_segments():
     assert labels == ["salsa", "belly", "salsa"]
     assert [len(a) for a in arrays] == [60, 30, 30]
     assert arrays[2][0] == 120.0
-
-
-def test_replace_dir_swaps_whole_folders(tmp_path):
-    (tmp_path / "new").mkdir()
-    (tmp_path / "new" / "a").write_text("new")
-    (tmp_path / "model").mkdir()
-    (tmp_path / "model" / "stale").write_text("old")
-    _replace_dir(tmp_path / "new", tmp_path / "model")
-    assert [p.name for p in (tmp_path / "model").iterdir()] == ["a"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["model"]
 
 
 @pytest.fixture(scope="module")
@@ -121,8 +112,8 @@ def test_train_and_synthesize_end_to_end(world_takes, monkeypatch, tmp_path):
     assert summary["figures"]["salsa"]["beats"] == 8 and summary["figures"]["belly"]["beats"] == 3
     assert abs(summary["figures"]["salsa"]["bpm"] / takes["salsa"][0].config["bpm"] - 1) < 0.02
     assert sorted(p.name for p in model.iterdir()) == [
-        "body.json", "figures.json", "figures.npz", "genre", "model.json", "selection.json",
-        "states.png"]
+        ".dancebench", "body.json", "figures.json", "figures.npz", "genre", "model.json",
+        "selection.json", "states.png"]
     out = tmp_path / "dance"
     assert main(["synthesize", str(root / "mixed.wav"), "--model", str(model),
                  "--out", str(out), "--quiet"]) == 0

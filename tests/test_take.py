@@ -116,7 +116,7 @@ def test_every_scenario_is_deterministic(name, tmp_path):
 
 def test_existing_take_needs_force(tiny, tmp_path):
     out = generate("random", seed=1, out=tmp_path / "t", **TINY)
-    with pytest.raises(InputError, match="already exists; pass force=True"):
+    with pytest.raises(InputError, match="already exists and is not empty; pass --force"):
         generate("random", seed=2, out=out, **TINY)
     generate("random", seed=2, out=out, force=True, **TINY)
     assert _world(out)["seed"] == 2
