@@ -22,13 +22,13 @@ test: lint
 	$(BIN)/pytest -q
 
 bench: $(STAMP)
-	$(BIN)/dancebench bench --preset default --seed $(SEED) --out reports/default
+	$(BIN)/dancebench bench --preset default --seed $(SEED) --out reports/default --force
 
 bench-smoke: $(STAMP)
-	$(BIN)/dancebench bench --preset smoke --seed $(SEED) --out reports/smoke
+	$(BIN)/dancebench bench --preset smoke --seed $(SEED) --out reports/smoke --force
 
 bench-paper: $(STAMP)
-	$(BIN)/dancebench bench --preset paper --seed $(SEED) --out reports/paper
+	$(BIN)/dancebench bench --preset paper --seed $(SEED) --out reports/paper --force
 
 benchmarks: $(STAMP)
 	$(BIN)/pytest -q tests/benchmarks --benchmark-enable --benchmark-only

@@ -321,7 +321,11 @@ def _build_parser():
     parser = argparse.ArgumentParser(
         prog="dancebench",
         description="Audio-driven dance motion analysis and synthesis, benchmarked "
-                    "against a simulated world (Ofli et al., ICASSP 2008).")
+                    "against a simulated world (Ofli et al., ICASSP 2008).",
+        epilog="Every --out folder is written aside and renamed into place when complete; an "
+               "existing non-empty one is replaced only with --force, and only if dancebench "
+               "made it. Ctrl-C exits 130, SIGTERM 143, and leaves it as it was "
+               "(docs/outputs.md).")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     # `score` holds one sub-subcommand per stage: score capture, score audio, ...
     score = sub.add_parser("score", help="score a stage's output against the world's truth")
@@ -470,8 +474,8 @@ def main(argv=None):
         return 2
     except KeyboardInterrupt as err:
         what = "terminated" if isinstance(err, Terminated) else "interrupted"
-        print(f"dancebench {args.command}: {what}; the output folder keeps its previous "
-              "content", file=sys.stderr)
+        print(f"dancebench {args.command}: {what}; nothing half-written was kept, an output "
+              "folder keeps its previous content", file=sys.stderr)
         return 143 if isinstance(err, Terminated) else 130
 
 

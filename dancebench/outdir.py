@@ -81,9 +81,19 @@ def _remove_stale(parent):
             continue
         target = parent / match["name"]
         if match["kind"] == "old" and not target.exists():
-            os.replace(path, target)  # a swap killed between its renames
+            with contextlib.suppress(OSError):  # another run may have put it back first
+                os.replace(path, target)  # a swap killed between its renames
         else:
             shutil.rmtree(path, ignore_errors=True)
+
+
+def _check_writable(parent, out):
+    """Refuse, before any work, an ``out`` whose nearest existing ancestor is unwritable."""
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"{out}: cannot write under {parent} (not a writable folder); "
+                          "choose another --out")
 
 
 def _hidden(parent, name, kind):
@@ -133,12 +143,14 @@ class OutputDir:
         if self.out.name in ("", ".", "..") or not self._path.name:
             raise OutputError(f"{out}: not a folder name; give the {what} folder to write, "
                               "e.g. --out runs/NAME")
+        real = Path(os.path.realpath(self._path))
         for item in inputs:
-            item = Path(os.path.abspath(item))
-            if item == self._path or self._path in item.parents:
+            item = Path(os.path.realpath(item))
+            if item == real or real in item.parents:
                 raise OutputError(f"{out}: holds the input {item}; writing the {what} there "
                                   "would delete it: choose another --out")
         self.check()
+        _check_writable(self._path.parent, out)
 
     def check(self):
         """Refuse a target that may not be replaced (see the class docstring)."""

@@ -46,7 +46,7 @@ import secrets
 import shutil
 import signal
 import zipfile
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import asdict
 from pathlib import Path
 
@@ -90,7 +90,8 @@ def _remove_stale(parent):
         if match and _dead(int(match["pid"])) and (path / MARKER).is_file():
             target = parent / match["name"]
             if match["kind"] == "old" and not target.exists():
-                os.replace(path, target)
+                with suppress(OSError):  # another run may have put it back
+                    os.replace(path, target)
             else:
                 shutil.rmtree(path, ignore_errors=True)
 

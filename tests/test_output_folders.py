@@ -26,8 +26,10 @@ from dancebench.errors import OutputError
 from dancebench.motion.figures import fit_figures, merge_repetitions, repetitions, save_figures
 from dancebench.motion.timing import figure_timing
 from dancebench.outdir import MARKER, OutputDir, check_name, raise_if_interrupted, signals_raise
+from synth_data import music
 from synth_data.bodies import default_body_spec
 from synth_data.scenarios import generate
+from synth_data.tempo import tempo_curve
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = dict(preset="smoke", workers=1, progress=False, duration_s=0.2, width=64, height=48,
@@ -140,7 +142,8 @@ def test_files_links_and_dots_are_not_output_folders(tmp_path):
     (tmp_path / "file").write_text("x")
     (tmp_path / "link").symlink_to(_folder(tmp_path / "real"))
     for out, message in ((tmp_path / "file", "not a folder"), (tmp_path / "link", "symbolic"),
-                         (Path("."), "not a folder name"), (tmp_path / "..", "folder name")):
+                         (Path("."), "not a folder name"), (tmp_path / "..", "folder name"),
+                         (tmp_path / "file" / "sub" / "out", "cannot write under .*file")):
         with pytest.raises(OutputError, match=message):
             OutputDir(out, force=True)
     assert (tmp_path / "file").read_text() == "x" and (tmp_path / "real" / "keep.txt").exists()
@@ -197,9 +200,10 @@ def inputs(tmp_path_factory):
     """A tiny take, a short WAV, a model to synthesize with and two bench configs."""
     root = tmp_path_factory.mktemp("inputs")
     take = generate("random", seed=4, out=root / "take", **TINY)
-    t = np.arange(3 * 16000) / 16000
-    clicks = np.where((t % 0.5) < 0.01, 0.8, 0.0) + 0.05 * np.sin(2 * np.pi * 220 * t)
-    sf.write(root / "song.wav", clicks, 16000, subtype="PCM_16")
+    songs = {g: music.render(g, tempo_curve("constant", music.GENRES[g]["bpm"], 3.0),
+                             duration_s=3.0, sample_rate=16000, rng=0)[0]
+             for g in ("salsa", "belly")}
+    sf.write(root / "song.wav", songs["salsa"], 16000, subtype="PCM_16")
     body = Body(default_body_spec())
     from motion_fixtures import make_take
 
@@ -212,7 +216,7 @@ def inputs(tmp_path_factory):
     from dancebench.audio.genre import GenreClassifier
 
     GenreClassifier(n_states=2, n_iter=2, transpose_semitones=[]).fit(
-        [clicks, np.roll(clicks, 4000)], ["salsa", "belly"]).save(model / "genre")
+        list(songs.values()), list(songs)).save(model / "genre")
     for name in ("a", "b"):
         (root / f"{name}.toml").write_text(f'name = "{name}"\n')
     return {"take": take, "wav": root / "song.wav", "model": model, "root": root}

@@ -61,7 +61,7 @@ def rig_summary(take, truth):
 
 def study_take(take, capture_dir, tracker, config):
     """One row of the study table (a dict over COLUMNS) for one take and tracker."""
-    capture_take(take, capture_dir, tracker=tracker, config=config, progress=False)
+    capture_take(take, capture_dir, tracker=tracker, config=config, progress=False, force=True)
     truth = load_truth(take)
     body = Body.load(take / "body.json")
     estimated = np.load(capture_dir / "angles.npy")
