@@ -10,8 +10,8 @@ own seed; nothing depends on scheduling order).
 - :class:`Executor` -- the interface: ``map(fn, items, *, desc=None) -> list`` with a
   progress bar, and ``close()``; usable as a context manager.
 
-Ctrl-C always wins: the local pool's workers ignore SIGINT (a terminal sends it to the
-whole process group, and a worker inside numba's compiled code may swallow it), the
+Ctrl-C always wins: the local pool's workers start with SIGINT blocked (a terminal sends
+it to the whole process group, and a worker inside numba's compiled code may swallow it), the
 parent waits in short slices and checks :func:`dancebench.outdir.raise_if_interrupted`
 between them, and on an interrupt it terminates the workers at once instead of waiting
 for their units.
@@ -33,9 +33,6 @@ from dancebench.outdir import raise_if_interrupted
 POLL_S = 0.2
 
 
-def _ignore_sigint():
-    """Worker initializer: Ctrl-C is the parent's to handle (it terminates the pool)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class Executor:
@@ -63,7 +60,7 @@ class Executor:
         if kind == "local":
             ctx = multiprocessing.get_context("spawn")
             self._pool = cf.ProcessPoolExecutor(max_workers=workers or os.cpu_count(),
-                                                mp_context=ctx, initializer=_ignore_sigint)
+                                                mp_context=ctx)
         elif kind == "dask":
             from distributed import Client
 
@@ -126,7 +123,14 @@ class Executor:
 
     def _map_local(self, fn, items, bar):
         """Submit every item to the pool; wait in slices of :data:`POLL_S`."""
-        futures = [self._pool.submit(fn, item) for item in items]
+        # Workers start on submit; with SIGINT blocked here they start with it blocked (the
+        # mask survives exec), so a terminal's Ctrl-C, sent to the whole process group, is
+        # acted on by the parent alone, even while a worker is still starting up.
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            futures = [self._pool.submit(fn, item) for item in items]
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         pending = set(futures)
         while pending:
             done, pending = cf.wait(pending, timeout=POLL_S,
