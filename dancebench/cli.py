@@ -208,7 +208,9 @@ def _cmd_score_synthesis(args):
                       fps=args.fps)
     text = json.dumps(scores, indent=1)
     if args.out:
-        Path(args.out).write_text(text + "\n")
+        from dancebench.files import atomic_write
+
+        atomic_write(args.out, text + "\n")
     print(text)
 
 
