@@ -144,6 +144,7 @@ pipeline.plot_sweeps = slow
 """
 
 
+@pytest.mark.smoke
 def test_sigterm_mid_train_keeps_the_previous_model(tmp_path):
     from synth_data.scenarios import get, get_preset
 
