@@ -44,8 +44,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dancebench.body import expmap_to_matrix
 from dancebench.errors import InputError
+from dancebench.rotations import expmap_to_matrix
 
 #: Weight of a squared bone-length mismatch against a squared distance to the warm start
 #: when ordering the points of a shared colour: a wrong order shows as centimetres of

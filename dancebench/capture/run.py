@@ -16,9 +16,9 @@ videos are not read. It writes into ``OUT``:
 - ``angles.npy`` -- (T, 22) DoF values per frame in the DoF order of ``body.json``;
 - ``markers2d.npz`` -- the detections (:class:`~dancebench.capture.markers.MarkerDetections`,
   with the detector hash);
-- ``capture.json`` -- ``status`` (``"complete"`` or ``"partial"``), ``frames_tracked``,
-  ``error``, the tracker, cameras and full settings, ``min_blob_area_px`` (per camera),
-  ``detections`` (``source``: ``"videos"`` or the reused file, ``detector_hash``),
+- ``capture.json`` -- ``status`` (``"complete"``), ``frames_tracked``, the tracker,
+  cameras and full settings, ``min_blob_area_px`` (per camera), ``detections``
+  (``source``: ``"videos"`` or the reused file, ``detector_hash``),
   ``timing`` (CPU and wall seconds of detection and tracking, frames per second of each,
   particle evaluations per frame; with reused detections ``detections_reused`` is true,
   the detection seconds cover only undistorting them and ``detect_fps_cpu`` is null:
@@ -30,11 +30,11 @@ videos are not read. It writes into ``OUT``:
 Bad input: a camera of ``cameras.toml`` without a video or videos of unequal length are
 refused by :func:`dancebench.io.load_take` before any work; detections of another take
 or other detector settings are refused before any work. A frame in which no camera sees
-any marker holds the last pose and is flagged ``held`` (documented fallback). If a video
-stops decoding, or anything else fails mid-take, the frames already detected are
-tracked and written (``angles.npy`` with ``frames_tracked`` rows, ``status =
-"partial"``, the error in ``capture.json``) before the error is raised. Every file is
-written atomically.
+any marker holds the last pose and is flagged ``held`` (documented fallback). ``OUT``
+follows the output-folder contract (:class:`dancebench.outdir.OutputDir`): it is checked
+before any work, written aside and renamed into place only when every frame was tracked;
+if a video stops decoding, anything else fails mid-take or the run is interrupted, the
+error is raised and ``OUT`` keeps what it held before.
 
 This module offers :func:`capture_take`, :func:`make_tracker` and
 :func:`reprojection_px`.
@@ -61,7 +61,7 @@ from dancebench.capture.markers import (
 )
 from dancebench.capture.triangulate import TriangulationTracker, track_chunk
 from dancebench.errors import InputError
-from dancebench.files import atomic_write
+from dancebench.outdir import OutputDir
 
 CAPTURE_SCHEMA = 1
 
@@ -154,14 +154,15 @@ def _detect(streams, detectors, uv, conf, start, stop):
     return stop, None
 
 
-def capture_take(take, out, *, tracker=None, config=None, detections=None, progress=True):
+def capture_take(take, out, *, tracker=None, config=None, detections=None, progress=True,
+                 force=False):
     """Capture the pose of every frame of a take from its videos alone.
 
     Parameters
     ----------
     take : str, Path or dancebench.io.Take
     out : str or Path
-        Output directory (created).
+        Output directory (created; see :class:`dancebench.outdir.OutputDir`).
     tracker : {"apf", "triangulate"}, optional
         Overrides ``config.tracker``.
     config : CaptureConfig, str or Path, optional
@@ -171,6 +172,8 @@ def capture_take(take, out, *, tracker=None, config=None, detections=None, progr
         settings, used instead of decoding and detecting (see the module docstring).
     progress : bool
         Show a progress bar.
+    force : bool
+        Replace an existing non-empty ``out`` (one dancebench made) whole.
 
     Returns
     -------
@@ -191,21 +194,22 @@ def capture_take(take, out, *, tracker=None, config=None, detections=None, progr
     detectors = [MarkerDetector(body, config.detector, marker_radius_px=r) for r in radius_px]
     reused = None if detections is None else _reused_detections(
         detections, take, cameras, body, detectors[0], config)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    target = OutputDir(out, force=force, what="capture", inputs=[take.path])
     run = _Run(take, cameras, body, detectors, config, reused)
     run.loop(progress)
+    if run.error is not None:
+        raise run.error
     summary = _summary(take, config, cameras, run)
     summary["min_blob_area_px"] = [d.min_area for d in detectors]
     summary["detections"] = {"source": "videos" if detections is None else str(detections),
                              "detector_hash": detector_hash(config.detector)}
-    MarkerDetections(run.uv[:, :run.done], run.conf[:, :run.done], detectors[0].colour,
-                     cameras.names, [m.name for m in body.markers],
-                     detector=detector_hash(config.detector)).save(out / "markers2d.npz")
-    atomic_write(out / "angles.npy", lambda f: np.save(f, run.angles[:run.done]))
-    atomic_write(out / "capture.json", json.dumps(summary, indent=1))
-    if run.error is not None:
-        raise run.error
+    found = MarkerDetections(run.uv[:, :run.done], run.conf[:, :run.done], detectors[0].colour,
+                             cameras.names, [m.name for m in body.markers],
+                             detector=detector_hash(config.detector))
+    with target as folder:
+        found.save(folder / "markers2d.npz")
+        np.save(folder / "angles.npy", run.angles[:run.done])
+        (folder / "capture.json").write_text(json.dumps(summary, indent=1))
     return summary
 
 
@@ -233,7 +237,7 @@ class _Run:
                             ).pose_costs(body, body.rest_pose()[None])
 
     def loop(self, progress):
-        """Detect (unless reused) and track chunk by chunk; an error stops after tracking."""
+        """Detect (unless reused) and track chunk by chunk; an error stops the loop."""
         T, chunk = self.take.n_frames, self.config.triangulate.chunk_frames
         streams = [] if self.reused else [self.take.frames(n) for n in self.cameras.names]
         bar = tqdm(total=T, desc=f"capture ({self.config.tracker})", unit="frame",
@@ -285,11 +289,9 @@ def _summary(take, config, cameras, run):
         timing["particle_evaluations_per_frame"] = a.n_particles * a.n_layers * stages
     else:
         timing["ik_refits"] = run.engine.refits
-    error = run.error
     return {
         "schema": CAPTURE_SCHEMA,
-        "status": "complete" if error is None else "partial",
-        "error": None if error is None else f"{type(error).__name__}: {error}",
+        "status": "complete",
         "take": str(take.path),
         "tracker": config.tracker,
         "cameras": cameras.names,
