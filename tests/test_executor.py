@@ -1,11 +1,12 @@
 import os
+import socket
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from dancebench.bench.executor import Executor, make_executor
+from dancebench.bench.executor import Executor, make_executor, pool_size
 from dancebench.errors import InputError, WorkerError
 
 
@@ -55,6 +56,26 @@ def test_unknown_kind_and_unreachable_scheduler():
         Executor("threads")
     with pytest.raises(InputError, match="cannot reach the Dask scheduler"):
         Executor("dask", address="tcp://127.0.0.1:1", timeout_s=1)
+
+
+def test_worker_counts_are_checked_and_clamped_to_the_cores():
+    for bad in (0, -1, 2.5, True, "2"):
+        with pytest.raises(InputError, match=r"--workers .*: expected a whole number >= 1"):
+            pool_size(bad)
+    cores = os.cpu_count()
+    with pytest.warns(UserWarning, match=f"more than this machine's {cores} cores"):
+        assert pool_size(cores + 1) == cores
+    assert pool_size(None) == cores and pool_size(1) == 1
+
+
+def test_a_silent_scheduler_is_named_with_the_timeout():
+    pytest.importorskip("distributed")
+    with socket.socket() as silent:  # accepts connections, never answers
+        silent.bind(("127.0.0.1", 0))
+        silent.listen()
+        address = f"tcp://127.0.0.1:{silent.getsockname()[1]}"
+        with pytest.raises(InputError, match=f"{address}.* within 2 s"):
+            Executor("dask", address=address, timeout_s=2)
 
 
 @pytest.mark.smoke

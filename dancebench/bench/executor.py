@@ -9,6 +9,9 @@ own seed; nothing depends on scheduling order).
   Dask scheduler address such as ``"tcp://10.0.0.5:8786"``.
 - :class:`Executor` -- the interface: ``map(fn, items, *, desc=None) -> list`` with a
   progress bar, and ``close()``; usable as a context manager.
+- :func:`pool_size` -- the local pool's size from ``--workers``: at least 1 (0, negative or
+  non-integer counts are refused), at most the cores of the machine (a larger count is
+  clamped to them with a warning: more processes than cores only contend for them).
 
 Ctrl-C always wins: the local pool's workers start with SIGINT blocked (a terminal sends
 it to the whole process group, and a worker inside numba's compiled code may swallow it), the
@@ -23,6 +26,8 @@ import concurrent.futures as cf
 import multiprocessing
 import os
 import signal
+import threading
+import warnings
 
 from tqdm import tqdm
 
@@ -35,6 +40,56 @@ POLL_S = 0.2
 
 
 
+def pool_size(workers):
+    """Worker processes of a local pool for a ``--workers`` value (module docstring).
+
+    Examples
+    --------
+    >>> pool_size(1)
+    1
+    >>> pool_size(None) == os.cpu_count()
+    True
+    """
+    cores = os.cpu_count() or 1
+    if workers is None:
+        return cores
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InputError(f"--workers {workers!r}: expected a whole number >= 1 (the local "
+                         f"pool's processes; this machine has {cores} cores)")
+    if workers > cores:
+        warnings.warn(f"--workers {workers} is more than this machine's {cores} cores; "
+                      f"using {cores}", stacklevel=2)
+        return cores
+    return workers
+
+
+def _connect(address, timeout_s):
+    """A Dask client of the scheduler at ``address``, or an error within ``timeout_s``.
+
+    ``distributed.Client`` honours its timeout while it cannot connect, but can wait much
+    longer on a peer that accepts the connection and never answers; the connection is
+    therefore made in a helper thread that is abandoned at the deadline.
+    """
+    from distributed import Client  # optional and heavy: only for --scheduler
+
+    box = {}
+
+    def connect():
+        try:
+            box["client"] = Client(address, timeout=f"{timeout_s}s")
+        except BaseException as err:  # reported below, in the caller's thread
+            box["error"] = err
+
+    thread = threading.Thread(target=connect, name="dask-connect", daemon=True)
+    thread.start()
+    thread.join(timeout_s)
+    if "client" in box:
+        return box["client"]
+    why = box.get("error") or "no answer"
+    raise InputError(f"cannot reach the Dask scheduler at {address!r} within {timeout_s:g} s "
+                     f"({why}); start one with `dask scheduler` or drop --scheduler")
+
+
 class Executor:
     """Runs ``fn`` over items and returns results in order.
 
@@ -43,7 +98,7 @@ class Executor:
     kind : str
         ``"serial"``, ``"local"`` or ``"dask"``.
     workers : int or None
-        Worker processes of the local pool (default: the CPU count).
+        Worker processes of the local pool (:func:`pool_size`; default: the CPU count).
     address : str or None
         Dask scheduler address (``kind="dask"``).
     progress : bool
@@ -53,22 +108,15 @@ class Executor:
     """
 
     def __init__(self, kind="local", *, workers=None, address=None, progress=True,
-                 timeout_s=20.0):
+                 timeout_s=8.0):
         self.kind, self.workers, self.address, self.progress = kind, workers, address, progress
         self._pool = None
         self._client = None
         if kind == "local":
             ctx = multiprocessing.get_context("spawn")
-            self._pool = cf.ProcessPoolExecutor(max_workers=workers or os.cpu_count(),
-                                                mp_context=ctx)
+            self._pool = cf.ProcessPoolExecutor(max_workers=pool_size(workers), mp_context=ctx)
         elif kind == "dask":
-            from distributed import Client  # optional and heavy: only for --scheduler
-
-            try:
-                self._client = Client(address, timeout=f"{timeout_s}s")
-            except OSError as err:
-                raise InputError(f"cannot reach the Dask scheduler at {address!r} ({err}); "
-                                 "start one with `dask scheduler` or drop --scheduler") from None
+            self._client = _connect(address, timeout_s)
         elif kind != "serial":
             raise InputError(f"executor kind {kind!r} not one of 'serial', 'local', 'dask'")
 
