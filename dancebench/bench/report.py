@@ -6,10 +6,13 @@ figures beside it; the HTML embeds them (base64), so the one file can be mailed 
 attached to a CI run.
 
 A bench over N worlds (:func:`write_bench_report`) writes each world's own report into
-``worlds/LABEL/`` and, at the top, every metric's distribution over the worlds (mean,
-95 % interval, 5th percentile from the worse end, worst; :mod:`dancebench.bench.stats`)
-beside the paper card world, then each world's tables folded. Its ``metrics.json``
-(schema :data:`BENCH_SCHEMA`) is::
+``worlds/LABEL/`` and, at the top, the summary (:mod:`dancebench.bench.summary`: one
+row per stage against the paper, the peers and the targets, and what changed since the
+previous run; also written as ``summary.json``), every metric's distribution over the
+worlds (mean, 95 % interval, 5th percentile from the worse end, worst;
+:mod:`dancebench.bench.stats`) beside the paper card world, then each world's tables
+folded. Rendering is :mod:`dancebench.bench.report_html`, number formats
+:mod:`dancebench.bench.formats`. Its ``metrics.json`` (schema :data:`BENCH_SCHEMA`) is::
 
     {"schema": 2, "preset": "smoke", "card": "family", "config": "reference",
      "seeds": [10000, 10001, 10002],
@@ -23,114 +26,35 @@ beside the paper card world, then each world's tables folded. Its ``metrics.json
 - :func:`write_report` -- one world's three files, written atomically.
 - :func:`bench_metrics` -- the schema-2 ``metrics.json`` content of a bench.
 - :func:`write_bench_report` -- the report of a bench over N worlds.
+- :func:`write_bench_pages` -- its top files from the metrics and the world sections.
 """
 
 from __future__ import annotations
 
-import base64
-import html
 import json
 import math
 import os
 import platform
 import threading
 import time
-from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 
 import psutil
 
+from dancebench.bench.formats import fmt, fmt_interval
+from dancebench.bench.report_html import Section, Table, html_report, markdown
 from dancebench.bench.stats import direction, summarise
+from dancebench.bench.summary import previous_run, write_summary
 from dancebench.files import atomic_write
+
+__all__ = ["Section", "Table", "StageMonitor", "environment", "write_report", "bench_metrics",
+           "write_bench_report"]
 
 METRICS_SCHEMA = 1
 BENCH_SCHEMA = 2
 PACKAGES = ("numpy", "scipy", "mujoco", "pyrender", "opencv-contrib-python-headless",
             "hmmlearn", "librosa", "mir_eval", "dask", "distributed")
-
-
-@dataclass
-class Table:
-    """A table: header and rows of cells (numbers are formatted to 4 significant digits)."""
-
-    header: list
-    rows: list
-    caption: str = ""
-
-
-@dataclass
-class Section:
-    """One part of the report."""
-
-    title: str
-    text: str = ""
-    tables: list = field(default_factory=list)
-    figures: list = field(default_factory=list)  # paths of PNG files inside the report dir
-    folded: bool = False  # shown collapsed (HTML <details>)
-    link: str = ""  # a relative address shown as a link under the heading
-
-
-def _fmt(cell):
-    if isinstance(cell, float):
-        return "n/a" if cell != cell else f"{cell:.4g}"
-    return str(cell)
-
-
-def _markdown(sections, title):
-    out = [f"# {title}", ""]
-    for s in sections:
-        out += [f"## {s.title}", ""]
-        if s.link:
-            out += [f"[{s.link}]({s.link})", ""]
-        if s.folded:
-            out += ["<details><summary>tables</summary>", ""]
-        if s.text:
-            out += [s.text, ""]
-        for t in s.tables:
-            if t.caption:
-                out += [f"*{t.caption}*", ""]
-            out.append("| " + " | ".join(map(str, t.header)) + " |")
-            out.append("|" + "---|" * len(t.header))
-            out += ["| " + " | ".join(_fmt(c) for c in row) + " |" for row in t.rows]
-            out.append("")
-        for f in s.figures:
-            out += [f"![{Path(f).stem}]({Path(f).name})", ""]
-        if s.folded:
-            out += ["</details>", ""]
-    return "\n".join(out)
-
-
-def _html(sections, title, root):
-    esc = html.escape
-    out = ["<!doctype html><html><head><meta charset='utf-8'>", f"<title>{esc(title)}</title>",
-           "<style>body{font-family:sans-serif;max-width:1100px;margin:auto}"
-           "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;"
-           "padding:2px 8px;text-align:right}th{background:#eee}img{max-width:100%}"
-           "pre{background:#f6f6f6;padding:1em}</style></head><body>", f"<h1>{esc(title)}</h1>"]
-    for s in sections:
-        out.append(f"<h2>{esc(s.title)}</h2>")
-        if s.link:
-            out.append(f"<p><a href='{esc(s.link)}'>{esc(s.link)}</a></p>")
-        if s.folded:
-            out.append("<details><summary>tables</summary>")
-        if s.text:
-            out.append(f"<pre>{esc(s.text)}</pre>")
-        for t in s.tables:
-            out.append("<table>")
-            if t.caption:
-                out.append(f"<caption>{esc(t.caption)}</caption>")
-            out.append("<tr>" + "".join(f"<th>{esc(str(h))}</th>" for h in t.header) + "</tr>")
-            for row in t.rows:
-                out.append("<tr>" + "".join(f"<td>{esc(_fmt(c))}</td>" for c in row) + "</tr>")
-            out.append("</table>")
-        for f in s.figures:
-            data = base64.b64encode((root / Path(f).name).read_bytes()).decode()
-            out.append(f"<p><img alt='{esc(Path(f).stem)}' src='data:image/png;base64,{data}'></p>")
-        if s.folded:
-            out.append("</details>")
-    out.append("</body></html>")
-    return "\n".join(out)
 
 
 def write_report(out, sections, metrics, *, title, preset, seed, env):
@@ -157,8 +81,8 @@ def write_report(out, sections, metrics, *, title, preset, seed, env):
         {"schema": METRICS_SCHEMA, "preset": preset, "seed": seed,
          "metrics": dict(sorted(metrics.items()))}, indent=1, allow_nan=True))
     atomic_write(out / "environment.json", json.dumps(env, indent=1, default=str))
-    atomic_write(out / "report.md", _markdown(sections, title))
-    atomic_write(out / "report.html", _html(sections, title, out))
+    atomic_write(out / "report.md", markdown(sections, title))
+    atomic_write(out / "report.html", html_report(sections, title, out))
 
 
 def bench_metrics(worlds, *, preset, card, config):
@@ -197,36 +121,49 @@ def _finite(v):
     return isinstance(v, int | float) and math.isfinite(v)
 
 
+def _distribution_row(name, doc):
+    values = [m[name] for m in doc["worlds"].values() if _finite(m.get(name))]
+    which = direction(name)
+    if not values:
+        return [name, 0, "n/a", "-", "-", "-"]
+    st = summarise(values, which)
+    best = st["max"] if which == "higher" else st["min"] if which == "lower" else None
+    return [name, st["n"], fmt_interval(st["mean"], st["lo"], st["hi"], name),
+            *("-" if v is None else fmt(v, name) for v in (st["p5"], st["worst"], best))]
+
+
 def _distribution_sections(doc):
-    """One table per stage: every metric's distribution over the worlds."""
+    """One folded section per stage: every metric's distribution over the worlds."""
     paper = doc.get("paper")
-    header = ["metric", "worlds", "mean", "95 % interval", "p5 (worse end)", "worst", "best"]
+    header = ["metric", "worlds", "mean [95 % interval]", "p5 (worse end)", "worst", "best"]
     header += ["paper card"] if paper is not None else []
     tables = {}
     for name in doc["metrics"]:
-        values = [m[name] for m in doc["worlds"].values() if _finite(m.get(name))]
-        which = direction(name)
-        if values:
-            st = summarise(values, which)
-            best = st["max"] if which == "higher" else st["min"] if which == "lower" else "-"
-            row = [name, st["n"], st["mean"], f"{_fmt(st['lo'])} - {_fmt(st['hi'])}",
-                   "-" if st["p5"] is None else st["p5"],
-                   "-" if st["worst"] is None else st["worst"], best]
-        else:
-            row = [name, 0, "n/a", "-", "-", "-", "-"]
+        row = _distribution_row(name, doc)
         if paper is not None:
-            row.append(paper.get(name, "-"))
+            row.append(fmt(paper[name], name) if name in paper else "-")
         tables.setdefault(name.split(".")[0], []).append(row)
-    return [Table(header, rows, f"{stage} metrics") for stage, rows in tables.items()]
+    return [Section(f"Distributions: {stage}", tables=[Table(header, rows, f"{stage} metrics")],
+                    folded=True) for stage, rows in tables.items()]
 
 
-def write_bench_report(out, worlds, *, preset, card, config, env, dev=False):
+def bench_title(doc, *, dev=False):
+    """The title of a bench report: preset, number of worlds, card, seeds, their kind."""
+    seeds, card = doc["seeds"], doc["card"]
+    span = f"seed {seeds[0]}" if len(seeds) == 1 else f"seeds {seeds[0]}-{seeds[-1]}"
+    what = "development seeds, not a report" if dev else "report seeds"
+    family = f"the {card} card" if card else "the world's default card"
+    return f"dancebench {doc['preset']}: {len(seeds)} worlds of {family} ({span}, {what})"
+
+
+def write_bench_report(out, worlds, *, preset, card, config, env, dev=False, against=None):
     """Write the report of a bench over N worlds into ``out``.
 
     Each world's report (with its figures) goes to ``out/worlds/LABEL/report.md`` and
-    ``report.html``; the top report gives every metric's distribution over the family's
-    worlds beside the paper card value, then each world's tables folded. Figures named by
-    a world's sections must already be in its folder.
+    ``report.html``; the top report (:func:`write_bench_pages`) opens on the summary,
+    then gives every metric's distribution over the family's worlds beside the paper
+    card value, then each world's tables folded. Figures named by a world's sections
+    must already be in its folder.
 
     Parameters
     ----------
@@ -239,15 +176,13 @@ def write_bench_report(out, worlds, *, preset, card, config, env, dev=False):
         The environment record.
     dev : bool
         Development seeds: the title says this is not a report.
+    against : path-like, optional
+        The run the summary's change line compares with (default: the previous run,
+        :func:`dancebench.bench.summary.previous_run`).
     """
     out = Path(out)
     doc = bench_metrics({w: m for w, (_, m, _) in worlds.items()}, preset=preset, card=card,
                         config=config)
-    seeds = doc["seeds"]
-    span = f"seed {seeds[0]}" if len(seeds) == 1 else f"seeds {seeds[0]}-{seeds[-1]}"
-    what = "development seeds, not a report" if dev else "report seeds"
-    family = f"the {card} card" if card else "the world's default card"
-    title = f"dancebench {preset}: {len(seeds)} worlds of {family} ({span}, {what})"
     folded = []
     for label, (world, _, sections) in worlds.items():
         name = "the paper card" if label == "paper" else f"seed {world.seed}"
@@ -259,33 +194,61 @@ def write_bench_report(out, worlds, *, preset, card, config, env, dev=False):
         folded.append(Section(f"World {label} ({name})",
                               "Its full report, with the figures, is linked above.", tables,
                               folded=True, link=f"worlds/{label}/report.html"))
-    paper_note = (" The paper card column is the paper's own world (seed "
-                  f"{worlds['paper'][0].seed}), not part of the distribution."
-                  if "paper" in worlds else "")
+    paper_seed = worlds["paper"][0].seed if "paper" in worlds else None
+    write_bench_pages(out, doc, folded, title=bench_title(doc, dev=dev), env=env,
+                      against=against, paper_seed=paper_seed)
+
+
+def write_bench_pages(out, doc, world_sections, *, title, env, against=None, paper_seed=None):
+    """Write a bench's ``metrics.json``, ``summary.json``, ``report.md`` and ``report.html``.
+
+    Parameters
+    ----------
+    out : path-like
+    doc : dict
+        The :func:`bench_metrics` content.
+    world_sections : list of Section
+        Shown after the distributions (each world's tables, folded).
+    title : str
+    env : dict
+    against : path-like, optional
+        Run the summary compares with; default the previous run of the preset beside
+        ``out`` (:func:`dancebench.bench.summary.previous_run`), if any.
+    paper_seed : int, optional
+        Seed of the paper card world, named in the text.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    against = previous_run(out, doc["preset"]) if against is None else against
+    summary = write_summary(out, doc, against=against)
+    seeds = doc["seeds"]
+    paper_note = ("\n\nThe paper card column is the paper's own world (seed "
+                  f"{paper_seed}), not part of the distribution." if paper_seed is not None
+                  else "")
     intro = Section(
         "Distributions over the worlds",
-        f"Every metric over the {len(seeds)} worlds of {family} ({span}): the mean with "
-        "its 95 % t-interval, the 5th percentile from the worse end, the worst and the best "
-        "world; p5 and worst are '-' for a count with no better end "
-        "(dancebench.bench.stats). The interval is Student's t over the worlds, not "
-        "clipped to the metric's range; a metric that some worlds lack (a figure with one "
-        "repetition has no fidelity score) counts only the worlds that have it." + paper_note,
-        _distribution_sections(doc))
+        f"Every metric over the {len(seeds)} worlds: the mean with its 95 % t-interval, "
+        "the 5th percentile from the worse end, the worst and the best world; p5 and worst "
+        "are '-' for a count with no better end (dancebench.bench.stats). The interval is "
+        "Student's t over the worlds, not clipped to the metric's range; a metric that "
+        "some worlds lack (a figure with one repetition has no fidelity score) counts only "
+        "the worlds that have it. One section per stage follows, folded." + paper_note)
     env_section = Section("Environment", tables=[Table(["key", "value"],
-                                                       [[k, v] for k, v in _flatten(env)])])
-    sections = [intro, *folded, env_section]
+                                                       [[k, v] for k, v in _flatten(env)])],
+                          folded=True)
+    sections = [intro, *_distribution_sections(doc), *world_sections, env_section]
     atomic_write(out / "metrics.json", json.dumps(doc, indent=1, allow_nan=True))
     atomic_write(out / "environment.json", json.dumps(env, indent=1, default=str))
-    atomic_write(out / "report.md", _markdown(sections, title))
-    atomic_write(out / "report.html", _html(sections, title, out))
+    atomic_write(out / "report.md", markdown(sections, title, summary=summary))
+    atomic_write(out / "report.html", html_report(sections, title, out, summary=summary))
 
 
 def _write_pages(out, sections, title):
     """``report.md`` and ``report.html`` of sections whose figures are in ``out``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write(out / "report.md", _markdown(sections, title))
-    atomic_write(out / "report.html", _html(sections, title, out))
+    atomic_write(out / "report.md", markdown(sections, title))
+    atomic_write(out / "report.html", html_report(sections, title, out))
 
 
 def _flatten(d, prefix=""):
