@@ -262,11 +262,28 @@ def _cmd_bench(args):
     config = load_bench_config(args.config) if args.config else BenchConfig()
     if args.dev:
         print("development seeds, not a report")
+    if args.against:
+        from dancebench.bench import diff, summary
+
+        diff.load_run(args.against)  # a bad --against fails before the bench runs
     with make_executor(args.scheduler, workers=args.workers) as executor:
         metrics = run_bench(preset, seeds, args.out, config=config, cache_root=args.cache,
                             fresh=args.fresh, executor=executor, dev=args.dev)
+    if args.against:
+        summary.restate(args.out, args.against)
     print(f"wrote {args.out}/report.md, report.html and metrics.json ({len(metrics)} metrics, "
           f"{len(seeds)} worlds)")
+    return 0
+
+
+def _cmd_diff(args):
+    from dancebench.bench import diff
+
+    a, b = diff.load_run(args.run_a), diff.load_run(args.run_b)
+    rows = diff.compare(a, b)
+    print(diff.diff_markdown(a, b, rows), end="")
+    if args.out:
+        print(f"wrote {diff.write_diff_html(args.out, a, b, rows)} and diff.md")
     return 0
 
 
@@ -371,6 +388,9 @@ def _build_parser():
     p.add_argument("--out", default=None, help="report folder (default reports/PRESET)")
     p.add_argument("--config", default=None, help="bench config TOML (see dancebench/configs)")
     p.add_argument("--fresh", action="store_true", help="ignore the cache, rebuild every stage")
+    p.add_argument("--against", default=None, metavar="RUN",
+                   help="run folder or metrics.json the summary's change line compares with "
+                        "(default: the newest other run of the preset beside --out)")
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("compare", help="run settings side by side over seeds, with intervals")
@@ -391,6 +411,14 @@ def _build_parser():
     p.add_argument("--verbose", action="store_true",
                    help="list the ungated metrics with the reason each is not gated")
     p.set_defaults(func=_cmd_gate)
+
+    p = sub.add_parser("diff", help="two bench runs side by side: every metric, its change, "
+                                     "marked where it leaves the run-to-run spread")
+    p.add_argument("run_a", help="reference run: its folder or metrics.json")
+    p.add_argument("run_b", help="the other run")
+    p.add_argument("--out", default=None, help="also write diff.html and diff.md here")
+    p.set_defaults(func=_cmd_diff)
+
     p = score_sub.add_parser("synthesis", help="synthesis metrics of a dance against the "
                                                "track's truth")
     p.add_argument("track", help="track (or take) directory whose truth/ is read")

@@ -4,13 +4,20 @@
 lists every metric of either run with both means, the change ``B - A`` (also relative to
 A) and a mark where the change lies outside the run-to-run spread.
 
-The rule (documented here, used by the summary's change line too): the spread of a run's
-mean is its standard error over the run's worlds, ``s / sqrt(n)``; a change is *marked*
-when ``|mean_B - mean_A| > 3 * sqrt(SE_A**2 + SE_B**2)`` (:data:`K_SE`). A metric whose
-worlds all agree has no spread, so any change of it is marked; so is every change of a
-run of one world (a schema-1 ``metrics.json``), which has no spread to measure. A metric
-present in one run only is marked ``new`` or ``gone``. Runs of different presets, cards
-or seeds are compared all the same, and the header says they differ.
+The rule (documented here, used by the summary's change line too), with ``K = 3``
+(:data:`K_SE`):
+
+- *Paired*, when the two runs share worlds (the same seeds, the usual case): the change
+  of each shared world ``d_i = B_i - A_i``; the change is ``mean(d)`` and it is *marked*
+  when ``|mean(d)| > K * SE(d)``, ``SE(d) = s_d / sqrt(n)``. A bench is deterministic per
+  seed, so this asks whether the change is consistent over the worlds rather than the
+  spread of one world to another (which a different rig per world makes wide).
+- *Unpaired*, when they share none: ``|mean_B - mean_A| > K * sqrt(SE_A**2 + SE_B**2)``,
+  each ``SE`` over its run's worlds.
+- With no spread to measure (all changes equal, or one world) any change larger than
+  rounding (:data:`TOLERANCE` relative) is marked. A metric present in one run only is
+  marked ``new`` or ``gone``. Runs of different presets, cards or seeds are compared all
+  the same, and the header says they differ.
 
 - :func:`load_run` -- a run's metrics and its per-world values.
 - :func:`compare` -- one row per metric.
@@ -31,8 +38,10 @@ from dancebench.bench.report_html import Table, page, table_html
 from dancebench.errors import InputError
 from dancebench.files import atomic_write, read_json
 
-#: A change is marked when it exceeds this many combined standard errors.
+#: A change is marked when it exceeds this many standard errors.
 K_SE = 3.0
+#: Relative size of a change taken as rounding, never marked.
+TOLERANCE = 1e-9
 HEADER = ["metric", "A", "B", "change", "change %", f"{K_SE:g} SE", "outside spread"]
 
 
@@ -42,8 +51,9 @@ def load_run(path):
     Returns
     -------
     dict
-        ``path``, ``meta`` (preset, card, config, seeds) and ``worlds``: ``{name: [value
-        per world]}`` (one value for a schema-1 file).
+        ``path``, ``meta`` (preset, card, config, seeds) and ``worlds``: ``{name: {world
+        label: value}}`` with the finite values only (a schema-1 file is one world,
+        labelled by its seed).
     """
     path = Path(path)
     if path.is_dir():
@@ -51,12 +61,19 @@ def load_run(path):
     doc = read_json(path, "run metrics")
     if not isinstance(doc, dict) or not isinstance(doc.get("metrics"), dict):
         raise InputError(f"{path}: expected a bench metrics.json with a 'metrics' mapping")
-    blocks = list(doc["worlds"].values()) if isinstance(doc.get("worlds"), dict) else [
-        doc["metrics"]]
-    names = sorted({n for b in blocks for n in b} | set(doc["metrics"]))
-    worlds = {n: [float(b[n]) for b in blocks if _finite(b.get(n))] for n in names}
+    blocks = doc["worlds"] if isinstance(doc.get("worlds"), dict) else {
+        str(doc.get("seed")): doc["metrics"]}
+    worlds = run_worlds(blocks)
+    worlds.update({n: {} for n in doc["metrics"] if n not in worlds})
     meta = {k: doc.get(k) for k in ("preset", "card", "config", "seeds", "seed")}
     return {"path": str(path), "meta": meta, "worlds": worlds}
+
+
+def run_worlds(blocks):
+    """``{name: {label: value}}`` from ``{label: {name: value}}``, finite values only."""
+    names = sorted({n for b in blocks.values() for n in b})
+    return {n: {w: float(b[n]) for w, b in blocks.items() if _finite(b.get(n))}
+            for n in names}
 
 
 def _finite(v):
@@ -71,6 +88,30 @@ def _mean_se(values):
     return float(x.mean()), se
 
 
+def _change(wa, wb):
+    """``(delta, limit)`` of one metric's world values: paired when they share worlds."""
+    ma, sa = _mean_se(list(wa.values()))
+    mb, sb = _mean_se(list(wb.values()))
+    shared = sorted(set(wa) & set(wb))
+    if shared:
+        delta, se = _mean_se([wb[w] - wa[w] for w in shared])
+    else:
+        delta, se = mb - ma, math.hypot(sa, sb)
+    return ma, mb, delta, K_SE * se
+
+
+def _mark(ma, mb, delta, limit):
+    if math.isnan(ma) and math.isnan(mb):
+        return ""
+    if math.isnan(ma) or math.isnan(mb):
+        return "new" if math.isnan(ma) else "gone"
+    if abs(delta) <= TOLERANCE * max(1.0, abs(ma)):
+        return ""
+    if math.isnan(limit) or limit == 0:
+        return "changed"
+    return "changed" if abs(delta) > limit else ""
+
+
 def compare(a, b):
     """One row per metric of either run (sorted by name).
 
@@ -82,27 +123,18 @@ def compare(a, b):
     Returns
     -------
     list of dict
-        ``name``, ``a``, ``b`` (means, NaN where absent), ``delta``, ``rel`` (delta over
-        ``|a|``, NaN when ``a`` is 0), ``limit`` (``K_SE`` combined SE, NaN when a run
-        has no spread), ``mark``: ``"changed"``, ``"new"``, ``"gone"`` or ``""``.
+        ``name``, ``a``, ``b`` (means over each run's worlds, NaN where absent),
+        ``delta`` (the paired mean change over shared worlds, else ``b - a``), ``rel``
+        (delta over ``|a|``, NaN when ``a`` is 0), ``limit`` (``K_SE`` standard errors,
+        NaN when there is no spread), ``mark``: ``"changed"``, ``"new"``, ``"gone"`` or
+        ``""``.
     """
     rows = []
     for name in sorted(set(a["worlds"]) | set(b["worlds"])):
-        ma, sa = _mean_se(a["worlds"].get(name, []))
-        mb, sb = _mean_se(b["worlds"].get(name, []))
-        delta = mb - ma
+        ma, mb, delta, limit = _change(a["worlds"].get(name, {}), b["worlds"].get(name, {}))
         rel = delta / abs(ma) if math.isfinite(ma) and ma != 0 else math.nan
-        limit = K_SE * math.hypot(sa, sb)
-        if math.isnan(ma) and math.isnan(mb):
-            mark = ""
-        elif math.isnan(ma) or math.isnan(mb):
-            mark = "new" if math.isnan(ma) else "gone"
-        elif math.isnan(limit):
-            mark = "changed" if delta != 0 else ""
-        else:
-            mark = "changed" if abs(delta) > limit else ""
         rows.append({"name": name, "a": ma, "b": mb, "delta": delta, "rel": rel,
-                     "limit": limit, "mark": mark})
+                     "limit": limit, "mark": _mark(ma, mb, delta, limit)})
     return rows
 
 
@@ -133,7 +165,8 @@ def _intro(a, b, rows):
         lines.append(f"The runs differ in {', '.join(differ)}: their metrics are compared "
                      "all the same.")
     lines.append(f"{len(changed(rows))} of {len(rows)} metrics changed beyond the spread "
-                 f"(|B - A| > {K_SE:g} SE of the two runs' worlds; see dancebench.bench.diff).")
+                 f"(|B - A| > {K_SE:g} SE of the change over the worlds; see "
+                 "dancebench.bench.diff).")
     return lines
 
 

@@ -108,5 +108,7 @@ def fmt_delta(delta, label=""):
     >>> fmt_delta(0.375, "x.mpjpe_mm"), fmt_delta(-0.01, "x.f_measure")
     ('+0.4', '-0.0100')
     """
+    if delta == 0:
+        return "0"
     text = fmt(delta, label)
     return text if text.startswith(("-", "n/a")) else f"+{text}"

@@ -54,6 +54,8 @@ STYLE = (
     "td:first-child,th:first-child{text-align:left}th{background:#eee}"
     "caption{caption-side:top;text-align:left;font-style:italic;padding:2px 0}"
     "tr.marked td{font-weight:bold;background:#fff3cd}"
+    "#summary td{white-space:normal}#summary td:nth-child(-n+2){text-align:left}"
+    "#summary td:first-child{white-space:nowrap;overflow-wrap:normal}"
     "figure{margin:1em 0}figure img{max-width:100%;height:auto}"
     "figcaption{font-size:0.9em;color:#444}"
     "details{margin:0.8em 0}summary{cursor:pointer;font-weight:bold}"

@@ -78,7 +78,7 @@ class Headline:
 
 
 def _paper_states():
-    return "; ".join(f"{g} {p['torso']}/{p['upper']}/{p['lower']}" for g, p in PAPER.items())
+    return ", ".join(f"{g} {p['torso']}/{p['upper']}/{p['lower']}" for g, p in PAPER.items())
 
 
 HEADLINES = (
@@ -97,7 +97,7 @@ HEADLINES = (
              target="unknown"),
     Headline("motion models", "state counts within 2 (share)",
              "motion.*.state_count_error_*", "x.share", share_within=2.0, target="states",
-             paper="torso/upper/lower: " + _paper_states()),
+             paper=_paper_states() + " (torso/upper/lower)"),
     Headline("motion models", "beats per figure exact (share)",
              "motion.*.beats_per_figure_error", "x.share", share_within=0.0, target="beats",
              paper=", ".join(f"{g} {p['beats']}" for g, p in PAPER.items())),
@@ -186,14 +186,12 @@ def _change(doc, against):
         return {"against": None, "line": "No previous run of this preset in the output "
                                           "root to compare with."}
     a = diff.load_run(against)
-    b = {"path": "this run", "meta": {}, "worlds": {
-        n: [float(m[n]) for m in doc["worlds"].values() if diff._finite(m.get(n))]
-        for n in sorted({n for m in doc["worlds"].values() for n in m})}}
+    b = {"path": "this run", "meta": {}, "worlds": diff.run_worlds(doc["worlds"])}
     marked = diff.changed(diff.compare(a, b))
     shown = ", ".join(f"{r['name']} ({fmt(r['a'], r['name'])} -> {fmt(r['b'], r['name'])})"
                       if r["mark"] not in ("new", "gone") else f"{r['name']} ({r['mark']})"
-                      for r in marked[:5])
-    more = f" and {len(marked) - 5} more" if len(marked) > 5 else ""
+                      for r in marked[:3])
+    more = f" and {len(marked) - 3} more" if len(marked) > 3 else ""
     line = (f"Against {a['path']}: " + (f"{len(marked)} metric(s) changed beyond the "
             f"run-to-run spread: {shown}{more} (dancebench diff lists them all)."
             if marked else "no metric changed beyond the run-to-run spread."))
