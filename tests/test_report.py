@@ -22,9 +22,9 @@ def test_report_files_carry_tables_figures_and_metrics(tmp_path):
     write_report(tmp_path, sections, {"tracking.salsa-test.apf.mpjpe_mm": 8.12345},
                  title="t", preset="smoke", seed=3, env=env)
     md = (tmp_path / "report.md").read_text()
-    assert "| salsa-test | 8.123 |" in md and "![curve](curve.png)" in md
+    assert "| salsa-test | 8.1 |" in md and "![curve](curve.png)" in md  # mm: 1 decimal
     html = (tmp_path / "report.html").read_text()
-    assert "data:image/png;base64," in html and "<td>8.123</td>" in html
+    assert "data:image/png;base64," in html and "<td>8.1</td>" in html
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["metrics"] == {"tracking.salsa-test.apf.mpjpe_mm": 8.12345}
     assert metrics["seed"] == 3 and env["versions"]["numpy"] == np.__version__
@@ -90,16 +90,18 @@ def test_bench_report_gives_distributions_beside_the_paper_card(tmp_path):
     md = (tmp_path / "report.md").read_text()
     assert md.startswith("# dancebench smoke: 3 worlds of the family card (seeds 10000-10002, "
                          "report seeds)")
-    # metric, worlds, mean, interval, p5 from the worse end (the 95th), worst, best, paper
-    assert "| tracking.salsa-test.apf.mpjpe_mm | 3 | 10 | 5.032 - 14.97 | 11.8 | 12 | 8 | 3 |" \
-        in md
-    assert "| audio.mixed.f_measure | 3 | 0.5 |" in md and "| 0.4 | 0.6 | 0.15 |" in md
+    # metric, worlds, mean [interval], p5 from the worse end (the 95th), worst, best, paper
+    assert "| tracking.salsa-test.apf.mpjpe_mm | 3 | 10.0 [5.0, 15.0] | 11.8 | 12.0 | 8.0 | " \
+        "3.0 |" in md
+    assert "| audio.mixed.f_measure | 3 | 0.500 [0.252, 0.748] | 0.410 | 0.400 | 0.600 | " \
+        "0.150 |" in md
     assert "| motion.salsa.model_rms_deg | 0 | n/a |" in md
-    assert md.count("<details>") == 4 and "## World paper (the paper card)" in md
+    # three stages' distributions, four worlds and the environment are folded
+    assert md.count("<details>") == 8 and "## World paper (the paper card)" in md
     for label in ("10000", "10001", "10002", "paper"):
         assert (tmp_path / "worlds" / label / "report.html").exists()
     html = (tmp_path / "report.html").read_text()
-    assert "<details>" in html and "<td>11.8</td>" in html
+    assert "<details>" in html and "<td>11.8</td>" in html and "<pre>" not in html
     assert json.loads((tmp_path / "metrics.json").read_text())["card"] == "family"
 
 
