@@ -79,3 +79,10 @@ def test_diff_names_a_bad_run(tmp_path, capsys):
         diff.load_run(tmp_path)
     assert main(["diff", str(tmp_path), str(tmp_path)]) == 2
     assert "metrics.json" in capsys.readouterr().err
+
+
+def test_bench_against_a_missing_run_fails_before_the_bench(tmp_path, capsys):
+    code = main(["bench", "--preset", "smoke", "--against", str(tmp_path / "nothing"),
+                 "--out", str(tmp_path / "run")])
+    assert code == 2 and "nothing" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from dancebench.bench.formats import fmt, fmt_delta
+from dancebench.bench.gate_rules import is_finite
 from dancebench.bench.report_html import Table, page, table_html
 from dancebench.errors import InputError
 from dancebench.files import atomic_write, read_json
@@ -72,12 +73,8 @@ def load_run(path):
 def run_worlds(blocks):
     """``{name: {label: value}}`` from ``{label: {name: value}}``, finite values only."""
     names = sorted({n for b in blocks.values() for n in b})
-    return {n: {w: float(b[n]) for w, b in blocks.items() if _finite(b.get(n))}
+    return {n: {w: float(b[n]) for w, b in blocks.items() if is_finite(b.get(n))}
             for n in names}
-
-
-def _finite(v):
-    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def _mean_se(values):

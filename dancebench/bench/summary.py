@@ -33,6 +33,7 @@ from pathlib import Path
 
 from dancebench.bench import diff
 from dancebench.bench.formats import fmt, fmt_interval
+from dancebench.bench.gate_rules import is_finite
 from dancebench.bench.report_html import (
     SUMMARY_BEGIN,
     SUMMARY_END,
@@ -42,7 +43,7 @@ from dancebench.bench.report_html import (
     replace_block,
     section_html,
 )
-from dancebench.bench.stats import summarise
+from dancebench.bench.stats import direction, summarise
 from dancebench.errors import InputError
 from dancebench.files import atomic_write
 from dancebench.metrics.synthesis import PAPER
@@ -110,7 +111,7 @@ HEADLINES = (
 
 def _world_value(metrics, pattern, exclude="", share_within=None):
     values = [float(v) for n, v in metrics.items() if fnmatch.fnmatchcase(n, pattern)
-              and not (exclude and fnmatch.fnmatchcase(n, exclude)) and diff._finite(v)]
+              and not (exclude and fnmatch.fnmatchcase(n, exclude)) and is_finite(v)]
     if not values:
         return None
     if share_within is not None:
@@ -145,7 +146,7 @@ def summary_rows(doc):
     """
     rows = []
     for h in HEADLINES:
-        which = "lower" if h.target == "mpjpe" else "higher"
+        which = "higher" if h.share_within is not None else direction(h.metric)
         st = _over_worlds(doc["worlds"], h.metric, h.exclude, h.share_within, which)
         peer = _over_worlds(doc["worlds"], h.peer, which=which) if h.peer else None
         row = {"stage": h.stage, "label": h.label, "unit": h.unit,
