@@ -142,8 +142,9 @@ def changed(rows):
 
 def _cells(r):
     n = r["name"]
-    rel = "n/a" if math.isnan(r["rel"]) else f"{100 * r['rel']:+.1f} %"
-    limit = "-" if math.isnan(r["limit"]) else fmt(r["limit"], n)
+    rel = "n/a" if math.isnan(r["rel"]) else "0 %" if r["rel"] == 0 else \
+        f"{100 * r['rel']:+.1f} %"
+    limit = "-" if math.isnan(r["limit"]) else "0" if r["limit"] == 0 else fmt(r["limit"], n)
     return [n, fmt(r["a"], n), fmt(r["b"], n), fmt_delta(r["delta"], n), rel, limit,
             r["mark"]]
 
@@ -161,9 +162,11 @@ def _intro(a, b, rows):
     if differ:
         lines.append(f"The runs differ in {', '.join(differ)}: their metrics are compared "
                      "all the same.")
-    lines.append(f"{len(changed(rows))} of {len(rows)} metrics changed beyond the spread "
+    marked = changed(rows)
+    lines.append(f"{len(marked)} of {len(rows)} metrics changed beyond the spread "
                  f"(|B - A| > {K_SE:g} SE of the change over the worlds; see "
-                 "dancebench.bench.diff).")
+                 "dancebench.bench.diff)" + (": " + ", ".join(
+                     f"{r['name']} ({r['mark']})" for r in marked) if marked else "") + ".")
     return lines
 
 
