@@ -59,7 +59,7 @@ STYLE = (
     "figure{margin:1em 0}figure img{max-width:100%;height:auto}"
     "figcaption{font-size:0.9em;color:#444}"
     "details{margin:0.8em 0}summary{cursor:pointer;font-weight:bold}"
-    "nav ul{columns:2;font-size:0.9em}.met{color:#137333}.missed{color:#b3261e}"
+    "nav ul{columns:2;font-size:0.9em}"
 )
 
 
