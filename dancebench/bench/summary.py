@@ -94,7 +94,7 @@ HEADLINES = (
              target="acc1"),
     Headline("genre", "window accuracy", "genre.*.window_accuracy", "x.accuracy",
              target="genre"),
-    Headline("genre", "unknown rejected", "genre.unknown.unknown_rate", "x.rate",
+    Headline("genre", "unknown rejected", "genre.unknown*.unknown_rate", "x.rate",
              target="unknown"),
     Headline("motion models", "state counts within 2 (share)",
              "motion.*.state_count_error_*", "x.share", share_within=2.0, target="states",
