@@ -30,8 +30,9 @@ bench-smoke: $(STAMP)
 bench-paper: $(STAMP)
 	$(BIN)/dancebench bench --preset paper --seed $(SEED) --out reports/paper --force
 
+# Saved runs go to .benchmarks/ (`pytest-benchmark compare` lists and compares them).
 benchmarks: $(STAMP)
-	$(BIN)/pytest -q tests/benchmarks --benchmark-enable --benchmark-only
+	$(BIN)/pytest -q tests/benchmarks --benchmark-enable --benchmark-only --benchmark-autosave
 
 clean:
 	rm -rf $(VENV) .cache .pytest_cache
