@@ -96,7 +96,7 @@ def test_dask_runs_bench_units_like_the_local_pool(tmp_path):
             with make_executor(scheduler, workers=2, progress=False) as ex:
                 gen = (str(root), False, key, "random", "smoke", 3, options)
                 (take, _), = ex.map(_generate_unit, [gen])
-                cap = (str(root), False, "k", str(take / "data"), CaptureConfig())
+                cap = (str(root), False, "k", str(take / "data"), CaptureConfig(), None)
                 (entry, _), = ex.map(_capture_unit, [cap])
             results[name] = ((take / "data" / "truth" / "angles.npy").read_bytes(),
                              (entry / "angles.npy").read_bytes())
