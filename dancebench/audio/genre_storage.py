@@ -19,19 +19,19 @@ from pathlib import Path
 import numpy as np
 
 from dancebench.audio.genre_features import N_FEATURES
-from dancebench.audio.genre_rejection import MIN_MARGIN, UNKNOWN
+from dancebench.audio.genre_rejection import MIN_MARGIN, MIN_TYPICAL_Z, UNKNOWN
 from dancebench.errors import InputError, ModelError
 from dancebench.files import check_input_file, read_json, short_repr
 
-FORMAT_VERSION = 4
+FORMAT_VERSION = 5
 #: Largest ``genre.npz`` :func:`load` reads (bytes): a few genres of a few states are
 #: kilobytes.
 MAX_MODEL_BYTES = 64 * 2**20
 #: Largest whole-number setting a stored model may carry (states, iterations, windows).
 MAX_STORED_INT = 10_000
 SETTINGS = ("n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr",
-            "reject_share", "reject_occupancy", "reject_smoothing", "transpose_semitones",
-            "seed")
+            "reject_share", "reject_occupancy", "reject_occupancy_share", "reject_smoothing",
+            "transpose_semitones", "seed")
 
 
 def save(classifier, directory):
@@ -56,7 +56,8 @@ def save(classifier, directory):
                            f"{prefix}.means": model.means_,
                            f"{prefix}.covars": model.covars_.diagonal(axis1=1, axis2=2)})
         arrays.update({f"{g}.occupancy_mean": mean, f"{g}.occupancy_scale": scale,
-                       f"{g}.margin_scale": np.array(classifier.margin_scale_[g])})
+                       f"{g}.margin_scale": np.array(classifier.margin_scale_[g]),
+                       f"{g}.occupancy_typical": np.array(classifier.occupancy_typical_[g])})
     meta = {"format_version": FORMAT_VERSION, "kind": "dancebench.audio.genre",
             "genres": classifier.genres_, "settings": {k: getattr(classifier, k) for k in SETTINGS}}
     tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
@@ -175,6 +176,7 @@ def _from_stored(cls, meta, arrays):
             and np.all(np.isfinite(classifier.scale_))):
         raise ValueError("feature statistics must be finite with positive scales")
     models, classifier.occupancy_, classifier.margin_scale_ = {}, {}, {}
+    classifier.occupancy_typical_ = {}
     for index, g in enumerate(classifier.genres_):
         m, reference = (_stored_model(classifier, arrays, prefix, index)
                         for prefix in (g, f"{g}.occupancy"))
@@ -186,13 +188,20 @@ def _from_stored(cls, meta, arrays):
             raise ValueError(f"{g}: occupancy arrays do not match its "
                              f"{reference.n_components} states")
         classifier.occupancy_[g] = (reference, *occupancy)
-        scale = arrays[f"{g}.margin_scale"]
-        if scale.shape != () or scale.dtype.kind != "f" or not scale >= MIN_MARGIN \
-                or not np.isfinite(scale):
-            raise ValueError(f"{g}.margin_scale must be a finite float >= {MIN_MARGIN}")
-        classifier.margin_scale_[g] = float(scale)
+        classifier.margin_scale_[g] = _stored_scalar(arrays, f"{g}.margin_scale", MIN_MARGIN)
+        classifier.occupancy_typical_[g] = _stored_scalar(arrays, f"{g}.occupancy_typical",
+                                                          MIN_TYPICAL_Z)
     classifier.models_ = models
     return classifier
+
+
+def _stored_scalar(arrays, name, least):
+    """The finite float scalar ``arrays[name]``, at least ``least``."""
+    value = arrays[name]
+    if value.shape != () or value.dtype.kind != "f" or not value >= least \
+            or not np.isfinite(value):
+        raise ValueError(f"{name} must be a finite float >= {least}")
+    return float(value)
 
 
 def _check_stored_settings(classifier):
@@ -202,7 +211,8 @@ def _check_stored_settings(classifier):
         if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= top:
             raise ValueError(f"setting {name} must be a whole number in 0-{top}, got "
                              f"{short_repr(value)}")
-    for name in ("window_s", "hop_s", "reject_llr", "reject_share", "reject_occupancy"):
+    for name in ("window_s", "hop_s", "reject_llr", "reject_share", "reject_occupancy",
+                 "reject_occupancy_share"):
         value = getattr(classifier, name)
         if isinstance(value, bool) or not isinstance(value, int | float) \
                 or np.isnan(value):
