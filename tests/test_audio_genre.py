@@ -162,6 +162,45 @@ def test_held_out_music_in_another_key_is_recognised(classifier):
         assert np.array_equal(classifier.occupancy_[g][0].means_, alone.models_[g].means_)
 
 
+def test_occupancy_models_see_the_first_coefficients_only():
+    # the occupancy models learn from the first n MFCCs and their deltas alone: their
+    # states, the stored model and the z-scores all have 3 n features
+    tracks = [_track(g, s, 4.0) for g in ("salsa", "belly") for s in (0, 1)]
+    labels = ["salsa", "salsa", "belly", "belly"]
+    low = GenreClassifier(n_iter=3, occupancy_coefficients=4).fit(tracks, labels)
+    columns = low._occupancy_columns()
+    assert list(columns) == [0, 1, 2, 3, 13, 14, 15, 16, 26, 27, 28, 29]
+    for g in ("salsa", "belly"):
+        model, mean, scale = low.occupancy_[g]
+        assert model.means_.shape == (low.n_states, 12)
+        assert low.models_[g].means_.shape == (low.n_states, 39)
+        assert mean.shape == scale.shape == (low.n_states,)
+    clip = _track("belly", 7, 4.0)
+    feats = (features(clip) - low.mean_) / low.scale_
+    z = low._occupancy_z(feats[:, columns], np.array([0]), 300)[0, 0]
+    model, mean, scale = low.occupancy_["salsa"]
+    occupancy = _window_occupancy(model, feats[:, columns], np.array([0]), [(0, 300)])[0, 0]
+    assert z[low.genres_.index("salsa")] == pytest.approx(
+        np.sqrt(np.mean(((occupancy - mean) / scale) ** 2)), abs=EXACT_TOL)
+    with pytest.raises(InputError, match="occupancy_coefficients must be 1-13"):
+        GenreClassifier(occupancy_coefficients=0).fit(tracks, labels)
+
+
+def test_occupancy_of_the_envelope_ignores_the_key():
+    # the same music a minor third away: under the models of all 13 coefficients its
+    # states are visited in other proportions; the first few coefficients (the spectral
+    # envelope) see the same sounds in the same proportions
+    tracks = [_track(g, s) for g in ("salsa", "belly") for s in (0, 1)]
+    labels = ["salsa", "salsa", "belly", "belly"]
+    lower = _transposed(_track("belly", 7), SR, -3.0)
+    z = {}
+    for n in (13, 5):
+        fitted = GenreClassifier(n_iter=8, occupancy_coefficients=n).fit(tracks, labels)
+        stats = fitted.rejection_statistics(lower, SR)
+        z[n] = np.median(np.asarray(stats["occupancy_z"])[np.asarray(stats["genre"]) == "belly"])
+    assert z[5] < z[13]
+
+
 def test_window_loglik_equals_hmmlearn(classifier):
     feats = (features(_track("belly", 3, 4.0)) - classifier.mean_) / classifier.scale_
     model = classifier.models_["belly"]

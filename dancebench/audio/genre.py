@@ -109,8 +109,6 @@ Offers :func:`features`, :class:`GenreClassifier` and :data:`UNKNOWN`.
 
 from __future__ import annotations
 
-from functools import partial
-
 import numpy as np
 from hmmlearn.hmm import GaussianHMM
 from scipy.cluster.vq import kmeans2
@@ -135,14 +133,11 @@ from dancebench.audio.genre_hmm import (  # noqa: F401
 )
 from dancebench.audio.genre_rejection import (  # noqa: F401
     MIN_MARGIN,
-    MIN_TYPICAL_Z,
     OCCUPANCY_FLOOR,
     UNKNOWN,
     _background_loglik,
-    _clip_occupancy,
     _rival,
     _window_occupancy,
-    held_out_occupancy_z,
     occupancy_profile,
     occupancy_z,
 )
@@ -194,7 +189,7 @@ class GenreClassifier:
 
     def __init__(self, *, n_states=6, n_iter=15, window_s=3.0, hop_s=0.5, smoothing=1,
                  reject_llr=7.0, reject_share=0.4, reject_occupancy=2.5,
-                 reject_occupancy_share=0.0, reject_smoothing=13,
+                 reject_occupancy_copies=2.0, reject_smoothing=13,
                  transpose_semitones=(-2.0, 2.0), seed=0):
         self.n_states = n_states
         self.n_iter = n_iter
@@ -204,7 +199,7 @@ class GenreClassifier:
         self.reject_llr = reject_llr
         self.reject_share = reject_share
         self.reject_occupancy = reject_occupancy
-        self.reject_occupancy_share = reject_occupancy_share
+        self.reject_occupancy_copies = reject_occupancy_copies
         self.reject_smoothing = reject_smoothing
         self.transpose_semitones = transpose_semitones
         self.seed = seed
@@ -219,9 +214,6 @@ class GenreClassifier:
             raise InputError(f"window_s and hop_s must be > 0 s, smoothing and "
                              f"reject_smoothing >= 1, got {self.window_s}, {self.hop_s}, "
                              f"{self.smoothing}, {self.reject_smoothing}")
-        if not self.reject_occupancy_share >= 0:
-            raise InputError(f"reject_occupancy_share must be >= 0 (0 disables it), got "
-                             f"{self.reject_occupancy_share}")
         shifts = np.asarray(self.transpose_semitones, dtype=float)
         if shifts.ndim != 1 or not np.all(np.isfinite(shifts) & (shifts != 0)):
             raise InputError(f"transpose_semitones must be a sequence of finite, non-zero "
@@ -247,11 +239,6 @@ class GenreClassifier:
         with threadpool_limits(1):
             model.fit(frames, [len(c) for c in chunks])
         return model
-
-    def _fit_clips(self, name, seed_offset, window, clips):
-        """:meth:`_fit_model` on clips cut into pieces of ``window`` frames."""
-        return self._fit_model(name, _chunks(clips, [name] * len(clips), name, window),
-                               seed_offset)
 
     def fit(self, tracks, labels, sr=SAMPLE_RATE):
         """Fit one HMM per genre, and its occupancy model and statistics.
@@ -291,6 +278,7 @@ class GenreClassifier:
         references = {g: self._fit_model(g, _chunks(feats, labels, g, window), i)
                       for i, g in enumerate(self.genres_)}
         self.models_ = references
+        copies, copy_labels = [], []
         if len(self.transpose_semitones):
             copies = [(features(_transposed(t, sr, k), sr) - self.mean_) / self.scale_
                       for t in tracks for k in self.transpose_semitones]
@@ -298,7 +286,13 @@ class GenreClassifier:
             self.models_ = {g: self._fit_model(g, _chunks(feats + copies,
                                                           labels + copy_labels, g, window), i)
                             for i, g in enumerate(self.genres_)}
-        self._fit_occupancy(references, feats, labels, window)
+        hop = max(1, int(round(self.hop_s * FRAME_RATE)))
+        self.occupancy_, self.occupancy_copies_ = {}, {}
+        for g, model in references.items():
+            clips = [f for f, label in zip(feats, labels, strict=True) if label == g]
+            self.occupancy_[g] = (model, *occupancy_profile(model, clips, window, hop))
+            clips += [f for f, label in zip(copies, copy_labels, strict=True) if label == g]
+            self.occupancy_copies_[g] = occupancy_profile(model, clips, window, hop)
         self.margin_scale_ = None
         margins = {g: [] for g in self.genres_}
         for f, label in zip(feats, labels, strict=True):
@@ -309,29 +303,6 @@ class GenreClassifier:
                                            np.concatenate(m).size else 1.0, MIN_MARGIN))
                               for g, m in margins.items()}
         return self
-
-    def _fit_occupancy(self, references, feats, labels, window):
-        """Occupancy statistics per genre and the typical z-score of its unseen clips.
-
-        ``occupancy_[g]`` is the occupancy model (the genre's model of the clips alone)
-        with the mean and spread of its training windows' occupancy
-        (:func:`occupancy_profile`); ``occupancy_typical_[g]`` the median smoothed
-        z-score of the genre's clips each held out of a model fitted on the others
-        (:func:`held_out_occupancy_z`), or of its training windows under the occupancy
-        model when the genre has a single clip.
-        """
-        hop = max(1, int(round(self.hop_s * FRAME_RATE)))
-        self.occupancy_, self.occupancy_typical_ = {}, {}
-        for i, (g, model) in enumerate(references.items()):
-            clips = [f for f, label in zip(feats, labels, strict=True) if label == g]
-            mean, scale = occupancy_profile(model, clips, window, hop)
-            self.occupancy_[g] = (model, mean, scale)
-            fold = partial(self._fit_clips, g, i, window)
-            held = held_out_occupancy_z(fold, clips, window, hop, int(self.reject_smoothing))
-            if not held.size:
-                held = np.concatenate([occupancy_z(_clip_occupancy(model, f, window, hop),
-                                                   mean, scale) for f in clips])
-            self.occupancy_typical_[g] = float(max(np.median(held), MIN_TYPICAL_Z))
 
     # --------------------------------------------------------------- prediction
     def _check_fitted(self):
@@ -382,9 +353,11 @@ class GenreClassifier:
     def _occupancy_z(self, feats, starts, window):
         """RMS z-score of the state occupancy against each genre's training windows.
 
-        Parts: the whole window and its halves; shape (W, 3, G). The z-score of a state is
-        the deviation of its occupancy from the mean over the genre's training windows
-        divided by their spread (plus ``OCCUPANCY_FLOOR``); the RMS runs over states.
+        Parts: the whole window and its halves; shape (W, 3, G, 2), the last axis against
+        the windows of the clips and against those of the clips and their transposed
+        copies. The z-score of a state is the deviation of its occupancy from the mean
+        over the windows divided by their spread (plus ``OCCUPANCY_FLOOR``); the RMS runs
+        over states.
         """
         half = max(1, window // 2)
         parts = [(0, window), (0, half), (window - half, window)]
@@ -392,7 +365,8 @@ class GenreClassifier:
         for g in self.genres_:
             model, mean, scale = self.occupancy_[g]
             occupancy = _window_occupancy(model, feats, starts, parts)
-            out.append(occupancy_z(occupancy, mean, scale))
+            out.append(np.stack([occupancy_z(occupancy, mean, scale),
+                                 occupancy_z(occupancy, *self.occupancy_copies_[g])], axis=2))
         return np.stack(out, axis=2)
 
     @staticmethod
@@ -453,9 +427,9 @@ class GenreClassifier:
             ``genre`` is :data:`UNKNOWN` when the rejection rule fires; log-likelihoods
             are per frame, in nats (the background is not listed).
         """
-        spans, scores, best, margin, share, z, z_share = self._decide(samples, sr)
+        spans, scores, best, margin, share, z, z_copies = self._decide(samples, sr)
         reject = ((margin < self.reject_llr) | (share < self.reject_share)
-                  | ((z > self.reject_occupancy) & (z_share > self.reject_occupancy_share)))
+                  | ((z > self.reject_occupancy) & (z_copies > self.reject_occupancy_copies)))
         return [(float(start), float(end),
                  UNKNOWN if low else self.genres_[g],
                  {name: float(v) for name, v in zip(self.genres_, row[:-1], strict=True)})
@@ -477,14 +451,13 @@ class GenreClassifier:
                           np.max(halves[windows, :, best] - _rival(halves, best), axis=1),
                           scores[windows, best] - _rival(scores, best))
         z = occupancy_z[windows, :, best]
-        z = np.where(straddle, z[:, 1:].min(axis=1), z[:, 0])
+        z = np.where(straddle[:, None], z[:, 1:].min(axis=1), z[:, 0])
         width = int(self.reject_smoothing)
         margin = uniform_filter1d(margin, width, mode="nearest")
-        z = uniform_filter1d(z, width, mode="nearest")
+        z = uniform_filter1d(z, width, axis=0, mode="nearest")
         scale = getattr(self, "margin_scale_", None)
         share = margin / (np.array([scale[g] for g in self.genres_])[best] if scale else 1.0)
-        typical = np.array([self.occupancy_typical_[g] for g in self.genres_])[best]
-        return spans, scores, best, margin, share, z, z / typical
+        return spans, scores, best, margin, share, z[:, 0], z[:, 1]
 
     def rejection_statistics(self, samples, sr=SAMPLE_RATE):
         """The two statistics the rejection rule compares with its thresholds.
@@ -505,9 +478,9 @@ class GenreClassifier:
             is ``"unknown"`` when ``margin < reject_llr`` or
             ``occupancy_z > reject_occupancy``.
         """
-        _, _, best, margin, share, z, z_share = self._decide(samples, sr)
+        _, _, best, margin, share, z, z_copies = self._decide(samples, sr)
         return {"genre": [self.genres_[g] for g in best], "margin": margin,
-                "margin_share": share, "occupancy_z": z, "occupancy_share": z_share}
+                "margin_share": share, "occupancy_z": z, "occupancy_copies_z": z_copies}
 
     # ------------------------------------------------------------------ storage
     def save(self, directory):

@@ -3,24 +3,18 @@
 The one-Gaussian background (:func:`_background_loglik`), the best rival model of a
 window (:func:`_rival`, cohort normalisation), the state occupancy of a window
 (:func:`_window_occupancy`), its mean and spread over a genre's training windows
-(:func:`occupancy_profile`) and the occupancy z-scores of training clips held out of the
-model they are scored with (:func:`held_out_occupancy_z`, leave-one-clip-out);
-:mod:`dancebench.audio.genre` explains the rule.
+(:func:`occupancy_profile`) and a window's RMS z-score against them
+(:func:`occupancy_z`); :mod:`dancebench.audio.genre` explains the rule.
 
 References
 ----------
 R. Auckenthaler, M. Carey and H. Lloyd-Thomas, "Score normalization for
 text-independent speaker verification systems", Digital Signal Processing 10, 2000.
-
-T. Hastie, R. Tibshirani and J. Friedman, *The Elements of Statistical Learning*, 2nd
-ed., Springer 2009, section 7.10 (cross-validation: a statistic of the data a model was
-fitted on is optimistic; held-out data give its honest value).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import uniform_filter1d
 
 from dancebench.audio.genre_hmm import _log_emissions, _windows
 
@@ -28,9 +22,6 @@ UNKNOWN = "unknown"
 OCCUPANCY_FLOOR = 0.01
 #: Least typical margin of a genre (nats per frame), so that a share of it is defined.
 MIN_MARGIN = 1.0
-#: Least typical occupancy z-score of a genre's unseen clips, so that a share of it is
-#: defined.
-MIN_TYPICAL_Z = 0.1
 
 
 def _background_loglik(feats):
@@ -100,39 +91,3 @@ def occupancy_profile(model, clips, window, hop):
 def occupancy_z(occupancy, mean, scale):
     """RMS over states of the occupancy z-scores (..., S) -> (...)."""
     return np.sqrt(np.mean(((occupancy - mean) / scale) ** 2, axis=-1))
-
-
-def held_out_occupancy_z(fit, clips, window, hop, smoothing):
-    """Smoothed occupancy z-scores of each clip under a model fitted without it.
-
-    Leave-one-clip-out: for every clip, ``fit`` builds an occupancy model from the other
-    clips, :func:`occupancy_profile` their mean and spread under it, and the held-out
-    clip's windows are scored against those, averaged over ``smoothing`` neighbouring
-    windows as a test track's are. The windows of one clip are alike, and the model
-    learnt them, so the spread of the training windows says how far a *training* clip
-    strays; these z-scores say how far an *unseen* clip of the genre does.
-
-    Parameters
-    ----------
-    fit : callable
-        ``fit(clips) -> GaussianHMM``, the occupancy model of a list of clips.
-    clips : list of np.ndarray [shape=(T_i, D)]
-        Standardised feature frames of one genre's clips.
-    window, hop, smoothing : int
-        Window and hop in frames; windows averaged.
-
-    Returns
-    -------
-    z : np.ndarray [shape=(W,)]
-        Every held-out window's smoothed z-score; empty with fewer than two clips.
-    """
-    out = []
-    if len(clips) < 2:
-        return np.zeros(0)
-    for k, held in enumerate(clips):
-        others = clips[:k] + clips[k + 1:]
-        model = fit(others)
-        mean, scale = occupancy_profile(model, others, window, hop)
-        z = occupancy_z(_clip_occupancy(model, held, window, hop), mean, scale)
-        out.append(uniform_filter1d(z, int(smoothing), mode="nearest"))
-    return np.concatenate(out)

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from dancebench.audio.genre_features import N_FEATURES
-from dancebench.audio.genre_rejection import MIN_MARGIN, MIN_TYPICAL_Z, UNKNOWN
+from dancebench.audio.genre_rejection import MIN_MARGIN, UNKNOWN
 from dancebench.errors import InputError, ModelError
 from dancebench.files import check_input_file, read_json, short_repr
 
@@ -30,7 +30,7 @@ MAX_MODEL_BYTES = 64 * 2**20
 #: Largest whole-number setting a stored model may carry (states, iterations, windows).
 MAX_STORED_INT = 10_000
 SETTINGS = ("n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr",
-            "reject_share", "reject_occupancy", "reject_occupancy_share", "reject_smoothing",
+            "reject_share", "reject_occupancy", "reject_occupancy_copies", "reject_smoothing",
             "transpose_semitones", "seed")
 
 
@@ -55,9 +55,11 @@ def save(classifier, directory):
                            f"{prefix}.transmat": model.transmat_,
                            f"{prefix}.means": model.means_,
                            f"{prefix}.covars": model.covars_.diagonal(axis1=1, axis2=2)})
+        copies_mean, copies_scale = classifier.occupancy_copies_[g]
         arrays.update({f"{g}.occupancy_mean": mean, f"{g}.occupancy_scale": scale,
-                       f"{g}.margin_scale": np.array(classifier.margin_scale_[g]),
-                       f"{g}.occupancy_typical": np.array(classifier.occupancy_typical_[g])})
+                       f"{g}.occupancy_copies_mean": copies_mean,
+                       f"{g}.occupancy_copies_scale": copies_scale,
+                       f"{g}.margin_scale": np.array(classifier.margin_scale_[g])})
     meta = {"format_version": FORMAT_VERSION, "kind": "dancebench.audio.genre",
             "genres": classifier.genres_, "settings": {k: getattr(classifier, k) for k in SETTINGS}}
     tmp = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=directory.parent))
@@ -176,32 +178,27 @@ def _from_stored(cls, meta, arrays):
             and np.all(np.isfinite(classifier.scale_))):
         raise ValueError("feature statistics must be finite with positive scales")
     models, classifier.occupancy_, classifier.margin_scale_ = {}, {}, {}
-    classifier.occupancy_typical_ = {}
+    classifier.occupancy_copies_ = {}
     for index, g in enumerate(classifier.genres_):
         m, reference = (_stored_model(classifier, arrays, prefix, index)
                         for prefix in (g, f"{g}.occupancy"))
         models[g] = m
-        occupancy = (arrays[f"{g}.occupancy_mean"], arrays[f"{g}.occupancy_scale"])
+        profiles = [(arrays[f"{g}.{name}_mean"], arrays[f"{g}.{name}_scale"])
+                    for name in ("occupancy", "occupancy_copies")]
         if not all(a.shape == (reference.n_components,) and a.dtype.kind == "f"
-                   and np.all(np.isfinite(a)) for a in occupancy) \
-                or not np.all(occupancy[1] > 0):
+                   and np.all(np.isfinite(a)) for p in profiles for a in p) \
+                or not all(np.all(scale > 0) for _, scale in profiles):
             raise ValueError(f"{g}: occupancy arrays do not match its "
                              f"{reference.n_components} states")
-        classifier.occupancy_[g] = (reference, *occupancy)
-        classifier.margin_scale_[g] = _stored_scalar(arrays, f"{g}.margin_scale", MIN_MARGIN)
-        classifier.occupancy_typical_[g] = _stored_scalar(arrays, f"{g}.occupancy_typical",
-                                                          MIN_TYPICAL_Z)
+        classifier.occupancy_[g] = (reference, *profiles[0])
+        classifier.occupancy_copies_[g] = profiles[1]
+        scale = arrays[f"{g}.margin_scale"]
+        if scale.shape != () or scale.dtype.kind != "f" or not scale >= MIN_MARGIN \
+                or not np.isfinite(scale):
+            raise ValueError(f"{g}.margin_scale must be a finite float >= {MIN_MARGIN}")
+        classifier.margin_scale_[g] = float(scale)
     classifier.models_ = models
     return classifier
-
-
-def _stored_scalar(arrays, name, least):
-    """The finite float scalar ``arrays[name]``, at least ``least``."""
-    value = arrays[name]
-    if value.shape != () or value.dtype.kind != "f" or not value >= least \
-            or not np.isfinite(value):
-        raise ValueError(f"{name} must be a finite float >= {least}")
-    return float(value)
 
 
 def _check_stored_settings(classifier):
@@ -212,7 +209,7 @@ def _check_stored_settings(classifier):
             raise ValueError(f"setting {name} must be a whole number in 0-{top}, got "
                              f"{short_repr(value)}")
     for name in ("window_s", "hop_s", "reject_llr", "reject_share", "reject_occupancy",
-                 "reject_occupancy_share"):
+                 "reject_occupancy_copies"):
         value = getattr(classifier, name)
         if isinstance(value, bool) or not isinstance(value, int | float) \
                 or np.isnan(value):

@@ -137,7 +137,6 @@ def world(seed, args, options):
             stats["expected"] = [None if t is None else t if t in classifier.genres_
                                  else "unknown" for t in truth]
             row["margin_scale"] = classifier.margin_scale_
-            row["occupancy_typical"] = classifier.occupancy_typical_
             row["stats"] = {k: list(map(str, v)) if k in ("genre", "expected")
                             else [float(x) for x in v] for k, v in stats.items()}
         rows.append(row)
@@ -165,23 +164,22 @@ def table(rows):
             print(f"{name:18s} {len(part):3d} {np.mean(part):6.3f} {np.min(part):6.3f}")
 
 
-def sweep(rows, llrs, shares, occupancies, occupancy_shares, trusts=(np.inf,)):
+def sweep(rows, llrs, shares, occupancies, copies=(np.inf,)):
     """Print window accuracy under other thresholds, from the stored statistics.
 
     Exact for the thresholds (the statistics do not depend on them); the smoothing and
     everything else are those the rows were measured with.
     """
-    print(f"{'reject_llr':>10s} {'share':>5s} {'occupancy':>9s} {'occ.share':>9s} "
-          f"{'trust':>5s}  known mean/worst  unknown mean/worst  worst kind")
-    rules = list(itertools.product(llrs, shares, occupancies, occupancy_shares, trusts))
-    for llr, share, occupancy, occupancy_share, trust in rules:
+    print(f"{'reject_llr':>10s} {'share':>5s} {'occupancy':>9s} {'copies':>6s}  "
+          "known mean/worst  unknown mean/worst  worst kind")
+    rules = list(itertools.product(llrs, shares, occupancies, copies))
+    for llr, share, occupancy, copy in rules:
         accuracy = defaultdict(list)
         for row in rows:
             st = row["stats"]
             margin, z = np.array(st["margin"]), np.array(st["occupancy_z"])
             low = (margin < llr) | (np.array(st["margin_share"]) < share)
-            far = ((z > occupancy) & (np.array(st["occupancy_share"]) > occupancy_share)
-                   & (np.array(st["margin_share"]) < trust))
+            far = (z > occupancy) & (np.array(st["occupancy_copies_z"]) > copy)
             label = np.where(low | far, "unknown", np.array(st["genre"]))
             keep = np.array([e != "None" for e in st["expected"]])
             right = label[keep] == np.array(st["expected"])[keep]
@@ -189,8 +187,7 @@ def sweep(rows, llrs, shares, occupancies, occupancy_shares, trusts=(np.inf,)):
         known = [a for k, v in accuracy.items() if not k.startswith("unknown") for a in v]
         unknown = [a for k, v in accuracy.items() if k.startswith("unknown") for a in v]
         worst = min(accuracy, key=lambda k: np.mean(accuracy[k]))
-        print(f"{llr:10.2f} {share:5.2f} {occupancy:9.2f} {occupancy_share:9.2f} "
-              f"{trust:5.2f}  "
+        print(f"{llr:10.2f} {share:5.2f} {occupancy:9.2f} {copy:6.2f}  "
               f"{np.mean(known):6.3f}/{np.min(known):5.3f}"
               f"      {np.mean(unknown):6.3f}/{np.min(unknown):5.3f}       {worst} "
               f"{np.mean(accuracy[worst]):.3f}")
@@ -227,13 +224,13 @@ def main(argv=None):
     parser.add_argument("--llr", type=float, nargs="*", default=[3, 4, 5, 6, 7, 8])
     parser.add_argument("--share", type=float, nargs="*", default=[0.0, 0.5, 0.6])
     parser.add_argument("--occupancy", type=float, nargs="*", default=[2.0, 2.25, 2.5, 3.0])
-    parser.add_argument("--occupancy-share", type=float, nargs="*", default=[0.0, 1.5, 2.0])
-    parser.add_argument("--trust", type=float, nargs="*", default=[np.inf])
+    parser.add_argument("--copies", type=float, nargs="*", default=[1.5, 2.0, np.inf],
+                        help="reject_occupancy_copies values (inf: the occupancy test of "
+                        "the clips alone)")
     args = parser.parse_args(argv)
     if args.sweep:
         with open(args.sweep) as handle:
-            sweep(json.load(handle), args.llr, args.share, args.occupancy,
-                  args.occupancy_share, args.trust)
+            sweep(json.load(handle), args.llr, args.share, args.occupancy, args.copies)
         return
     if args.card == "family" and any(seed not in DEV_SEEDS for seed in args.seeds):
         parser.error("a report seed was given; studies use "
