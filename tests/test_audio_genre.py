@@ -162,43 +162,38 @@ def test_held_out_music_in_another_key_is_recognised(classifier):
         assert np.array_equal(classifier.occupancy_[g][0].means_, alone.models_[g].means_)
 
 
-def test_occupancy_models_see_the_first_coefficients_only():
-    # the occupancy models learn from the first n MFCCs and their deltas alone: their
-    # states, the stored model and the z-scores all have 3 n features
-    tracks = [_track(g, s, 4.0) for g in ("salsa", "belly") for s in (0, 1)]
-    labels = ["salsa", "salsa", "belly", "belly"]
-    low = GenreClassifier(n_iter=3, occupancy_coefficients=4).fit(tracks, labels)
-    columns = low._occupancy_columns()
-    assert list(columns) == [0, 1, 2, 3, 13, 14, 15, 16, 26, 27, 28, 29]
+def test_occupancy_profile_of_the_copies_covers_other_keys(classifier):
+    # belly music 3 semitones below its training clips visits the occupancy model's
+    # states in other proportions than the clips do, less so than the clips and their
+    # copies 2 semitones up and down do
+    stats = classifier.rejection_statistics(_transposed(_track("belly", 7), SR, -3.0), SR)
+    belly = np.asarray(stats["genre"]) == "belly"
+    assert belly.mean() >= MIN_ACCURACY
+    z, z_copies = (np.asarray(stats[k])[belly] for k in ("occupancy_z", "occupancy_copies_z"))
+    assert np.median(z_copies) < np.median(z)
     for g in ("salsa", "belly"):
-        model, mean, scale = low.occupancy_[g]
-        assert model.means_.shape == (low.n_states, 12)
-        assert low.models_[g].means_.shape == (low.n_states, 39)
-        assert mean.shape == scale.shape == (low.n_states,)
-    clip = _track("belly", 7, 4.0)
-    feats = (features(clip) - low.mean_) / low.scale_
-    z = low._occupancy_z(feats[:, columns], np.array([0]), 300)[0, 0]
-    model, mean, scale = low.occupancy_["salsa"]
-    occupancy = _window_occupancy(model, feats[:, columns], np.array([0]), [(0, 300)])[0, 0]
-    assert z[low.genres_.index("salsa")] == pytest.approx(
-        np.sqrt(np.mean(((occupancy - mean) / scale) ** 2)), abs=EXACT_TOL)
-    with pytest.raises(InputError, match="occupancy_coefficients must be 1-13"):
-        GenreClassifier(occupancy_coefficients=0).fit(tracks, labels)
+        model, mean, scale = classifier.occupancy_[g]
+        copies_mean, copies_scale = classifier.occupancy_copies_[g]
+        assert copies_mean.shape == copies_scale.shape == mean.shape
+        assert copies_mean.sum() == pytest.approx(1.0, abs=EXACT_TOL)
+        assert not np.allclose(copies_scale, scale)
 
 
-def test_occupancy_of_the_envelope_ignores_the_key():
-    # the same music a minor third away: under the models of all 13 coefficients its
-    # states are visited in other proportions; the first few coefficients (the spectral
-    # envelope) see the same sounds in the same proportions
-    tracks = [_track(g, s) for g in ("salsa", "belly") for s in (0, 1)]
-    labels = ["salsa", "salsa", "belly", "belly"]
-    lower = _transposed(_track("belly", 7), SR, -3.0)
-    z = {}
-    for n in (13, 5):
-        fitted = GenreClassifier(n_iter=8, occupancy_coefficients=n).fit(tracks, labels)
-        stats = fitted.rejection_statistics(lower, SR)
-        z[n] = np.median(np.asarray(stats["occupancy_z"])[np.asarray(stats["genre"]) == "belly"])
-    assert z[5] < z[13]
+def test_occupancy_rejects_only_off_both_profiles(classifier):
+    clip = _track("waltz", 7)
+    stats = classifier.rejection_statistics(clip, SR)
+    z, z_copies = np.asarray(stats["occupancy_z"]), np.asarray(stats["occupancy_copies_z"])
+    for a, b in ((np.median(z), np.median(z_copies)), (0.0, np.inf), (0.0, 0.0)):
+        only = _with_settings(classifier, reject_llr=-np.inf, reject_share=0.0,
+                              reject_occupancy=float(a), reject_occupancy_copies=float(b))
+        labels = np.array([w[2] for w in only.predict_windows(clip, SR)])
+        assert np.array_equal(labels == UNKNOWN, (z > a) & (z_copies > b))
+    # without copies the two profiles are one
+    tracks = [_track(g, s, 4.0) for g in ("salsa", "belly") for s in (0, 1)]
+    alone = GenreClassifier(n_iter=3, transpose_semitones=()).fit(
+        tracks, ["salsa", "salsa", "belly", "belly"])
+    stats = alone.rejection_statistics(_track("belly", 7, 4.0), SR)
+    assert np.array_equal(stats["occupancy_z"], stats["occupancy_copies_z"])
 
 
 def test_window_loglik_equals_hmmlearn(classifier):
@@ -269,10 +264,11 @@ def test_bad_use_raises(classifier, tmp_path):
     classifier.save(tmp_path / "m")
     with np.load(tmp_path / "m" / "genre.npz") as data:
         arrays = {k: data[k] for k in data.files}
-    arrays["belly.occupancy_scale"] = arrays["belly.occupancy_scale"][:-1]
-    np.savez(tmp_path / "m" / "genre.npz", **arrays)
-    with pytest.raises(ModelError, match="occupancy arrays do not match"):
-        GenreClassifier.load(tmp_path / "m")
+    for name in ("occupancy_scale", "occupancy_copies_mean"):
+        damaged = dict(arrays, **{f"belly.{name}": arrays[f"belly.{name}"][:-1]})
+        np.savez(tmp_path / "m" / "genre.npz", **damaged)
+        with pytest.raises(ModelError, match="occupancy arrays do not match"):
+            GenreClassifier.load(tmp_path / "m")
 
 
 @pytest.mark.parametrize("damage", ["truncated npz", "garbage npz", "npz is a folder",

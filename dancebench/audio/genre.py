@@ -41,7 +41,8 @@ which mel bands the harmonics of a melody or a drone fall in, and a few recordin
 genre play in few keys, so held-out music of the genre can play where no training clip
 did. Resampling keeps the attacks that a phase-vocoder pitch shift would smear. The
 occupancy test (below) keeps models of the clips alone: a transposed copy's sounds land
-in other states and blur the occupancy profile.
+in other states and blur the occupancy profile; the copies only widen the profile that
+its second z-score is measured against.
 
 Rejection ("unknown")
 ---------------------
@@ -62,13 +63,23 @@ is out of bounds:
   depends on the two genres' sounds, which differ from one collection of recordings
   to the next; a share is a threshold that moves with them (score normalisation by
   the training set's own statistics, as in speaker verification's Z-norm).
-- *occupancy z-score* above ``reject_occupancy``: each frame's posterior over the
+- *occupancy z-score* above ``reject_occupancy`` **and** above
+  ``reject_occupancy_copies`` against the copies: each frame's posterior over the
   states of the genre's *occupancy model* (fitted as the genre model is, on the
   training clips alone) from its emissions alone, averaged over the window (the share
   of time spent in each state, :func:`_window_occupancy`), against the mean and
   deviation (plus ``OCCUPANCY_FLOOR``) of the same over the genre's sliding training
-  windows; the RMS over states of the z-scores. Music built from a subset of a genre's
-  sounds fits those states well but never visits the others.
+  windows (:func:`occupancy_profile`); the RMS over states of the z-scores
+  (:func:`occupancy_z`). Music built from a subset of a genre's sounds fits those
+  states well but never visits the others. The second z-score takes the mean and
+  deviation over the windows of the clips *and* of their transposed copies (under the
+  same model): a held-out recording of the genre in a key (and tempo) that no clip
+  played visits the states in other proportions too -- its drone and melody sit in
+  other mel bands -- but in proportions the copies show the genre takes in other keys.
+  A window is off only when it is off both profiles: off the clips, and not explained
+  by the genre played a little higher or lower. (Data augmentation used as a
+  description of the class's variability, as in speech recognition's vocal-tract-length
+  perturbation, Jaitly & Hinton 2013.)
 
 For a window straddling a change (above) the statistics are those of its better half
 (the larger margin, the smaller z-score): it fits neither genre model as a whole while
@@ -83,9 +94,11 @@ Storage
 version) and ``DIR/genre.npz`` (feature ``mean`` and ``scale`` (39,); per model
 ``{g}.startprob`` (S,), ``{g}.transmat`` (S, S), ``{g}.means`` and ``{g}.covars``
 (S, 39), the occupancy model's the same under ``{g}.occupancy.*``,
-``{g}.occupancy_mean`` and ``{g}.occupancy_scale`` (S,), and ``{g}.margin_scale`` ()),
-never a pickle; format version 4 (3 had no margin scale; 2 no occupancy model; 1 a
-pooled background HMM). :meth:`GenreClassifier.load` checks both files before reading
+``{g}.occupancy_mean`` and ``{g}.occupancy_scale`` (S,), the same over the clips and
+their copies as ``{g}.occupancy_copies_mean`` and ``{g}.occupancy_copies_scale`` (S,),
+and ``{g}.margin_scale`` ()), never a pickle; format version 5 (4 had no copies'
+occupancy profile; 3 no margin scale; 2 no occupancy model; 1 a pooled background
+HMM). :meth:`GenreClassifier.load` checks both files before reading
 them and every value after, and turns any damaged model into
 :class:`~dancebench.errors.ModelError` naming the file.
 
@@ -96,6 +109,9 @@ similarity", IEEE Signal Processing Letters 14(8), 2007.
 
 F. Ofli et al., "Audio-driven human body
 motion analysis and synthesis", ICASSP 2008.
+
+N. Jaitly and G. E. Hinton, "Vocal tract length perturbation (VTLP) improves speech
+recognition", ICML Workshop on Deep Learning for Audio, Speech and Language, 2013.
 
 L. R. Rabiner, "A tutorial on hidden Markov models and selected applications in speech
 recognition", Proceedings of the IEEE 77(2), 1989 (the scaled forward recursion).
@@ -174,8 +190,12 @@ class GenreClassifier:
         below it is ``"unknown"`` (0 disables this test).
     reject_occupancy : float
         Largest RMS z-score of the window's state occupancy against its genre's training
-        windows, averaged likewise; a window above it is ``"unknown"`` (``inf``
-        disables this test).
+        windows, averaged likewise; a window above it and above
+        ``reject_occupancy_copies`` is ``"unknown"`` (``inf`` disables this test).
+    reject_occupancy_copies : float
+        Largest RMS z-score of the occupancy against the windows of the genre's
+        training clips and their transposed copies, averaged likewise (``-inf``: the
+        occupancy test of the clips alone).
     reject_smoothing : int
         Number of neighbouring windows whose rejection statistics are averaged (odd,
         1 = none).
@@ -312,11 +332,11 @@ class GenreClassifier:
     def _score(self, samples, sr, feats=None):
         """Spans, window scores, quarter scores, votes and occupancy z-scores.
 
-        Shapes (W, 2), (W, G + 1), (W, 4, G + 1), (W,) and (W, 3, G). The background is
+        Shapes (W, 2), (W, G + 1), (W, 4, G + 1), (W,) and (W, 3, G, 2). The background is
         the last column of the scores. The quarters are the mean per-frame
         log-likelihood of each quarter of the window given the frames before it in the
         window (one forward pass). The z-scores are those of the whole window and of its
-        two halves under every genre's model (:meth:`_occupancy_z`).
+        two halves under every genre's model, against both profiles (:meth:`_occupancy_z`).
         """
         self._check_fitted()
         if feats is None:
@@ -436,7 +456,7 @@ class GenreClassifier:
                 for (start, end), g, low, row in zip(spans, best, reject, scores, strict=True)]
 
     def _decide(self, samples, sr, feats=None):
-        """Spans, scores, best genre index, smoothed margin, margin share, occupancy z.
+        """Spans, scores, best genre, smoothed margin, margin share and both occupancy z.
 
         The margin share is the margin divided by the typical margin of the best
         genre's own training clips (``margin_scale_``; 1 before it is known).
@@ -460,7 +480,7 @@ class GenreClassifier:
         return spans, scores, best, margin, share, z[:, 0], z[:, 1]
 
     def rejection_statistics(self, samples, sr=SAMPLE_RATE):
-        """The two statistics the rejection rule compares with its thresholds.
+        """The statistics the rejection rule compares with its thresholds.
 
         Parameters
         ----------
@@ -473,10 +493,12 @@ class GenreClassifier:
         -------
         statistics : dict
             ``genre``, the best genre of every window before rejection (list of str),
-            and the ``margin`` (nats per frame) and ``occupancy_z`` of that genre, each
-            averaged over ``reject_smoothing`` windows, as float arrays (W,); a window
-            is ``"unknown"`` when ``margin < reject_llr`` or
-            ``occupancy_z > reject_occupancy``.
+            and the ``margin`` (nats per frame), ``margin_share``, ``occupancy_z`` and
+            ``occupancy_copies_z`` of that genre, each averaged over
+            ``reject_smoothing`` windows, as float arrays (W,); a window is
+            ``"unknown"`` when ``margin < reject_llr``, ``margin_share <
+            reject_share``, or ``occupancy_z > reject_occupancy`` and
+            ``occupancy_copies_z > reject_occupancy_copies``.
         """
         _, _, best, margin, share, z, z_copies = self._decide(samples, sr)
         return {"genre": [self.genres_[g] for g in best], "margin": margin,

@@ -225,7 +225,7 @@ def main(argv=None):
     parser.add_argument("--share", type=float, nargs="*", default=[0.0, 0.5, 0.6])
     parser.add_argument("--occupancy", type=float, nargs="*", default=[2.0, 2.25, 2.5, 3.0])
     parser.add_argument("--copies", type=float, nargs="*", default=[1.5, 2.0, np.inf],
-                        help="reject_occupancy_copies values (inf: the occupancy test of "
+                        help="reject_occupancy_copies values (0: the occupancy test of "
                         "the clips alone)")
     args = parser.parse_args(argv)
     if args.sweep:
