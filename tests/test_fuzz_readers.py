@@ -271,6 +271,7 @@ def genre_model(tmp_path_factory):
     model = GenreClassifier(n_states=2, transpose_semitones=[])
     model.genres_, model.models_, model.occupancy_ = ["belly", "salsa"], {}, {}
     model.margin_scale_ = {"belly": 1.0, "salsa": 1.0}
+    model.occupancy_copies_ = {g: (np.zeros(2), np.ones(2)) for g in model.genres_}
     model.mean_, model.scale_ = np.zeros(N_FEATURES), np.ones(N_FEATURES)
     for index, genre in enumerate(model.genres_):
         hmm = model._new_model(index)
