@@ -23,7 +23,8 @@ Seeds: ``--seeds`` of the family must be development seeds (0-9999,
 it (the bench runs it on its first report seed), to diagnose, never to choose a
 threshold.
 
-Usage (default-preset lengths; about a minute per world on one core)::
+Usage (default-preset lengths; about 10 s of CPU per world, the first run builds the
+audio too)::
 
     nice -n 10 python scripts/studies/genre_family.py --seeds 100-111
 """
