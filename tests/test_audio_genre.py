@@ -162,6 +162,40 @@ def test_held_out_music_in_another_key_is_recognised(classifier):
         assert np.array_equal(classifier.occupancy_[g][0].means_, alone.models_[g].means_)
 
 
+def test_occupancy_profile_of_the_copies_covers_other_keys(classifier):
+    # belly music 3 semitones below its training clips visits the occupancy model's
+    # states in other proportions than the clips do, less so than the clips and their
+    # copies 2 semitones up and down do
+    stats = classifier.rejection_statistics(_transposed(_track("belly", 7), SR, -3.0), SR)
+    belly = np.asarray(stats["genre"]) == "belly"
+    assert belly.mean() >= MIN_ACCURACY
+    z, z_copies = (np.asarray(stats[k])[belly] for k in ("occupancy_z", "occupancy_copies_z"))
+    assert np.median(z_copies) < np.median(z)
+    for g in ("salsa", "belly"):
+        model, mean, scale = classifier.occupancy_[g]
+        copies_mean, copies_scale = classifier.occupancy_copies_[g]
+        assert copies_mean.shape == copies_scale.shape == mean.shape
+        assert copies_mean.sum() == pytest.approx(1.0, abs=EXACT_TOL)
+        assert not np.allclose(copies_scale, scale)
+
+
+def test_occupancy_rejects_only_off_both_profiles(classifier):
+    clip = _track("waltz", 7)
+    stats = classifier.rejection_statistics(clip, SR)
+    z, z_copies = np.asarray(stats["occupancy_z"]), np.asarray(stats["occupancy_copies_z"])
+    for a, b in ((np.median(z), np.median(z_copies)), (0.0, np.inf), (0.0, 0.0)):
+        only = _with_settings(classifier, reject_llr=-np.inf, reject_share=0.0,
+                              reject_occupancy=float(a), reject_occupancy_copies=float(b))
+        labels = np.array([w[2] for w in only.predict_windows(clip, SR)])
+        assert np.array_equal(labels == UNKNOWN, (z > a) & (z_copies > b))
+    # without copies the two profiles are one
+    tracks = [_track(g, s, 4.0) for g in ("salsa", "belly") for s in (0, 1)]
+    alone = GenreClassifier(n_iter=3, transpose_semitones=()).fit(
+        tracks, ["salsa", "salsa", "belly", "belly"])
+    stats = alone.rejection_statistics(_track("belly", 7, 4.0), SR)
+    assert np.array_equal(stats["occupancy_z"], stats["occupancy_copies_z"])
+
+
 def test_window_loglik_equals_hmmlearn(classifier):
     feats = (features(_track("belly", 3, 4.0)) - classifier.mean_) / classifier.scale_
     model = classifier.models_["belly"]
@@ -233,10 +267,11 @@ def test_bad_use_raises(classifier, tmp_path):
     classifier.save(tmp_path / "m", force=True)
     with np.load(tmp_path / "m" / "genre.npz") as data:
         arrays = {k: data[k] for k in data.files}
-    arrays["belly.occupancy_scale"] = arrays["belly.occupancy_scale"][:-1]
-    np.savez(tmp_path / "m" / "genre.npz", **arrays)
-    with pytest.raises(ModelError, match="occupancy arrays do not match"):
-        GenreClassifier.load(tmp_path / "m")
+    for name in ("occupancy_scale", "occupancy_copies_mean"):
+        damaged = dict(arrays, **{f"belly.{name}": arrays[f"belly.{name}"][:-1]})
+        np.savez(tmp_path / "m" / "genre.npz", **damaged)
+        with pytest.raises(ModelError, match="occupancy arrays do not match"):
+            GenreClassifier.load(tmp_path / "m")
 
 
 @pytest.mark.parametrize("damage", ["truncated npz", "garbage npz", "npz is a folder",

@@ -1,8 +1,10 @@
 """Statistics of the genre classifier's open-set rejection ("unknown").
 
 The one-Gaussian background (:func:`_background_loglik`), the best rival model of a
-window (:func:`_rival`, cohort normalisation) and the state occupancy of a window
-(:func:`_window_occupancy`); :mod:`dancebench.audio.genre` explains the rule.
+window (:func:`_rival`, cohort normalisation), the state occupancy of a window
+(:func:`_window_occupancy`), its mean and spread over a genre's training windows
+(:func:`occupancy_profile`) and a window's RMS z-score against them
+(:func:`occupancy_z`); :mod:`dancebench.audio.genre` explains the rule.
 
 References
 ----------
@@ -14,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dancebench.audio.genre_hmm import _log_emissions
+from dancebench.audio.genre_hmm import _log_emissions, _windows
 
 UNKNOWN = "unknown"
 OCCUPANCY_FLOOR = 0.01
@@ -57,3 +59,35 @@ def _rival(scores, best):
     index = np.arange(len(best))
     others[index, ..., best] = -np.inf
     return others.max(axis=-1)
+
+
+def _clip_occupancy(model, feats, window, hop):
+    """Whole-window occupancy of every sliding window of one clip (W, S)."""
+    length = min(window, len(feats))
+    return _window_occupancy(model, feats, _windows(len(feats), length, hop),
+                             [(0, length)])[:, 0]
+
+
+def occupancy_profile(model, clips, window, hop):
+    """Mean and spread (plus ``OCCUPANCY_FLOOR``) of the occupancy of the clips' windows.
+
+    Parameters
+    ----------
+    model : hmmlearn.hmm.GaussianHMM
+        The genre's occupancy model.
+    clips : list of np.ndarray [shape=(T_i, D)]
+        Standardised feature frames of the genre's clips.
+    window, hop : int
+        Window and hop in frames.
+
+    Returns
+    -------
+    mean, scale : np.ndarray [shape=(S,)]
+    """
+    occupancy = np.concatenate([_clip_occupancy(model, f, window, hop) for f in clips])
+    return occupancy.mean(axis=0), occupancy.std(axis=0) + OCCUPANCY_FLOOR
+
+
+def occupancy_z(occupancy, mean, scale):
+    """RMS over states of the occupancy z-scores (..., S) -> (...)."""
+    return np.sqrt(np.mean(((occupancy - mean) / scale) ** 2, axis=-1))

@@ -22,15 +22,15 @@ from dancebench.errors import InputError, ModelError
 from dancebench.files import check_input_file, read_json, short_repr
 from dancebench.outdir import OutputDir
 
-FORMAT_VERSION = 4
+FORMAT_VERSION = 5
 #: Largest ``genre.npz`` :func:`load` reads (bytes): a few genres of a few states are
 #: kilobytes.
 MAX_MODEL_BYTES = 64 * 2**20
 #: Largest whole-number setting a stored model may carry (states, iterations, windows).
 MAX_STORED_INT = 10_000
 SETTINGS = ("n_states", "n_iter", "window_s", "hop_s", "smoothing", "reject_llr",
-            "reject_share", "reject_occupancy", "reject_smoothing", "transpose_semitones",
-            "seed")
+            "reject_share", "reject_occupancy", "reject_occupancy_copies", "reject_smoothing",
+            "transpose_semitones", "seed")
 
 
 def save(classifier, directory, *, force=False):
@@ -55,7 +55,10 @@ def save(classifier, directory, *, force=False):
                            f"{prefix}.transmat": model.transmat_,
                            f"{prefix}.means": model.means_,
                            f"{prefix}.covars": model.covars_.diagonal(axis1=1, axis2=2)})
+        copies_mean, copies_scale = classifier.occupancy_copies_[g]
         arrays.update({f"{g}.occupancy_mean": mean, f"{g}.occupancy_scale": scale,
+                       f"{g}.occupancy_copies_mean": copies_mean,
+                       f"{g}.occupancy_copies_scale": copies_scale,
                        f"{g}.margin_scale": np.array(classifier.margin_scale_[g])})
     meta = {"format_version": FORMAT_VERSION, "kind": "dancebench.audio.genre",
             "genres": classifier.genres_, "settings": {k: getattr(classifier, k) for k in SETTINGS}}
@@ -164,17 +167,20 @@ def _from_stored(cls, meta, arrays):
             and np.all(np.isfinite(classifier.scale_))):
         raise ValueError("feature statistics must be finite with positive scales")
     models, classifier.occupancy_, classifier.margin_scale_ = {}, {}, {}
+    classifier.occupancy_copies_ = {}
     for index, g in enumerate(classifier.genres_):
         m, reference = (_stored_model(classifier, arrays, prefix, index)
                         for prefix in (g, f"{g}.occupancy"))
         models[g] = m
-        occupancy = (arrays[f"{g}.occupancy_mean"], arrays[f"{g}.occupancy_scale"])
+        profiles = [(arrays[f"{g}.{name}_mean"], arrays[f"{g}.{name}_scale"])
+                    for name in ("occupancy", "occupancy_copies")]
         if not all(a.shape == (reference.n_components,) and a.dtype.kind == "f"
-                   and np.all(np.isfinite(a)) for a in occupancy) \
-                or not np.all(occupancy[1] > 0):
+                   and np.all(np.isfinite(a)) for p in profiles for a in p) \
+                or not all(np.all(scale > 0) for _, scale in profiles):
             raise ValueError(f"{g}: occupancy arrays do not match its "
                              f"{reference.n_components} states")
-        classifier.occupancy_[g] = (reference, *occupancy)
+        classifier.occupancy_[g] = (reference, *profiles[0])
+        classifier.occupancy_copies_[g] = profiles[1]
         scale = arrays[f"{g}.margin_scale"]
         if scale.shape != () or scale.dtype.kind != "f" or not scale >= MIN_MARGIN \
                 or not np.isfinite(scale):
@@ -191,7 +197,8 @@ def _check_stored_settings(classifier):
         if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= top:
             raise ValueError(f"setting {name} must be a whole number in 0-{top}, got "
                              f"{short_repr(value)}")
-    for name in ("window_s", "hop_s", "reject_llr", "reject_share", "reject_occupancy"):
+    for name in ("window_s", "hop_s", "reject_llr", "reject_share", "reject_occupancy",
+                 "reject_occupancy_copies"):
         value = getattr(classifier, name)
         if isinstance(value, bool) or not isinstance(value, int | float) \
                 or np.isnan(value):
