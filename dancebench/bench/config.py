@@ -16,8 +16,8 @@ own report seed, :mod:`dancebench.bench.seeds`) and whether the paper's own worl
 
     [audio]                   # dancebench.audio.genre.GenreClassifier keywords
     n_states = 6              # (n_states, n_iter, window_s, hop_s, smoothing, reject_llr,
-                              # reject_share, reject_occupancy, reject_smoothing,
-                              # transpose_semitones
+                              # reject_share, reject_occupancy, reject_occupancy_copies,
+                              # reject_smoothing, transpose_semitones
                               # (e.g. [-2.0, 2.0]; [] learns from the clips alone), seed)
 
     [motion]                  # figure HMMs: n_states (forced, skips the sweep) or
@@ -173,6 +173,7 @@ RULES = {
               "hop_s": _real(lambda v: v > 0, "a finite number > 0 (s)"),
               "smoothing": _whole(1), "reject_smoothing": _whole(1),
               "reject_llr": _ANY, "reject_occupancy": _ANY,
+              "reject_occupancy_copies": _ANY,
               "reject_share": _real(lambda v: 0 <= v < 1, "0 <= x < 1"),
               "transpose_semitones": (lambda v: isinstance(v, list) and all(
                   _ANY[0](x) and x != 0 for x in v), "a list of finite, non-zero semitones"),
