@@ -2,11 +2,9 @@
 
 Features
 --------
-:func:`features`: 13 MFCCs (c0 included) from a 25 ms Hamming window every 10 ms at
-16 kHz (``n_fft = win_length = 400``, ``hop_length = 160``, 40 mel bands), plus their
-deltas and delta-deltas (librosa, 9-frame regression): 39 values per 10 ms frame.
-Audio at another rate is resampled to 16 kHz first. The classifier standardises every
-feature with the mean and deviation of its training frames.
+39 MFCC features per 10 ms frame, standardised by the training frames
+(:mod:`dancebench.audio.genre_features`, which also explains the transposed training
+copies).
 
 Classifier
 ----------
@@ -14,11 +12,12 @@ Classifier
 ``n_states`` states with diagonal covariances; means initialised by k-means++ from
 ``seed`` via scipy, covariances from the global spread, uniform start and transition
 probabilities, then ``n_iter`` Baum-Welch iterations) on the training tracks of that
-genre and their transposed copies (below), cut into windows of ``window_s``. A test
-track is cut into windows of ``window_s`` every ``hop_s``; each window scores the mean
-per-frame log-likelihood under every genre model (a forward pass over all windows at
-once; it equals hmmlearn's ``score``), optionally averaged over ``smoothing``
-neighbouring windows, and takes the genre of the highest score.
+genre and their transposed copies (:mod:`~dancebench.audio.genre_features`), cut into
+windows of ``window_s``. A test track is cut into windows of ``window_s`` every
+``hop_s``; each window scores the mean per-frame log-likelihood under every genre model
+(a forward pass over all windows at once; it equals hmmlearn's ``score``), optionally
+averaged over ``smoothing`` neighbouring windows, and takes the genre of the highest
+score.
 
 Change voting
 -------------
@@ -31,76 +30,18 @@ nats: a window's mean log-likelihood is ruled by the genre that fits the *other*
 frames least badly, so a window whose centre is just inside one genre's part could be
 called the other.
 
-Transposed training copies
---------------------------
-Beyond the paper. The genre models learn from every training clip and from its copies
-played ``transpose_semitones`` semitones away, like a tape run slower or faster
-(:func:`_transposed`: resampled, so every pitch and the tempo scale by 2^(k/12) and the
-attacks stay sharp). MFCCs of pitched sound follow the pitch: the high coefficients say
-which mel bands the harmonics of a melody or a drone fall in, and a few recordings of a
-genre play in few keys, so held-out music of the genre can play where no training clip
-did. Resampling keeps the attacks that a phase-vocoder pitch shift would smear. The
-occupancy test (below) keeps models of the clips alone: a transposed copy's sounds land
-in other states and blur the occupancy profile; the copies only widen the profile that
-its second z-score is measured against.
-
 Rejection ("unknown")
 ---------------------
-Beyond the paper, for its third demonstration (music of neither genre); the rule is
-this project's. A window is reported ``"unknown"`` (:data:`UNKNOWN`) when any of three
-statistics of its genre, each averaged over ``reject_smoothing`` neighbouring windows,
-is out of bounds:
-
-- *margin* below ``reject_llr`` (nats per frame): the window's genre score minus that
-  of the best other genre (:func:`_rival`; cohort normalisation, as in speaker
-  verification). A genre's own music fits its model far better than the other
-  genre's; music of neither fits both about equally badly. With a single genre the
-  rival is the one-Gaussian *background*, the diagonal Gaussian of all training frames
-  (the standard normal of the standardised features, :func:`_background_loglik`).
-- *margin share* below ``reject_share``: the margin divided by the genre's typical
-  margin, the median smoothed margin of the windows of its own training clips
-  (``margin_scale_``, at least ``MIN_MARGIN``). How far apart two genres' models lie
-  depends on the two genres' sounds, which differ from one collection of recordings
-  to the next; a share is a threshold that moves with them (score normalisation by
-  the training set's own statistics, as in speaker verification's Z-norm).
-- *occupancy z-score* above ``reject_occupancy`` **and** above
-  ``reject_occupancy_copies`` against the copies: each frame's posterior over the
-  states of the genre's *occupancy model* (fitted as the genre model is, on the
-  training clips alone) from its emissions alone, averaged over the window (the share
-  of time spent in each state, :func:`_window_occupancy`), against the mean and
-  deviation (plus ``OCCUPANCY_FLOOR``) of the same over the genre's sliding training
-  windows (:func:`occupancy_profile`); the RMS over states of the z-scores
-  (:func:`occupancy_z`). Music built from a subset of a genre's sounds fits those
-  states well but never visits the others. The second z-score takes the mean and
-  deviation over the windows of the clips *and* of their transposed copies (under the
-  same model): a held-out recording of the genre in a key (and tempo) that no clip
-  played visits the states in other proportions too -- its drone and melody sit in
-  other mel bands -- but in proportions the copies show the genre takes in other keys.
-  A window is off only when it is off both profiles: off the clips, and not explained
-  by the genre played a little higher or lower. (Data augmentation used as a
-  description of the class's variability, as in speech recognition's vocal-tract-length
-  perturbation, Jaitly & Hinton 2013.)
-
-For a window straddling a change (above) the statistics are those of its better half
-(the larger margin, the smaller z-score): it fits neither genre model as a whole while
-one clean half is enough. :meth:`GenreClassifier.rejection_statistics` returns the
-statistics, so that thresholds can be studied without classifying again. How the
-thresholds were chosen, and what they achieve, is in
-``docs/decisions/0006-genre-on-the-family.md``.
+Beyond the paper: a window is ``"unknown"`` when its margin, margin share or state
+occupancy is out of bounds (:mod:`dancebench.audio.genre_rejection` explains the rule;
+:meth:`GenreClassifier.rejection_statistics` returns the statistics, and
+``docs/decisions/0006-genre-on-the-family.md`` and ``0011`` how the thresholds were
+chosen).
 
 Storage
 -------
-:meth:`GenreClassifier.save` writes ``DIR/genre.json`` (settings, genres, format
-version) and ``DIR/genre.npz`` (feature ``mean`` and ``scale`` (39,); per model
-``{g}.startprob`` (S,), ``{g}.transmat`` (S, S), ``{g}.means`` and ``{g}.covars``
-(S, 39), the occupancy model's the same under ``{g}.occupancy.*``,
-``{g}.occupancy_mean`` and ``{g}.occupancy_scale`` (S,), the same over the clips and
-their copies as ``{g}.occupancy_copies_mean`` and ``{g}.occupancy_copies_scale`` (S,),
-and ``{g}.margin_scale`` ()), never a pickle; format version 5 (4 had no copies'
-occupancy profile; 3 no margin scale; 2 no occupancy model; 1 a pooled background
-HMM). :meth:`GenreClassifier.load` checks both files before reading
-them and every value after, and turns any damaged model into
-:class:`~dancebench.errors.ModelError` naming the file.
+:meth:`GenreClassifier.save` and :meth:`GenreClassifier.load`
+(:mod:`dancebench.audio.genre_storage`, which describes the files).
 
 References
 ----------
@@ -146,6 +87,7 @@ from dancebench.audio.genre_hmm import (  # noqa: F401
     _log_emissions,
     _window_loglik,
     _windows,
+    centre_votes,
 )
 from dancebench.audio.genre_rejection import (  # noqa: F401
     MIN_MARGIN,
@@ -159,9 +101,6 @@ from dancebench.audio.genre_rejection import (  # noqa: F401
 )
 from dancebench.audio.genre_storage import FORMAT_VERSION  # noqa: F401
 from dancebench.errors import InputError, NotFittedError
-
-VOTE_S = 0.5
-VOTE_SMOOTH_S = 0.1
 
 
 class GenreClassifier:
@@ -357,7 +296,7 @@ class GenreClassifier:
         sizes = np.diff(bounds, prepend=0)
         quarters = sums / sizes[None, :, None]
         quarters = quarters[:, np.minimum(np.arange(4) * len(bounds) // 4, len(bounds) - 1)]
-        votes = self._centre_votes(feats, models, starts + window // 2)
+        votes = centre_votes(feats, models, starts + window // 2)
         occupancy_z = self._occupancy_z(feats, starts, window)
         if self.smoothing > 1 and len(starts) > 1:
             kernel = np.ones(int(self.smoothing)) / int(self.smoothing)
@@ -388,25 +327,6 @@ class GenreClassifier:
             out.append(np.stack([occupancy_z(occupancy, mean, scale),
                                  occupancy_z(occupancy, *self.occupancy_copies_[g])], axis=2))
         return np.stack(out, axis=2)
-
-    @staticmethod
-    def _centre_votes(feats, models, centres):
-        """Genre index per window centre: the majority of frame winners near it (W,).
-
-        Each frame's winner is the genre of highest :func:`_frame_loglik` averaged over
-        ``VOTE_SMOOTH_S``; the vote runs over the frames within ``VOTE_S`` of the centre.
-        A vote counts frames, not nats, so a genre that fits the other genre's frames
-        very badly cannot outvote the frames it fits.
-        """
-        frame = np.stack([_frame_loglik(m, feats) for m in models], axis=1)
-        width = max(1, int(round(VOTE_SMOOTH_S * FRAME_RATE)))
-        frame = uniform_filter1d(frame, width, axis=0, mode="nearest")
-        winners = np.eye(len(models))[np.argmax(frame, axis=1)]
-        counts = np.cumsum(np.vstack([np.zeros(len(models)), winners]), axis=0)
-        reach = int(round(VOTE_S * FRAME_RATE))
-        low = np.clip(centres - reach, 0, len(feats))
-        high = np.clip(centres + reach + 1, 1, len(feats))
-        return np.argmax(counts[high] - counts[low], axis=1)
 
     def score_windows(self, samples, sr=SAMPLE_RATE):
         """Mean per-frame log-likelihood of every genre model on every window.

@@ -5,6 +5,27 @@
 of Bagci & Erzin (2007). :func:`_transposed` plays a clip some semitones higher and as
 much faster (resampling, so attacks stay sharp).
 
+Features
+--------
+:func:`features`: 13 MFCCs (c0 included) from a 25 ms Hamming window every 10 ms at
+16 kHz (``n_fft = win_length = 400``, ``hop_length = 160``, 40 mel bands), plus their
+deltas and delta-deltas (librosa, 9-frame regression): 39 values per 10 ms frame.
+Audio at another rate is resampled to 16 kHz first. The classifier standardises every
+feature with the mean and deviation of its training frames.
+
+Transposed copies
+-----------------
+Beyond the paper. The genre models learn from every training clip and from its copies
+played ``transpose_semitones`` semitones away, like a tape run slower or faster
+(:func:`_transposed`: resampled, so every pitch and the tempo scale by 2^(k/12) and the
+attacks stay sharp). MFCCs of pitched sound follow the pitch: the high coefficients say
+which mel bands the harmonics of a melody or a drone fall in, and a few recordings of a
+genre play in few keys, so held-out music of the genre can play where no training clip
+did. Resampling keeps the attacks that a phase-vocoder pitch shift would smear. The
+occupancy test (:mod:`dancebench.audio.genre_rejection`) keeps models of the clips
+alone: a transposed copy's sounds land in other states and blur the occupancy profile;
+the copies only widen the profile that its second z-score is measured against.
+
 References
 ----------
 C. Bagci and E. Erzin, "Automatic classification of musical genres using inter-genre

@@ -2,7 +2,9 @@
 
 :func:`_window_loglik` is the scaled forward recursion (Rabiner 1989) run on every
 window at once; :func:`_frame_loglik` the per-frame likelihood under the states mixed by
-their long-run occupancy; :func:`_log_emissions` the state densities they share.
+their long-run occupancy; :func:`_log_emissions` the state densities they share;
+:func:`centre_votes` the genre most frames near a window's centre vote for (the change
+voting of :mod:`dancebench.audio.genre`).
 
 References
 ----------
@@ -13,6 +15,14 @@ recognition", Proceedings of the IEEE 77(2), 1989.
 from __future__ import annotations
 
 import numpy as np
+from scipy.ndimage import uniform_filter1d
+
+from dancebench.audio.genre_features import FRAME_RATE
+
+#: Change voting: frames within this many seconds of a window's centre vote, each frame's
+#: likelihood averaged over ``VOTE_SMOOTH_S`` first.
+VOTE_S = 0.5
+VOTE_SMOOTH_S = 0.1
 
 
 def _windows(n_frames, window, hop):
@@ -73,3 +83,22 @@ def _chunks(feats, labels, genre, window):
     """The clips of ``genre`` cut into consecutive pieces of ``window`` frames."""
     return [f[s:s + window] for f, g in zip(feats, labels, strict=True) if g == genre
             for s in range(0, len(f), window)]
+
+
+def centre_votes(feats, models, centres):
+    """Genre index per window centre: the majority of frame winners near it (W,).
+
+    Each frame's winner is the genre of highest :func:`_frame_loglik` averaged over
+    ``VOTE_SMOOTH_S``; the vote runs over the frames within ``VOTE_S`` of the centre.
+    A vote counts frames, not nats, so a genre that fits the other genre's frames
+    very badly cannot outvote the frames it fits.
+    """
+    frame = np.stack([_frame_loglik(m, feats) for m in models], axis=1)
+    width = max(1, int(round(VOTE_SMOOTH_S * FRAME_RATE)))
+    frame = uniform_filter1d(frame, width, axis=0, mode="nearest")
+    winners = np.eye(len(models))[np.argmax(frame, axis=1)]
+    counts = np.cumsum(np.vstack([np.zeros(len(models)), winners]), axis=0)
+    reach = int(round(VOTE_S * FRAME_RATE))
+    low = np.clip(centres - reach, 0, len(feats))
+    high = np.clip(centres + reach + 1, 1, len(feats))
+    return np.argmax(counts[high] - counts[low], axis=1)

@@ -6,6 +6,50 @@ window (:func:`_rival`, cohort normalisation), the state occupancy of a window
 (:func:`occupancy_profile`) and a window's RMS z-score against them
 (:func:`occupancy_z`); :mod:`dancebench.audio.genre` explains the rule.
 
+The rule
+--------
+Beyond the paper, for its third demonstration (music of neither genre); the rule is
+this project's. A window is reported ``"unknown"`` (:data:`UNKNOWN`) when any of three
+statistics of its genre, each averaged over ``reject_smoothing`` neighbouring windows,
+is out of bounds:
+
+- *margin* below ``reject_llr`` (nats per frame): the window's genre score minus that
+  of the best other genre (:func:`_rival`; cohort normalisation, as in speaker
+  verification). A genre's own music fits its model far better than the other
+  genre's; music of neither fits both about equally badly. With a single genre the
+  rival is the one-Gaussian *background*, the diagonal Gaussian of all training frames
+  (the standard normal of the standardised features, :func:`_background_loglik`).
+- *margin share* below ``reject_share``: the margin divided by the genre's typical
+  margin, the median smoothed margin of the windows of its own training clips
+  (``margin_scale_``, at least ``MIN_MARGIN``). How far apart two genres' models lie
+  depends on the two genres' sounds, which differ from one collection of recordings
+  to the next; a share is a threshold that moves with them (score normalisation by
+  the training set's own statistics, as in speaker verification's Z-norm).
+- *occupancy z-score* above ``reject_occupancy`` **and** above
+  ``reject_occupancy_copies`` against the copies: each frame's posterior over the
+  states of the genre's *occupancy model* (fitted as the genre model is, on the
+  training clips alone) from its emissions alone, averaged over the window (the share
+  of time spent in each state, :func:`_window_occupancy`), against the mean and
+  deviation (plus ``OCCUPANCY_FLOOR``) of the same over the genre's sliding training
+  windows (:func:`occupancy_profile`); the RMS over states of the z-scores
+  (:func:`occupancy_z`). Music built from a subset of a genre's sounds fits those
+  states well but never visits the others. The second z-score takes the mean and
+  deviation over the windows of the clips *and* of their transposed copies (under the
+  same model): a held-out recording of the genre in a key (and tempo) that no clip
+  played visits the states in other proportions too -- its drone and melody sit in
+  other mel bands -- but in proportions the copies show the genre takes in other keys.
+  A window is off only when it is off both profiles: off the clips, and not explained
+  by the genre played a little higher or lower. (Data augmentation used as a
+  description of the class's variability, as in speech recognition's vocal-tract-length
+  perturbation, Jaitly & Hinton 2013.)
+
+For a window straddling a change (above) the statistics are those of its better half
+(the larger margin, the smaller z-score): it fits neither genre model as a whole while
+one clean half is enough. :meth:`GenreClassifier.rejection_statistics` returns the
+statistics, so that thresholds can be studied without classifying again. How the
+thresholds were chosen, and what they achieve, is in
+``docs/decisions/0006-genre-on-the-family.md``.
+
 References
 ----------
 R. Auckenthaler, M. Carey and H. Lloyd-Thomas, "Score normalization for

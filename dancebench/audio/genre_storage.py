@@ -3,8 +3,21 @@
 :func:`save` writes the folder by the output-folder contract
 (:class:`dancebench.outdir.OutputDir`); :func:`load` checks both files before reading
 them (:func:`dancebench.files.check_input_file`) and every value after, and turns any
-damaged model into :class:`~dancebench.errors.ModelError` naming the file. The layout is
-described in :mod:`dancebench.audio.genre`.
+damaged model into :class:`~dancebench.errors.ModelError` naming the file.
+
+Layout
+------
+:meth:`GenreClassifier.save` writes ``DIR/genre.json`` (settings, genres, format
+version) and ``DIR/genre.npz`` (feature ``mean`` and ``scale`` (39,); per model
+``{g}.startprob`` (S,), ``{g}.transmat`` (S, S), ``{g}.means`` and ``{g}.covars``
+(S, 39), the occupancy model's the same under ``{g}.occupancy.*``,
+``{g}.occupancy_mean`` and ``{g}.occupancy_scale`` (S,), the same over the clips and
+their copies as ``{g}.occupancy_copies_mean`` and ``{g}.occupancy_copies_scale`` (S,),
+and ``{g}.margin_scale`` ()), never a pickle; format version 5 (4 had no copies'
+occupancy profile; 3 no margin scale; 2 no occupancy model; 1 a pooled background
+HMM). :meth:`GenreClassifier.load` checks both files before reading
+them and every value after, and turns any damaged model into
+:class:`~dancebench.errors.ModelError` naming the file.
 """
 
 from __future__ import annotations
