@@ -78,6 +78,11 @@ CROP_MARGIN_PX = 3
 CROP_STEP_PX = 32
 Z_NEAR_M, Z_FAR_M = 0.05, 30.0
 FLOOR_SIZE_M = 12.0
+#: Icosphere subdivisions of a ball (1: 80 faces) and trimesh's ``count`` of a capsule
+#: (points along the profile of its two caps, sections around its axis). See the module
+#: notes on tessellation.
+BALL_SUBDIVISIONS = 1
+CAPSULE_COUNT = (8, 12)
 _PROGRESS_EVERY = 10
 #: Normal of every marker vertex (world frame): away from the lights, which all shine
 #: from above, so no diffuse or Fresnel term reaches the emissive colour.
@@ -108,6 +113,12 @@ def _import_pyrender():
 class CameraRenderer:
     """One offscreen GL context with the humanoid's scene.
 
+    The body is drawn as two meshes rebuilt every frame from the geoms' poses (see
+    :class:`_Tessellation`): the skin (every capsule and non-marker ball, plus the
+    body-coloured twin of each dropped marker) and the marker balls, coloured per vertex.
+    Two draws per frame instead of one per geom keep pyrender's per-draw work (shader
+    uniforms, lights, state) small.
+
     Parameters
     ----------
     geoms : list of dict
@@ -126,55 +137,81 @@ class CameraRenderer:
         self._pyrender = pyrender
         self.scene = pyrender.Scene(bg_color=(*BACKGROUND_RGB, 1.0),
                                     ambient_light=(0.35, 0.35, 0.35))
-        self.nodes, self.hidden = [], {}
-        self.floor = [g for g, geom in enumerate(geoms) if geom["type"] == "plane"]
-        skin = None
-        for g, geom in enumerate(geoms):
-            mesh = self._trimesh(trimesh, geom)
-            if g in marker_geoms:
-                mesh.vertex_normals = np.tile(_UNLIT_NORMAL, (len(mesh.vertices), 1))
-                rgb = np.asarray(geom["rgba"][:3])
-                material = pyrender.MetallicRoughnessMaterial(
-                    baseColorFactor=(0.0, 0.0, 0.0, 1.0), metallicFactor=1.0,
-                    roughnessFactor=_MARKER_ROUGHNESS, emissiveFactor=tuple(rgb ** 1.1))
-            else:
-                material = pyrender.MetallicRoughnessMaterial(
-                    baseColorFactor=tuple(geom["rgba"]), metallicFactor=0.0,
-                    roughnessFactor=0.8)
-                if geom["type"] == "capsule":
-                    skin = material
-            self.nodes.append(self.scene.add(pyrender.Mesh.from_trimesh(mesh, material=material,
-                                                                        smooth=True)))
-        # a body-coloured twin of every marker, shown when its drawing is dropped
-        for g in marker_geoms:
-            twin = pyrender.Mesh.from_trimesh(self._trimesh(trimesh, geoms[g]),
-                                              material=skin, smooth=True)
-            twin.is_visible = False
-            self.hidden[g] = (self.scene.add(twin), twin)
+        planes = [g for g, geom in enumerate(geoms) if geom["type"] == "plane"]
+        floor = trimesh.creation.box(extents=(FLOOR_SIZE_M, FLOOR_SIZE_M, 0.02))
+        floor.apply_translation((0.0, 0.0, -0.01))  # top face at z = 0
+        self.floor_node = self.scene.add(pyrender.Mesh.from_trimesh(
+            floor, material=_skin_material(pyrender, geoms[planes[0]]["rgba"]), smooth=True,
+            is_visible=False)) if planes else None
+        self.marker_geoms = list(marker_geoms)
+        body = [g for g, geom in enumerate(geoms) if geom["type"] != "plane"]
+        skin = [g for g in body if g not in self.marker_geoms]
+        # a body-coloured twin of every marker joins the skin when its drawing is dropped
+        self._skin = _Tessellation(trimesh, geoms, skin + self.marker_geoms)
+        self._balls = _Tessellation(trimesh, geoms, self.marker_geoms)
+        self._skin_geoms = np.zeros(len(geoms), dtype=bool)
+        self._skin_geoms[skin] = True
+        skin_rgba = geoms[skin[0]]["rgba"] if skin else (1.0, 1.0, 1.0, 1.0)
+        self._skin_material = _skin_material(pyrender, skin_rgba)
+        # Markers are emissive and coloured per vertex: pyrender's shader adds the
+        # squared emissive factor (1), multiplies by the vertex colour and applies a
+        # 1/2.2 gamma, so a vertex colour of rgb ** 2.2 renders exactly rgb.
+        self._marker_material = pyrender.MetallicRoughnessMaterial(
+            baseColorFactor=(0.0, 0.0, 0.0, 1.0), metallicFactor=1.0,
+            roughnessFactor=_MARKER_ROUGHNESS, emissiveFactor=(1.0, 1.0, 1.0))
+        rgb = np.array([geoms[g]["rgba"][:3] for g in self._balls.owner], dtype=float)
+        self._ball_colours = np.column_stack([rgb ** 2.2, np.ones(len(rgb))]).astype(np.float32)
+        self._ball_normals = np.tile(np.float32(_UNLIT_NORMAL), (len(rgb), 1))
+        rest = np.broadcast_to(np.eye(4), (len(geoms), 4, 4))
+        self.body_nodes = [self.scene.add(mesh) for mesh in self._body_meshes(rest)]
         key = pyrender.DirectionalLight(color=np.ones(3), intensity=2.5)
         fill = pyrender.DirectionalLight(color=np.ones(3), intensity=1.0)
         self.scene.add(key, pose=_light_pose(elevation_deg=55, azimuth_deg=30))
         self.scene.add(fill, pose=_light_pose(elevation_deg=25, azimuth_deg=210))
         self.camera_node = self.scene.add(pyrender.IntrinsicsCamera(
             1.0, 1.0, 0.0, 0.0, znear=Z_NEAR_M, zfar=Z_FAR_M))
-        self.marker_geoms = list(marker_geoms)
         self.renderer = pyrender.OffscreenRenderer(width, height)
         self.size = (width, height)
         self.crop = bool(crop)
         self._bounds = _bounding_spheres(geoms)
 
-    @staticmethod
-    def _trimesh(trimesh, geom):
-        size = geom["size"]
-        if geom["type"] == "plane":
-            mesh = trimesh.creation.box(extents=(FLOOR_SIZE_M, FLOOR_SIZE_M, 0.02))
-            mesh.apply_translation((0.0, 0.0, -0.01))  # top face at z = 0
-            return mesh
-        if geom["type"] == "sphere":
-            return trimesh.creation.icosphere(subdivisions=2, radius=size[0])
-        if geom["type"] == "capsule":
-            return trimesh.creation.capsule(height=2 * size[1], radius=size[0], count=(16, 16))
-        raise InputError(f"geom {geom['name']!r}: type {geom['type']!r} cannot be rendered")
+    def _body_meshes(self, poses, dropped=None):
+        """The skin and marker meshes of one frame.
+
+        Parameters
+        ----------
+        poses : np.ndarray [shape=(G, 4, 4)]
+        dropped : np.ndarray [shape=(M,), dtype=bool], optional
+            Markers drawn as body (their twin joins the skin, their ball is left out).
+
+        Returns
+        -------
+        list of pyrender.Mesh
+            One per non-empty tessellation (skin, balls); a mesh with no face to draw in
+            this frame keeps its faces but is hidden.
+        """
+        in_skin = self._skin_geoms.copy()
+        if dropped is not None:
+            in_skin[np.asarray(self.marker_geoms, dtype=int)[np.asarray(dropped, bool)]] = True
+        meshes = []
+        if self._skin.faces.size:
+            positions, normals = self._skin.posed(poses)
+            meshes.append(self._mesh(self._skin.faces, in_skin[self._skin.face_owner],
+                                     positions=positions, normals=normals,
+                                     material=self._skin_material))
+        if self._balls.faces.size:
+            # a ball needs no rotation: its normals keep pointing down, away from the lights
+            centres = poses[self._balls.owner, :3, 3]
+            meshes.append(self._mesh(self._balls.faces, ~in_skin[self._balls.face_owner],
+                                     positions=(self._balls.vertices + centres).astype(np.float32),
+                                     normals=self._ball_normals, color_0=self._ball_colours,
+                                     material=self._marker_material))
+        return meshes
+
+    def _mesh(self, faces, keep, **arrays):
+        shown = faces[keep]
+        primitive = self._pyrender.Primitive(indices=shown if len(shown) else faces, **arrays)
+        return self._pyrender.Mesh([primitive], is_visible=len(shown) > 0)
 
     def set_camera(self, camera):
         """Aim the renderer's camera like a :class:`~synth_data.rig.Camera`."""
@@ -191,19 +228,17 @@ class CameraRenderer:
 
     def _render_backdrop(self):
         """The static floor and background seen by this camera, rendered once."""
-        shown = {n: n.mesh.is_visible for n in self.scene.mesh_nodes}
-        for node in shown:
+        for node in self.body_nodes:
             node.mesh.is_visible = False
-        for g in self.floor:
-            self.nodes[g].mesh.is_visible = True
+        if self.floor_node is not None:
+            self.floor_node.mesh.is_visible = True
         self.scene.bg_color = (*BACKGROUND_RGB, 1.0)
-        rgb, depth = self.renderer.render(self.scene)
-        for node, visible in shown.items():
-            node.mesh.is_visible = visible
-        for g in self.floor:
-            self.nodes[g].mesh.is_visible = False
-        self.scene.bg_color = (0.0, 0.0, 0.0, 0.0)
-        return rgb, depth
+        try:
+            return self.renderer.render(self.scene)
+        finally:
+            if self.floor_node is not None:
+                self.floor_node.mesh.is_visible = False
+            self.scene.bg_color = (0.0, 0.0, 0.0, 0.0)
 
     def render(self, poses, *, dropped=None):
         """Render one frame.
@@ -221,22 +256,14 @@ class CameraRenderer:
         depth : np.ndarray [shape=(H, W)]
             Distance along the optical axis (m); 0 where nothing was drawn.
         """
-        for node, pose in zip(self.nodes, poses, strict=True):
-            self.scene.set_pose(node, pose)
-        for m, g in enumerate(self.marker_geoms):
-            ball = np.eye(4)  # a sphere needs no rotation; keep its normals pointing down
-            ball[:3, 3] = poses[g][:3, 3]
-            self.scene.set_pose(self.nodes[g], ball)
-            node, twin = self.hidden[g]
-            hide = dropped is not None and bool(dropped[m])
-            self.nodes[g].mesh.is_visible = not hide
-            twin.is_visible = hide
-            self.scene.set_pose(node, poses[g])
+        poses = np.asarray(poses)
         floor_rgb, floor_depth = self._backdrop
         rgb, depth = floor_rgb.copy(), floor_depth.copy()
         box = self.body_box(poses) if self.crop else (0, 0, *self.size)
         if box is None:
             return rgb, depth  # the body is wholly outside this camera's view
+        for node, mesh in zip(self.body_nodes, self._body_meshes(poses, dropped), strict=True):
+            node.mesh = mesh
         x0, y0, w, h = self._crop(box)
         cam = self.camera_node.camera
         cam.cx, cam.cy = self._principal[0] - x0, self._principal[1] - y0
@@ -308,6 +335,68 @@ class CameraRenderer:
     def close(self):
         """Release the GL context."""
         self.renderer.delete()
+
+
+def _skin_material(pyrender, rgba):
+    return pyrender.MetallicRoughnessMaterial(baseColorFactor=tuple(rgba), metallicFactor=0.0,
+                                              roughnessFactor=0.8)
+
+
+def _tessellate(trimesh, geom):
+    """Vertices, vertex normals and faces of a ball or capsule in its own frame.
+
+    A capsule's axis is its local z, centred on the origin, as in MuJoCo.
+    """
+    radius = geom["size"][0]
+    if geom["type"] == "sphere":
+        mesh = trimesh.creation.icosphere(subdivisions=BALL_SUBDIVISIONS, radius=radius)
+    elif geom["type"] == "capsule":
+        mesh = trimesh.creation.capsule(height=2 * geom["size"][1], radius=radius,
+                                        count=CAPSULE_COUNT)
+    else:
+        raise InputError(f"geom {geom['name']!r}: type {geom['type']!r} cannot be rendered")
+    return mesh.vertices, mesh.vertex_normals, mesh.faces
+
+
+class _Tessellation:
+    """Some geoms' tessellations in their own frames, stacked for one draw.
+
+    Parameters
+    ----------
+    trimesh : module
+    geoms : list of dict
+    members : list of int
+        Indices into ``geoms`` of the geoms to stack.
+
+    Attributes
+    ----------
+    vertices, normals : np.ndarray [shape=(V, 3)]
+        In each vertex's own geom frame.
+    faces : np.ndarray [shape=(F, 3), dtype=int]
+        Into the stacked vertices.
+    owner : np.ndarray [shape=(V,), dtype=int]
+    face_owner : np.ndarray [shape=(F,), dtype=int]
+        Geom index of each vertex and face.
+    """
+
+    def __init__(self, trimesh, geoms, members):
+        parts = [_tessellate(trimesh, geoms[g]) for g in members]
+        n_vertices = [len(v) for v, _, _ in parts]
+        offsets = np.cumsum([0, *n_vertices])[:-1]
+        self.vertices = np.concatenate([v for v, _, _ in parts] or [np.zeros((0, 3))])
+        self.normals = np.concatenate([n for _, n, _ in parts] or [np.zeros((0, 3))])
+        self.faces = np.concatenate([f + o for (_, _, f), o in zip(parts, offsets, strict=True)]
+                                    or [np.zeros((0, 3), dtype=int)])
+        self.owner = np.repeat(np.asarray(members, dtype=int), n_vertices)
+        self.face_owner = np.repeat(np.asarray(members, dtype=int), [len(f) for _, _, f in parts])
+
+    def posed(self, poses):
+        """World positions and normals (float32) under ``poses`` (G, 4, 4)."""
+        pose = poses[self.owner]
+        rotation = pose[:, :3, :3]
+        positions = np.einsum("vij,vj->vi", rotation, self.vertices) + pose[:, :3, 3]
+        normals = np.einsum("vij,vj->vi", rotation, self.normals)
+        return positions.astype(np.float32), normals.astype(np.float32)
 
 
 def _bounding_spheres(geoms):

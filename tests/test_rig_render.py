@@ -238,8 +238,7 @@ def test_body_over_the_prerendered_floor_matches_one_pass():
     try:
         renderer.set_camera(make_rig(width=320, height=240)[0])
         rgb, depth = renderer.render(poses[1])
-        for g in renderer.floor:
-            renderer.nodes[g].mesh.is_visible = True
+        renderer.floor_node.mesh.is_visible = True
         renderer.scene.bg_color = (*BACKGROUND_RGB, 1.0)
         ref_rgb, ref_depth = renderer.renderer.render(renderer.scene)
     finally:
