@@ -78,11 +78,13 @@ CROP_MARGIN_PX = 3
 CROP_STEP_PX = 32
 Z_NEAR_M, Z_FAR_M = 0.05, 30.0
 FLOOR_SIZE_M = 12.0
-#: Icosphere subdivisions of a ball (1: 80 faces) and trimesh's ``count`` of a capsule
-#: (points along the profile of its two caps, sections around its axis). See the module
-#: notes on tessellation.
+#: Largest gap between a curved surface and the chords of its tessellation (m): a third of
+#: a pixel 3 m from the default 640-pixel, 65-degree camera.
+CHORD_GAP_M = 0.002
+#: Icosphere subdivisions of a shaded (non-marker) ball: 80 faces.
 BALL_SUBDIVISIONS = 1
-CAPSULE_COUNT = (8, 12)
+#: Rim segments of the fan that draws a marker ball (see :func:`_ball_fans`).
+BALL_FAN_SEGMENTS = 16
 _PROGRESS_EVERY = 10
 #: Normal of every marker vertex (world frame): away from the lights, which all shine
 #: from above, so no diffuse or Fresnel term reaches the emissive colour.
@@ -148,7 +150,6 @@ class CameraRenderer:
         skin = [g for g in body if g not in self.marker_geoms]
         # a body-coloured twin of every marker joins the skin when its drawing is dropped
         self._skin = _Tessellation(trimesh, geoms, skin + self.marker_geoms)
-        self._balls = _Tessellation(trimesh, geoms, self.marker_geoms)
         self._skin_geoms = np.zeros(len(geoms), dtype=bool)
         self._skin_geoms[skin] = True
         skin_rgba = geoms[skin[0]]["rgba"] if skin else (1.0, 1.0, 1.0, 1.0)
@@ -157,13 +158,15 @@ class CameraRenderer:
         # squared emissive factor (1), multiplies by the vertex colour and applies a
         # 1/2.2 gamma, so a vertex colour of rgb ** 2.2 renders exactly rgb.
         self._marker_material = pyrender.MetallicRoughnessMaterial(
-            baseColorFactor=(0.0, 0.0, 0.0, 1.0), metallicFactor=1.0,
+            baseColorFactor=(0.0, 0.0, 0.0, 1.0), metallicFactor=1.0, doubleSided=True,
             roughnessFactor=_MARKER_ROUGHNESS, emissiveFactor=(1.0, 1.0, 1.0))
-        rgb = np.array([geoms[g]["rgba"][:3] for g in self._balls.owner], dtype=float)
-        self._ball_colours = np.column_stack([rgb ** 2.2, np.ones(len(rgb))]).astype(np.float32)
-        self._ball_normals = np.tile(np.float32(_UNLIT_NORMAL), (len(rgb), 1))
-        rest = np.broadcast_to(np.eye(4), (len(geoms), 4, 4))
-        self.body_nodes = [self.scene.add(mesh) for mesh in self._body_meshes(rest)]
+        rgb = np.array([geoms[g]["rgba"][:3] for g in self.marker_geoms], dtype=float)
+        colours = np.column_stack([rgb ** 2.2, np.ones(len(rgb))])
+        self._fan_colours = np.repeat(colours, BALL_FAN_SEGMENTS + 1, axis=0).astype(np.float32)
+        self._fan_normals = np.tile(np.float32(_UNLIT_NORMAL),
+                                    (len(rgb) * (BALL_FAN_SEGMENTS + 1), 1))
+        self._ball_radii = np.array([geoms[g]["size"][0] for g in self.marker_geoms], dtype=float)
+        self.body_nodes = []  # the skin and the marker fans, added at the first frame
         key = pyrender.DirectionalLight(color=np.ones(3), intensity=2.5)
         fill = pyrender.DirectionalLight(color=np.ones(3), intensity=1.0)
         self.scene.add(key, pose=_light_pose(elevation_deg=55, azimuth_deg=30))
@@ -187,8 +190,8 @@ class CameraRenderer:
         Returns
         -------
         list of pyrender.Mesh
-            One per non-empty tessellation (skin, balls); a mesh with no face to draw in
-            this frame keeps its faces but is hidden.
+            The skin (if the body has any) and the marker fans (if it has markers); a mesh
+            with no face to draw in this frame keeps its faces but is hidden.
         """
         in_skin = self._skin_geoms.copy()
         if dropped is not None:
@@ -199,13 +202,14 @@ class CameraRenderer:
             meshes.append(self._mesh(self._skin.faces, in_skin[self._skin.face_owner],
                                      positions=positions, normals=normals,
                                      material=self._skin_material))
-        if self._balls.faces.size:
-            # a ball needs no rotation: its normals keep pointing down, away from the lights
-            centres = poses[self._balls.owner, :3, 3]
-            meshes.append(self._mesh(self._balls.faces, ~in_skin[self._balls.face_owner],
-                                     positions=(self._balls.vertices + centres).astype(np.float32),
-                                     normals=self._ball_normals, color_0=self._ball_colours,
-                                     material=self._marker_material))
+        if self.marker_geoms:
+            positions, faces, outside = _ball_fans(
+                poses[self.marker_geoms, :3, 3], self._ball_radii, eye=self._camera.center,
+                right=self._camera.R[0])
+            shown = outside & ~in_skin[self.marker_geoms]
+            meshes.append(self._mesh(faces, shown[np.arange(len(faces)) // BALL_FAN_SEGMENTS],
+                                     positions=positions, normals=self._fan_normals,
+                                     color_0=self._fan_colours, material=self._marker_material))
         return meshes
 
     def _mesh(self, faces, keep, **arrays):
@@ -262,8 +266,11 @@ class CameraRenderer:
         box = self.body_box(poses) if self.crop else (0, 0, *self.size)
         if box is None:
             return rgb, depth  # the body is wholly outside this camera's view
-        for node, mesh in zip(self.body_nodes, self._body_meshes(poses, dropped), strict=True):
-            node.mesh = mesh
+        meshes = self._body_meshes(poses, dropped)
+        if not self.body_nodes:
+            self.body_nodes = [self.scene.add(mesh) for mesh in meshes]
+        for node, mesh in zip(self.body_nodes, meshes, strict=True):
+            node.mesh = mesh  # pyrender uploads the new one and frees the last
         x0, y0, w, h = self._crop(box)
         cam = self.camera_node.camera
         cam.cx, cam.cy = self._principal[0] - x0, self._principal[1] - y0
@@ -351,11 +358,77 @@ def _tessellate(trimesh, geom):
     if geom["type"] == "sphere":
         mesh = trimesh.creation.icosphere(subdivisions=BALL_SUBDIVISIONS, radius=radius)
     elif geom["type"] == "capsule":
+        around = _sections(radius)
         mesh = trimesh.creation.capsule(height=2 * geom["size"][1], radius=radius,
-                                        count=CAPSULE_COUNT)
+                                        count=(around // 2, around))
     else:
         raise InputError(f"geom {geom['name']!r}: type {geom['type']!r} cannot be rendered")
     return mesh.vertices, mesh.vertex_normals, mesh.faces
+
+
+def _ball_fans(centres, radii, *, eye, right):
+    """Fans of triangles whose images are those of the balls, for an eye at ``eye``.
+
+    The image of a ball of radius ``r`` at distance ``d`` from the centre of projection
+    is bounded by the cone of rays tangent to it; they touch it on a circle of radius
+    ``r sqrt(1 - r^2 / d^2)`` centred ``r^2 / d`` in front of the ball's centre, in the
+    plane normal to the line of sight. A fan from the ball's nearest point (its apex,
+    which projects onto the centre's image) to a regular polygon inscribed in that circle
+    therefore covers the ball's image up to the polygon's chords -- in any pinhole
+    camera at ``eye``, whatever its orientation -- with depth exact at the apex and
+    never nearer than the ball's surface elsewhere (the fan lies inside the ball). A
+    constant-colour ball is drawn exactly so with one triangle per rim segment and none
+    facing away.
+
+    Parameters
+    ----------
+    centres : np.ndarray [shape=(M, 3)]
+    radii : np.ndarray [shape=(M,)]
+    eye : np.ndarray [shape=(3,)]
+        Centre of projection (world frame).
+    right : np.ndarray [shape=(3,)]
+        A unit direction off every line of sight that matters (the camera's image
+        x-axis), from which the rim's in-plane axes are built.
+
+    Returns
+    -------
+    positions : np.ndarray [shape=(M * (BALL_FAN_SEGMENTS + 1), 3), dtype=float32]
+        Each ball's apex, then its rim.
+    faces : np.ndarray [shape=(M * BALL_FAN_SEGMENTS, 3), dtype=int]
+        Ball by ball.
+    outside : np.ndarray [shape=(M,), dtype=bool]
+        The eye is outside the ball (else its fan is meaningless: leave it out).
+    """
+    n = BALL_FAN_SEGMENTS
+    sight = centres - eye
+    distance = np.linalg.norm(sight, axis=1)
+    ahead = sight / distance[:, None]
+    across = right - (ahead @ right)[:, None] * ahead
+    across /= np.maximum(np.linalg.norm(across, axis=1), 1e-12)[:, None]
+    up = np.cross(ahead, across)
+    ratio = np.minimum(radii / distance, 1.0)
+    rim_centre = centres - (radii * ratio)[:, None] * ahead
+    rim_radius = radii * np.sqrt(1.0 - ratio ** 2)
+    angle = 2.0 * np.pi * np.arange(n) / n
+    rim = rim_centre[:, None] + rim_radius[:, None, None] * (
+        np.cos(angle)[:, None] * across[:, None] + np.sin(angle)[:, None] * up[:, None])
+    apex = centres - radii[:, None] * ahead
+    positions = np.concatenate([apex[:, None], rim], axis=1).reshape(-1, 3)
+    k = np.arange(n)
+    fan = np.column_stack([np.zeros(n, dtype=int), 1 + k, 1 + (k + 1) % n])
+    faces = (fan[None] + (n + 1) * np.arange(len(centres))[:, None, None]).reshape(-1, 3)
+    return positions.astype(np.float32), faces, distance > radii
+
+
+def _sections(radius_m, *, least=8):
+    """Sides of the polygon whose chords stay within :data:`CHORD_GAP_M` of a circle.
+
+    A chord spanning ``2 pi / n`` of a circle of radius ``r`` lies ``r (1 - cos(pi / n))``
+    inside it at its middle; the smallest even ``n`` (at least ``least``) that keeps this
+    within the gap.
+    """
+    n = np.pi / np.arccos(max(1.0 - CHORD_GAP_M / radius_m, -1.0))
+    return max(least, 2 * int(np.ceil(n / 2)))
 
 
 class _Tessellation:
