@@ -3,13 +3,24 @@
 Each camera of the rig films the humanoid's geoms
 (:meth:`synth_data.humanoid.Humanoid.geoms` and their per-frame world poses) against a
 plain background over a grey floor. The body is lit and shaded (one key and one fill
-directional light from above, ambient light); markers are emissive on a black, fully
-metallic base with ``emissiveFactor = (rgb / 255) ** 1.1``, which pyrender's shader
-turns into exactly the requested RGB (pyrender squares the emissive factor and applies a
-1/2.2 gamma), antialiased only at their edges. To keep the lights' specular (Fresnel)
-term off them -- the output gamma would lift a zero channel by a few levels -- marker
-balls are posed without rotation, their vertex normals point straight down, away from
-every light, and their surface is smooth (roughness 0.05), so the specular lobe is nil.
+directional light from above, ambient light). Markers are emissive on a black, fully
+metallic base, coloured per vertex with ``(rgb / 255) ** 2.2``, which pyrender's shader
+turns into exactly the requested RGB (it adds the squared emissive factor, 1, multiplies
+by the vertex colour and applies a 1/2.2 gamma), antialiased only at their edges. To keep
+the lights' specular (Fresnel) term off them -- the output gamma would lift a zero
+channel by a few levels -- their normals point straight down, away from every light,
+and their surface is smooth (roughness 0.05), so the specular lobe is nil.
+
+The body is two meshes rebuilt every frame from the geoms' poses
+(:mod:`synth_data.body_mesh`): the skin (capsules and shaded balls, tessellated no finer
+than their image needs) and the markers. A marker ball, being one flat colour, is drawn
+as a fan of triangles facing the camera whose outline is the ball's exact image up to
+its chords (:func:`synth_data.body_mesh.ball_fans`). The picture is that of the ball,
+except where another geom passes through the ball's front half (the world has no
+collisions, so limbs may interpenetrate): the fan lies inside the ball and shows such a
+geom where the ball's surface would have hidden it. Two draws a frame, and triangles no
+smaller than the image needs, keep pyrender's per-draw work and llvmpipe's per-triangle
+shading small.
 
 The floor and background are static, so each camera renders them once (its backdrop);
 every frame then renders the body alone over a transparent background and lays it over
@@ -66,6 +77,13 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from synth_data.body_mesh import (
+    BALL_FAN_SEGMENTS,
+    Tessellation,
+    ball_fans,
+    bounding_spheres,
+    tangent_extent,
+)
 from synth_data.errors import InputError, WorldError
 from synth_data.rig import gl_intrinsics, gl_pose
 
@@ -78,13 +96,6 @@ CROP_MARGIN_PX = 3
 CROP_STEP_PX = 32
 Z_NEAR_M, Z_FAR_M = 0.05, 30.0
 FLOOR_SIZE_M = 12.0
-#: Largest gap between a curved surface and the chords of its tessellation (m): a third of
-#: a pixel 3 m from the default 640-pixel, 65-degree camera.
-CHORD_GAP_M = 0.002
-#: Icosphere subdivisions of a shaded (non-marker) ball: 80 faces.
-BALL_SUBDIVISIONS = 1
-#: Rim segments of the fan that draws a marker ball (see :func:`_ball_fans`).
-BALL_FAN_SEGMENTS = 16
 _PROGRESS_EVERY = 10
 #: Normal of every marker vertex (world frame): away from the lights, which all shine
 #: from above, so no diffuse or Fresnel term reaches the emissive colour.
@@ -115,11 +126,11 @@ def _import_pyrender():
 class CameraRenderer:
     """One offscreen GL context with the humanoid's scene.
 
-    The body is drawn as two meshes rebuilt every frame from the geoms' poses (see
-    :class:`_Tessellation`): the skin (every capsule and non-marker ball, plus the
-    body-coloured twin of each dropped marker) and the marker balls, coloured per vertex.
-    Two draws per frame instead of one per geom keep pyrender's per-draw work (shader
-    uniforms, lights, state) small.
+    The body is drawn as two meshes rebuilt every frame from the geoms' poses: the skin
+    (every capsule and non-marker ball, plus the body-coloured twin of each dropped
+    marker; :class:`synth_data.body_mesh.Tessellation`) and the marker fans, coloured
+    per vertex. Two draws per frame instead of one per geom keep pyrender's per-draw
+    work (shader uniforms, lights, state) small.
 
     Parameters
     ----------
@@ -149,7 +160,7 @@ class CameraRenderer:
         body = [g for g, geom in enumerate(geoms) if geom["type"] != "plane"]
         skin = [g for g in body if g not in self.marker_geoms]
         # a body-coloured twin of every marker joins the skin when its drawing is dropped
-        self._skin = _Tessellation(trimesh, geoms, skin + self.marker_geoms)
+        self._skin = Tessellation(trimesh, geoms, skin + self.marker_geoms)
         self._skin_geoms = np.zeros(len(geoms), dtype=bool)
         self._skin_geoms[skin] = True
         skin_rgba = geoms[skin[0]]["rgba"] if skin else (1.0, 1.0, 1.0, 1.0)
@@ -176,7 +187,7 @@ class CameraRenderer:
         self.renderer = pyrender.OffscreenRenderer(width, height)
         self.size = (width, height)
         self.crop = bool(crop)
-        self._bounds = _bounding_spheres(geoms)
+        self._bounds = bounding_spheres(geoms)
 
     def _body_meshes(self, poses, dropped=None):
         """The skin and marker meshes of one frame.
@@ -203,7 +214,7 @@ class CameraRenderer:
                                      positions=positions, normals=normals,
                                      material=self._skin_material))
         if self.marker_geoms:
-            positions, faces, outside = _ball_fans(
+            positions, faces, outside = ball_fans(
                 poses[self.marker_geoms, :3, 3], self._ball_radii, eye=self._camera.center,
                 right=self._camera.R[0])
             shown = outside & ~in_skin[self.marker_geoms]
@@ -318,8 +329,8 @@ class CameraRenderer:
             return None
         x, y, z, radius = x[front], y[front], z[front], radius[front]
         (fx, _, cx), (_, fy, cy) = camera.matrix[:2]
-        u = fx * _tangent_extent(x, z, radius) + cx
-        v = fy * _tangent_extent(y, z, radius) + cy
+        u = fx * tangent_extent(x, z, radius) + cx
+        v = fy * tangent_extent(y, z, radius) + cy
         # pixel i covers [i - 0.5, i + 0.5) in OpenCV image coordinates
         x0, y0 = np.floor(np.array([u[0].min(), v[0].min()]) + 0.5).astype(int) - CROP_MARGIN_PX
         x1, y1 = np.floor(np.array([u[1].max(), v[1].max()]) + 0.5).astype(int) + (
@@ -347,163 +358,6 @@ class CameraRenderer:
 def _skin_material(pyrender, rgba):
     return pyrender.MetallicRoughnessMaterial(baseColorFactor=tuple(rgba), metallicFactor=0.0,
                                               roughnessFactor=0.8)
-
-
-def _tessellate(trimesh, geom):
-    """Vertices, vertex normals and faces of a ball or capsule in its own frame.
-
-    A capsule's axis is its local z, centred on the origin, as in MuJoCo.
-    """
-    radius = geom["size"][0]
-    if geom["type"] == "sphere":
-        mesh = trimesh.creation.icosphere(subdivisions=BALL_SUBDIVISIONS, radius=radius)
-    elif geom["type"] == "capsule":
-        around = _sections(radius)
-        mesh = trimesh.creation.capsule(height=2 * geom["size"][1], radius=radius,
-                                        count=(around // 2, around))
-    else:
-        raise InputError(f"geom {geom['name']!r}: type {geom['type']!r} cannot be rendered")
-    return mesh.vertices, mesh.vertex_normals, mesh.faces
-
-
-def _ball_fans(centres, radii, *, eye, right):
-    """Fans of triangles whose images are those of the balls, for an eye at ``eye``.
-
-    The image of a ball of radius ``r`` at distance ``d`` from the centre of projection
-    is bounded by the cone of rays tangent to it; they touch it on a circle of radius
-    ``r sqrt(1 - r^2 / d^2)`` centred ``r^2 / d`` in front of the ball's centre, in the
-    plane normal to the line of sight. A fan from the ball's nearest point (its apex,
-    which projects onto the centre's image) to a regular polygon inscribed in that circle
-    therefore covers the ball's image up to the polygon's chords -- in any pinhole
-    camera at ``eye``, whatever its orientation -- with depth exact at the apex and
-    never nearer than the ball's surface elsewhere (the fan lies inside the ball). A
-    constant-colour ball is drawn exactly so with one triangle per rim segment and none
-    facing away.
-
-    Parameters
-    ----------
-    centres : np.ndarray [shape=(M, 3)]
-    radii : np.ndarray [shape=(M,)]
-    eye : np.ndarray [shape=(3,)]
-        Centre of projection (world frame).
-    right : np.ndarray [shape=(3,)]
-        A unit direction off every line of sight that matters (the camera's image
-        x-axis), from which the rim's in-plane axes are built.
-
-    Returns
-    -------
-    positions : np.ndarray [shape=(M * (BALL_FAN_SEGMENTS + 1), 3), dtype=float32]
-        Each ball's apex, then its rim.
-    faces : np.ndarray [shape=(M * BALL_FAN_SEGMENTS, 3), dtype=int]
-        Ball by ball.
-    outside : np.ndarray [shape=(M,), dtype=bool]
-        The eye is outside the ball (else its fan is meaningless: leave it out).
-    """
-    n = BALL_FAN_SEGMENTS
-    sight = centres - eye
-    distance = np.linalg.norm(sight, axis=1)
-    ahead = sight / distance[:, None]
-    across = right - (ahead @ right)[:, None] * ahead
-    across /= np.maximum(np.linalg.norm(across, axis=1), 1e-12)[:, None]
-    up = np.cross(ahead, across)
-    ratio = np.minimum(radii / distance, 1.0)
-    rim_centre = centres - (radii * ratio)[:, None] * ahead
-    rim_radius = radii * np.sqrt(1.0 - ratio ** 2)
-    angle = 2.0 * np.pi * np.arange(n) / n
-    rim = rim_centre[:, None] + rim_radius[:, None, None] * (
-        np.cos(angle)[:, None] * across[:, None] + np.sin(angle)[:, None] * up[:, None])
-    apex = centres - radii[:, None] * ahead
-    positions = np.concatenate([apex[:, None], rim], axis=1).reshape(-1, 3)
-    k = np.arange(n)
-    fan = np.column_stack([np.zeros(n, dtype=int), 1 + k, 1 + (k + 1) % n])
-    faces = (fan[None] + (n + 1) * np.arange(len(centres))[:, None, None]).reshape(-1, 3)
-    return positions.astype(np.float32), faces, distance > radii
-
-
-def _sections(radius_m, *, least=8):
-    """Sides of the polygon whose chords stay within :data:`CHORD_GAP_M` of a circle.
-
-    A chord spanning ``2 pi / n`` of a circle of radius ``r`` lies ``r (1 - cos(pi / n))``
-    inside it at its middle; the smallest even ``n`` (at least ``least``) that keeps this
-    within the gap.
-    """
-    n = np.pi / np.arccos(max(1.0 - CHORD_GAP_M / radius_m, -1.0))
-    return max(least, 2 * int(np.ceil(n / 2)))
-
-
-class _Tessellation:
-    """Some geoms' tessellations in their own frames, stacked for one draw.
-
-    Parameters
-    ----------
-    trimesh : module
-    geoms : list of dict
-    members : list of int
-        Indices into ``geoms`` of the geoms to stack.
-
-    Attributes
-    ----------
-    vertices, normals : np.ndarray [shape=(V, 3)]
-        In each vertex's own geom frame.
-    faces : np.ndarray [shape=(F, 3), dtype=int]
-        Into the stacked vertices.
-    owner : np.ndarray [shape=(V,), dtype=int]
-    face_owner : np.ndarray [shape=(F,), dtype=int]
-        Geom index of each vertex and face.
-    """
-
-    def __init__(self, trimesh, geoms, members):
-        parts = [_tessellate(trimesh, geoms[g]) for g in members]
-        n_vertices = [len(v) for v, _, _ in parts]
-        offsets = np.cumsum([0, *n_vertices])[:-1]
-        self.vertices = np.concatenate([v for v, _, _ in parts] or [np.zeros((0, 3))])
-        self.normals = np.concatenate([n for _, n, _ in parts] or [np.zeros((0, 3))])
-        self.faces = np.concatenate([f + o for (_, _, f), o in zip(parts, offsets, strict=True)]
-                                    or [np.zeros((0, 3), dtype=int)])
-        self.owner = np.repeat(np.asarray(members, dtype=int), n_vertices)
-        self.face_owner = np.repeat(np.asarray(members, dtype=int), [len(f) for _, _, f in parts])
-
-    def posed(self, poses):
-        """World positions and normals (float32) under ``poses`` (G, 4, 4)."""
-        pose = poses[self.owner]
-        rotation = pose[:, :3, :3]
-        positions = np.einsum("vij,vj->vi", rotation, self.vertices) + pose[:, :3, 3]
-        normals = np.einsum("vij,vj->vi", rotation, self.normals)
-        return positions.astype(np.float32), normals.astype(np.float32)
-
-
-def _bounding_spheres(geoms):
-    """Spheres that hold every body geom: ``(geom index, offset along local z, radius)``.
-
-    A capsule is the union of the balls along its axis, so its two end-cap spheres bound
-    its image (the image of a convex hull is the hull of the images); a sphere is its own
-    bound. pyrender's tessellations lie inside these shapes. The floor is not the body's.
-    """
-    rows = []
-    for g, geom in enumerate(geoms):
-        radius = geom["size"][0]
-        if geom["type"] == "capsule":
-            rows += [(g, -geom["size"][1], radius), (g, geom["size"][1], radius)]
-        elif geom["type"] == "sphere":
-            rows.append((g, 0.0, radius))
-    geom, offset, radius = zip(*rows, strict=True) if rows else ((), (), ())
-    return np.array(geom, dtype=int), np.array(offset, dtype=float), np.array(radius, dtype=float)
-
-
-def _tangent_extent(lateral, depth, radius):
-    """``tan`` of the two angles a ball's tangent planes make with the optical axis.
-
-    For a ball in front of the camera (``depth > radius``), seen in the plane of the
-    optical axis and one image axis: ``atan2(lateral, depth) -+ asin(radius / distance)``.
-
-    Returns
-    -------
-    np.ndarray [shape=(2, N)]
-        Lower and upper bounds of ``lateral / depth`` over the ball.
-    """
-    centre = np.arctan2(lateral, depth)
-    half = np.arcsin(radius / np.hypot(lateral, depth))
-    return np.tan(np.stack([centre - half, centre + half]))
 
 
 def _composite(rgba, depth, floor_rgb, floor_depth):
