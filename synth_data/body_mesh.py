@@ -21,13 +21,13 @@ import numpy as np
 
 from synth_data.errors import InputError
 
-#: Largest gap between a curved surface and the chords of its tessellation (m): a third of
-#: a pixel 3 m from the default 640-pixel, 65-degree camera.
-CHORD_GAP_M = 0.002
+#: Largest gap between a curved surface and the chords of its tessellation (m): half a
+#: pixel 3 m from the default 640-pixel, 65-degree camera.
+CHORD_GAP_M = 0.003
 #: Icosphere subdivisions of a shaded (non-marker) ball: 80 faces.
 BALL_SUBDIVISIONS = 1
 #: Rim segments of the fan that draws a marker ball (see :func:`ball_fans`).
-BALL_FAN_SEGMENTS = 16
+BALL_FAN_SEGMENTS = 12
 
 
 def tessellate(trimesh, geom):
@@ -54,13 +54,15 @@ def ball_fans(centres, radii, *, eye, right):
     is bounded by the cone of rays tangent to it; they touch it on a circle of radius
     ``r sqrt(1 - r^2 / d^2)`` centred ``r^2 / d`` in front of the ball's centre, in the
     plane normal to the line of sight. A fan from the ball's nearest point (its apex,
-    which projects onto the centre's image) to a regular polygon inscribed in that circle
-    therefore covers the ball's image up to the polygon's chords -- in any pinhole
-    camera at ``eye``, whatever its orientation -- with depth exact at the apex and
-    never nearer than the ball's surface elsewhere (the fan lies inside the ball). A
-    constant-colour ball is drawn so with one triangle per rim segment and none facing
-    away; only a surface passing between the ball's front and the fan (through the ball)
-    shows where the ball would have hidden it.
+    which projects onto the centre's image) to a regular polygon of that circle's area,
+    centred on it in that plane, therefore covers the ball's image up to the polygon's
+    corners and chords (its outline crosses the circle's twice per side, so area and
+    centroid are unbiased) -- in any pinhole camera at ``eye``, whatever its orientation
+    -- with depth exact at the apex and, inside the ball's outline, never nearer than
+    its surface (the fan lies inside the ball there). A constant-colour ball is drawn so
+    with one triangle per rim segment and none facing away; only a surface passing
+    between the ball's front and the fan (through the ball) shows where the ball would
+    have hidden it.
 
     Parameters
     ----------
@@ -90,8 +92,9 @@ def ball_fans(centres, radii, *, eye, right):
     up = np.cross(ahead, across)
     ratio = np.minimum(radii / distance, 1.0)
     rim_centre = centres - (radii * ratio)[:, None] * ahead
-    rim_radius = radii * np.sqrt(1.0 - ratio ** 2)
     angle = 2.0 * np.pi * np.arange(n) / n
+    # the polygon of the circle's area: its outline crosses the circle's, unbiased
+    rim_radius = radii * np.sqrt(1.0 - ratio ** 2) * np.sqrt(2.0 * np.pi / (n * np.sin(angle[1])))
     rim = rim_centre[:, None] + rim_radius[:, None, None] * (
         np.cos(angle)[:, None] * across[:, None] + np.sin(angle)[:, None] * up[:, None])
     apex = centres - radii[:, None] * ahead

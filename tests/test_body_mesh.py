@@ -13,9 +13,9 @@ from synth_data.errors import InputError
 from synth_data.render import BACKGROUND_RGB, CameraRenderer, _import_pyrender
 from synth_data.rig import make_rig
 
-#: The rendered disc's area may fall short of the ball's exact image by its polygon's
-#: chords (2.6 % for 16 segments) plus the quantisation of antialiased coverage.
-DISC_AREA_TOLERANCE = 0.04
+#: The fan's polygon has the circle's area; the rendered disc's may differ by the
+#: quantisation of antialiased coverage and the perspective of the tangent plane.
+DISC_AREA_TOLERANCE = 0.02
 
 
 def test_sections_keep_every_chord_within_the_gap_and_no_more():
@@ -43,11 +43,11 @@ def test_ball_fan_rim_rays_are_tangent_and_the_apex_is_on_the_line_of_sight():
         assert np.allclose(apex / np.linalg.norm(apex), sight, atol=1e-6)
         assert np.isclose(np.linalg.norm(fan[0] - centre), radius, rtol=1e-5)
         rays = (fan[1:] - eye) / np.linalg.norm(fan[1:] - eye, axis=1)[:, None]
-        # distance from the ball's centre to each rim ray: the radius (tangent rays)
+        # distance from the ball's centre to each rim ray: the radius of the tangent cone,
+        # scaled by the factor that gives the rim polygon the tangent circle's area
         offsets = (centre - eye) - ((centre - eye) @ rays.T)[:, None] * rays
-        assert np.allclose(np.linalg.norm(offsets, axis=1), radius, rtol=1e-5)
-        # the fan lies inside the ball (never nearer to the eye than its surface)
-        assert np.all(np.linalg.norm(fan - centre, axis=1) <= radius * (1 + 1e-5))
+        equal_area = np.sqrt(2 * np.pi / (n * np.sin(2 * np.pi / n)))
+        assert np.allclose(np.linalg.norm(offsets, axis=1), equal_area * radius, rtol=1e-4)
     _, _, outside = ball_fans(eye[None] + 0.01, np.array([0.05]), eye=eye, right=right)
     assert not outside.any()  # the eye inside a ball: its fan is left out
 
