@@ -162,7 +162,10 @@ def bounding_spheres(geoms):
 
     A capsule is the union of the balls along its axis, so its two end-cap spheres bound
     its image (the image of a convex hull is the hull of the images); a sphere is its own
-    bound. pyrender's tessellations lie inside these shapes. The floor is not the body's.
+    bound. The tessellations lie inside these shapes; a marker fan's outline strays past
+    its ball's image by no more than the equal-area polygon's corners, a small fraction
+    of the image's radius (the renderer's crop margin covers it). The floor is not the
+    body's.
     """
     rows = []
     for g, geom in enumerate(geoms):
