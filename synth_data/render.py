@@ -2,14 +2,13 @@
 
 Each camera of the rig films the humanoid's geoms
 (:meth:`synth_data.humanoid.Humanoid.geoms` and their per-frame world poses) against a
-plain background over a grey floor. The body is lit and shaded (one key and one fill
-directional light from above, ambient light). Markers are emissive on a black, fully
-metallic base, coloured per vertex with ``(rgb / 255) ** 2.2``, which pyrender's shader
-turns into exactly the requested RGB (it adds the squared emissive factor, 1, multiplies
-by the vertex colour and applies a 1/2.2 gamma), antialiased only at their edges. To keep
-the lights' specular (Fresnel) term off them -- the output gamma would lift a zero
-channel by a few levels -- their normals point straight down, away from every light,
-and their surface is smooth (roughness 0.05), so the specular lobe is nil.
+plain background over a grey floor, through the studio's own shaders
+(:data:`SHADER_DIR`, handed to pyrender's shader program cache in place of its
+physically based ones). The body and floor are Lambertian (one key and one fill
+directional light from above, ambient light; the diffuse term of pyrender's shader
+without its specular lobe, whose per-pixel cost dominated the frame on llvmpipe).
+Markers are unlit, coloured per vertex with ``(rgb / 255) ** 2.2``, which the shader's
+1/2.2 output gamma turns into exactly the requested RGB, antialiased only at their edges.
 
 The body is two meshes rebuilt every frame from the geoms' poses
 (:mod:`synth_data.body_mesh`): the skin (capsules and shaded balls, tessellated no finer
@@ -72,6 +71,7 @@ import multiprocessing as mp
 import os
 import queue
 import signal
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -95,13 +95,10 @@ CROP_MARGIN_PX = 3
 #: and with it pyrender's offscreen framebuffer -- changes only now and then.
 CROP_STEP_PX = 32
 Z_NEAR_M, Z_FAR_M = 0.05, 30.0
+#: The studio's shaders (``mesh.vert``, ``mesh.frag``), used in place of pyrender's.
+SHADER_DIR = Path(__file__).with_name("shaders")
 FLOOR_SIZE_M = 12.0
 _PROGRESS_EVERY = 10
-#: Normal of every marker vertex (world frame): away from the lights, which all shine
-#: from above, so no diffuse or Fresnel term reaches the emissive colour.
-_UNLIT_NORMAL = (0.0, 0.0, -1.0)
-#: A smooth marker surface makes the specular lobe vanish for normals facing away.
-_MARKER_ROUGHNESS = 0.05
 
 
 def video_name(camera_name, *, lossless=False):
@@ -165,17 +162,14 @@ class CameraRenderer:
         self._skin_geoms[skin] = True
         skin_rgba = geoms[skin[0]]["rgba"] if skin else (1.0, 1.0, 1.0, 1.0)
         self._skin_material = _skin_material(pyrender, skin_rgba)
-        # Markers are emissive and coloured per vertex: pyrender's shader adds the
-        # squared emissive factor (1), multiplies by the vertex colour and applies a
-        # 1/2.2 gamma, so a vertex colour of rgb ** 2.2 renders exactly rgb.
-        self._marker_material = pyrender.MetallicRoughnessMaterial(
-            baseColorFactor=(0.0, 0.0, 0.0, 1.0), metallicFactor=1.0, doubleSided=True,
-            roughnessFactor=_MARKER_ROUGHNESS, emissiveFactor=(1.0, 1.0, 1.0))
+        # Markers are unlit and coloured per vertex: mesh.frag applies the 1/2.2 output
+        # gamma to a vertex colour, so rgb ** 2.2 renders exactly rgb. It reads no normal,
+        # but pyrender's program expects the attribute.
+        self._marker_material = pyrender.MetallicRoughnessMaterial(doubleSided=True)
         rgb = np.array([geoms[g]["rgba"][:3] for g in self.marker_geoms], dtype=float)
         colours = np.column_stack([rgb ** 2.2, np.ones(len(rgb))])
         self._fan_colours = np.repeat(colours, BALL_FAN_SEGMENTS + 1, axis=0).astype(np.float32)
-        self._fan_normals = np.tile(np.float32(_UNLIT_NORMAL),
-                                    (len(rgb) * (BALL_FAN_SEGMENTS + 1), 1))
+        self._fan_normals = np.zeros((len(rgb) * (BALL_FAN_SEGMENTS + 1), 3), dtype=np.float32)
         self._ball_radii = np.array([geoms[g]["size"][0] for g in self.marker_geoms], dtype=float)
         self.body_nodes = []  # the skin and the marker fans, added at the first frame
         key = pyrender.DirectionalLight(color=np.ones(3), intensity=2.5)
@@ -185,6 +179,10 @@ class CameraRenderer:
         self.camera_node = self.scene.add(pyrender.IntrinsicsCamera(
             1.0, 1.0, 0.0, 0.0, znear=Z_NEAR_M, zfar=Z_FAR_M))
         self.renderer = pyrender.OffscreenRenderer(width, height)
+        # pyrender's documented-by-use hook for own shaders: its program cache, pointed at
+        # SHADER_DIR (mesh.vert, mesh.frag) instead of pyrender's physically based ones
+        self.renderer._renderer._program_cache = pyrender.shader_program.ShaderProgramCache(
+            shader_dir=str(SHADER_DIR))
         self.size = (width, height)
         self.crop = bool(crop)
         self._bounds = bounding_spheres(geoms)
