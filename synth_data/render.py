@@ -1,6 +1,6 @@
-"""The studio's renderer: pyrender offscreen (headless EGL), one video per camera.
+"""The studio's renderer: pyrender offscreen (headless EGL), one camera's frames.
 
-Each camera of the rig films the humanoid's geoms
+A camera of the rig films the humanoid's geoms
 (:meth:`synth_data.humanoid.Humanoid.geoms` and their per-frame world poses) against a
 plain background over a grey floor, through the studio's own shaders
 (:data:`SHADER_DIR`, handed to pyrender's shader program cache in place of its
@@ -46,36 +46,22 @@ plane falls back to the full frame. Crop sizes are rounded up to multiples of
 reallocates its offscreen framebuffer whenever the viewport size changes, seldom has to;
 each frame's crop depends on that frame's poses alone.
 
-Frames stream to one video per camera (``mp4v`` ``.mp4``, or lossless FFV1 ``.mkv``);
-no more than one frame per camera is held in memory. Cameras are rendered in parallel
-worker processes, one EGL context each (``spawn`` start method, ``LP_NUM_THREADS=0`` per
-worker unless set), with a tqdm progress bar in the parent; workers ignore SIGINT and
-are terminated when the parent fails or is interrupted. With one worker the cameras are
-rendered in the calling process.
+Visibility is read from the rendered depth (:func:`marker_visibility`): a marker is
+visible when its centre projects inside the image and the depth buffer at that pixel is
+no nearer than the marker's front surface (minus ``DEPTH_TOLERANCE_M``) -- so
+self-occlusion by other limbs is real. :mod:`synth_data.videos` films every camera of a
+performance with this renderer.
 
-Degradations, drawn by the caller: ``dropped`` (C, T, M) marks marker drawings painted as
-body instead; ``noise_sigma`` adds Gaussian pixel noise (0-255 scale) from a per-camera
-seed. Visibility is read from the rendered depth: a marker is ``visible`` in a frame
-when its centre projects inside the image, the depth buffer at that pixel is no nearer
-than the marker's front surface (minus ``DEPTH_TOLERANCE_M``) and its drawing was not
-dropped -- so self-occlusion by other limbs is real.
-
-This module offers :func:`video_name`, :func:`render_views`, :func:`marker_visibility` and
-:class:`CameraRenderer`.
+This module offers :class:`CameraRenderer` and :func:`marker_visibility`.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import multiprocessing as mp
 import os
-import queue
-import signal
 from pathlib import Path
 
 import cv2
 import numpy as np
-from tqdm import tqdm
 
 from synth_data.body_mesh import (
     BALL_FAN_SEGMENTS,
@@ -98,12 +84,6 @@ Z_NEAR_M, Z_FAR_M = 0.05, 30.0
 #: The studio's shaders (``mesh.vert``, ``mesh.frag``), used in place of pyrender's.
 SHADER_DIR = Path(__file__).with_name("shaders")
 FLOOR_SIZE_M = 12.0
-_PROGRESS_EVERY = 10
-
-
-def video_name(camera_name, *, lossless=False):
-    """File name of a camera's video: ``camNN.mp4`` (mp4v) or ``camNN.mkv`` (FFV1)."""
-    return f"{camera_name}.mkv" if lossless else f"{camera_name}.mp4"
 
 
 def _import_pyrender():
@@ -158,8 +138,7 @@ class CameraRenderer:
         skin = [g for g in body if g not in self.marker_geoms]
         # a body-coloured twin of every marker joins the skin when its drawing is dropped
         self._skin = Tessellation(trimesh, geoms, skin + self.marker_geoms)
-        self._skin_geoms = np.zeros(len(geoms), dtype=bool)
-        self._skin_geoms[skin] = True
+        self._skin_geoms = np.isin(np.arange(len(geoms)), skin)
         skin_rgba = geoms[skin[0]]["rgba"] if skin else (1.0, 1.0, 1.0, 1.0)
         self._skin_material = _skin_material(pyrender, skin_rgba)
         # Markers are unlit and coloured per vertex: mesh.frag applies the 1/2.2 output
@@ -172,10 +151,9 @@ class CameraRenderer:
         self._fan_normals = np.zeros((len(rgb) * (BALL_FAN_SEGMENTS + 1), 3), dtype=np.float32)
         self._ball_radii = np.array([geoms[g]["size"][0] for g in self.marker_geoms], dtype=float)
         self.body_nodes = []  # the skin and the marker fans, added at the first frame
-        key = pyrender.DirectionalLight(color=np.ones(3), intensity=2.5)
-        fill = pyrender.DirectionalLight(color=np.ones(3), intensity=1.0)
-        self.scene.add(key, pose=_light_pose(elevation_deg=55, azimuth_deg=30))
-        self.scene.add(fill, pose=_light_pose(elevation_deg=25, azimuth_deg=210))
+        for intensity, elevation, azimuth in ((2.5, 55, 30), (1.0, 25, 210)):  # key, fill
+            self.scene.add(pyrender.DirectionalLight(color=np.ones(3), intensity=intensity),
+                           pose=_light_pose(elevation_deg=elevation, azimuth_deg=azimuth))
         self.camera_node = self.scene.add(pyrender.IntrinsicsCamera(
             1.0, 1.0, 0.0, 0.0, znear=Z_NEAR_M, zfar=Z_FAR_M))
         self.renderer = pyrender.OffscreenRenderer(width, height)
@@ -420,151 +398,3 @@ def marker_visibility(depth, camera, markers, radius_m):
     inside &= (px[:, 0] >= 0) & (px[:, 0] < w) & (px[:, 1] >= 0) & (px[:, 1] < h)
     d = depth[np.clip(px[:, 1], 0, h - 1), np.clip(px[:, 0], 0, w - 1)]
     return inside & (d > 0) & (d >= z - radius_m - DEPTH_TOLERANCE_M)
-
-
-# ---------------------------------------------------------------------- workers
-_STATE = {}
-
-
-def _init_worker(progress_queue):
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    os.environ.setdefault("LP_NUM_THREADS", "0")  # llvmpipe rasterises in this thread
-    _STATE["queue"] = progress_queue
-
-
-def _render_camera(job):
-    """Render one camera's video; returns its visibility (T, M)."""
-    renderer = _STATE.get("renderer")
-    if renderer is None or renderer.size != tuple(job["camera"].size):
-        if renderer is not None:
-            renderer.close()
-        renderer = CameraRenderer(job["geoms"], width=job["camera"].size[0],
-                                  height=job["camera"].size[1], marker_geoms=job["marker_geoms"])
-        _STATE["renderer"] = renderer
-    camera, poses, dropped = job["camera"], job["poses"], job["dropped"]
-    rng = np.random.default_rng(job["noise_seed"])
-    fourcc = cv2.VideoWriter_fourcc(*("FFV1" if job["lossless"] else "mp4v"))
-    writer = cv2.VideoWriter(str(job["path"]), fourcc, float(job["fps"]), tuple(camera.size))
-    if not writer.isOpened():
-        raise WorldError(f"{job['path']}: OpenCV cannot open a video writer "
-                              f"({'FFV1' if job['lossless'] else 'mp4v'})")
-    renderer.set_camera(camera)
-    visible = np.zeros(dropped.shape, dtype=bool)
-    q = _STATE.get("queue")
-    try:
-        for t in range(len(poses)):
-            rgb, depth = renderer.render(poses[t], dropped=dropped[t])
-            visible[t] = marker_visibility(depth, camera, job["markers"][t], job["radius_m"])
-            visible[t] &= ~dropped[t]
-            frame = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
-            if job["noise_sigma"] > 0:
-                noisy = frame + rng.normal(0.0, job["noise_sigma"], frame.shape)
-                frame = np.clip(np.round(noisy), 0, 255).astype(np.uint8)
-            writer.write(frame)
-            if q is not None and (t + 1) % _PROGRESS_EVERY == 0:
-                q.put(_PROGRESS_EVERY)
-    finally:
-        writer.release()
-    if q is not None:
-        q.put(len(poses) % _PROGRESS_EVERY)
-    return visible
-
-
-def render_views(geoms, poses, markers, cameras, out_dir, *, fps, marker_geoms, radius_m,
-                 lossless=False, noise_sigma=0.0, dropped=None, seed=0, workers=None,
-                 progress=True):
-    """Render every camera's video of a performance.
-
-    Parameters
-    ----------
-    geoms : list of dict
-        From :meth:`synth_data.humanoid.Humanoid.geoms`.
-    poses : np.ndarray [shape=(T, G, 4, 4)]
-        Geom world poses per frame.
-    markers : np.ndarray [shape=(T, M, 3)]
-        Marker centres per frame (m), for visibility.
-    cameras : synth_data.rig.Rig
-    out_dir : Path
-        Folder the videos are written to (:func:`video_name`).
-    fps : float
-    marker_geoms : list of int
-        Geom index of each marker.
-    radius_m : float
-        Marker radius.
-    lossless : bool
-    noise_sigma : float
-    dropped : np.ndarray [shape=(C, T, M), dtype=bool], optional
-    seed : int or np.random.SeedSequence
-        Root of the per-camera noise streams.
-    workers : int, optional
-        Worker processes; default ``min(2, os.cpu_count(), C)``. With 1 the cameras are
-        rendered in this process.
-    progress : bool
-
-    Returns
-    -------
-    visible : np.ndarray [shape=(C, T, M), dtype=bool]
-    """
-    T, M = markers.shape[:2]
-    C = len(cameras)
-    if dropped is None:
-        dropped = np.zeros((C, T, M), dtype=bool)
-    seeds = np.random.SeedSequence(seed).spawn(C) if not isinstance(
-        seed, np.random.SeedSequence) else seed.spawn(C)
-    jobs = [{"geoms": geoms, "poses": poses, "markers": markers, "camera": cam,
-             "path": out_dir / video_name(cam.name, lossless=lossless), "fps": fps,
-             "marker_geoms": list(marker_geoms), "radius_m": radius_m, "lossless": lossless,
-             "noise_sigma": float(noise_sigma), "dropped": dropped[c], "noise_seed": seeds[c]}
-            for c, cam in enumerate(cameras)]
-    workers = min(C, workers or min(2, os.cpu_count() or 1))
-    bar = tqdm(total=C * T, unit="view", desc="render", disable=not progress, leave=False)
-    try:
-        if workers <= 1:
-            return _render_here(jobs, bar)
-        return _render_pool(jobs, bar, workers)
-    finally:
-        bar.close()
-
-
-def _render_here(jobs, bar):
-    results = []
-    try:
-        for job in jobs:
-            results.append(_render_camera(job))
-            bar.update(len(job["poses"]))
-    finally:
-        if "renderer" in _STATE:
-            _STATE.pop("renderer").close()
-    return np.stack(results)
-
-
-def _render_pool(jobs, bar, workers):
-    ctx = mp.get_context("spawn")
-    progress_queue = ctx.Queue()
-    pool = cf.ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
-                                  initargs=(progress_queue,))
-    try:
-        futures = [pool.submit(_render_camera, job) for job in jobs]
-        pending = set(futures)
-        while pending:
-            done, pending = cf.wait(pending, timeout=0.2, return_when=cf.FIRST_EXCEPTION)
-            _drain(progress_queue, bar)
-            for f in done:
-                f.result()  # re-raises a worker's error (or BrokenProcessPool if one died)
-        return np.stack([f.result() for f in futures])
-    except BaseException:
-        # An error or Ctrl-C: stop the workers now rather than after their current camera.
-        # The executor has no public way to do this before Python 3.14 (terminate_workers).
-        for process in list(getattr(pool, "_processes", {}).values()):
-            process.terminate()
-        raise
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
-
-
-def _drain(progress_queue, bar):
-    while True:
-        try:
-            bar.update(progress_queue.get_nowait())
-        except queue.Empty:
-            return

@@ -21,7 +21,7 @@ the preset's camera count and image size when None); joint and marker truth come
 MuJoCo (:class:`synth_data.humanoid.Humanoid`). ``markers2d.npz`` holds ``uv``
 (C, T, M, 2), the projections of MuJoCo's marker centres by ``cv2.projectPoints`` of the
 world's rig (NaN behind a camera), ``visible`` (C, T, M) from the rendered depth and the
-drawing (see :mod:`synth_data.render`) and ``dropped`` (C, T, M), the drawings painted
+drawing (see :mod:`synth_data.videos`) and ``dropped`` (C, T, M), the drawings painted
 as body.
 
 Atomicity: everything is written into a hidden sibling folder ``.NAME.partial-*`` of
@@ -53,9 +53,9 @@ import synth_data
 from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError, WorldError
 from synth_data.humanoid import Humanoid
-from synth_data.render import render_views, video_name
 from synth_data.rig import make_rig
 from synth_data.skeleton import Skeleton
+from synth_data.videos import render_views, video_name
 
 TAKE_SCHEMA = 1
 WORLD_SCHEMA = 1
@@ -225,7 +225,7 @@ def write_take(performance, out, *, preset, seed, rng, force=False, workers=None
     force : bool
         Replace an existing take.
     workers : int, optional
-        Render processes (see :func:`synth_data.render.render_views`).
+        Render processes (see :func:`synth_data.videos.render_views`).
     progress : bool
 
     Returns

@@ -15,11 +15,11 @@ from synth_data.render import (
     Z_NEAR_M,
     CameraRenderer,
     marker_visibility,
-    render_views,
 )
 from synth_data.rig import Camera, Rig, gl_intrinsics, gl_pose, look_at, make_rig
 from synth_data.scenarios import generate
 from synth_data.skeleton import Skeleton
+from synth_data.videos import render_views
 
 #: cv2.projectPoints of cameras.toml vs rendered marker centroids (issue 2 target).
 PROJECTION_MEDIAN_PX = 0.5

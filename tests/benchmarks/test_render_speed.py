@@ -32,9 +32,10 @@ import pytest
 
 from synth_data.bodies import default_body_spec
 from synth_data.humanoid import Humanoid
-from synth_data.render import CameraRenderer, render_views
+from synth_data.render import CameraRenderer
 from synth_data.rig import make_rig
 from synth_data.skeleton import Skeleton
+from synth_data.videos import render_views
 
 N_FRAMES = 30
 DANCEBENCH = Path(sys.executable).with_name("dancebench")
