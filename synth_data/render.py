@@ -1,15 +1,25 @@
-"""The studio's renderer: pyrender offscreen (headless EGL), one video per camera.
+"""The studio's renderer: pyrender offscreen (headless EGL), one camera's frames.
 
-Each camera of the rig films the humanoid's geoms
+A camera of the rig films the humanoid's geoms
 (:meth:`synth_data.humanoid.Humanoid.geoms` and their per-frame world poses) against a
-plain background over a grey floor. The body is lit and shaded (one key and one fill
-directional light from above, ambient light); markers are emissive on a black, fully
-metallic base with ``emissiveFactor = (rgb / 255) ** 1.1``, which pyrender's shader
-turns into exactly the requested RGB (pyrender squares the emissive factor and applies a
-1/2.2 gamma), antialiased only at their edges. To keep the lights' specular (Fresnel)
-term off them -- the output gamma would lift a zero channel by a few levels -- marker
-balls are posed without rotation, their vertex normals point straight down, away from
-every light, and their surface is smooth (roughness 0.05), so the specular lobe is nil.
+plain background over a grey floor, through the studio's own shaders
+(:data:`SHADER_DIR`, handed to pyrender's shader program cache in place of its
+physically based ones). The body and floor are Lambertian (one key and one fill
+directional light from above, ambient light; the diffuse term of pyrender's shader
+without its specular lobe, whose per-pixel cost dominated the frame on llvmpipe).
+Markers are unlit, coloured per vertex with ``(rgb / 255) ** 2.2``, which the shader's
+1/2.2 output gamma turns into exactly the requested RGB, antialiased only at their edges.
+
+The body is two meshes rebuilt every frame from the geoms' poses
+(:mod:`synth_data.body_mesh`): the skin (capsules and shaded balls, tessellated no finer
+than their image needs) and the markers. A marker ball, being one flat colour, is drawn
+as a fan of triangles facing the camera whose outline is the ball's exact image up to
+its chords (:func:`synth_data.body_mesh.ball_fans`). The picture is that of the ball,
+except where another geom passes through the ball's front half (the world has no
+collisions, so limbs may interpenetrate): the fan lies inside the ball and shows such a
+geom where the ball's surface would have hidden it. Two draws a frame, and triangles no
+smaller than the image needs, keep pyrender's per-draw work and llvmpipe's per-triangle
+shading small.
 
 The floor and background are static, so each camera renders them once (its backdrop);
 every frame then renders the body alone over a transparent background and lays it over
@@ -36,36 +46,30 @@ plane falls back to the full frame. Crop sizes are rounded up to multiples of
 reallocates its offscreen framebuffer whenever the viewport size changes, seldom has to;
 each frame's crop depends on that frame's poses alone.
 
-Frames stream to one video per camera (``mp4v`` ``.mp4``, or lossless FFV1 ``.mkv``);
-no more than one frame per camera is held in memory. Cameras are rendered in parallel
-worker processes, one EGL context each (``spawn`` start method, ``LP_NUM_THREADS=0`` per
-worker unless set), with a tqdm progress bar in the parent; workers ignore SIGINT and
-are terminated when the parent fails or is interrupted. With one worker the cameras are
-rendered in the calling process.
+Visibility is read from the rendered depth (:func:`marker_visibility`): a marker is
+visible when its centre projects inside the image and the depth buffer at that pixel is
+no nearer than the marker's front surface (minus ``DEPTH_TOLERANCE_M``) -- so
+self-occlusion by other limbs is real. :mod:`synth_data.videos` films every camera of a
+performance with this renderer.
 
-Degradations, drawn by the caller: ``dropped`` (C, T, M) marks marker drawings painted as
-body instead; ``noise_sigma`` adds Gaussian pixel noise (0-255 scale) from a per-camera
-seed. Visibility is read from the rendered depth: a marker is ``visible`` in a frame
-when its centre projects inside the image, the depth buffer at that pixel is no nearer
-than the marker's front surface (minus ``DEPTH_TOLERANCE_M``) and its drawing was not
-dropped -- so self-occlusion by other limbs is real.
-
-This module offers :func:`video_name`, :func:`render_views`, :func:`marker_visibility` and
-:class:`CameraRenderer`.
+This module offers :class:`CameraRenderer` and :func:`marker_visibility`.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import multiprocessing as mp
 import os
-import queue
-import signal
+from pathlib import Path
 
 import cv2
 import numpy as np
-from tqdm import tqdm
 
+from synth_data.body_mesh import (
+    BALL_FAN_SEGMENTS,
+    Tessellation,
+    ball_fans,
+    bounding_spheres,
+    tangent_extent,
+)
 from synth_data.errors import InputError, WorldError
 from synth_data.rig import gl_intrinsics, gl_pose
 
@@ -77,18 +81,9 @@ CROP_MARGIN_PX = 3
 #: and with it pyrender's offscreen framebuffer -- changes only now and then.
 CROP_STEP_PX = 32
 Z_NEAR_M, Z_FAR_M = 0.05, 30.0
+#: The studio's shaders (``mesh.vert``, ``mesh.frag``), used in place of pyrender's.
+SHADER_DIR = Path(__file__).with_name("shaders")
 FLOOR_SIZE_M = 12.0
-_PROGRESS_EVERY = 10
-#: Normal of every marker vertex (world frame): away from the lights, which all shine
-#: from above, so no diffuse or Fresnel term reaches the emissive colour.
-_UNLIT_NORMAL = (0.0, 0.0, -1.0)
-#: A smooth marker surface makes the specular lobe vanish for normals facing away.
-_MARKER_ROUGHNESS = 0.05
-
-
-def video_name(camera_name, *, lossless=False):
-    """File name of a camera's video: ``camNN.mp4`` (mp4v) or ``camNN.mkv`` (FFV1)."""
-    return f"{camera_name}.mkv" if lossless else f"{camera_name}.mp4"
 
 
 def _import_pyrender():
@@ -108,6 +103,12 @@ def _import_pyrender():
 class CameraRenderer:
     """One offscreen GL context with the humanoid's scene.
 
+    The body is drawn as two meshes rebuilt every frame from the geoms' poses: the skin
+    (every capsule and non-marker ball, plus the body-coloured twin of each dropped
+    marker; :class:`synth_data.body_mesh.Tessellation`) and the marker fans, coloured
+    per vertex. Two draws per frame instead of one per geom keep pyrender's per-draw
+    work (shader uniforms, lights, state) small.
+
     Parameters
     ----------
     geoms : list of dict
@@ -126,55 +127,82 @@ class CameraRenderer:
         self._pyrender = pyrender
         self.scene = pyrender.Scene(bg_color=(*BACKGROUND_RGB, 1.0),
                                     ambient_light=(0.35, 0.35, 0.35))
-        self.nodes, self.hidden = [], {}
-        self.floor = [g for g, geom in enumerate(geoms) if geom["type"] == "plane"]
-        skin = None
-        for g, geom in enumerate(geoms):
-            mesh = self._trimesh(trimesh, geom)
-            if g in marker_geoms:
-                mesh.vertex_normals = np.tile(_UNLIT_NORMAL, (len(mesh.vertices), 1))
-                rgb = np.asarray(geom["rgba"][:3])
-                material = pyrender.MetallicRoughnessMaterial(
-                    baseColorFactor=(0.0, 0.0, 0.0, 1.0), metallicFactor=1.0,
-                    roughnessFactor=_MARKER_ROUGHNESS, emissiveFactor=tuple(rgb ** 1.1))
-            else:
-                material = pyrender.MetallicRoughnessMaterial(
-                    baseColorFactor=tuple(geom["rgba"]), metallicFactor=0.0,
-                    roughnessFactor=0.8)
-                if geom["type"] == "capsule":
-                    skin = material
-            self.nodes.append(self.scene.add(pyrender.Mesh.from_trimesh(mesh, material=material,
-                                                                        smooth=True)))
-        # a body-coloured twin of every marker, shown when its drawing is dropped
-        for g in marker_geoms:
-            twin = pyrender.Mesh.from_trimesh(self._trimesh(trimesh, geoms[g]),
-                                              material=skin, smooth=True)
-            twin.is_visible = False
-            self.hidden[g] = (self.scene.add(twin), twin)
-        key = pyrender.DirectionalLight(color=np.ones(3), intensity=2.5)
-        fill = pyrender.DirectionalLight(color=np.ones(3), intensity=1.0)
-        self.scene.add(key, pose=_light_pose(elevation_deg=55, azimuth_deg=30))
-        self.scene.add(fill, pose=_light_pose(elevation_deg=25, azimuth_deg=210))
+        planes = [g for g, geom in enumerate(geoms) if geom["type"] == "plane"]
+        floor = trimesh.creation.box(extents=(FLOOR_SIZE_M, FLOOR_SIZE_M, 0.02))
+        floor.apply_translation((0.0, 0.0, -0.01))  # top face at z = 0
+        self.floor_node = self.scene.add(pyrender.Mesh.from_trimesh(
+            floor, material=_skin_material(pyrender, geoms[planes[0]]["rgba"]), smooth=True,
+            is_visible=False)) if planes else None
+        self.marker_geoms = list(marker_geoms)
+        body = [g for g, geom in enumerate(geoms) if geom["type"] != "plane"]
+        skin = [g for g in body if g not in self.marker_geoms]
+        # a body-coloured twin of every marker joins the skin when its drawing is dropped
+        self._skin = Tessellation(trimesh, geoms, skin + self.marker_geoms)
+        self._skin_geoms = np.isin(np.arange(len(geoms)), skin)
+        skin_rgba = geoms[skin[0]]["rgba"] if skin else (1.0, 1.0, 1.0, 1.0)
+        self._skin_material = _skin_material(pyrender, skin_rgba)
+        # Markers are unlit and coloured per vertex: mesh.frag applies the 1/2.2 output
+        # gamma to a vertex colour, so rgb ** 2.2 renders exactly rgb. It reads no normal,
+        # but pyrender's program expects the attribute.
+        self._marker_material = pyrender.MetallicRoughnessMaterial(doubleSided=True)
+        rgb = np.array([geoms[g]["rgba"][:3] for g in self.marker_geoms], dtype=float)
+        colours = np.column_stack([rgb ** 2.2, np.ones(len(rgb))])
+        self._fan_colours = np.repeat(colours, BALL_FAN_SEGMENTS + 1, axis=0).astype(np.float32)
+        self._fan_normals = np.zeros((len(rgb) * (BALL_FAN_SEGMENTS + 1), 3), dtype=np.float32)
+        self._ball_radii = np.array([geoms[g]["size"][0] for g in self.marker_geoms], dtype=float)
+        self.body_nodes = []  # the skin and the marker fans, added at the first frame
+        for intensity, elevation, azimuth in ((2.5, 55, 30), (1.0, 25, 210)):  # key, fill
+            self.scene.add(pyrender.DirectionalLight(color=np.ones(3), intensity=intensity),
+                           pose=_light_pose(elevation_deg=elevation, azimuth_deg=azimuth))
         self.camera_node = self.scene.add(pyrender.IntrinsicsCamera(
             1.0, 1.0, 0.0, 0.0, znear=Z_NEAR_M, zfar=Z_FAR_M))
-        self.marker_geoms = list(marker_geoms)
         self.renderer = pyrender.OffscreenRenderer(width, height)
+        # pyrender's documented-by-use hook for own shaders: its program cache, pointed at
+        # SHADER_DIR (mesh.vert, mesh.frag) instead of pyrender's physically based ones
+        self.renderer._renderer._program_cache = pyrender.shader_program.ShaderProgramCache(
+            shader_dir=str(SHADER_DIR))
         self.size = (width, height)
         self.crop = bool(crop)
-        self._bounds = _bounding_spheres(geoms)
+        self._bounds = bounding_spheres(geoms)
 
-    @staticmethod
-    def _trimesh(trimesh, geom):
-        size = geom["size"]
-        if geom["type"] == "plane":
-            mesh = trimesh.creation.box(extents=(FLOOR_SIZE_M, FLOOR_SIZE_M, 0.02))
-            mesh.apply_translation((0.0, 0.0, -0.01))  # top face at z = 0
-            return mesh
-        if geom["type"] == "sphere":
-            return trimesh.creation.icosphere(subdivisions=2, radius=size[0])
-        if geom["type"] == "capsule":
-            return trimesh.creation.capsule(height=2 * size[1], radius=size[0], count=(16, 16))
-        raise InputError(f"geom {geom['name']!r}: type {geom['type']!r} cannot be rendered")
+    def _body_meshes(self, poses, dropped=None):
+        """The skin and marker meshes of one frame.
+
+        Parameters
+        ----------
+        poses : np.ndarray [shape=(G, 4, 4)]
+        dropped : np.ndarray [shape=(M,), dtype=bool], optional
+            Markers drawn as body (their twin joins the skin, their ball is left out).
+
+        Returns
+        -------
+        list of pyrender.Mesh
+            The skin (if the body has any) and the marker fans (if it has markers); a mesh
+            with no face to draw in this frame keeps its faces but is hidden.
+        """
+        in_skin = self._skin_geoms.copy()
+        if dropped is not None:
+            in_skin[np.asarray(self.marker_geoms, dtype=int)[np.asarray(dropped, bool)]] = True
+        meshes = []
+        if self._skin.faces.size:
+            positions, normals = self._skin.posed(poses)
+            meshes.append(self._mesh(self._skin.faces, in_skin[self._skin.face_owner],
+                                     positions=positions, normals=normals,
+                                     material=self._skin_material))
+        if self.marker_geoms:
+            positions, faces, outside = ball_fans(
+                poses[self.marker_geoms, :3, 3], self._ball_radii, eye=self._camera.center,
+                right=self._camera.R[0])
+            shown = outside & ~in_skin[self.marker_geoms]
+            meshes.append(self._mesh(faces, shown[np.arange(len(faces)) // BALL_FAN_SEGMENTS],
+                                     positions=positions, normals=self._fan_normals,
+                                     color_0=self._fan_colours, material=self._marker_material))
+        return meshes
+
+    def _mesh(self, faces, keep, **arrays):
+        shown = faces[keep]
+        primitive = self._pyrender.Primitive(indices=shown if len(shown) else faces, **arrays)
+        return self._pyrender.Mesh([primitive], is_visible=len(shown) > 0)
 
     def set_camera(self, camera):
         """Aim the renderer's camera like a :class:`~synth_data.rig.Camera`."""
@@ -191,19 +219,17 @@ class CameraRenderer:
 
     def _render_backdrop(self):
         """The static floor and background seen by this camera, rendered once."""
-        shown = {n: n.mesh.is_visible for n in self.scene.mesh_nodes}
-        for node in shown:
+        for node in self.body_nodes:
             node.mesh.is_visible = False
-        for g in self.floor:
-            self.nodes[g].mesh.is_visible = True
+        if self.floor_node is not None:
+            self.floor_node.mesh.is_visible = True
         self.scene.bg_color = (*BACKGROUND_RGB, 1.0)
-        rgb, depth = self.renderer.render(self.scene)
-        for node, visible in shown.items():
-            node.mesh.is_visible = visible
-        for g in self.floor:
-            self.nodes[g].mesh.is_visible = False
-        self.scene.bg_color = (0.0, 0.0, 0.0, 0.0)
-        return rgb, depth
+        try:
+            return self.renderer.render(self.scene)
+        finally:
+            if self.floor_node is not None:
+                self.floor_node.mesh.is_visible = False
+            self.scene.bg_color = (0.0, 0.0, 0.0, 0.0)
 
     def render(self, poses, *, dropped=None):
         """Render one frame.
@@ -221,22 +247,17 @@ class CameraRenderer:
         depth : np.ndarray [shape=(H, W)]
             Distance along the optical axis (m); 0 where nothing was drawn.
         """
-        for node, pose in zip(self.nodes, poses, strict=True):
-            self.scene.set_pose(node, pose)
-        for m, g in enumerate(self.marker_geoms):
-            ball = np.eye(4)  # a sphere needs no rotation; keep its normals pointing down
-            ball[:3, 3] = poses[g][:3, 3]
-            self.scene.set_pose(self.nodes[g], ball)
-            node, twin = self.hidden[g]
-            hide = dropped is not None and bool(dropped[m])
-            self.nodes[g].mesh.is_visible = not hide
-            twin.is_visible = hide
-            self.scene.set_pose(node, poses[g])
+        poses = np.asarray(poses)
         floor_rgb, floor_depth = self._backdrop
         rgb, depth = floor_rgb.copy(), floor_depth.copy()
         box = self.body_box(poses) if self.crop else (0, 0, *self.size)
         if box is None:
             return rgb, depth  # the body is wholly outside this camera's view
+        meshes = self._body_meshes(poses, dropped)
+        if not self.body_nodes:
+            self.body_nodes = [self.scene.add(mesh) for mesh in meshes]
+        for node, mesh in zip(self.body_nodes, meshes, strict=True):
+            node.mesh = mesh  # pyrender uploads the new one and frees the last
         x0, y0, w, h = self._crop(box)
         cam = self.camera_node.camera
         cam.cx, cam.cy = self._principal[0] - x0, self._principal[1] - y0
@@ -284,8 +305,8 @@ class CameraRenderer:
             return None
         x, y, z, radius = x[front], y[front], z[front], radius[front]
         (fx, _, cx), (_, fy, cy) = camera.matrix[:2]
-        u = fx * _tangent_extent(x, z, radius) + cx
-        v = fy * _tangent_extent(y, z, radius) + cy
+        u = fx * tangent_extent(x, z, radius) + cx
+        v = fy * tangent_extent(y, z, radius) + cy
         # pixel i covers [i - 0.5, i + 0.5) in OpenCV image coordinates
         x0, y0 = np.floor(np.array([u[0].min(), v[0].min()]) + 0.5).astype(int) - CROP_MARGIN_PX
         x1, y1 = np.floor(np.array([u[1].max(), v[1].max()]) + 0.5).astype(int) + (
@@ -310,38 +331,9 @@ class CameraRenderer:
         self.renderer.delete()
 
 
-def _bounding_spheres(geoms):
-    """Spheres that hold every body geom: ``(geom index, offset along local z, radius)``.
-
-    A capsule is the union of the balls along its axis, so its two end-cap spheres bound
-    its image (the image of a convex hull is the hull of the images); a sphere is its own
-    bound. pyrender's tessellations lie inside these shapes. The floor is not the body's.
-    """
-    rows = []
-    for g, geom in enumerate(geoms):
-        radius = geom["size"][0]
-        if geom["type"] == "capsule":
-            rows += [(g, -geom["size"][1], radius), (g, geom["size"][1], radius)]
-        elif geom["type"] == "sphere":
-            rows.append((g, 0.0, radius))
-    geom, offset, radius = zip(*rows, strict=True) if rows else ((), (), ())
-    return np.array(geom, dtype=int), np.array(offset, dtype=float), np.array(radius, dtype=float)
-
-
-def _tangent_extent(lateral, depth, radius):
-    """``tan`` of the two angles a ball's tangent planes make with the optical axis.
-
-    For a ball in front of the camera (``depth > radius``), seen in the plane of the
-    optical axis and one image axis: ``atan2(lateral, depth) -+ asin(radius / distance)``.
-
-    Returns
-    -------
-    np.ndarray [shape=(2, N)]
-        Lower and upper bounds of ``lateral / depth`` over the ball.
-    """
-    centre = np.arctan2(lateral, depth)
-    half = np.arcsin(radius / np.hypot(lateral, depth))
-    return np.tan(np.stack([centre - half, centre + half]))
+def _skin_material(pyrender, rgba):
+    return pyrender.MetallicRoughnessMaterial(baseColorFactor=tuple(rgba), metallicFactor=0.0,
+                                              roughnessFactor=0.8)
 
 
 def _composite(rgba, depth, floor_rgb, floor_depth):
@@ -406,151 +398,3 @@ def marker_visibility(depth, camera, markers, radius_m):
     inside &= (px[:, 0] >= 0) & (px[:, 0] < w) & (px[:, 1] >= 0) & (px[:, 1] < h)
     d = depth[np.clip(px[:, 1], 0, h - 1), np.clip(px[:, 0], 0, w - 1)]
     return inside & (d > 0) & (d >= z - radius_m - DEPTH_TOLERANCE_M)
-
-
-# ---------------------------------------------------------------------- workers
-_STATE = {}
-
-
-def _init_worker(progress_queue):
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    os.environ.setdefault("LP_NUM_THREADS", "0")  # llvmpipe rasterises in this thread
-    _STATE["queue"] = progress_queue
-
-
-def _render_camera(job):
-    """Render one camera's video; returns its visibility (T, M)."""
-    renderer = _STATE.get("renderer")
-    if renderer is None or renderer.size != tuple(job["camera"].size):
-        if renderer is not None:
-            renderer.close()
-        renderer = CameraRenderer(job["geoms"], width=job["camera"].size[0],
-                                  height=job["camera"].size[1], marker_geoms=job["marker_geoms"])
-        _STATE["renderer"] = renderer
-    camera, poses, dropped = job["camera"], job["poses"], job["dropped"]
-    rng = np.random.default_rng(job["noise_seed"])
-    fourcc = cv2.VideoWriter_fourcc(*("FFV1" if job["lossless"] else "mp4v"))
-    writer = cv2.VideoWriter(str(job["path"]), fourcc, float(job["fps"]), tuple(camera.size))
-    if not writer.isOpened():
-        raise WorldError(f"{job['path']}: OpenCV cannot open a video writer "
-                              f"({'FFV1' if job['lossless'] else 'mp4v'})")
-    renderer.set_camera(camera)
-    visible = np.zeros(dropped.shape, dtype=bool)
-    q = _STATE.get("queue")
-    try:
-        for t in range(len(poses)):
-            rgb, depth = renderer.render(poses[t], dropped=dropped[t])
-            visible[t] = marker_visibility(depth, camera, job["markers"][t], job["radius_m"])
-            visible[t] &= ~dropped[t]
-            frame = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
-            if job["noise_sigma"] > 0:
-                noisy = frame + rng.normal(0.0, job["noise_sigma"], frame.shape)
-                frame = np.clip(np.round(noisy), 0, 255).astype(np.uint8)
-            writer.write(frame)
-            if q is not None and (t + 1) % _PROGRESS_EVERY == 0:
-                q.put(_PROGRESS_EVERY)
-    finally:
-        writer.release()
-    if q is not None:
-        q.put(len(poses) % _PROGRESS_EVERY)
-    return visible
-
-
-def render_views(geoms, poses, markers, cameras, out_dir, *, fps, marker_geoms, radius_m,
-                 lossless=False, noise_sigma=0.0, dropped=None, seed=0, workers=None,
-                 progress=True):
-    """Render every camera's video of a performance.
-
-    Parameters
-    ----------
-    geoms : list of dict
-        From :meth:`synth_data.humanoid.Humanoid.geoms`.
-    poses : np.ndarray [shape=(T, G, 4, 4)]
-        Geom world poses per frame.
-    markers : np.ndarray [shape=(T, M, 3)]
-        Marker centres per frame (m), for visibility.
-    cameras : synth_data.rig.Rig
-    out_dir : Path
-        Folder the videos are written to (:func:`video_name`).
-    fps : float
-    marker_geoms : list of int
-        Geom index of each marker.
-    radius_m : float
-        Marker radius.
-    lossless : bool
-    noise_sigma : float
-    dropped : np.ndarray [shape=(C, T, M), dtype=bool], optional
-    seed : int or np.random.SeedSequence
-        Root of the per-camera noise streams.
-    workers : int, optional
-        Worker processes; default ``min(2, os.cpu_count(), C)``. With 1 the cameras are
-        rendered in this process.
-    progress : bool
-
-    Returns
-    -------
-    visible : np.ndarray [shape=(C, T, M), dtype=bool]
-    """
-    T, M = markers.shape[:2]
-    C = len(cameras)
-    if dropped is None:
-        dropped = np.zeros((C, T, M), dtype=bool)
-    seeds = np.random.SeedSequence(seed).spawn(C) if not isinstance(
-        seed, np.random.SeedSequence) else seed.spawn(C)
-    jobs = [{"geoms": geoms, "poses": poses, "markers": markers, "camera": cam,
-             "path": out_dir / video_name(cam.name, lossless=lossless), "fps": fps,
-             "marker_geoms": list(marker_geoms), "radius_m": radius_m, "lossless": lossless,
-             "noise_sigma": float(noise_sigma), "dropped": dropped[c], "noise_seed": seeds[c]}
-            for c, cam in enumerate(cameras)]
-    workers = min(C, workers or min(2, os.cpu_count() or 1))
-    bar = tqdm(total=C * T, unit="view", desc="render", disable=not progress, leave=False)
-    try:
-        if workers <= 1:
-            return _render_here(jobs, bar)
-        return _render_pool(jobs, bar, workers)
-    finally:
-        bar.close()
-
-
-def _render_here(jobs, bar):
-    results = []
-    try:
-        for job in jobs:
-            results.append(_render_camera(job))
-            bar.update(len(job["poses"]))
-    finally:
-        if "renderer" in _STATE:
-            _STATE.pop("renderer").close()
-    return np.stack(results)
-
-
-def _render_pool(jobs, bar, workers):
-    ctx = mp.get_context("spawn")
-    progress_queue = ctx.Queue()
-    pool = cf.ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
-                                  initargs=(progress_queue,))
-    try:
-        futures = [pool.submit(_render_camera, job) for job in jobs]
-        pending = set(futures)
-        while pending:
-            done, pending = cf.wait(pending, timeout=0.2, return_when=cf.FIRST_EXCEPTION)
-            _drain(progress_queue, bar)
-            for f in done:
-                f.result()  # re-raises a worker's error (or BrokenProcessPool if one died)
-        return np.stack([f.result() for f in futures])
-    except BaseException:
-        # An error or Ctrl-C: stop the workers now rather than after their current camera.
-        # The executor has no public way to do this before Python 3.14 (terminate_workers).
-        for process in list(getattr(pool, "_processes", {}).values()):
-            process.terminate()
-        raise
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
-
-
-def _drain(progress_queue, bar):
-    while True:
-        try:
-            bar.update(progress_queue.get_nowait())
-        except queue.Empty:
-            return

@@ -15,11 +15,11 @@ from synth_data.render import (
     Z_NEAR_M,
     CameraRenderer,
     marker_visibility,
-    render_views,
 )
 from synth_data.rig import Camera, Rig, gl_intrinsics, gl_pose, look_at, make_rig
 from synth_data.scenarios import generate
 from synth_data.skeleton import Skeleton
+from synth_data.videos import render_views
 
 #: cv2.projectPoints of cameras.toml vs rendered marker centroids (issue 2 target).
 PROJECTION_MEDIAN_PX = 0.5
@@ -238,8 +238,7 @@ def test_body_over_the_prerendered_floor_matches_one_pass():
     try:
         renderer.set_camera(make_rig(width=320, height=240)[0])
         rgb, depth = renderer.render(poses[1])
-        for g in renderer.floor:
-            renderer.nodes[g].mesh.is_visible = True
+        renderer.floor_node.mesh.is_visible = True
         renderer.scene.bg_color = (*BACKGROUND_RGB, 1.0)
         ref_rgb, ref_depth = renderer.renderer.render(renderer.scene)
     finally:
