@@ -75,3 +75,20 @@ def test_leftovers_of_a_killed_build_are_removed(tmp_path):
     StageCache(tmp_path).run("gen", "k3", _writer("whole", []))
     assert sorted(p.name for p in (tmp_path / "gen").iterdir()) == ["k3"]
     assert (tmp_path / "gen" / "k3" / MARKER).is_file()
+
+
+def test_code_fingerprint_covers_shaders_and_configs(tmp_path, monkeypatch):
+    import dancebench
+
+    (tmp_path / "dancebench").mkdir()
+    monkeypatch.setattr(dancebench, "__file__", str(tmp_path / "dancebench" / "__init__.py"))
+    world = tmp_path / "world"
+    world.mkdir()
+    (world / "a.py").write_text("x = 1\n")
+    (world / "mesh.frag").write_text("void main() {}\n")
+    (world / "notes.txt").write_text("not code\n")
+    before = cache_module.code_fingerprint(["world"])
+    (world / "notes.txt").write_text("still not code\n")
+    assert cache_module.code_fingerprint(["world"]) == before
+    (world / "mesh.frag").write_text("void main() { discard; }\n")
+    assert cache_module.code_fingerprint(["world"]) != before

@@ -43,8 +43,16 @@ STAGE_CODE = {
 }
 
 
+#: Suffixes of the files :func:`code_fingerprint` hashes.
+SOURCE_SUFFIXES = (".py", ".vert", ".frag", ".toml")
+
+
 def code_fingerprint(sources):
-    """16 hex digits of the sha256 over the ``.py`` files of ``sources``.
+    """16 hex digits of the sha256 over the source files of ``sources``.
+
+    The source files are the ``.py`` files and the package data the code reads at run time
+    (:data:`SOURCE_SUFFIXES`: the world's GLSL shaders, the default configs), so an edit
+    to any of them invalidates the stages that run it.
 
     Parameters
     ----------
@@ -55,7 +63,8 @@ def code_fingerprint(sources):
     h = hashlib.sha256()
     for source in sources:
         path = top / source
-        files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
+        files = sorted(f for f in path.rglob("*") if f.suffix in SOURCE_SUFFIXES
+                       and f.is_file()) if path.is_dir() else [path]
         for f in files:
             h.update(str(f.relative_to(top)).encode())
             h.update(f.read_bytes())
