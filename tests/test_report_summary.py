@@ -8,6 +8,7 @@ import pytest
 from dancebench.bench import summary
 from dancebench.bench.formats import fmt, fmt_delta, fmt_interval, unit
 from dancebench.bench.report import Section, Table, bench_title, write_bench_pages
+from dancebench.outdir import MARKER
 
 SMOKE = Path(__file__).parent / "data" / "smoke_metrics.json"
 
@@ -72,9 +73,11 @@ def test_targets_are_one_table():
 
 
 def _write(out, doc, **kw):
+    """A bench report folder as `dancebench bench` leaves it (its output marker included)."""
     write_bench_pages(out, doc, [Section("World 10000", "Tables.", [
         Table(["take", "MPJPE (mm)"], [["salsa-test", 3.04]])], folded=True)],
         title=bench_title(doc), env={"seed": 1}, **kw)
+    (Path(out) / MARKER).touch()
 
 
 def test_report_opens_on_the_summary_and_writes_summary_json(tmp_path):
@@ -99,6 +102,13 @@ def test_change_line_against_the_previous_run_and_against_a_named_run(tmp_path):
     worse = json.loads(SMOKE.read_text())
     for world in worse["worlds"].values():
         world["tracking.salsa-test.apf.mpjpe_mm"] *= 1.1
+    # beside them, folders dancebench did not make, or whose metrics.json is no file, are
+    # never read: a user's folder, and one whose metrics.json is a link to /dev/zero
+    (tmp_path / "thesis").mkdir()
+    (tmp_path / "thesis" / "metrics.json").write_text(json.dumps(doc))
+    (tmp_path / "zero").mkdir()
+    (tmp_path / "zero" / MARKER).touch()
+    (tmp_path / "zero" / "metrics.json").symlink_to("/dev/zero")
     _write(tmp_path / "new", worse)
     change = json.loads((tmp_path / "new" / "summary.json").read_text())["change"]
     assert change["against"] == str((tmp_path / "old" / "metrics.json").resolve())

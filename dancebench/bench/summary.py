@@ -45,8 +45,9 @@ from dancebench.bench.report_html import (
 )
 from dancebench.bench.stats import direction, summarise
 from dancebench.errors import InputError
-from dancebench.files import atomic_write
+from dancebench.files import atomic_write, read_json
 from dancebench.metrics.synthesis import PAPER
+from dancebench.outdir import MARKER
 
 SUMMARY_SCHEMA = 1
 
@@ -165,17 +166,20 @@ def summary_rows(doc):
 def previous_run(out, preset):
     """The most recent other run of ``preset`` beside ``out`` (its folder), or ``None``.
 
-    Sibling folders of ``out`` whose name does not start with a dot and whose
-    ``metrics.json`` has ``"preset": preset``; the newest by modification time.
+    Sibling folders of ``out`` that dancebench made (they hold the output-folder marker,
+    :data:`dancebench.outdir.MARKER`), whose name does not start with a dot and whose
+    ``metrics.json`` is a regular file of a bench run with ``"preset": preset``; the
+    newest by modification time. Anything else beside ``out`` is never opened.
     """
     out = Path(out).resolve()
     found = []
     for path in out.parent.glob("*/metrics.json"):
-        if path.parent == out or path.parent.name.startswith("."):
+        if (path.parent == out or path.parent.name.startswith(".")
+                or not (path.parent / MARKER).is_file()):
             continue
         try:
-            doc = json.loads(path.read_text())
-        except (OSError, ValueError):
+            doc = read_json(path, "metrics file")
+        except InputError:  # not a regular file, too large or not JSON: not a bench run
             continue
         if isinstance(doc, dict) and doc.get("preset") == preset and "worlds" in doc:
             found.append((path.stat().st_mtime, path.parent))
