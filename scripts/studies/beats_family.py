@@ -2,12 +2,16 @@
 
 Renders ``--n`` tracks of the music family (:func:`synth_data.music.render` with a style
 from :func:`synth_data.music.draw_style`): genre uniform over salsa, belly and the
-unknown styles, tempo uniform in 60-200 BPM, half of the tracks at a constant tempo and
-half with a slow ``drift`` (:func:`synth_data.tempo.tempo_curve`), length uniform in
-20-30 s. Each track is analysed by :func:`dancebench.audio.analyze` and by librosa's
-tracker (:func:`dancebench.audio.peers.librosa_beats`) and scored with
+unknown styles, tempo uniform in ``--draw-bpm`` (60-200 BPM, the world family's range,
+unless told; the world renders 40-300 BPM, so the draw may reach past the family), half
+of the tracks at a constant tempo and half with a slow ``drift``
+(:func:`synth_data.tempo.tempo_curve`), length uniform in 20-30 s. Each track is analysed
+by :func:`dancebench.audio.analyze` and by librosa's tracker
+(:func:`dancebench.audio.peers.librosa_beats`) and scored with
 :func:`dancebench.metrics.beats.evaluate` (mir_eval). Also white noise, pink noise and
-silence clips, where the right answer is "no beat".
+silence clips, where the right answer is "no beat". ``--bpm-min``/``--bpm-max`` set
+the tracker's tempo range (``analyze``'s defaults unless told) for every clip; the
+"edge" row gathers the tracks whose tempo curve leaves 60-200 BPM.
 
 Printed: Acc1, Acc2, beat F and the "no beat" rate, ours / librosa's, overall and per
 meter, chord_every, swing, tempo band, genre and tempo curve; the worst tracks; the
@@ -46,15 +50,15 @@ from synth_data.tempo import DRIFT_DEPTH, tempo_curve
 GENRES = ("salsa", "belly", *music.UNKNOWN_STYLES)
 BPM_RANGE = (60.0, 200.0)
 DURATION_S = (20.0, 30.0)
-BANDS = ((60, 90), (90, 120), (120, 160), (160, 200))
+BANDS = ((0, 60), (60, 90), (90, 120), (120, 160), (160, 200), (200, 400))
 
 
-def family_track(first_seed, index):
+def family_track(first_seed, index, bpm_range=BPM_RANGE):
     """One track of the family: (audio, reference beats, tempo curve, description)."""
     rng = np.random.default_rng([first_seed, index])
     genre = GENRES[int(rng.integers(len(GENRES)))]
     style = music.draw_style(genre, rng)
-    bpm = float(rng.uniform(*BPM_RANGE))
+    bpm = float(rng.uniform(*bpm_range))
     duration = float(rng.uniform(*DURATION_S))
     kind = "drift" if index % 2 else "constant"
     curve = tempo_curve(kind, bpm, duration, depth=DRIFT_DEPTH if kind == "drift" else None,
@@ -84,9 +88,11 @@ def noise_clip(kind, first_seed, index, duration_s=20.0):
 def groups(info):
     """The table rows a track belongs to."""
     band = next(f"{lo}-{hi}" for lo, hi in BANDS if info["bpm"] <= hi)
+    low, high = info.get("curve_bpm", (info["bpm"], info["bpm"]))
+    edge = ["edge (curve leaves 60-200)"] if low < 60 or high > 200 else []
     return ["overall", f"meter {info['meter']}", f"chord_every {info['chord_every']}",
             f"swing {'yes' if info['swing'] > 0 else 'no'}", f"bpm {band}",
-            f"genre {info['genre']}", f"curve {info['curve']}"]
+            f"genre {info['genre']}", f"curve {info['curve']}", *edge]
 
 
 def table(rows):
@@ -108,11 +114,11 @@ def table(rows):
         print(f"{name:24s} {len(members):3d}  " + "  ".join(cells))
 
 
-def paper_table(seeds):
+def paper_table(seeds, limits):
     """Print Acc1, beat F and the misses on the old music of ``world_tracks``."""
     rows = []
     for track in world_tracks(seeds=seeds):
-        result = analyze(track["audio"], track["sr"])
+        result = analyze(track["audio"], track["sr"], **limits)
         rows.append((track["name"], track["seed"],
                      score(result.beats, result.tempo_bpm, result.tempo_curve,
                            track["beats"], track["tempo"])))
@@ -145,15 +151,22 @@ def main(argv=None):
     parser.add_argument("--json", help="write every row to this file")
     parser.add_argument("--paper", type=int, nargs="*", default=[],
                         help="also the old music of world_tracks at these seeds")
+    parser.add_argument("--bpm-min", type=float, help="the tracker's lowest tempo")
+    parser.add_argument("--bpm-max", type=float, help="the tracker's highest tempo")
+    parser.add_argument("--draw-bpm", type=float, nargs=2, default=BPM_RANGE,
+                        metavar=("LO", "HI"), help="the family's tempo draw (BPM)")
     args = parser.parse_args(argv)
+    limits = {key: value for key, value in (("bpm_min", args.bpm_min),
+                                            ("bpm_max", args.bpm_max)) if value is not None}
     if any(seed not in DEV_SEEDS for seed in [args.first_seed, *args.paper]):
         parser.error("a report seed was given; studies use "
                      f"development seeds {DEV_SEEDS.start}-{DEV_SEEDS.stop - 1}")
     began = time.perf_counter()
     rows, ours_s, audio_s = [], 0.0, 0.0
     for i in range(args.n):
-        audio, ref_beats, ref_curve, info = family_track(args.first_seed, i)
-        result = analyze(audio, SAMPLE_RATE)
+        audio, ref_beats, ref_curve, info = family_track(args.first_seed, i, args.draw_bpm)
+        info["curve_bpm"] = [float(ref_curve[:, 1].min()), float(ref_curve[:, 1].max())]
+        result = analyze(audio, SAMPLE_RATE, **limits)
         ours_s += result.seconds
         audio_s += result.duration_s
         row = {"info": info, "ours": score(result.beats, result.tempo_bpm, result.tempo_curve,
@@ -179,7 +192,7 @@ def main(argv=None):
         ours, lib, conf = [], [], []
         for i in range(args.noise):
             clip = noise_clip(kind, args.first_seed, i)
-            result = analyze(clip, SAMPLE_RATE)
+            result = analyze(clip, SAMPLE_RATE, **limits)
             ours.append(result.tempo_bpm is None)
             conf.append(result.confidence)
             if not args.no_librosa:
@@ -188,7 +201,7 @@ def main(argv=None):
         print(f"  {kind:8s} {args.noise:3d}  {np.mean(ours):5.3f}/"
               f"{np.mean(lib) if lib else float('nan'):5.3f}  confidence max {np.max(conf):.3f}")
     if args.paper:
-        paper_table(args.paper)
+        paper_table(args.paper, limits)
     music_conf = [r["ours"]["confidence"] for r in rows]
     print(f"\nconfidence on music: min {np.min(music_conf):.3f}, median "
           f"{np.median(music_conf):.3f}")
