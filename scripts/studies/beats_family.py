@@ -28,6 +28,8 @@ Seeds: track ``i`` draws everything from ``np.random.default_rng([first_seed, i]
 Usage (a few minutes on one core)::
 
     nice -n 10 python scripts/studies/beats_family.py --n 48 --first-seed 100
+    nice -n 10 python scripts/studies/beats_family.py --n 48 --first-seed 300 \
+        --draw-bpm 50 230 --bpm-min 60 --bpm-max 200 --no-librosa
 """
 
 from __future__ import annotations
