@@ -16,9 +16,11 @@ from dancebench.io import load_audio
 def librosa_beats(samples, sr, *, hop_length=128, start_bpm=130.0, tightness=100.0):
     """Beats and tempo from ``librosa.beat.beat_track``, for the side-by-side table.
 
-    Tuned for the 60-200 BPM range: a 128-sample hop at 16 kHz (the same 8 ms as the
-    spectral flux) and a tempo prior centred at 130 BPM (librosa's default 120 BPM
-    prior with a 512-sample hop halves a 185 BPM track).
+    Settings: a 128-sample hop at 16 kHz (the same 8 ms as our spectral flux) and
+    librosa's tempo prior centred at 130 BPM instead of its default 120 (with that default
+    and a 512-sample hop librosa halves a 185 BPM track). They were set on the paper
+    world's music in an early version and are kept so that the peer's numbers stay
+    comparable across versions; librosa searches its own tempo range.
 
     Parameters
     ----------
