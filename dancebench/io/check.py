@@ -1,0 +1,145 @@
+"""``dancebench check``: every file of a take (or track) folder checked, every problem reported."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from dancebench.errors import InputError
+from dancebench.io.meta import (
+    FIELD_RULES,
+    N_DOF,
+    TAKE_FIELDS,
+    describe_meta,
+    listed_files,
+    raw_meta,
+    read_meta,
+    relative,
+    verify_hash,
+)
+from dancebench.io.parts import (
+    check_audio,
+    check_video,
+    describe_audio,
+    read_body,
+    read_rig,
+    read_segments,
+    video_path,
+)
+
+
+@dataclass(frozen=True)
+class Check:
+    """The outcome of one check of :func:`check_take`.
+
+    Attributes
+    ----------
+    file : str
+        The file checked, relative to the folder (``"video/cam00.mp4"``).
+    status : str
+        ``"ok"``, ``"problem"`` (the file breaks the format), ``"skipped"`` (not checkable
+        because a file it depends on has a problem) or ``"note"`` (``truth/``, not
+        checked; keys of ``take.json`` the format does not have, which are not read).
+    message : str
+        What was found: a summary when ok, else the file, the value and what was expected.
+    """
+
+    file: str
+    status: str
+    message: str
+
+    def __str__(self):
+        return f"{self.status:<8} {self.file}: {self.message}"
+
+
+def check_take(path, *, n_dof=N_DOF):
+    """Check every file of a take (or music track) folder against the take format.
+
+    The checks are those of :func:`load_take` with ``verify=True``, run one by one so that
+    every problem is reported, not only the first: when ``take.json`` has a problem, each
+    other file is checked against the fields of ``take.json`` it needs if those are valid,
+    and skipped otherwise. ``truth/`` is never opened.
+
+    Parameters
+    ----------
+    path : str or Path
+        A take folder (``take.json``) or a music track folder (``track.json``).
+    n_dof : int or None
+        Expected DoF count of ``body.json``, as :func:`load_take`.
+
+    Returns
+    -------
+    checks : list of Check
+        In the order ``take.json``, ``body.json``, ``cameras.toml``, the videos,
+        ``audio.wav``, ``segments.csv``, the sha256 of each listed file, ``truth/``. The
+        folder follows the format when no check has status ``"problem"``.
+    """
+    path = Path(path)
+    checks = []
+
+    def attempt(file, step, describe, *args):
+        try:
+            value = step(*args)
+        except InputError as err:
+            checks.append(Check(file, "problem", str(err)))
+            return None
+        checks.append(Check(file, "ok", describe(value)))
+        return value
+
+    def skip(file, needs):
+        checks.append(Check(file, "skipped", f"not checked: {needs} has a problem"))
+
+    kind = "track" if (path / "track.json").exists() and not (path / "take.json").exists() \
+        else "take"
+    meta_name = f"{kind}.json"
+    meta = attempt(meta_name, read_meta, describe_meta, path, kind)
+    if meta is None and not path.is_dir():
+        return checks
+    raw = raw_meta(path, meta_name)
+    extra = sorted(set(raw) - set(TAKE_FIELDS))
+    if extra:
+        checks.append(Check(meta_name, "note", f"keys not in the format, not read: "
+                            f"{', '.join(extra)} (a misspelt field?)"))
+    # with a problem in take.json, each file is still checked against the fields it needs
+    # when those are valid
+    fields = meta if meta is not None else {
+        k: v for k, v in raw.items()
+        if k in TAKE_FIELDS and (k not in FIELD_RULES or FIELD_RULES[k][0](v))}
+    broken = {k for k in raw if k in TAKE_FIELDS} - set(fields)
+
+    def usable(needed, read=()):
+        """The fields if ``needed`` are valid and none of ``read`` is broken, else None."""
+        return fields if set(needed) <= set(fields) and not broken & set(read) else None
+
+    if kind == "take":
+        attempt("body.json", read_body, repr, path, n_dof)
+        rig_fields = usable(["cameras"], ["size"])
+        rig = attempt("cameras.toml", read_rig, lambda r: f"{len(r)} cameras "
+                      f"({', '.join(r.names)})", path, rig_fields)
+        video_fields = usable(["cameras", "n_frames"], ["videos", "size"])
+        if video_fields is None:
+            skip("video/", f"a field of {meta_name} they need")
+        for name in (video_fields or {}).get("cameras", []):
+            if rig is None or rig_fields is None:
+                skip(f"video of {name}", "cameras.toml")
+                continue
+            camera = rig[rig.names.index(name)]
+            attempt(relative(path, video_path(path, video_fields, camera)), check_video,
+                    lambda v, c=camera: f"opens, {fields['n_frames']} frames of "
+                    f"{c.size[0]}x{c.size[1]}", path, video_fields, camera)
+    attempt("audio.wav", check_audio, describe_audio, path,
+            usable(["sample_rate"], ["n_samples"]))
+    if kind == "take":
+        if "n_frames" not in fields:
+            skip("segments.csv", f"{meta_name}'s n_frames")
+        elif (path / "segments.csv").exists() or (path / "segments.csv").is_symlink():
+            attempt("segments.csv", read_segments, lambda s: f"{len(s)} segments",
+                    path / "segments.csv", fields["n_frames"])
+        else:
+            checks.append(Check("segments.csv", "ok", "absent (labels are optional)"))
+    if "files" in fields:
+        for rel, digest in listed_files(fields):
+            attempt(rel, verify_hash, lambda _: "sha256 matches", path, rel, digest)
+    if (path / "truth").exists():
+        checks.append(Check("truth/", "note", "present, not checked (simulated take)"))
+    return checks
