@@ -92,3 +92,9 @@ def test_code_fingerprint_covers_shaders_and_configs(tmp_path, monkeypatch):
     assert cache_module.code_fingerprint(["world"]) == before
     (world / "mesh.frag").write_text("void main() { discard; }\n")
     assert cache_module.code_fingerprint(["world"]) != before
+
+
+def test_every_stage_source_exists():
+    """A module moved or split without updating STAGE_CODE would go unhashed."""
+    for stage, sources in STAGE_CODE.items():
+        assert cache_module.code_fingerprint(sources), stage

@@ -83,7 +83,7 @@ def test_dask_runs_bench_units_like_the_local_pool(tmp_path):
     """A real stage unit (world generation + capture) gives identical files on Dask."""
     distributed = pytest.importorskip("distributed")
     from dancebench.bench.cache import stage_key
-    from dancebench.bench.pipeline import _capture_unit, _generate_unit
+    from dancebench.bench.units import capture_unit, generate_unit
     from dancebench.capture.config import CaptureConfig
 
     options = {"duration_s": 0.5, "width": 160, "height": 120, "n_cameras": 3}
@@ -95,9 +95,9 @@ def test_dask_runs_bench_units_like_the_local_pool(tmp_path):
             root = tmp_path / name
             with make_executor(scheduler, workers=2, progress=False) as ex:
                 gen = (str(root), False, key, "random", "smoke", 3, options)
-                (take, _), = ex.map(_generate_unit, [gen])
+                (take, _), = ex.map(generate_unit, [gen])
                 cap = (str(root), False, "k", str(take / "data"), CaptureConfig(), None)
-                (entry, _), = ex.map(_capture_unit, [cap])
+                (entry, _), = ex.map(capture_unit, [cap])
             results[name] = ((take / "data" / "truth" / "angles.npy").read_bytes(),
                              (entry / "angles.npy").read_bytes())
     assert results["local"] == results["dask"]

@@ -29,9 +29,9 @@ from dancebench.files import sha256_file
 from dancebench.outdir import OutputDir
 
 MANIFEST = "manifest.json"
-_COMMON = ("dancebench/body.py", "dancebench/errors.py", "dancebench/files.py",
-           "dancebench/outdir.py")
-_SYSTEM = (*_COMMON, "dancebench/io.py", "dancebench/bench/pipeline.py")
+_COMMON = ("dancebench/body.py", "dancebench/rotations.py", "dancebench/errors.py",
+           "dancebench/files.py", "dancebench/outdir.py")
+_SYSTEM = (*_COMMON, "dancebench/io", "dancebench/bench/units.py")
 #: Source each stage runs (relative to the folder holding the packages): editing a
 #: package re-runs only the stages that use it (a new HMM rule keeps the captures).
 STAGE_CODE = {
@@ -63,6 +63,9 @@ def code_fingerprint(sources):
     h = hashlib.sha256()
     for source in sources:
         path = top / source
+        if not path.exists():
+            raise FileNotFoundError(f"{path}: a source of a stage's code fingerprint "
+                                    "(STAGE_CODE) is missing; was it moved?")
         files = sorted(f for f in path.rglob("*") if f.suffix in SOURCE_SUFFIXES
                        and f.is_file()) if path.is_dir() else [path]
         for f in files:

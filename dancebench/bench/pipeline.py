@@ -36,8 +36,6 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
-
 from dancebench.bench.cache import StageCache, stage_key
 from dancebench.bench.config import MUSIC, BenchConfig, get_bench_preset
 from dancebench.bench.report import StageMonitor
@@ -47,81 +45,6 @@ from dancebench.outdir import OutputDir
 
 #: Stages whose units run numba kernels cached on disk (capture, librosa, the genre HMMs).
 COMPILING_STAGES = {"capture", "train", "audio", "synthesize"}
-
-
-def _run_unit(cache_root, fresh, stage, key, build):
-    """Build or reuse one cache entry; returns ``(entry, reused)``."""
-    cache = StageCache(cache_root, fresh=fresh)
-    entry = cache.run(stage, key, build)
-    return entry, bool(cache.hits)
-
-
-def _generate_unit(args):
-    cache_root, fresh, key, scenario, world, seed, options = args
-    from synth_data.scenarios import generate
-
-    def build(d):
-        generate(scenario, preset=world, seed=seed, out=d / "data", progress=False,
-                 workers=1, **options)
-
-    return _run_unit(cache_root, fresh, "generate", key, build)
-
-
-def _capture_unit(args):
-    cache_root, fresh, key, take_dir, config, detections = args
-    from dancebench.capture.run import capture_take
-
-    def build(d):
-        capture_take(take_dir, d, config=config, detections=detections, progress=False)
-
-    return _run_unit(cache_root, fresh, "capture", key, build)
-
-
-def _train_unit(args):
-    cache_root, fresh, key, pairs, music, motion, audio = args
-    from dancebench.motion.pipeline import train_model
-    from dancebench.motion.selection import RULES, SATURATION_FRACTION, STATE_RANGE
-
-    if "n_states" in motion:
-        states = range(int(motion["n_states"]), int(motion["n_states"]) + 1)
-    else:
-        states = range(int(motion.get("min_states", STATE_RANGE[0])),
-                       int(motion.get("max_states", STATE_RANGE[-1])) + 1)
-    fraction = float(motion.get("saturation_fraction", SATURATION_FRACTION))
-    rule = str(motion.get("state_rule", RULES[0]))
-
-    def build(d):
-        train_model(pairs, d / "model", states=states, rule=rule, fraction=fraction,
-                    genre_options=audio, music=music)
-
-    return _run_unit(cache_root, fresh, "train", key, build)
-
-
-def _audio_unit(args):
-    cache_root, fresh, key, audio_path, model = args
-    from dancebench.audio import analyze
-    from dancebench.audio.outputs import analyze_file
-    from dancebench.audio.peers import librosa_beats, librosa_summary
-
-    def build(d):
-        # Warm the compiled kernels (numba) so the speed figures exclude compilation.
-        warm = np.random.default_rng(0).normal(size=4 * 16000) * 0.1
-        analyze(warm, 16000)
-        librosa_beats(warm, 16000)
-        analyze_file(audio_path, d, model=model)
-        (d / "librosa.json").write_text(json.dumps(librosa_summary(audio_path)))
-
-    return _run_unit(cache_root, fresh, "audio", key, build)
-
-
-def _synthesize_unit(args):
-    cache_root, fresh, key, track_dir, model, switch, align = args
-    from dancebench.motion.pipeline import synthesize_audio
-
-    def build(d):
-        synthesize_audio(Path(track_dir) / "audio.wav", model, d, switch=switch, align=align)
-
-    return _run_unit(cache_root, fresh, "synthesize", key, build)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -223,7 +146,7 @@ class Pipeline:
                 subjects.append((world.label, subject))
                 units.append((self.cache_root, self.fresh, key, scenario, p.world, world.seed,
                               options))
-        entries = self._map("generate", _generate_unit, subjects, units)
+        entries = self._map("generate", units.generate_unit, subjects, units)
         return {w: {s: e / "data" for s, e in d.items()} for w, d in entries.items()}
 
     def capture(self, recordings):
@@ -248,7 +171,7 @@ class Pipeline:
                                   detections))
                     waves.append(0 if detections is None else 1)
                     detections = detections or str(cache.path("capture", key) / "markers2d.npz")
-        return self._map("capture", _capture_unit, subjects, units, waves=waves)
+        return self._map("capture", units.capture_unit, subjects, units, waves=waves)
 
     def train(self, recordings, captures):
         """Train each world on its training takes' APF captures and genre training music.
@@ -270,7 +193,7 @@ class Pipeline:
             subjects.append((label, "model"))
             units.append((self.cache_root, self.fresh, key, pairs, music, self.config.motion,
                           self.config.audio))
-        entries = self._map("train", _train_unit, subjects, units)
+        entries = self._map("train", units.train_unit, subjects, units)
         return {label: d["model"] / "model" for label, d in entries.items()}
 
     def audio(self, recordings, models):
@@ -286,7 +209,7 @@ class Pipeline:
                     units.append((self.cache_root, self.fresh, key,
                                   str(Path(recordings[label][s]) / "audio.wav"),
                                   str(models[label])))
-        return self._map("audio", _audio_unit, subjects, units)
+        return self._map("audio", units.audio_unit, subjects, units)
 
     def synthesize(self, recordings, models):
         """Dance to every music track; returns ``{label: {scenario: dir}}``."""
@@ -302,7 +225,7 @@ class Pipeline:
                 subjects.append((label, s))
                 units.append((self.cache_root, self.fresh, key, str(recordings[label][s]),
                               str(models[label]), switch, align))
-        return self._map("synthesize", _synthesize_unit, subjects, units)
+        return self._map("synthesize", units.synthesize_unit, subjects, units)
 
 
 def bench_worlds(preset, seeds, *, paper=None, dev=False):
@@ -388,24 +311,6 @@ def run_bench(preset, seeds, out, *, config=None, cache_root=".cache/bench", fre
     return metrics
 
 
-def _score_unit(args):
-    """Score one world into its report folder; returns ``(metrics, speed, sections)``."""
-    from dancebench.bench import scoring
-
-    out, takes, tracks, recordings, captures, model, audio, synths = args
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    metrics, speed, sections = {}, {}, []
-    for m, v, s in (scoring.score_tracking(takes, captures, out),
-                    scoring.score_audio(recordings, audio, model, out),
-                    scoring.score_motion(takes, captures, model, out),
-                    scoring.score_synthesis(takes, tracks, synths, model, out)):
-        metrics.update(m)
-        speed.update(v)
-        sections.append(s)
-    return metrics, speed, sections
-
-
 def _report(pipe, out, recordings, captures, models, audio, synths, *, began, dev):
     """Score every world (on the executor) into ``out`` and write the report there."""
     from dancebench.bench.report import environment, write_bench_report
@@ -418,7 +323,7 @@ def _report(pipe, out, recordings, captures, models, audio, synths, *, began, de
                       audio[w], synths[w]))
     monitor = StageMonitor()
     with monitor:
-        scored = pipe.executor.map(_score_unit, units, desc="score", first_alone=True)
+        scored = pipe.executor.map(units.score_unit, units, desc="score", first_alone=True)
     pipe.timings["score"] = monitor
     seeds = [w.seed for w in pipe.worlds if w.label != "paper"]
     env = environment(seed=seeds, config_hash=pipe.config.hash)
