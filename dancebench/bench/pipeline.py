@@ -36,6 +36,7 @@ import json
 import time
 from pathlib import Path
 
+from dancebench.bench import units as stage_units
 from dancebench.bench.cache import StageCache, stage_key
 from dancebench.bench.config import MUSIC, BenchConfig, get_bench_preset
 from dancebench.bench.report import StageMonitor
@@ -146,7 +147,7 @@ class Pipeline:
                 subjects.append((world.label, subject))
                 units.append((self.cache_root, self.fresh, key, scenario, p.world, world.seed,
                               options))
-        entries = self._map("generate", units.generate_unit, subjects, units)
+        entries = self._map("generate", stage_units.generate_unit, subjects, units)
         return {w: {s: e / "data" for s, e in d.items()} for w, d in entries.items()}
 
     def capture(self, recordings):
@@ -171,7 +172,7 @@ class Pipeline:
                                   detections))
                     waves.append(0 if detections is None else 1)
                     detections = detections or str(cache.path("capture", key) / "markers2d.npz")
-        return self._map("capture", units.capture_unit, subjects, units, waves=waves)
+        return self._map("capture", stage_units.capture_unit, subjects, units, waves=waves)
 
     def train(self, recordings, captures):
         """Train each world on its training takes' APF captures and genre training music.
@@ -193,7 +194,7 @@ class Pipeline:
             subjects.append((label, "model"))
             units.append((self.cache_root, self.fresh, key, pairs, music, self.config.motion,
                           self.config.audio))
-        entries = self._map("train", units.train_unit, subjects, units)
+        entries = self._map("train", stage_units.train_unit, subjects, units)
         return {label: d["model"] / "model" for label, d in entries.items()}
 
     def audio(self, recordings, models):
@@ -209,7 +210,7 @@ class Pipeline:
                     units.append((self.cache_root, self.fresh, key,
                                   str(Path(recordings[label][s]) / "audio.wav"),
                                   str(models[label])))
-        return self._map("audio", units.audio_unit, subjects, units)
+        return self._map("audio", stage_units.audio_unit, subjects, units)
 
     def synthesize(self, recordings, models):
         """Dance to every music track; returns ``{label: {scenario: dir}}``."""
@@ -225,7 +226,7 @@ class Pipeline:
                 subjects.append((label, s))
                 units.append((self.cache_root, self.fresh, key, str(recordings[label][s]),
                               str(models[label]), switch, align))
-        return self._map("synthesize", units.synthesize_unit, subjects, units)
+        return self._map("synthesize", stage_units.synthesize_unit, subjects, units)
 
 
 def bench_worlds(preset, seeds, *, paper=None, dev=False):
@@ -323,7 +324,7 @@ def _report(pipe, out, recordings, captures, models, audio, synths, *, began, de
                       audio[w], synths[w]))
     monitor = StageMonitor()
     with monitor:
-        scored = pipe.executor.map(units.score_unit, units, desc="score", first_alone=True)
+        scored = pipe.executor.map(stage_units.score_unit, units, desc="score", first_alone=True)
     pipe.timings["score"] = monitor
     seeds = [w.seed for w in pipe.worlds if w.label != "paper"]
     env = environment(seed=seeds, config_hash=pipe.config.hash)
