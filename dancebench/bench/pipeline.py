@@ -260,7 +260,7 @@ def bench_worlds(preset, seeds, *, paper=None, dev=False):
 
 
 def run_bench(preset, seeds, out, *, config=None, cache_root=".cache/bench", fresh=False,
-              executor, say=print, paper=None, dev=False, force=False):
+              executor, say=print, paper=None, dev=False, force=False, against=None):
     """Run the whole pipeline on every world and write the report into ``out``.
 
     Parameters
@@ -283,6 +283,9 @@ def run_bench(preset, seeds, out, *, config=None, cache_root=".cache/bench", fre
         Accept development seeds; the report then says it is not a report.
     force : bool
         Replace an existing non-empty ``out`` (one dancebench made) whole.
+    against : path-like, optional
+        Run whose metrics the summary's change line compares with (default: the newest
+        other run of the preset beside ``out``).
 
     Returns
     -------
@@ -307,12 +310,14 @@ def run_bench(preset, seeds, out, *, config=None, cache_root=".cache/bench", fre
     synths = pipe.synthesize(recordings, models)
     say("6/6 scoring")
     with target as build:
-        _report(pipe, build, recordings, captures, models, audio, synths, began=began, dev=dev)
+        _report(pipe, build, recordings, captures, models, audio, synths, began=began, dev=dev,
+                against=against)
         metrics = json.loads((build / "metrics.json").read_text())["metrics"]
     return metrics
 
 
-def _report(pipe, out, recordings, captures, models, audio, synths, *, began, dev):
+def _report(pipe, out, recordings, captures, models, audio, synths, *, began, dev,
+            against=None):
     """Score every world (on the executor) into ``out`` and write the report there."""
     from dancebench.bench.report import environment, write_bench_report
 
@@ -342,4 +347,4 @@ def _report(pipe, out, recordings, captures, models, audio, synths, *, began, de
     worlds = {w.label: (w, metrics, sections)
               for w, (metrics, _, sections) in zip(pipe.worlds, scored, strict=True)}
     write_bench_report(out, worlds, preset=pipe.preset.name, card=pipe.preset.card,
-                       config=pipe.config.name, env=env, dev=dev)
+                       config=pipe.config.name, env=env, dev=dev, against=against)

@@ -6,7 +6,7 @@ Each function takes the parsed arguments of its subcommand (:mod:`dancebench.cli
 from __future__ import annotations
 
 from dancebench.bench import baseline as bench_baseline
-from dancebench.bench import diff, gate, summary
+from dancebench.bench import diff, gate
 from dancebench.bench.compare import run_compare
 from dancebench.bench.config import BenchConfig, get_bench_preset, load_bench_config
 from dancebench.bench.executor import make_executor
@@ -32,14 +32,11 @@ def cmd_bench(args):
     if args.dev:
         print("development seeds, not a report")
     if args.against:
-
         diff.load_run(args.against)  # a bad --against fails before the bench runs
     with make_executor(args.scheduler, workers=args.workers) as executor:
         metrics = run_bench(preset, seeds, args.out, config=config, cache_root=args.cache,
                             fresh=args.fresh, executor=executor, dev=args.dev,
-                            force=args.force)
-    if args.against:
-        summary.restate(args.out, args.against)
+                            force=args.force, against=args.against)
     print(f"wrote {args.out}/report.md, report.html and metrics.json ({len(metrics)} metrics, "
           f"{len(seeds)} worlds)")
     return 0
