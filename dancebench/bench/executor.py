@@ -29,10 +29,9 @@ import signal
 import threading
 import warnings
 
-from tqdm import tqdm
-
 from dancebench.errors import InputError, WorkerError
 from dancebench.outdir import raise_if_interrupted
+from dancebench.progress import progress_bar
 
 #: How often (seconds) the parent looks for a swallowed Ctrl-C while units run.
 POLL_S = 0.2
@@ -133,8 +132,8 @@ class Executor:
         items = list(items)
         if first_alone and len(items) > 1 and self.kind != "serial":
             return self.map(fn, items[:1], desc=desc) + self.map(fn, items[1:], desc=desc)
-        bar = tqdm(total=len(items), desc=desc, disable=not self.progress or not items,
-                   leave=False)
+        bar = progress_bar(total=len(items), desc=desc,
+                           disable=not self.progress or not items, leave=False)
         try:
             if self.kind == "serial":
                 out = []
@@ -184,7 +183,8 @@ class Executor:
             done, pending = cf.wait(pending, timeout=POLL_S,
                                     return_when=cf.FIRST_COMPLETED)
             raise_if_interrupted()
-            bar.update(len(done))
+            if done:
+                bar.update(len(done))
         return [f.result() for f in futures]
 
     def _terminate(self):

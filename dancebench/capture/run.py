@@ -48,7 +48,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from dancebench.capture.apf import AnnealedParticleFilter
 from dancebench.capture.config import CaptureConfig, load_config
@@ -62,6 +61,7 @@ from dancebench.capture.markers import (
 from dancebench.capture.triangulate import TriangulationTracker, track_chunk
 from dancebench.errors import InputError
 from dancebench.outdir import OutputDir
+from dancebench.progress import progress_bar
 
 CAPTURE_SCHEMA = 1
 
@@ -240,8 +240,8 @@ class _Run:
         """Detect (unless reused) and track chunk by chunk; an error stops the loop."""
         T, chunk = self.take.n_frames, self.config.triangulate.chunk_frames
         streams = [] if self.reused else [self.take.frames(n) for n in self.cameras.names]
-        bar = tqdm(total=T, desc=f"capture ({self.config.tracker})", unit="frame",
-                   disable=not progress, leave=False)
+        bar = progress_bar(total=T, desc=f"capture ({self.config.tracker})", unit="frame",
+                           disable=not progress, leave=False)
         try:
             while self.done < T and self.error is None:
                 start, stop = self.done, min(T, self.done + chunk)
