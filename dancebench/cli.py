@@ -70,6 +70,12 @@ def _build_parser():
                         "noise_sigma, ...) or scenario option; repeatable")
     p.add_argument("--bvh", default=None, metavar="FILE",
                    help="motion-capture clip driving the `bvh` scenario (same as --set bvh=FILE)")
+    p.add_argument("--skeleton", default=None, choices=("auto", "cmu", "bandai", "mixamo"),
+                   help="the --bvh file's skeleton, for its joint map (default auto: picked "
+                        "by the joint names; docs/bvh.md)")
+    p.add_argument("--joint-map", default=None, metavar="MAP.toml",
+                   help="a user joint map for the --bvh file: body joint = BVH joint "
+                        "(docs/bvh.md); overrides --skeleton")
     p.set_defaults(func="world:cmd_generate")
 
     p = sub.add_parser("check", help="check a take (or music track) folder against the take "

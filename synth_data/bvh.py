@@ -5,10 +5,15 @@
 angles in degrees), ``End Site`` leaves, then ``MOTION`` with ``Frames: F``,
 ``Frame Time: dt`` and F lines of channel values. A joint's local rotation is the
 product of its rotation channels in file order (``Zrotation Xrotation Yrotation`` gives
-``Rz @ Rx @ Ry``, scipy's intrinsic ``"ZXY"``); its local translation is its offset plus
-its position channels. Truncated files, frame lines whose value count differs from the
-declared channels, and malformed numbers raise :class:`~synth_data.errors.InputError`
-naming the file and line.
+``Rz @ Rx @ Ry``, scipy's intrinsic ``"ZXY"``); its local translation is its offset, each
+axis with a position channel replaced by that channel (as Blender's importer reads them:
+files that give every joint position channels, like the Bandai-Namco dataset, repeat the
+offset there; a root with a zero offset, the common case, reads the same either way). In
+the *zero pose* (all channels zero, :meth:`BvhClip.rest_positions`) every joint frame is
+aligned with the world and the figure is the offsets alone. Truncated files, frame lines
+whose value count differs from the declared channels, malformed or non-finite numbers,
+zero frames and a frame time that is not positive raise
+:class:`~synth_data.errors.InputError` naming the file and line.
 
 **Resampling** (:func:`resample`): rotations by spherical linear interpolation per joint,
 positions linearly, onto ``t = k / fps`` within the clip.
@@ -87,8 +92,15 @@ class BvhClip:
                                                 degrees=True).as_matrix()
             for n, c in zip(names, cols, strict=True):
                 if n.endswith("position"):
-                    trans[:, j, "XYZ".index(n[0])] += self.motion[:, c]
+                    trans[:, j, "XYZ".index(n[0])] = self.motion[:, c]
         return rot, trans
+
+    def rest_positions(self):
+        """Joint positions ``(J, 3)`` of the zero pose: the offsets summed down the tree."""
+        pos = np.zeros((len(self.joints), 3))
+        for j, p in enumerate(self.parents):
+            pos[j] = self.offsets[j] + (pos[p] if p >= 0 else 0.0)
+        return pos
 
     def world(self):
         """World positions ``(F, J, 3)`` (file units and axes) and rotations ``(F, J, 3, 3)``."""
@@ -107,9 +119,8 @@ class BvhClip:
         try:
             return self.joints.index(name)
         except ValueError:
-            raise InputError(f"{self.source}: no joint {name!r}, which the retargeting "
-                             f"mapping needs; joints in the file: {', '.join(self.joints)}"
-                             ) from None
+            raise InputError(f"{self.source}: no joint {name!r}; joints in the file: "
+                             f"{', '.join(self.joints)}") from None
 
 
 def parse_bvh(text, *, source="<bvh>"):
@@ -129,7 +140,8 @@ def parse_bvh(text, *, source="<bvh>"):
     Raises
     ------
     InputError
-        Truncated hierarchy or motion, channel count mismatch, malformed values.
+        Truncated hierarchy or motion, channel count mismatch, malformed or non-finite
+        values, zero frames, a frame time that is not positive.
     """
     lines = text.splitlines()
     tokens = [(i + 1, tok) for i, line in enumerate(lines) for tok in line.split()]
@@ -149,9 +161,12 @@ def parse_bvh(text, *, source="<bvh>"):
     def number(line_tok):
         line, tok = line_tok
         try:
-            return float(tok)
+            value = float(tok)
         except ValueError:
             fail(f"expected a number, got {tok!r}", line)
+        if not np.isfinite(value):
+            fail(f"expected a finite number, got {tok!r}", line)
+        return value
 
     if not tokens or tokens[0][1] != "HIERARCHY":
         fail("not a BVH file: it does not start with HIERARCHY")
@@ -203,8 +218,12 @@ def parse_bvh(text, *, source="<bvh>"):
     if words[0] != "Frames:" or words[2:4] != ["Frame", "Time:"]:
         fail("expected 'Frames: F' and 'Frame Time: dt' after MOTION", header[0][0])
     n_frames, dt = int(number(header[1])), number(header[4])
-    if n_frames < 1 or not dt > 0:
-        fail(f"Frames {n_frames} must be >= 1 and Frame Time {dt} > 0", header[0][0])
+    if n_frames < 1:
+        fail(f"Frames {n_frames}: the clip has no motion; expected at least 1 frame",
+             header[0][0])
+    if not (np.isfinite(dt) and dt > 0):
+        fail(f"Frame Time {dt}: expected the seconds per frame, > 0 (0.008333 for 120 fps)",
+             header[4][0])
     n_channels = sum(len(c) for c in channels)
     first = header[4][0]  # line number (1-based) of "Frame Time"
     rows = [ln for ln in lines[first:] if ln.strip()]
@@ -221,6 +240,12 @@ def parse_bvh(text, *, source="<bvh>"):
             motion[k] = [float(v) for v in values]
         except ValueError:
             fail(f"frame {k} holds a value that is not a number", first + 1 + k)
+        if not np.all(np.isfinite(motion[k])):
+            c = int(np.flatnonzero(~np.isfinite(motion[k]))[0])
+            joint, chan = [(j, ch) for j, chs in zip(joints, channels, strict=True)
+                           for ch in chs][c]
+            fail(f"frame {k} holds a non-finite value ({values[c]}) in {joint} {chan}; "
+                 "expected finite numbers", first + 1 + k)
     return BvhClip(source=str(source), joints=joints, parents=np.array(parents, dtype=int),
                    offsets=np.array(offsets, dtype=float), channels=channels, motion=motion,
                    fps=1.0 / dt)

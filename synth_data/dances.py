@@ -43,6 +43,7 @@ from synth_data.bodies import default_body_spec, draw_body_spec
 from synth_data.bvh import load_bvh, resample
 from synth_data.errors import InputError
 from synth_data.humanoid import Humanoid
+from synth_data.joint_maps import choose_joint_map
 from synth_data.options import (
     held_out_stream,
     no_more_options,
@@ -227,7 +228,9 @@ belly_test_take = _dance_factory("belly", "test")
 def bvh_take(preset, rng, *, card=None, **options):
     """A take driven by a motion-capture clip (option ``bvh=FILE``), to salsa music.
 
-    The clip is resampled to the preset's fps, retargeted onto the default body
+    The clip is resampled to the preset's fps, retargeted onto the default body with the
+    joint map of option ``skeleton`` (``auto``, ``cmu``, ``bandai``, ``mixamo``) or
+    ``joint_map`` (a TOML file; :mod:`synth_data.joint_maps`), checked
     (:func:`synth_data.retarget.retarget`), its feet planted, and cut or held at its last
     frame to the preset's length. The music is synthesised salsa at the typical tempo;
     the motion is not locked to it, so there are no figure segments (one ``bvh``
@@ -235,12 +238,16 @@ def bvh_take(preset, rng, *, card=None, **options):
     ``card`` is accepted and ignored.
     """
     path = options.pop("bvh", None)
+    skeleton = options.pop("skeleton", "auto")
+    joint_map = options.pop("joint_map", None)
     no_more_options(options, "bvh")
     if path is None:
         raise InputError("scenario 'bvh' needs a motion-capture file: --set bvh=FILE.bvh")
     body = _body()
     clip = load_bvh(path)
-    angles = plant_feet(body, retarget(resample(clip, preset.fps), body))
+    fit = retarget(resample(clip, preset.fps), body,
+                   joint_map=choose_joint_map(clip, skeleton=skeleton, joint_map=joint_map))
+    angles = plant_feet(body, fit.angles)
     n = preset.n_frames
     angles = angles[np.minimum(np.arange(n), len(angles) - 1)]
     duration = n / preset.fps
@@ -252,4 +259,7 @@ def bvh_take(preset, rng, *, card=None, **options):
         scenario="bvh", audio=audio, sample_rate=preset.sample_rate, beats=beats, tempo=tempo,
         genres=[(0.0, duration, "salsa")], angles=angles, fps=preset.fps,
         segments=[("bvh", "salsa", 0, n)], keyposes={},
-        config={"bvh": Path(path).name, "bvh_frames": clip.n_frames, "bvh_fps": clip.fps})
+        config={"bvh": Path(path).name, "bvh_frames": clip.n_frames, "bvh_fps": clip.fps,
+                "bvh_skeleton": fit.skeleton, "bvh_units": fit.units,
+                "bvh_limb_error_deg": round(fit.median_error_deg, 3),
+                "bvh_retarget": fit.summary()})

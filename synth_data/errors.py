@@ -6,6 +6,7 @@ the system gets wrong can be hidden by a shared definition.
 - :class:`WorldError` -- base class of every error the world raises.
 - :class:`InputError` -- an argument, option or file is missing, malformed or out of range.
 - :class:`UnknownNameError` -- a registry lookup failed; the message lists the known names.
+- :class:`RetargetError` -- a motion-capture clip would drive the body unfaithfully.
 """
 
 
@@ -29,3 +30,7 @@ class UnknownNameError(InputError, KeyError):
 
     def __str__(self):
         return self.args[0]
+
+
+class RetargetError(InputError):
+    """A motion-capture clip cannot drive the body faithfully (the check failed)."""

@@ -1,73 +1,20 @@
-from pathlib import Path
-
 import numpy as np
 import pytest
+from bvh_fixtures import N_CHANNELS, REALDATA, channel, make_bvh, rest_frames
 
 from synth_data.bodies import default_body_spec
 from synth_data.bvh import load_bvh, parse_bvh, resample
 from synth_data.errors import InputError
 from synth_data.humanoid import Humanoid
+from synth_data.joint_maps import BUILTIN_MAPS
 from synth_data.retarget import body_frame, retarget
 from synth_data.skeleton import Skeleton
 
-REALDATA = Path(__file__).resolve().parents[1].parent / "shared" / "realdata"
 REAL_CLIPS = ["cmu_60_01_salsa_lead_scaled.bvh", "cmu_61_01_salsa_follow_scaled.bvh"]
 #: Retargeted limb directions match the clip's to this median angle (degrees); hinge
 #: limbs cannot follow forearm twist and limits clip a few extreme frames.
 DIRECTION_TOL_DEG = 2.0
 ANGLE_TOL = 1e-6
-
-# A tiny CMU-style skeleton (y up, facing +z, left at +x) whose rest pose hangs the arms.
-_JOINTS = [  # name, parent, offset
-    ("hip", None, (0, 0, 0)),
-    ("lShldr", "hip", (0.15, 0.35, 0)), ("lForeArm", "lShldr", (0, -0.21, 0)),
-    ("lHand", "lForeArm", (0, -0.18, 0)),
-    ("rShldr", "hip", (-0.15, 0.35, 0)), ("rForeArm", "rShldr", (0, -0.21, 0)),
-    ("rHand", "rForeArm", (0, -0.18, 0)),
-    ("lThigh", "hip", (0.07, -0.05, 0)), ("lShin", "lThigh", (0, -0.29, 0)),
-    ("lFoot", "lShin", (0, -0.30, 0)),
-    ("rThigh", "hip", (-0.07, -0.05, 0)), ("rShin", "rThigh", (0, -0.29, 0)),
-    ("rFoot", "rShin", (0, -0.30, 0)),
-]
-N_CHANNELS = 6 + 3 * (len(_JOINTS) - 1)
-
-
-def make_bvh(frames, *, fps=120.0, rename=None):
-    """BVH text of the tiny skeleton; ``frames`` rows of N_CHANNELS values."""
-    rename = rename or {}
-
-    def block(name, depth):
-        pad = "  " * depth
-        off = " ".join(f"{v:g}" for v in next(o for n, _, o in _JOINTS if n == name))
-        kind = "ROOT" if depth == 0 else "JOINT"
-        chans = ("6 Xposition Yposition Zposition Zrotation Xrotation Yrotation" if depth == 0
-                 else "3 Zrotation Xrotation Yrotation")
-        out = [f"{pad}{kind} {rename.get(name, name)}", f"{pad}{{", f"{pad}  OFFSET {off}",
-               f"{pad}  CHANNELS {chans}"]
-        children = [n for n, p, _ in _JOINTS if p == name]
-        for c in children:
-            out += block(c, depth + 1)
-        if not children:
-            out += [f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET 0 -0.05 0", f"{pad}  }}"]
-        return out + [f"{pad}}}"]
-
-    lines = ["HIERARCHY", *block("hip", 0), "MOTION", f"Frames: {len(frames)}",
-             f"Frame Time: {1 / fps:.6f}"]
-    lines += [" ".join(f"{v:g}" for v in row) for row in frames]
-    return "\n".join(lines) + "\n"
-
-
-def rest_frames(n):
-    frames = np.zeros((n, N_CHANNELS))
-    frames[:, 1] = 0.65  # hip height
-    return frames
-
-
-def channel(joint, axis):
-    """Column of a joint's rotation channel in the tiny skeleton."""
-    j = [n for n, _, _ in _JOINTS].index(joint)
-    return 6 + 3 * (j - 1) + "ZXY".index(axis)
-
 
 @pytest.fixture(scope="module")
 def body():
@@ -76,7 +23,7 @@ def body():
 
 def test_parse_reads_hierarchy_channels_and_motion():
     clip = parse_bvh(make_bvh(rest_frames(4)), source="tiny.bvh")
-    assert clip.joints[:3] == ["hip", "lShldr", "lForeArm"]
+    assert clip.joints[:4] == ["hip", "neck", "head", "lShldr"]
     assert clip.motion.shape == (4, N_CHANNELS)
     assert clip.fps == pytest.approx(120.0, rel=1e-4)
     pos, _ = clip.world()
@@ -86,7 +33,7 @@ def test_parse_reads_hierarchy_channels_and_motion():
 def test_rest_pose_retargets_to_the_rest_body_and_a_bent_elbow_to_its_angle(body):
     frames = rest_frames(2)
     frames[1, channel("lForeArm", "X")] = -90.0  # forearm swings forward (+z)
-    angles = retarget(parse_bvh(make_bvh(frames)), body)
+    angles = retarget(parse_bvh(make_bvh(frames)), body).angles
     names = body.dof_names
     rotations = [i for i, n in enumerate(names) if not n.startswith("root_t")]
     np.testing.assert_allclose(angles[0, rotations], 0.0, atol=ANGLE_TOL)
@@ -98,7 +45,7 @@ def test_rest_pose_retargets_to_the_rest_body_and_a_bent_elbow_to_its_angle(body
 def test_root_translation_is_scaled_by_leg_length_and_centred(body):
     frames = rest_frames(3)
     frames[:, 2] = [0.0, 0.1, 0.2]  # walking forward along +z
-    angles = retarget(parse_bvh(make_bvh(frames)), body)
+    angles = retarget(parse_bvh(make_bvh(frames)), body).angles
     scale = (0.43 + 0.42) / (0.29 + 0.30)
     np.testing.assert_allclose(angles[:, 0], scale * np.array([-0.1, 0.0, 0.1]), atol=1e-12)
     np.testing.assert_allclose(angles[:, 2], scale * 0.65, atol=1e-12)
@@ -135,7 +82,8 @@ def test_channel_count_mismatch_is_rejected_with_the_line():
 
 def test_missing_mapped_joint_is_named(body):
     clip = parse_bvh(make_bvh(rest_frames(2), rename={"lShldr": "lUpperArm"}), source="x.bvh")
-    with pytest.raises(InputError, match="x.bvh: no joint 'lShldr', which the retargeting"):
+    with pytest.raises(InputError, match="x.bvh: joint map 'cmu' names joints the file lacks: "
+                                         "l_shoulder = 'lShldr'; joints in the file: hip, "):
         retarget(clip, body)
 
 
@@ -156,9 +104,11 @@ def test_real_cmu_salsa_clips_retarget_onto_the_body(body, name):
         pytest.skip(f"{path} not present")
     clip = resample(load_bvh(path), 30.0)
     assert clip.n_frames == 561
-    angles = retarget(clip, body)
+    fit = retarget(clip, body)
+    angles = fit.angles
+    assert fit.skeleton == "cmu" and fit.units == "m" and fit.median_error_deg < 0.5
     assert np.all((angles >= body.lower) & (angles <= body.upper))
-    pos, _ = body_frame(clip)
+    pos = body_frame(clip, BUILTIN_MAPS["cmu"].resolve(clip))[2]
     fk = Humanoid(body).positions(angles)[0]
     for a, b, ca, cb in [("l_shoulder", "l_elbow", "lShldr", "lForeArm"),
                          ("r_elbow", "r_wrist", "rForeArm", "rHand"),
@@ -171,7 +121,10 @@ def test_real_cmu_salsa_clips_retarget_onto_the_body(body, name):
 
 
 @pytest.mark.parametrize(("old", "new", "message"), [
-    ("Frames: 2", "Frames: 0", "Frames 0 must be >= 1"),
+    ("Frames: 2", "Frames: 0", r"Frames 0: the clip has no motion; expected at least 1 frame"),
+    ("Frame Time: 0.008333", "Frame Time: 0", r"Frame Time 0.0: expected the seconds per frame, "
+                                              r"> 0 \(0.008333 for 120 fps\) \(line"),
+    ("OFFSET 0 -0.21 0", "OFFSET 0 nan 0", "expected a finite number, got 'nan'"),
     ("Frames: 2", "Frame: 2", "expected 'Frames: F' and 'Frame Time: dt'"),
     ("CHANNELS 3 Zrotation", "CHANNELS 3 Wrotation", "unknown channel 'Wrotation'"),
     ("JOINT lShldr", "BONE lShldr", "unexpected token 'BONE'"),

@@ -32,10 +32,20 @@ def parse_overrides(pairs):
 def cmd_generate(args):
     """``dancebench generate``: a take or track of a world scenario."""
     options = parse_overrides(args.set)
-    if args.bvh is not None:
-        options["bvh"] = args.bvh
+    for key in ("bvh", "skeleton", "joint_map"):
+        if getattr(args, key, None) is not None:
+            options[key] = getattr(args, key)
+    if args.scenario != "bvh" and {"skeleton", "joint_map"} & set(options):
+        raise InputError("--skeleton and --joint-map apply to the bvh scenario only "
+                         f"(dancebench generate bvh --bvh FILE), not {args.scenario!r}")
     out = scenarios.generate(args.scenario, preset=args.preset, seed=args.seed, out=args.out,
                              force=args.force, workers=args.workers, **options)
+    # the world's record of how it made the take (truth/, the world's own folder)
+    world = Path(out) / "truth" / "world.json"
+    retargeted = json.loads(world.read_text())["config"].get("bvh_retarget") if (
+        world.is_file()) else None
+    if retargeted:
+        print(f"retargeted: {retargeted}")
     print(f"wrote {out}")
     return 0
 
