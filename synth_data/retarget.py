@@ -15,9 +15,10 @@ the neck (orthogonalised against left), *forward* = left x up. Both children are
 to the pelvis, so these axes move with it whatever its frame is, and the pelvis's body
 frame at frame ``t`` is its world rotation times them: the same motion gives the same
 body angles under any choice of joint frames. (The body's torso so follows the clip's
-lowest spine segment; CMU's leans back a little from its hip's axes.) The world's vertical is the file axis
-nearest to the pelvis's median up (y for y-up files, z for z-up ones); the clip is
-turned about it so its median heading faces +x (x forward, y left, z up).
+lowest spine segment; CMU's leans back a little from its hip's axes.) The world's
+vertical is the file axis nearest to the pelvis's median up (y for y-up files, z for
+z-up ones); the clip is turned about it so its median heading faces +x (x forward,
+y left, z up).
 
 **Limbs.** A ball joint's frame has its -z axis along the bone and its +x axis towards
 the side the next segment bends to (forward for the elbow, backward is the shin's side

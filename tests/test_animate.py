@@ -11,8 +11,9 @@ from dancebench.animate.stick import render_frames, write_animation
 from dancebench.errors import InputError
 from dancebench.motion.schedule import Entry
 from synth_data.bvh import parse_bvh
-from synth_data.retarget import AXES
 
+#: File axes (y up, facing +z, left at +x) -> body axes (x forward, y left, z up).
+AXES = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 #: BVH values are written with 6 decimals: joint positions agree to about a micrometre.
 BVH_POSITION_TOL_M = 1e-5
 

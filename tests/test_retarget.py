@@ -2,9 +2,9 @@ import warnings
 
 import numpy as np
 import pytest
+from bvh_fixtures import REALDATA, TINY_NAMES, channel, convert, make_bvh, rest_frames
 from scipy.spatial.transform import Rotation
 
-from bvh_fixtures import REALDATA, TINY_NAMES, channel, convert, make_bvh, rest_frames
 from synth_data.bodies import default_body_spec
 from synth_data.bvh import load_bvh, parse_bvh, resample
 from synth_data.errors import InputError, RetargetError
@@ -194,8 +194,8 @@ def test_units_are_read_from_the_skeleton_length():
 
 
 @pytest.mark.parametrize(("row", "message"), [
-    (lambda r: " ".join(r.split()[:3] + ["nan"] + r.split()[4:]), r"frame 1 holds a non-finite value \(nan\) "
-                                                  r"in hip Zrotation; expected finite"),
+    (lambda r: " ".join(r.split()[:3] + ["nan"] + r.split()[4:]),
+     r"frame 1 holds a non-finite value \(nan\) in hip Zrotation; expected finite"),
     (lambda r: r.rsplit(" ", 1)[0] + " inf", r"frame 1 .*\(inf\) in rFoot Yrotation"),
 ])
 def test_non_finite_motion_is_rejected(row, message):
@@ -203,3 +203,30 @@ def test_non_finite_motion_is_rejected(row, message):
     lines[-1] = row(lines[-1])
     with pytest.raises(InputError, match=message):
         parse_bvh("\n".join(lines), source="x.bvh")
+
+
+def test_generate_bvh_command_maps_reports_and_refuses(tmp_path, capsys):
+    from dancebench.cli import main
+
+    clip = parse_bvh(make_bvh(dancing_frames(n=12)), source="tiny.bvh")
+    path = tmp_path / "mixamo.bvh"
+    path.write_text(convert(clip, rename={"hip": "mixamorig:Hips", **{
+        n: "mixamorig:" + m for n, m in zip(
+            ["neck", "head", "lShldr", "lForeArm", "lHand", "rShldr", "rForeArm", "rHand",
+             "lThigh", "lShin", "lFoot", "rThigh", "rShin", "rFoot"],
+            ["Neck", "Head", "LeftArm", "LeftForeArm", "LeftHand", "RightArm",
+             "RightForeArm", "RightHand", "LeftUpLeg", "LeftLeg", "LeftFoot", "RightUpLeg",
+             "RightLeg", "RightFoot"], strict=True)}}, scale=100.0,
+        frames=random_frames(TINY_NAMES, 3)))
+    tiny = ["--preset", "smoke", "--workers", "1", "--set", "duration_s=1", "--set",
+            "width=32", "--set", "height=24", "--set", "n_cameras=1"]
+    assert main(["generate", "bvh", "--bvh", str(path), "--out", str(tmp_path / "t"), *tiny]) == 0
+    out = capsys.readouterr().out
+    assert "retargeted: skeleton mixamo, units cm" in out and "median limb-direction error" in out
+    assert main(["generate", "bvh", "--bvh", str(path), "--skeleton", "bandai",
+                 "--out", str(tmp_path / "u"), *tiny]) == 2
+    assert "joint map 'bandai' names joints the file lacks: l_shoulder = 'UpperArm_L'" in (
+        capsys.readouterr().err)
+    assert main(["generate", "random", "--skeleton", "cmu", "--out", str(tmp_path / "v"),
+                 *tiny]) == 2
+    assert "apply to the bvh scenario only" in capsys.readouterr().err
