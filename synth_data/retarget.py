@@ -42,7 +42,8 @@ above :data:`MAX_LIMB_ERROR_DEG` raises :class:`~synth_data.errors.RetargetError
 naming the worst bones: never a silent lean.
 
 This module offers :func:`retarget`, :class:`Retarget`, :func:`body_frame`,
-:func:`rest_axes`, :func:`limb_errors`, :data:`BONES` and :data:`UNITS`.
+:func:`rest_axes`, :func:`detect_units`, :func:`limb_errors`, :data:`BONES` and
+:data:`UNITS`.
 """
 
 from __future__ import annotations
@@ -321,7 +322,8 @@ def retarget(clip, body, *, joint_map=None, max_error_deg=MAX_LIMB_ERROR_DEG):
     joints = joint_map.resolve(clip)
     turn, axes, pos, rot = body_frame(clip, joints)
     angles = _angles(body, joints, pos, rot, turn, axes)
-    units = detect_units(_length(pos, joints, _HEIGHT_CHAIN), _body_length(body, _HEIGHT_CHAIN))
+    length = _length(pos, joints, _HEIGHT_CHAIN)
+    units = detect_units(length, _body_length(body, _HEIGHT_CHAIN))
     errors = limb_errors(Humanoid(body).positions(angles)[0], pos, body, joints)
     bone = {k: float(np.median(v)) for k, v in errors.items()}
     median = float(np.median(np.concatenate(list(errors.values()))))
@@ -333,6 +335,6 @@ def retarget(clip, body, *, joint_map=None, max_error_deg=MAX_LIMB_ERROR_DEG):
             + ", ".join(f"{b} {bone[b]:.1f} deg ({joint_map.joints[BONES[b][0]]} -> "
                         f"{joint_map.joints[BONES[b][1]]})" for b in worst)
             + ". Is the joint map right (left and right, upper arm vs shoulder)?")
-    height = _length(pos, joints, _HEIGHT_CHAIN) * UNITS[units]
-    return Retarget(angles=angles, skeleton=joint_map.name, units=units, height_m=height,
+    return Retarget(angles=angles, skeleton=joint_map.name, units=units,
+                    height_m=length * UNITS[units],
                     bone_error_deg=bone, median_error_deg=median)
