@@ -86,7 +86,7 @@ def channel(joint, axis):
 
 
 def convert(clip, *, rename, scale, frames, order="XYZ", positions_everywhere=False,
-            dummy_root=None):
+            dummy_root=None, world=None):
     """BVH text of ``clip`` under other conventions, the motion unchanged.
 
     Parameters
@@ -105,8 +105,12 @@ def convert(clip, *, rename, scale, frames, order="XYZ", positions_everywhere=Fa
     dummy_root : str, optional
         Put the skeleton under a motionless root of this name, and give the old root a
         non-zero offset that its position channels replace.
+    world : np.ndarray [shape=(3, 3)], optional
+        New world axes = ``world @`` old ones (e.g. a z-up file from a y-up one).
     """
     pos, rot = clip.world()
+    if world is not None:
+        pos, rot = pos @ np.asarray(world).T, np.asarray(world) @ rot
     J = len(clip.joints)
     C = np.stack([np.asarray(frames.get(n, np.eye(3)), dtype=float) for n in clip.joints])
     new_rot = rot @ C

@@ -100,6 +100,8 @@ def assert_same_motion(body, fit, ref):
       "rForeArm": "RightForeArm", "rHand": "RightHand", "lThigh": "LeftUpLeg",
       "lShin": "LeftLeg", "lFoot": "LeftFoot", "rThigh": "RightUpLeg", "rShin": "RightLeg",
       "rFoot": "RightFoot"}, 1000.0, "mm", "mixamo", {"order": "YXZ"}),
+    ({"hip": "Hips"}, 1.0, "m", "cmu-z-up",  # z up, facing -y: world axes turned
+     {"world": Rotation.from_euler("x", 90, degrees=True).as_matrix()}),
 ])
 def test_other_skeletons_retarget_like_the_cmu_clip(body, rename, scale, units, skeleton, style):
     cmu = parse_bvh(make_bvh(dancing_frames()), source="tiny.bvh")
@@ -108,7 +110,9 @@ def test_other_skeletons_retarget_like_the_cmu_clip(body, rename, scale, units, 
     text = convert(cmu, rename=rename, scale=scale, frames=random_frames(TINY_NAMES, 1),
                    **style)
     other = parse_bvh(text, source="other.bvh")
-    fit = retarget(other, body, joint_map=choose_joint_map(other))
+    joint_map = (JointMap("cmu-z-up", {**BUILTIN_MAPS["cmu"].joints, "pelvis": "Hips"})
+                 if skeleton == "cmu-z-up" else choose_joint_map(other))
+    fit = retarget(other, body, joint_map=joint_map)
     assert (fit.skeleton, fit.units) == (skeleton, units)
     assert fit.height_m == pytest.approx(ref.height_m, rel=1e-6)
     assert_same_motion(body, fit, ref)
