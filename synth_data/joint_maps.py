@@ -106,38 +106,32 @@ def _find(names, name):
     return hits[0] if len(hits) == 1 else None
 
 
-def _sided(common, left, right):
-    """A full map from the unsided joints and per-side names (``{}`` for the side)."""
+def _sided(common, **limbs):
+    """A full map: the unsided joints, and a name pattern per sided body joint.
+
+    The patterns hold ``{s}`` (``l``/``r``), ``{S}`` (``L``/``R``) or ``{Side}``
+    (``Left``/``Right``) for the side.
+    """
     joints = dict(common)
-    for side, word in (("l", left), ("r", right)):
-        for body_joint, name in (("shoulder", "{arm}"), ("elbow", "{fore}"), ("wrist", "{hand}"),
-                                 ("hip", "{thigh}"), ("knee", "{shin}"), ("ankle", "{foot}")):
-            joints[f"{side}_{body_joint}"] = name.format(**word)
+    for s, S, Side in (("l", "L", "Left"), ("r", "R", "Right")):
+        joints.update({f"{s}_{j}": name.format(s=s, S=S, Side=Side) for j, name in limbs.items()})
     return joints
 
 
 #: The built-in maps (see the module docstring).
 BUILTIN_MAPS = {
     "cmu": JointMap("cmu", _sided(
-        {"pelvis": "hip", "neck": "neck", "head": "head"},
-        {"arm": "lShldr", "fore": "lForeArm", "hand": "lHand", "thigh": "lThigh",
-         "shin": "lShin", "foot": "lFoot"},
-        {"arm": "rShldr", "fore": "rForeArm", "hand": "rHand", "thigh": "rThigh",
-         "shin": "rShin", "foot": "rFoot"})),
+        {"pelvis": "hip", "neck": "neck", "head": "head"}, shoulder="{s}Shldr",
+        elbow="{s}ForeArm", wrist="{s}Hand", hip="{s}Thigh", knee="{s}Shin", ankle="{s}Foot")),
     "bandai": JointMap("bandai", _sided(
-        {"pelvis": "Hips", "neck": "Neck", "head": "Head"},
-        {"arm": "UpperArm_L", "fore": "LowerArm_L", "hand": "Hand_L", "thigh": "UpperLeg_L",
-         "shin": "LowerLeg_L", "foot": "Foot_L"},
-        {"arm": "UpperArm_R", "fore": "LowerArm_R", "hand": "Hand_R", "thigh": "UpperLeg_R",
-         "shin": "LowerLeg_R", "foot": "Foot_R"})),
+        {"pelvis": "Hips", "neck": "Neck", "head": "Head"}, shoulder="UpperArm_{S}",
+        elbow="LowerArm_{S}", wrist="Hand_{S}", hip="UpperLeg_{S}", knee="LowerLeg_{S}",
+        ankle="Foot_{S}")),
     "mixamo": JointMap("mixamo", _sided(
         {"pelvis": "mixamorig:Hips", "neck": "mixamorig:Neck", "head": "mixamorig:Head"},
-        {"arm": "mixamorig:LeftArm", "fore": "mixamorig:LeftForeArm",
-         "hand": "mixamorig:LeftHand", "thigh": "mixamorig:LeftUpLeg",
-         "shin": "mixamorig:LeftLeg", "foot": "mixamorig:LeftFoot"},
-        {"arm": "mixamorig:RightArm", "fore": "mixamorig:RightForeArm",
-         "hand": "mixamorig:RightHand", "thigh": "mixamorig:RightUpLeg",
-         "shin": "mixamorig:RightLeg", "foot": "mixamorig:RightFoot"})),
+        shoulder="mixamorig:{Side}Arm", elbow="mixamorig:{Side}ForeArm",
+        wrist="mixamorig:{Side}Hand", hip="mixamorig:{Side}UpLeg", knee="mixamorig:{Side}Leg",
+        ankle="mixamorig:{Side}Foot")),
 }
 
 
