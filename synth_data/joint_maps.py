@@ -217,4 +217,4 @@ def choose_joint_map(clip, *, skeleton="auto", joint_map=None):
         f"({', '.join(BUILTIN_MAPS)}). Joints in the file: {', '.join(clip.joints)}. "
         "Write a joint map naming, for each body joint, the file's joint at that place "
         "(the shoulder is the upper arm's joint, the elbow the forearm's, the hip the "
-        f"thigh's, ...) and pass it with --joint-map MAP.toml:\n{map_template()}")
+        f"thigh's, ...; docs/bvh.md) and pass it with --joint-map MAP.toml:\n{map_template()}")
