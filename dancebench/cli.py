@@ -79,8 +79,9 @@ def _build_parser():
                    help="accept a body.json of any DoF count (the system expects 22)")
     p.set_defaults(func="world:cmd_check")
 
-    p = sub.add_parser("analyze-audio", help="tempo, beats, onsets (and genre) of a WAV/FLAC")
-    p.add_argument("audio", help="WAV or FLAC file, any rate, mono or stereo")
+    p = sub.add_parser("analyze-audio", help="tempo, beats, onsets (and genre) of a recording")
+    p.add_argument("audio", help="sound file (WAV, FLAC, OGG, MP3, AIFF, ...) or any file "
+                                 "with an audio stream ffmpeg decodes (m4a, mp4, ...)")
     _add_out(p, "folder for beats.csv, tempo.csv, onsets.npy", required=True)
     p.add_argument("--model", default=None,
                    help="genre model folder (MODEL/genre of a trained model) for genre.csv")

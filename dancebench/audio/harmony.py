@@ -11,7 +11,7 @@ like chords every 4 beats counted in beats); :func:`dancebench.audio.analyze` re
 it and does not use it to choose the beat. This module measures chord changes at given
 beats:
 
-1. Bass chromagram (:func:`bass_chroma`): the audio decimated to about 4 kHz, a
+1. Bass chromagram (:func:`bass_chroma`): the audio decimated (soxr) to about 4 kHz, a
    short-time Fourier transform (0.512 s Hann window, 64 ms hop, centred frames), and
    the power of the bins from 41 to 330 Hz (E1-E4: the open E string of a bass guitar
    and three octaves above, where the bass line and the chord roots sound) pooled by
@@ -44,12 +44,13 @@ Offers :func:`bass_chroma`, :func:`chord_novelty` and :func:`harmonic_period`.
 from __future__ import annotations
 
 import numpy as np
+import soxr
 from scipy.fft import rfft
-from scipy.signal import resample_poly
 
 BASS_HZ = (41.2, 329.6)
 ANALYSIS_SR = 4000
 PERIODS = (2, 3, 4, 6, 8)
+BLOCK_FRAMES = 1024
 
 
 def bass_chroma(samples, sr, *, window_s=0.512, hop_s=0.064, fmin_hz=BASS_HZ[0],
@@ -76,17 +77,22 @@ def bass_chroma(samples, sr, *, window_s=0.512, hop_s=0.064, fmin_hz=BASS_HZ[0],
     """
     down = max(1, int(round(sr / ANALYSIS_SR)))
     rate = sr / down
-    audio = resample_poly(np.asarray(samples, dtype=np.float32), 1, down) if down > 1 \
-        else np.asarray(samples, dtype=np.float32)
+    audio = np.asarray(samples, dtype=np.float32)
+    if down > 1:  # soxr, not scipy.signal.resample_poly: importing scipy.signal costs start-up
+        audio = soxr.resample(audio, sr, rate, quality="HQ")
     n_fft = int(round(window_s * rate))
     hop = max(1, int(round(hop_s * rate)))
     frames = np.lib.stride_tricks.sliding_window_view(np.pad(audio, n_fft // 2), n_fft)[::hop]
     freqs = np.fft.rfftfreq(n_fft, 1.0 / rate)
     bins = np.flatnonzero((freqs >= fmin_hz) & (freqs <= fmax_hz))
-    power = np.abs(rfft(frames * np.hanning(n_fft + 1)[:-1].astype(np.float32),
-                        axis=1)[:, bins]) ** 2
+    window = np.hanning(n_fft + 1)[:-1].astype(np.float32)
     pitch_class = np.round(12 * np.log2(freqs[bins] / 440.0)).astype(int) % 12
-    return power @ (pitch_class[:, None] == np.arange(12)), rate / hop
+    pool = pitch_class[:, None] == np.arange(12)
+    # A block of frames at a time (the same numbers), so a long file's spectra never
+    # sit in memory at once.
+    blocks = [np.abs(rfft(frames[i:i + BLOCK_FRAMES] * window, axis=1)[:, bins]) ** 2 @ pool
+              for i in range(0, len(frames), BLOCK_FRAMES)]
+    return np.concatenate(blocks), rate / hop
 
 
 def chord_novelty(chroma, frame_rate, beats, *, span=4):

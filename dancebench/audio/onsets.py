@@ -46,6 +46,7 @@ from scipy.ndimage import convolve1d
 from dancebench.errors import InputError
 
 MIN_FREQ_HZ = 30.0
+BLOCK_FRAMES = 4096
 
 
 def _mel(hz):
@@ -80,6 +81,13 @@ def validate_samples(samples):
         raise InputError(f"audio has {bad} NaN or infinite samples of {samples.size} "
                          "(a corrupt file or a failed resampling?)")
     return samples
+
+
+def _band_magnitudes(frames, first, edges):
+    """Hann-windowed magnitude spectra of frames (rows), from bin ``first``, pooled into bands."""
+    n_fft = frames.shape[1]
+    mag = np.abs(np.fft.rfft(frames * np.hanning(n_fft + 1)[:-1], axis=1)).T[first:]
+    return mag if edges is None else np.sqrt(np.add.reduceat(mag ** 2, edges, axis=0))
 
 
 def spectral_flux(samples, sr, *, n_fft=512, hop_length=128, mu=1.0, smooth_s=0.04,
@@ -121,14 +129,16 @@ def spectral_flux(samples, sr, *, n_fft=512, hop_length=128, mu=1.0, smooth_s=0.
                          f"of {n_fft} samples ({n_fft / sr:.3f} s)")
     padded = np.pad(samples, n_fft // 2)
     frames = np.lib.stride_tricks.sliding_window_view(padded, n_fft)[::hop_length]
-    mag = np.abs(np.fft.rfft(frames * np.hanning(n_fft + 1)[:-1], axis=1)).T
     first = int(np.ceil(MIN_FREQ_HZ * n_fft / sr))
-    mag = mag[first:]
+    edges = None
     if n_bands:
         mel = np.linspace(_mel(MIN_FREQ_HZ), _mel(sr / 2), n_bands + 1)
         edges = 700.0 * (10 ** (mel / 2595.0) - 1) * n_fft / sr - first
         edges = np.unique(np.round(edges).astype(int))[:-1]
-        mag = np.sqrt(np.add.reduceat(mag ** 2, edges, axis=0))
+    # Frames are transformed a block at a time (the same numbers): memory holds the
+    # bands of every frame and the spectra of one block, not the spectra of a long file.
+    mag = np.concatenate([_band_magnitudes(frames[i:i + BLOCK_FRAMES], first, edges)
+                          for i in range(0, len(frames), BLOCK_FRAMES)], axis=1)
     frame_rate = sr / hop_length
     peak = float(mag.max())
     if peak <= 0.0:

@@ -18,8 +18,11 @@ Silence, noise and clips shorter than two beats are not errors: the tables are w
 empty and ``analysis.json`` says why. ``OUT`` follows the output-folder contract
 (:class:`dancebench.outdir.OutputDir`): written aside and renamed into place whole, so
 no file of an older analysis survives beside the new ones and a failed run leaves the
-old folder as it was. Input: WAV or FLAC (checked by suffix), any rate, mono or
-stereo, read by :func:`dancebench.io.load_audio` at 16 kHz mono.
+old folder as it was. Input: any sound file libsndfile reads (WAV, FLAC, OGG, MP3,
+AIFF, ...) or any file with an audio stream ffmpeg decodes (m4a, video files), at any
+rate and channel count, recognised by its content rather than its suffix and read by
+:func:`dancebench.io.load_audio` at 16 kHz mono; a file that is not audio is refused
+with its name and the reason.
 
 Offers :func:`analyze_file`.
 """
@@ -36,8 +39,6 @@ from dancebench.audio import NOISE_Z, SAMPLE_RATE, analyze
 from dancebench.errors import InputError
 from dancebench.outdir import OutputDir
 
-SUFFIXES = (".wav", ".flac")
-
 
 def _write_csv(path, header, rows):
     with open(path, "w", newline="") as f:
@@ -52,7 +53,7 @@ def analyze_file(audio_path, out, *, model=None, figure=False, force=False):
     Parameters
     ----------
     audio_path : str or Path
-        A ``.wav`` or ``.flac`` file.
+        A sound file (see :func:`dancebench.io.load_audio`).
     out : str or Path
         Output folder (:class:`dancebench.outdir.OutputDir`).
     model : str or Path or None
@@ -72,15 +73,12 @@ def analyze_file(audio_path, out, *, model=None, figure=False, force=False):
     Raises
     ------
     InputError
-        For an unsupported, missing, corrupt or truncated file, NaN samples, or a model
-        folder that cannot be read.
+        For a missing file, one that is not audio, corrupt or truncated, NaN or
+        infinite samples, or a model folder that cannot be read.
     """
     audio_path = Path(audio_path)
     target = OutputDir(out, force=force, what="audio analysis",
                        inputs=[audio_path] + ([model] if model is not None else []))
-    if audio_path.suffix.lower() not in SUFFIXES:
-        raise InputError(f"{audio_path}: unsupported audio format {audio_path.suffix!r}; "
-                         f"expected one of {', '.join(SUFFIXES)} (convert it with ffmpeg)")
     from dancebench.io import load_audio
 
     samples, sr = load_audio(audio_path, sr=SAMPLE_RATE)

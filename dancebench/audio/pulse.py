@@ -31,13 +31,19 @@ import numpy as np
 from dancebench.audio.tempo import periodicity, tempo_grid
 from dancebench.errors import InputError
 
+STRETCH_BATCH = 256
+
 
 def _stretch_score(envelopes, frame_rate, bpm, width):
     """Mean over stretches of ``width`` frames of each stretch's best comb score (rows)."""
     n = max(1, envelopes.shape[-1] // width)
     stretches = envelopes[:, :n * width].reshape(len(envelopes) * n, width) if n > 1 \
         else envelopes
-    best = periodicity(stretches, frame_rate, bpm).max(axis=-1)
+    # Rows a batch at a time (the same numbers): the comb of every stretch of a long
+    # file at once would hold (rows, harmonics, tempi) values.
+    best = np.concatenate([periodicity(stretches[i:i + STRETCH_BATCH], frame_rate,
+                                       bpm).max(axis=-1)
+                           for i in range(0, len(stretches), STRETCH_BATCH)])
     return best.reshape(len(envelopes), -1).mean(axis=1)
 
 

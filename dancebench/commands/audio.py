@@ -9,7 +9,6 @@ import json
 from pathlib import Path
 
 from dancebench.audio.outputs import analyze_file
-from dancebench.bench.scoring import audio_scores
 from dancebench.files import atomic_write
 
 
@@ -28,6 +27,10 @@ def cmd_analyze_audio(args):
 
 def cmd_score_audio(args):
     """``dancebench score audio``: beat, tempo and genre scores of an analysis against the truth."""
+    # The harness's scorers (librosa, hmmlearn, matplotlib) load only here, not for
+    # `analyze-audio` (start-up time).
+    from dancebench.bench.scoring import audio_scores
+
     known = None
     if args.model:
         model = json.loads((Path(args.model) / "model.json").read_text())
