@@ -112,6 +112,37 @@ def test_truncated_files_are_refused(tmp_path, name, fmt, message):
         load_audio(tmp_path / name)
 
 
+def test_a_truncated_m4a_is_refused_with_what_ffmpeg_says(tmp_path):
+    sf.write(tmp_path / "src.wav", _stereo(3.0), 44100)
+    _ffmpeg("-i", str(tmp_path / "src.wav"), "-c:a", "aac", "-movflags", "+faststart",
+            str(tmp_path / "whole.m4a"))
+    data = (tmp_path / "whole.m4a").read_bytes()
+    (tmp_path / "cut.m4a").write_bytes(data[:len(data) // 2])
+    with pytest.raises(InputError, match=r"cut.m4a: cannot decode audio after .* s, ffmpeg "
+                                         r"reports .*partial file"):
+        load_audio(tmp_path / "cut.m4a")
+
+
+def test_without_ffmpeg_the_error_says_so(tmp_path, monkeypatch):
+    def missing():
+        raise RuntimeError("No ffmpeg exe could be found")
+
+    monkeypatch.setattr(imageio_ffmpeg, "get_ffmpeg_exe", missing)
+    (tmp_path / "a.m4a").write_bytes(b"\0\0\0\x18ftypM4A " + bytes(100))
+    with pytest.raises(InputError, match="a.m4a: libsndfile cannot read it .* and no ffmpeg "
+                                         "was found"):
+        load_audio(tmp_path / "a.m4a")
+
+
+def test_empty_file_and_bad_rate(tmp_path):
+    (tmp_path / "empty.wav").write_bytes(b"")
+    with pytest.raises(InputError, match=r"empty.wav: cannot decode audio, the file is empty"):
+        load_audio(tmp_path / "empty.wav")
+    with pytest.raises(InputError, match="sample rate must be a positive integer in Hz, got "
+                                         "16000.0"):
+        load_audio(tmp_path / "empty.wav", sr=16000.0)
+
+
 def test_a_text_file_renamed_wav_is_not_audio(tmp_path):
     (tmp_path / "notes.wav").write_text("tempo 120, salsa\nsecond line ü\n" * 40)
     with pytest.raises(InputError, match=r"notes.wav: not audio, the file holds text \(it "

@@ -22,10 +22,12 @@ becomes ``(L + R) / sqrt(2)``); the rhythm analysis normalises its onset envelop
 its peak and does not see the gain.
 
 A file is refused with an :class:`~dancebench.errors.InputError` naming it and the
-reason: not a regular file, text rather than sound, undecodable by either decoder, no
-audio stream, no samples, NaN or infinite samples (with the time of the first), or
-shorter than its header says (a RIFF or AIFF container length, or a frame count
-libsndfile read from the header, larger than what the file holds: truncated).
+reason: not a regular file, empty, text rather than sound, undecodable by either
+decoder, no audio stream, no samples, NaN or infinite samples (with the time of the
+first), shorter than its header says (a RIFF or AIFF container length, or a frame count
+libsndfile read from the header, larger than what the file holds: truncated), or
+damaged where a decoder says so (libsndfile fails mid-stream; ffmpeg, which decodes
+around damage and exits normally, logs an error).
 
 Offers :func:`load_audio`.
 """
@@ -57,7 +59,8 @@ def load_audio(path, sr=16000):
     path : str or Path
         Any file libsndfile or ffmpeg decodes (see the module docstring).
     sr : int
-        Target sample rate; the file is resampled (soxr, high quality) when it differs.
+        Target sample rate in Hz; the file is resampled (soxr, high quality) when it
+        differs.
 
     Returns
     -------
@@ -68,11 +71,16 @@ def load_audio(path, sr=16000):
     Raises
     ------
     InputError
-        The file is missing, not a regular file, not audio, undecodable, truncated,
-        empty, or holds NaN or infinite samples.
+        ``sr`` is not a positive integer; the file is missing, not a regular file,
+        empty, not audio, undecodable, truncated or damaged, or holds NaN or infinite
+        samples.
     """
-    path = Path(path)
+    if not (isinstance(sr, int | np.integer) and sr > 0):
+        raise InputError(f"sample rate must be a positive integer in Hz, got {sr!r}")
+    path, sr = Path(path), int(sr)
     size = check_input_file(path, "audio file")
+    if size == 0:
+        raise InputError(f"{path}: cannot decode audio, the file is empty (0 bytes)")
     with open(path, "rb") as f:
         head = f.read(4096)
     try:
@@ -82,13 +90,13 @@ def load_audio(path, sr=16000):
             raise InputError(f"{path}: not audio, the file holds text (it begins "
                              f"{short_repr(head[:40].decode('utf-8', 'replace'))}); "
                              f"{EXPECTED}") from None
-        return _read_ffmpeg(path, int(sr), libsndfile_error=err), int(sr)
+        return _read_ffmpeg(path, sr, libsndfile_error=err), sr
     with handle:
         _check_container_length(path, head, size)
         if (handle.frames == 0 and _streamed_wav(head, size)
                 or _mp3_without_length(path, handle, head)):
-            return _read_ffmpeg(path, int(sr)), int(sr)
-        return _read_soundfile(path, handle, int(sr)), int(sr)
+            return _read_ffmpeg(path, sr), sr
+        return _read_soundfile(path, handle, sr), sr
 
 
 def _read_soundfile(path, handle, sr):
@@ -107,7 +115,7 @@ def _read_soundfile(path, handle, sr):
             mono = block.mean(axis=1) if block.shape[1] > 1 else block[:, 0]
             _check_finite(path, mono, read, handle.samplerate)
             read += len(block)
-            chunks.append(resampler.resample_chunk(mono) if resampler else mono.copy())
+            chunks.append(resampler.resample_chunk(mono) if resampler else mono)
     except (sf.LibsndfileError, RuntimeError) as err:
         raise InputError(f"{path}: cannot decode audio after {read / handle.samplerate:.2f} s "
                          f"({err}); truncated or corrupt file?") from None
@@ -125,7 +133,12 @@ def _read_ffmpeg(path, sr, libsndfile_error=None):
     """Decode the first audio stream of any file ffmpeg reads, as float32 mono at ``sr``."""
     import imageio_ffmpeg  # only for files libsndfile does not read
 
-    command = [imageio_ffmpeg.get_ffmpeg_exe(), "-nostdin", "-v", "error", "-i", str(path),
+    try:
+        ffmpeg = imageio_ffmpeg.get_ffmpeg_exe()
+    except RuntimeError as err:
+        raise InputError(f"{path}: libsndfile cannot read it ({libsndfile_error}) and no "
+                         f"ffmpeg was found ({err}); reinstall imageio-ffmpeg") from None
+    command = [ffmpeg, "-nostdin", "-v", "error", "-i", str(path),
                "-map", "0:a:0", "-vn", "-sn", "-dn", "-af", "aresample=resampler=soxr",
                "-ac", "1", "-ar", str(sr), "-f", "f32le", "-c:a", "pcm_f32le", "pipe:1"]
     chunks, read = [], 0
@@ -141,13 +154,18 @@ def _read_ffmpeg(path, sr, libsndfile_error=None):
                 chunks.append(block.astype(np.float32))
         log.seek(0)
         message = log.read().decode("utf-8", "replace").strip()
+    lines = message.splitlines()
     if proc.returncode != 0:
-        lines = message.splitlines() or [f"exit status {proc.returncode}"]
+        lines = lines or [f"exit status {proc.returncode}"]
         why = next((line for line in lines if "matches no streams" in line), lines[-1])
         if "matches no streams" in why:
             raise InputError(f"{path}: no audio stream (ffmpeg: {why}); {EXPECTED}")
         before = f"libsndfile: {libsndfile_error}; " if libsndfile_error is not None else ""
         raise InputError(f"{path}: cannot decode audio ({before}ffmpeg: {why}); {EXPECTED}")
+    if lines:  # ffmpeg decodes around damage and exits 0, but says so at level "error"
+        raise InputError(f"{path}: cannot decode audio after {read / sr:.2f} s, ffmpeg "
+                         f"reports {len(lines)} error(s), the first: {lines[0]} (truncated "
+                         "or corrupt file?)")
     if read == 0:
         raise InputError(f"{path}: no audio samples (empty or truncated file)")
     return np.concatenate(chunks)
