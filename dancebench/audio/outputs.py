@@ -14,13 +14,17 @@ Layout of ``OUT/`` (times in seconds, tempi in BPM):
 - ``genre.csv`` (with a model) -- columns ``start_s, end_s, genre`` then
   ``loglik_<genre>`` per trained genre (mean log-likelihood per 10 ms frame, nats).
 
-Silence, noise and clips shorter than two beats are not errors: the tables are written
-empty and ``analysis.json`` says why. ``OUT`` follows the output-folder contract
-(:class:`dancebench.outdir.OutputDir`): written aside and renamed into place whole, so
-no file of an older analysis survives beside the new ones and a failed run leaves the
-old folder as it was. Input: any sound file libsndfile reads (WAV, FLAC, OGG, MP3,
-AIFF, ...) or any file with an audio stream ffmpeg decodes (m4a, video files), at any
-rate and channel count, recognised by its content rather than its suffix and read by
+Silence, noise, a lone onset (one beat is no pulse) and clips shorter than two beats at
+the slowest tempo are not errors: the tables are written empty, the command exits 0 and
+``analysis.json`` says why (``tempo_bpm`` null, ``reason``). A clip shorter than one
+STFT window (32 ms) is an error, as is every file that is not audio. ``OUT`` follows
+the output-folder contract (:class:`dancebench.outdir.OutputDir`): written aside and
+renamed into place whole, so no file of an older analysis survives beside the new ones
+and a failed run leaves the old folder as it was.
+
+Input: any sound file libsndfile reads (WAV, FLAC, OGG, MP3, AIFF, ...) or any file
+with an audio stream ffmpeg decodes (m4a, video files), at any rate and channel count,
+recognised by its content rather than its suffix and read by
 :func:`dancebench.io.load_audio` at 16 kHz mono; a file that is not audio is refused
 with its name and the reason.
 
