@@ -81,6 +81,15 @@ def test_streamed_wav_with_placeholder_lengths(tmp_path, riff, data):
     assert np.array_equal(y, pcm / np.float32(32768))  # 16 kHz PCM: exact by either decoder
 
 
+@pytest.mark.parametrize("fmt", ["flac", "mp3", "ogg"])
+def test_files_ffmpeg_wrote_to_a_pipe(tmp_path, fmt):
+    sf.write(tmp_path / "src.wav", _stereo(3.0), 44100)
+    with open(tmp_path / f"s.{fmt}", "wb") as out:
+        subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-nostdin", "-v", "error", "-i",
+                        str(tmp_path / "src.wav"), "-f", fmt, "-"], stdout=out, check=True)
+    _assert_tone(*load_audio(tmp_path / f"s.{fmt}"), seconds=3.0)
+
+
 def test_mp3_without_a_xing_header_is_read_to_its_end(tmp_path):
     sf.write(tmp_path / "src.wav", _stereo(3.0), 44100)
     _ffmpeg("-i", str(tmp_path / "src.wav"), "-c:a", "libmp3lame", "-q:a", "4",

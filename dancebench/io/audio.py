@@ -4,14 +4,16 @@ Two decoders, chosen by the file's content rather than its name:
 
 - **libsndfile** (through ``soundfile``) for the formats it recognises from their header:
   WAV (also RF64, W64), FLAC, OGG (Vorbis, Opus), MP3 and AIFF among others. A WAV
-  written to a stream, whose header holds a placeholder length (``0xFFFFFFFF``, or ``0``
-  for the data), is read to its end;
+  written to a stream, whose header holds a placeholder length (``0xFFFFFFFF`` or ``0``),
+  is read to its end;
 - **ffmpeg**, the binary the ``imageio-ffmpeg`` package ships, for anything else it
   demuxes (m4a/AAC, video files with a sound track, ...): it decodes the first audio
   stream, mixes it down and resamples it (soxr) itself, and hands over raw float32
-  samples through a pipe. It also takes the streamed WAVs libsndfile finds empty, and
-  MP3s without a Xing/Info/VBRI header, whose length libsndfile estimates from the
-  first frame's bit rate and stops decoding at (a variable-bit-rate file is cut short).
+  samples through a pipe. It also takes the files libsndfile opens but finds empty
+  (a WAV streamed with a data length of 0) or of unknown length (a streamed FLAC
+  without a sample count, which libsndfile fails to seek at its end), and MP3s without
+  a Xing/Info/VBRI header, whose length libsndfile estimates from the first frame's
+  bit rate and stops decoding at (a variable-bit-rate file is cut short).
 
 Both are read block by block: each block of libsndfile's frames is mixed down (the mean
 of the channels) and resampled by a streaming soxr resampler (``HQ``, the quality
@@ -47,6 +49,7 @@ from dancebench.files import check_input_file, short_repr
 
 BLOCK_FRAMES = 1 << 16
 PLACEHOLDERS = (0, 0xFFFFFFFF)
+UNKNOWN_LENGTH = 2**63 - 1  # libsndfile's frame count of a stream without one (SF_COUNT_MAX)
 EXPECTED = ("expected a sound file (WAV, FLAC, OGG, MP3, AIFF, ...) or a file with an audio "
             "stream that ffmpeg decodes (m4a, mp4, mkv, ...)")
 
@@ -93,8 +96,7 @@ def load_audio(path, sr=16000):
         return _read_ffmpeg(path, sr, libsndfile_error=err), sr
     with handle:
         _check_container_length(path, head, size)
-        if (handle.frames == 0 and _streamed_wav(head, size)
-                or _mp3_without_length(path, handle, head)):
+        if handle.frames in (0, UNKNOWN_LENGTH) or _mp3_without_length(path, handle, head):
             return _read_ffmpeg(path, sr), sr
         return _read_soundfile(path, handle, sr), sr
 
@@ -197,13 +199,6 @@ def _check_container_length(path, head, size):
     if stated not in PLACEHOLDERS and size < stated + 8:
         raise InputError(f"{path}: {kind} header states {stated + 8} bytes, the file has "
                          f"{size} (truncated copy or interrupted download?)")
-
-
-def _streamed_wav(head, size):
-    """A WAV whose data chunk states length 0 though bytes follow its header (a stream)."""
-    at = head.find(b"data")
-    return head[:4] == b"RIFF" and at >= 0 and int.from_bytes(head[at + 4:at + 8], "little") \
-        in PLACEHOLDERS and size > at + 8
 
 
 def _mp3_without_length(path, handle, head):
