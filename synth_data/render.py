@@ -46,6 +46,12 @@ plane falls back to the full frame. Crop sizes are rounded up to multiples of
 reallocates its offscreen framebuffer whenever the viewport size changes, seldom has to;
 each frame's crop depends on that frame's poses alone.
 
+A frame's pixels depend on its poses and camera alone, in whichever process and after
+whichever frames: the crop is a function of the frame's poses, and the scene's nodes are
+drawn and lit in the order they were added (:func:`synth_data.gl_scene.ranked_node`:
+floor, key light, fill light, camera, skin, markers), not in the order of their memory
+addresses.
+
 Visibility is read from the rendered depth (:func:`marker_visibility`): a marker is
 visible when its centre projects inside the image and the depth buffer at that pixel is
 no nearer than the marker's front surface (minus ``DEPTH_TOLERANCE_M``) -- so
@@ -57,7 +63,7 @@ This module offers :class:`CameraRenderer` and :func:`marker_visibility`.
 
 from __future__ import annotations
 
-import os
+import itertools
 from pathlib import Path
 
 import cv2
@@ -70,7 +76,8 @@ from synth_data.body_mesh import (
     bounding_spheres,
     tangent_extent,
 )
-from synth_data.errors import InputError, WorldError
+from synth_data.errors import InputError
+from synth_data.gl_scene import import_pyrender, light_pose, ranked_node, skin_material
 from synth_data.rig import gl_intrinsics, gl_pose
 
 BACKGROUND_RGB = (0.80, 0.82, 0.86)
@@ -84,20 +91,6 @@ Z_NEAR_M, Z_FAR_M = 0.05, 30.0
 #: The studio's shaders (``mesh.vert``, ``mesh.frag``), used in place of pyrender's.
 SHADER_DIR = Path(__file__).with_name("shaders")
 FLOOR_SIZE_M = 12.0
-
-
-def _import_pyrender():
-    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
-    if not hasattr(np, "infty"):  # numpy 2 removed the alias pyrender 0.1.45 still uses
-        setattr(np, "infty", np.inf)  # noqa: B010 (an attribute ruff would rewrite)
-    try:
-        import pyrender
-        import trimesh
-    except ImportError as err:
-        raise WorldError(f"cannot import pyrender ({err}); set PYOPENGL_PLATFORM=egl "
-                              "and install the Debian packages libegl1 libegl-mesa0 libgl1 "
-                              "libgl1-mesa-dri libopengl0 (make setup does)") from None
-    return pyrender, trimesh
 
 
 class CameraRenderer:
@@ -123,15 +116,16 @@ class CameraRenderer:
     """
 
     def __init__(self, geoms, *, width, height, marker_geoms, crop=True):
-        pyrender, trimesh = _import_pyrender()
+        pyrender, trimesh = import_pyrender()
         self._pyrender = pyrender
         self.scene = pyrender.Scene(bg_color=(*BACKGROUND_RGB, 1.0),
                                     ambient_light=(0.35, 0.35, 0.35))
+        self._ranks = itertools.count(1)
         planes = [g for g, geom in enumerate(geoms) if geom["type"] == "plane"]
         floor = trimesh.creation.box(extents=(FLOOR_SIZE_M, FLOOR_SIZE_M, 0.02))
         floor.apply_translation((0.0, 0.0, -0.01))  # top face at z = 0
-        self.floor_node = self.scene.add(pyrender.Mesh.from_trimesh(
-            floor, material=_skin_material(pyrender, geoms[planes[0]]["rgba"]), smooth=True,
+        self.floor_node = self._add(mesh=pyrender.Mesh.from_trimesh(
+            floor, material=skin_material(pyrender, geoms[planes[0]]["rgba"]), smooth=True,
             is_visible=False)) if planes else None
         self.marker_geoms = list(marker_geoms)
         body = [g for g, geom in enumerate(geoms) if geom["type"] != "plane"]
@@ -140,7 +134,7 @@ class CameraRenderer:
         self._skin = Tessellation(trimesh, geoms, skin + self.marker_geoms)
         self._skin_geoms = np.isin(np.arange(len(geoms)), skin)
         skin_rgba = geoms[skin[0]]["rgba"] if skin else (1.0, 1.0, 1.0, 1.0)
-        self._skin_material = _skin_material(pyrender, skin_rgba)
+        self._skin_material = skin_material(pyrender, skin_rgba)
         # Markers are unlit and coloured per vertex: mesh.frag applies the 1/2.2 output
         # gamma to a vertex colour, so rgb ** 2.2 renders exactly rgb. It reads no normal,
         # but pyrender's program expects the attribute.
@@ -152,9 +146,9 @@ class CameraRenderer:
         self._ball_radii = np.array([geoms[g]["size"][0] for g in self.marker_geoms], dtype=float)
         self.body_nodes = []  # the skin and the marker fans, added at the first frame
         for intensity, elevation, azimuth in ((2.5, 55, 30), (1.0, 25, 210)):  # key, fill
-            self.scene.add(pyrender.DirectionalLight(color=np.ones(3), intensity=intensity),
-                           pose=_light_pose(elevation_deg=elevation, azimuth_deg=azimuth))
-        self.camera_node = self.scene.add(pyrender.IntrinsicsCamera(
+            self._add(light=pyrender.DirectionalLight(color=np.ones(3), intensity=intensity),
+                      matrix=light_pose(elevation_deg=elevation, azimuth_deg=azimuth))
+        self.camera_node = self._add(camera=pyrender.IntrinsicsCamera(
             1.0, 1.0, 0.0, 0.0, znear=Z_NEAR_M, zfar=Z_FAR_M))
         self.renderer = pyrender.OffscreenRenderer(width, height)
         # pyrender's documented-by-use hook for own shaders: its program cache, pointed at
@@ -164,6 +158,12 @@ class CameraRenderer:
         self.size = (width, height)
         self.crop = bool(crop)
         self._bounds = bounding_spheres(geoms)
+
+    def _add(self, **node):
+        """Add a node (``mesh=``, ``light=`` or ``camera=``, ``matrix=``), ranked next."""
+        node = ranked_node(self._pyrender)(next(self._ranks), **node)
+        self.scene.add_node(node)
+        return node
 
     def _body_meshes(self, poses, dropped=None):
         """The skin and marker meshes of one frame.
@@ -255,7 +255,7 @@ class CameraRenderer:
             return rgb, depth  # the body is wholly outside this camera's view
         meshes = self._body_meshes(poses, dropped)
         if not self.body_nodes:
-            self.body_nodes = [self.scene.add(mesh) for mesh in meshes]
+            self.body_nodes = [self._add(mesh=mesh) for mesh in meshes]
         for node, mesh in zip(self.body_nodes, meshes, strict=True):
             node.mesh = mesh  # pyrender uploads the new one and frees the last
         x0, y0, w, h = self._crop(box)
@@ -331,11 +331,6 @@ class CameraRenderer:
         self.renderer.delete()
 
 
-def _skin_material(pyrender, rgba):
-    return pyrender.MetallicRoughnessMaterial(baseColorFactor=tuple(rgba), metallicFactor=0.0,
-                                              roughnessFactor=0.8)
-
-
 def _composite(rgba, depth, floor_rgb, floor_depth):
     """Lay the body (premultiplied by its coverage) over the backdrop.
 
@@ -362,17 +357,6 @@ def _composite(rgba, depth, floor_rgb, floor_depth):
     np.copyto(rgb, floor_rgb, where=under_floor[..., None])
     np.copyto(depth, floor_depth, where=under_floor | (depth == 0))
     return rgb, depth
-
-
-def _light_pose(*, elevation_deg, azimuth_deg):
-    el, az = np.deg2rad(elevation_deg), np.deg2rad(azimuth_deg)
-    direction = -np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
-    z = -direction  # a pyrender light shines along its -z axis
-    x = np.cross((0.0, 0.0, 1.0), z)
-    x /= np.linalg.norm(x)
-    pose = np.eye(4)
-    pose[:3, :3] = np.column_stack([x, np.cross(z, x), z])
-    return pose
 
 
 def marker_visibility(depth, camera, markers, radius_m):

@@ -10,7 +10,8 @@ from synth_data.body_mesh import (
     tangent_extent,
 )
 from synth_data.errors import InputError
-from synth_data.render import BACKGROUND_RGB, CameraRenderer, _import_pyrender
+from synth_data.gl_scene import import_pyrender
+from synth_data.render import BACKGROUND_RGB, CameraRenderer
 from synth_data.rig import make_rig
 
 #: The fan's polygon has the circle's area; the rendered disc's may differ by the
@@ -53,7 +54,7 @@ def test_ball_fan_rim_rays_are_tangent_and_the_apex_is_on_the_line_of_sight():
 
 
 def test_tessellation_stacks_geoms_and_rejects_unknown_types():
-    _, trimesh = _import_pyrender()
+    _, trimesh = import_pyrender()
     geoms = [{"name": "a", "type": "capsule", "size": [0.05, 0.1, 0], "rgba": [1, 1, 1, 1]},
              {"name": "b", "type": "sphere", "size": [0.03, 0, 0], "rgba": [1, 1, 1, 1]}]
     stack = Tessellation(trimesh, geoms, [1, 0])

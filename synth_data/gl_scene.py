@@ -1,0 +1,98 @@
+"""pyrender scene pieces of the studio's renderer (:mod:`synth_data.render`).
+
+Importing pyrender headless (EGL), the studio's directional lights and materials, and
+scene nodes whose order in pyrender's sets is the order in which they were added
+(:func:`ranked_node`). pyrender keeps a scene's mesh and light nodes in sets, draws the
+meshes in set order (after a stable sort by distance, equal for nodes at the origin)
+and binds the lights to the shader's uniform slots in set order. A node's default hash
+is its memory address, so that order, and with it the rounding of the shader's sum
+over the lights and which of two equally near surfaces wins the depth test, would
+change from one process to the next.
+
+This module offers :func:`import_pyrender`, :func:`ranked_node`, :func:`light_pose`
+and :func:`skin_material`.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+
+import numpy as np
+
+from synth_data.errors import WorldError
+
+
+def import_pyrender():
+    """The pyrender and trimesh modules, imported for headless EGL rendering.
+
+    Returns
+    -------
+    pyrender, trimesh : module
+    """
+    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+    if not hasattr(np, "infty"):  # numpy 2 removed the alias pyrender 0.1.45 still uses
+        setattr(np, "infty", np.inf)  # noqa: B010 (an attribute ruff would rewrite)
+    try:
+        import pyrender
+        import trimesh
+    except ImportError as err:
+        raise WorldError(f"cannot import pyrender ({err}); set PYOPENGL_PLATFORM=egl "
+                         "and install the Debian packages libegl1 libegl-mesa0 libgl1 "
+                         "libgl1-mesa-dri libopengl0 (make setup does)") from None
+    return pyrender, trimesh
+
+
+@functools.cache
+def ranked_node(pyrender):
+    """The ``Node`` class of pyrender, hashed by a rank given at construction.
+
+    CPython keeps a set of small distinct integer hashes one per slot and iterates it in
+    ascending order, so the scene's sets of mesh and light nodes -- and pyrender's draw
+    order and light slots with them -- follow the ranks, whatever the nodes' addresses
+    and whichever process builds the scene. Equality stays identity; a scene's ranks
+    must be distinct.
+
+    Parameters
+    ----------
+    pyrender : module
+
+    Returns
+    -------
+    type
+        ``RankedNode(rank, **node)``, ``node`` being ``pyrender.Node``'s keywords.
+    """
+
+    class RankedNode(pyrender.Node):
+        def __init__(self, rank, **node):
+            super().__init__(**node)
+            self.rank = int(rank)
+
+        def __hash__(self):
+            return self.rank
+
+    return RankedNode
+
+
+def skin_material(pyrender, rgba):
+    """A matte material of colour ``rgba`` (the studio's Lambert shader reads its colour)."""
+    return pyrender.MetallicRoughnessMaterial(baseColorFactor=tuple(rgba), metallicFactor=0.0,
+                                              roughnessFactor=0.8)
+
+
+def light_pose(*, elevation_deg, azimuth_deg):
+    """Pose of a directional light shining down from ``elevation_deg`` at ``azimuth_deg``.
+
+    Returns
+    -------
+    np.ndarray [shape=(4, 4)]
+        A pyrender light shines along its -z axis.
+    """
+    el, az = np.deg2rad(elevation_deg), np.deg2rad(azimuth_deg)
+    direction = -np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+    z = -direction
+    x = np.cross((0.0, 0.0, 1.0), z)
+    x /= np.linalg.norm(x)
+    pose = np.eye(4)
+    pose[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    return pose
