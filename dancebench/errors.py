@@ -2,7 +2,8 @@
 
 Every error the suite raises on bad input derives from :class:`DancebenchError`,
 names the offending file or value, says what was expected and, where one is
-likely, the cause.
+likely, the cause. Every class pickles with its message, so an error raised in a worker
+process of the bench reaches the user as it was raised.
 
 - :class:`DancebenchError` -- base class.
 - :class:`InputError` -- a file or argument is missing, malformed or out of range.
@@ -45,6 +46,11 @@ class UnknownNameError(InputError, KeyError):
     def __init__(self, kind, name, known):
         self.kind, self.name, self.known = kind, name, sorted(known)
         super().__init__(f"unknown {kind} {name!r}; known: {', '.join(self.known)}")
+
+    def __reduce__(self):
+        # Pickle rebuilds an exception from ``args`` (here the message alone), which does
+        # not fit this __init__; a worker's error must reach the parent intact.
+        return type(self), (self.kind, self.name, self.known)
 
     def __str__(self):
         return self.args[0]
