@@ -1,8 +1,12 @@
 """The ``dancebench`` command line: one subcommand per stage (see ``dancebench -h``).
 
 Each subcommand is a ``cmd_*`` function of :mod:`dancebench.commands` (the application
-layer) taking the parsed arguments, imported when it runs; errors derived
-from :class:`~dancebench.errors.DancebenchError` are printed as one line and exit 2.
+layer) taking the parsed arguments, imported when it runs. Numbers on the command line
+are checked when parsed (finite, in range). Errors derived from
+:class:`~dancebench.errors.DancebenchError` (and the world's), and operating-system
+errors on a file, are printed as one line and exit 2 (``--debug`` adds the traceback);
+any other exception is a bug: its traceback is printed with a line asking for a report,
+exit 70.
 Ctrl-C exits 130 and SIGTERM 143 (:func:`dancebench.outdir.signals_raise`); every
 output folder follows the contract of :class:`dancebench.outdir.OutputDir`
 (docs/outputs.md).
@@ -12,12 +16,45 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import sys
+import traceback
 
 from dancebench.bench.seeds import REPORT_FIRST
 from dancebench.errors import DancebenchError
 from dancebench.outdir import Terminated, signals_raise
 from synth_data.errors import WorldError
+
+#: Where a bug (an error that is not the user's) is to be reported.
+REPORT_TO = "the dancebench issue tracker (`issues`), with the command and this traceback"
+
+
+def _number(kind, low=None, *, above=False):
+    """An argparse type: a finite ``kind`` (int or float) at or above ``low``.
+
+    Parsed up front, so a bad ``--workers``/``--seed``/``--fps`` is a usage error (exit 2,
+    naming the option and the value) before any work.
+    """
+    bound = "" if low is None else f" {'>' if above else '>='} {low:g}"
+    what = "a whole number" if kind is int else "a finite number"
+
+    def parse(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {what}{bound}") from None
+        if not math.isfinite(value) or (low is not None and (
+                value <= low if above else value < low)):
+            raise argparse.ArgumentTypeError(f"{text!r}: expected {what}{bound}")
+        return value
+    parse.__name__ = kind.__name__  # argparse names the type in its messages
+    return parse
+
+
+COUNT = _number(int, 1)
+SEED = _number(int, 0)
+FPS = _number(float, 0, above=True)
+REAL = _number(float)
 
 
 def _add_run_options(p):
@@ -26,8 +63,8 @@ def _add_run_options(p):
     p.add_argument("--scheduler", default=None,
                    help="Dask scheduler address (tcp://host:8786); default a local process "
                         "pool; 'serial' runs in-process")
-    p.add_argument("--workers", type=int, default=None, help="local pool size (default: cores)")
-    p.add_argument("--seed", type=int, default=REPORT_FIRST,
+    p.add_argument("--workers", type=COUNT, default=None, help="local pool size (default: cores)")
+    p.add_argument("--seed", type=SEED, default=REPORT_FIRST,
                    help=f"first report seed (default {REPORT_FIRST}); worlds use consecutive "
                         "seeds")
     p.add_argument("--dev", action="store_true",
@@ -62,9 +99,9 @@ def _build_parser():
     p = sub.add_parser("generate", help="render a take (or write a track) of a world scenario")
     p.add_argument("scenario", help="registered scenario, e.g. random")
     p.add_argument("--preset", default="default", help="smoke, default or paper")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=SEED, default=0)
     _add_out(p, "take or track directory to write", required=True)
-    p.add_argument("--workers", type=int, default=None, help="render processes (default 2)")
+    p.add_argument("--workers", type=COUNT, default=None, help="render processes (default 2)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="preset override (width, n_cameras, lossless, marker_dropout, "
                         "noise_sigma, ...) or scenario option; repeatable")
@@ -115,7 +152,7 @@ def _build_parser():
 
     p = sub.add_parser("bench", help="run the whole pipeline on a preset and write the report")
     _add_run_options(p)
-    p.add_argument("--worlds", type=int, default=None,
+    p.add_argument("--worlds", type=COUNT, default=None,
                    help="worlds of the family (default: the preset's, smoke 3, default 8, "
                         "paper 2)")
     _add_out(p, "report folder (default reports/PRESET)", default=None)
@@ -130,7 +167,7 @@ def _build_parser():
     p.add_argument("configs", nargs="+", help="bench config TOML files; the first is the "
                                               "reference")
     _add_run_options(p)
-    p.add_argument("--seeds", type=int, default=3, help="number of seeds (K)")
+    p.add_argument("--seeds", type=COUNT, default=3, help="number of seeds (K)")
     _add_out(p, "folder of the comparison (default reports/compare)",
              default="reports/compare")
     p.set_defaults(func="bench:cmd_compare")
@@ -158,7 +195,7 @@ def _build_parser():
     p.add_argument("track", help="track (or take) directory whose truth/ is read")
     p.add_argument("synthesis", help="output directory of `dancebench synthesize`")
     p.add_argument("--model", required=True, help="the model the dance was made with")
-    p.add_argument("--fps", type=float, default=30.0, help="frame rate of motion.npy")
+    p.add_argument("--fps", type=FPS, default=30.0, help="frame rate of motion.npy")
     p.add_argument("--out", default=None, help="also write the scores to this JSON file")
     p.set_defaults(func="motion:cmd_score_synthesis")
 
@@ -171,8 +208,8 @@ def _build_parser():
                    help="extra music of a take's genre for the genre models (WAV or FLAC); "
                         "repeatable")
     _add_out(p, "model directory to write", required=True)
-    p.add_argument("--min-states", type=int, default=2, help="state sweep start (default 2)")
-    p.add_argument("--max-states", type=int, default=19, help="state sweep end (default 19)")
+    p.add_argument("--min-states", type=COUNT, default=2, help="state sweep start (default 2)")
+    p.add_argument("--max-states", type=COUNT, default=19, help="state sweep end (default 19)")
     p.add_argument("--quiet", action="store_true", help="no progress messages")
     p.set_defaults(func="motion:cmd_train")
 
@@ -181,19 +218,19 @@ def _build_parser():
     p.add_argument("--model", required=True, help="model directory from `dancebench train`")
     _add_out(p, "directory for motion.npy, motion.bvh, timeline.csv, animation.mp4",
              required=True)
-    p.add_argument("--fps", type=float, default=30.0)
+    p.add_argument("--fps", type=FPS, default=30.0)
     p.add_argument("--switch", choices=("boundary", "beat"), default="beat",
                    help="genre changes switch figure at the next beat (default) or at the "
                         "next figure boundary (the paper)")
-    p.add_argument("--variability", type=float, default=0.0,
+    p.add_argument("--variability", type=_number(float, 0), default=0.0,
                    help="draws around the state means (0 = the means)")
     p.add_argument("--no-align", action="store_true",
                    help="do not time-warp the motion's kinematic beats onto the beats")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=SEED, default=0)
     p.add_argument("--no-video", action="store_true", help="skip animation.mp4")
-    p.add_argument("--azimuth", type=float, default=20.0,
+    p.add_argument("--azimuth", type=REAL, default=20.0,
                    help="video viewpoint, degrees around the dancer (0 = in front)")
-    p.add_argument("--elevation", type=float, default=12.0,
+    p.add_argument("--elevation", type=REAL, default=12.0,
                    help="video viewpoint, degrees above the horizon")
     p.add_argument("--quiet", action="store_true", help="no progress messages")
     p.set_defaults(func="motion:cmd_synthesize")
@@ -202,9 +239,36 @@ def _build_parser():
     return parser
 
 
+def _add_debug(parser):
+    """``--debug`` on the top parser and on every subcommand (before or after its name)."""
+    parser.add_argument("--debug", action="store_true",
+                        help="print the traceback of an error too (for a bug report)")
+    stack = [parser]
+    while stack:
+        for action in stack.pop()._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for sub in action.choices.values():
+                    sub.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                                     help=argparse.SUPPRESS)
+                    stack.append(sub)
+
+
+def _os_error(err):
+    """One line for an operating-system error on a file: what failed, where, what to do."""
+    where = " -> ".join(str(f) for f in (err.filename, err.filename2) if f is not None)
+    return (f"{where or 'a file'}: {err.strerror or err}; check that the path exists, is of "
+            "the right kind and that you may read it (inputs) or write beside it (outputs)")
+
+
 def main(argv=None):
-    """Run the command line; returns the exit code."""
+    """Run the command line; returns the exit code.
+
+    Exit codes: 0 done; 1 a check or gate that ran and failed; 2 a user error (one line
+    naming the file, key or value and what to do; ``--debug`` adds the traceback); 70 a
+    bug in dancebench (the traceback and where to report it); 130 Ctrl-C; 143 SIGTERM.
+    """
     parser = _build_parser()
+    _add_debug(parser)
     args = parser.parse_args(argv)
     if getattr(args, "command", None) == "bench" and args.out is None:
         args.out = f"reports/{args.preset}"
@@ -215,14 +279,23 @@ def main(argv=None):
             # (`dancebench -h` and one command load only what that command needs).
             command = getattr(importlib.import_module(f"dancebench.commands.{module}"), name)
             return int(command(args) or 0)
-    except (DancebenchError, WorldError) as err:
-        print(f"dancebench {args.command}: error: {err}", file=sys.stderr)
+    except (DancebenchError, WorldError, OSError, MemoryError) as err:
+        if args.debug:
+            traceback.print_exc()
+        text = (_os_error(err) if isinstance(err, OSError) else "out of memory; try a smaller "
+                "preset or --workers 1" if isinstance(err, MemoryError) else str(err))
+        print(f"dancebench {args.command}: error: {text}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as err:
         what = "terminated" if isinstance(err, Terminated) else "interrupted"
         print(f"dancebench {args.command}: {what}; nothing half-written was kept, an output "
               "folder keeps its previous content", file=sys.stderr)
         return 143 if isinstance(err, Terminated) else 130
+    except Exception:
+        traceback.print_exc()
+        print(f"dancebench {args.command}: internal error: this is a bug in dancebench, not "
+              f"in your input; please report it to {REPORT_TO}", file=sys.stderr)
+        return 70
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ scenario in memory, without rendering).
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -83,13 +84,16 @@ class Preset:
     noise_sigma: float = 0.0
 
     def __post_init__(self):
-        checks = [self.duration_s > 0, self.fps > 0, self.sample_rate > 0, self.width >= 16,
+        numbers = (self.duration_s, self.fps, self.marker_dropout, self.noise_sigma)
+        checks = [all(math.isfinite(v) for v in numbers),
+                  self.duration_s > 0, self.fps > 0, self.sample_rate > 0, self.width >= 16,
                   self.height >= 16, self.n_cameras >= 1, 0.0 <= self.marker_dropout <= 1.0,
                   self.noise_sigma >= 0.0]
         if not all(checks):
             raise InputError(f"preset {self.name!r}: invalid values {dataclasses.asdict(self)}; "
-                             "expected duration_s, fps, sample_rate > 0, width and height >= 16,"
-                             " n_cameras >= 1, 0 <= marker_dropout <= 1, noise_sigma >= 0")
+                             "expected finite numbers: duration_s, fps, sample_rate > 0, "
+                             "width and height >= 16, n_cameras >= 1, 0 <= marker_dropout "
+                             "<= 1, noise_sigma >= 0")
 
     @property
     def n_frames(self):

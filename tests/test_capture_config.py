@@ -32,12 +32,20 @@ def test_partial_tables_override_defaults(tmp_path):
     ({"particles": 10}, r"unknown keys \['particles'\]"),
     ({"apf": {"n_particle": 10}}, r"\[apf\]: unknown keys \['n_particle'\]"),
     ({"apf": {"n_particles": 2.5}}, "n_particles = 2.5, expected an integer"),
-    ({"apf": {"n_particles": -4}}, "n_particles = -4 out of range, expected > 0"),
-    ({"apf": {"survival": 1.5}}, "survival = 1.5 out of range, expected > 0 and < 1.0"),
+    ({"apf": {"n_particles": -4}}, "n_particles = -4 out of range, expected a finite number > 0"),
+    ({"apf": {"survival": 1.5}}, "survival = 1.5 out of range, expected a finite number > 0 "
+                                 "and < 1.0"),
     ({"apf": {"estimate": "median"}}, r"\[apf\]: estimate 'median' not one of"),
     ({"apf": {"partitioned": "yes"}}, "partitioned = 'yes', expected true or false"),
     ({"likelihood": {"epipolar_weight": -1}}, "epipolar_weight = -1.0 out of range, "
-                                              "expected >= 0"),
+                                              "expected a finite number >= 0"),
+    ({"apf": {"velocity": 1e308}}, "velocity = 1e\\+308 out of range, expected a finite number "
+                                   ">= 0 and <= 1"),
+    ({"apf": {"sigma_torso_rad": float("inf")}}, "sigma_torso_rad = inf out of range"),
+    ({"apf": {"sigma_upper_rad": 4.0}}, "sigma_upper_rad = 4.0 out of range, expected a "
+                                        r"finite number > 0 and <= 3.14159"),
+    ({"likelihood": {"sigma_reprojection_px": float("nan")}}, "sigma_reprojection_px = nan"),
+    ({"triangulate": {"refit_m": float("inf")}}, "refit_m = inf out of range"),
     ({"tracker": "kalman"}, "tracker = 'kalman', expected one of"),
     ({"cameras": "cam00"}, "expected a list of camera names"),
     ({"seed": -1}, "expected a non-negative integer"),

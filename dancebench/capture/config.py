@@ -10,7 +10,7 @@ A config file may set any subset of::
     n_particles = 300
     n_layers = 8
     survival = 0.5           # target survival rate per layer, in (0, 1)
-    velocity = 0.8           # constant-velocity factor of the prediction, >= 0
+    velocity = 0.8           # constant-velocity factor of the prediction, in [0, 1]
     estimate = "mean"        # "mean" or "map"
     partitioned = true       # root first, then the four limbs
     associate = true         # left/right blobs assigned by the prediction
@@ -32,8 +32,11 @@ A config file may set any subset of::
 
 Unknown tables or keys, values of the wrong type and values out of range are errors
 (:class:`~dancebench.errors.InputError` naming the file, the key and what is
-expected). Numbers must be positive except the ones listed in ``_MAY_BE_ZERO``; the
-survival rate lies in (0, 1). Integers are accepted where floats are expected.
+expected). Numbers must be finite and positive except the ones listed in
+``_MAY_BE_ZERO``; the survival rate lies in (0, 1); the velocity factor is at most 1 (a
+larger one extrapolates the last step beyond itself, and the prediction diverges); an
+angle's diffusion (``sigma_*_rad``) is at most pi (a wider one is no longer a local
+search). Integers are accepted where floats are expected.
 
 This module offers :class:`CaptureConfig`, :func:`load_config` and :func:`config_from_dict`.
 """
@@ -41,6 +44,7 @@ This module offers :class:`CaptureConfig`, :func:`load_config` and :func:`config
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -56,6 +60,8 @@ SECTIONS = {"apf": APFSettings, "likelihood": LikelihoodSettings,
             "detector": DetectorSettings, "triangulate": TriangulateSettings}
 _MAY_BE_ZERO = {"velocity", "epipolar_weight", "prior_weight", "min_points"}
 _BELOW = {"survival": 1.0, "max_angle_deg": 90.0, "min_fill": 1.0, "min_area_share": 1.0}
+_AT_MOST = {"velocity": 1.0, "sigma_torso_rad": math.pi, "sigma_upper_rad": math.pi,
+            "sigma_lower_rad": math.pi}
 
 
 @dataclass(frozen=True)
@@ -95,11 +101,14 @@ def _check_value(where, key, value, default):
         raise InputError(f"{where}: {key} = {value!r}, expected {expected}")
     if isinstance(value, int | float) and not isinstance(value, bool):
         low_ok = value >= 0 if key in _MAY_BE_ZERO else value > 0
-        high_ok = value < _BELOW[key] if key in _BELOW else True
-        if not (low_ok and high_ok):
+        high_ok = (value < _BELOW[key] if key in _BELOW else True) and value <= _AT_MOST.get(
+            key, math.inf)
+        if not (math.isfinite(value) and low_ok and high_ok):
             bound = ">= 0" if key in _MAY_BE_ZERO else "> 0"
-            extra = f" and < {_BELOW[key]}" if key in _BELOW else ""
-            raise InputError(f"{where}: {key} = {value!r} out of range, expected {bound}{extra}")
+            extra = (f" and < {_BELOW[key]}" if key in _BELOW
+                     else f" and <= {_AT_MOST[key]:.6g}" if key in _AT_MOST else "")
+            raise InputError(f"{where}: {key} = {value!r} out of range, expected a finite "
+                             f"number {bound}{extra}")
     return value
 
 
