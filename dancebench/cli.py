@@ -135,6 +135,9 @@ def _build_parser():
                    help="markers2d.npz of an earlier capture of this take (same [detector] "
                         "settings): track from it instead of decoding and detecting")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--strict", action="store_true",
+                   help="exit 1 when the track is lost (most frames held or far from their "
+                        "detections; capture.json's quality.warning says so either way)")
     p.set_defaults(func="capture:cmd_capture")
 
     p = score_sub.add_parser("capture", help="tracking and marker detection metrics of a "

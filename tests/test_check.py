@@ -118,7 +118,8 @@ def test_problems_name_the_file_the_value_and_what_was_expected(copy):
     (copy / "video" / "cam01.mp4").write_bytes(b"not a video")
     first, second = _problems(check_take(copy))["video/cam01.mp4"].split(" | ")
     assert first.startswith(f"{copy / 'video' / 'cam01.mp4'}: OpenCV cannot open it")
-    assert second.endswith("cam01.mp4: sha256 differs from take.json (file modified?)")
+    assert second.endswith("cam01.mp4: sha256 differs from take.json (file modified, or "
+                           "replaced by another?); restore it or regenerate the take")
 
 
 def test_keys_the_format_does_not_have_are_noted(copy, capsys):

@@ -16,7 +16,11 @@ videos are not read. It writes into ``OUT``:
 - ``angles.npy`` -- (T, 22) DoF values per frame in the DoF order of ``body.json``;
 - ``markers2d.npz`` -- the detections (:class:`~dancebench.capture.markers.MarkerDetections`,
   with the detector hash);
-- ``capture.json`` -- ``status`` (``"complete"``), ``frames_tracked``, the tracker,
+- ``capture.json`` -- ``status`` (``"complete"``), ``take_id`` (the sha256 of the take's
+  ``take.json``, :func:`dancebench.io.meta.take_id`) and ``markers`` (the marker names of
+  its body), which ``train`` checks against the take it is given,
+  ``quality`` (lost frames and a ``warning`` when the track is lost,
+  :mod:`dancebench.capture.quality`), ``frames_tracked``, the tracker,
   cameras and full settings, ``min_blob_area_px`` (per camera), ``detections``
   (``source``: ``"videos"`` or the reused file, ``detector_hash``),
   ``timing`` (CPU and wall seconds of detection and tracking, frames per second of each,
@@ -27,9 +31,10 @@ videos are not read. It writes into ``OUT``:
   residual in metres), ``reprojection_px`` (mean distance of the estimate's markers to
   their nearest detection of their colour) and ``held`` (the frame kept the previous pose).
 
-Bad input: a camera of ``cameras.toml`` without a video or videos of unequal length are
-refused by :func:`dancebench.io.load_take` before any work; detections of another take
-or other detector settings are refused before any work. A frame in which no camera sees
+Bad input: a camera of ``cameras.toml`` without a video, videos of unequal length and a
+file whose sha256 differs from ``take.json`` (a video replaced by another camera's, an
+edited ``body.json``) are refused by :func:`dancebench.io.load_take` before any work;
+detections of another take or other detector settings are refused before any work. A frame in which no camera sees
 any marker holds the last pose and is flagged ``held`` (documented fallback). ``OUT``
 follows the output-folder contract (:class:`dancebench.outdir.OutputDir`): it is checked
 before any work, written aside and renamed into place only when every frame was tracked;
@@ -59,6 +64,7 @@ from dancebench.capture.markers import (
     detector_hash,
     marker_radius_px,
 )
+from dancebench.capture.quality import track_quality
 from dancebench.capture.triangulate import TriangulationTracker, track_chunk
 from dancebench.errors import InputError
 from dancebench.outdir import OutputDir
@@ -181,13 +187,14 @@ def capture_take(take, out, *, tracker=None, config=None, detections=None, progr
         The content of ``capture.json``.
     """
     from dancebench.io import load_take
+    from dancebench.io.meta import take_id
 
     if not isinstance(config, CaptureConfig):
         config = load_config(config)
     if tracker is not None:
         config = dataclasses.replace(config, tracker=tracker)
     if not hasattr(take, "frames"):
-        take = load_take(take)
+        take = load_take(take, verify=True)
     cameras = take.cameras.subset(list(config.cameras)) if config.cameras else take.cameras
     body = take.body
     radius_px = marker_radius_px(cameras, body.spec.get("marker_radius_m"))
@@ -200,7 +207,12 @@ def capture_take(take, out, *, tracker=None, config=None, detections=None, progr
     if run.error is not None:
         raise run.error
     summary = _summary(take, config, cameras, run)
+    summary["take_id"] = take_id(take.path)
+    summary["markers"] = [m.name for m in body.markers]
     summary["min_blob_area_px"] = [d.min_area for d in detectors]
+    summary["quality"] = track_quality(
+        run.held[:run.done], run.reproj[:run.done],
+        outlier_px=config.likelihood.truncation_reprojection_px)
     summary["detections"] = {"source": "videos" if detections is None else str(detections),
                              "detector_hash": detector_hash(config.detector)}
     found = MarkerDetections(run.uv[:, :run.done], run.conf[:, :run.done], detectors[0].colour,

@@ -6,6 +6,7 @@ Each function takes the parsed arguments of its subcommand (:mod:`dancebench.cli
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,11 @@ from dancebench.metrics.truth import load_truth
 
 
 def cmd_capture(args):
-    """``dancebench capture``: the pose of every frame of a take into ``--out``."""
+    """``dancebench capture``: the pose of every frame of a take into ``--out``.
+
+    A lost track (:mod:`dancebench.capture.quality`) is written and warned about; with
+    ``--strict`` the command then exits 1.
+    """
     summary = capture_take(args.take, args.out, tracker=args.tracker, config=args.config,
                            detections=args.detections, progress=not args.quiet,
                            force=args.force)
@@ -30,6 +35,11 @@ def cmd_capture(args):
     print(f"wrote {args.out}: {summary['frames_tracked']} frames, {summary['tracker']} "
           f"tracking {t['track_fps_cpu']:.1f} frames/s (CPU), {detection}, "
           f"{len(summary['held_frames'])} frames held")
+    warning = summary["quality"]["warning"]
+    if warning:
+        print(f"dancebench capture: WARNING: {warning} (recorded in "
+              f"{Path(args.out) / 'capture.json'})", file=sys.stderr)
+        return 1 if args.strict else 0
     return 0
 
 

@@ -114,6 +114,16 @@ def read_meta(path, kind="take"):
     return {k: meta[k] for k in TAKE_FIELDS if k in meta}
 
 
+def take_id(path):
+    """16 hex digits of the sha256 of ``take.json``: which take (and which files) it is.
+
+    ``take.json`` lists the sha256 of every file of the take, so two takes share this id
+    only when their files do; a capture records it and ``train`` compares it with the
+    take it is given (:func:`dancebench.io.capture.check_capture`).
+    """
+    return sha256_file(Path(path) / "take.json")[:16]
+
+
 def listed_files(meta):
     """``(path, sha256)`` of every file ``take.json`` lists, but those of ``truth/``."""
     return [(rel, digest) for rel, digest in meta.get("files", {}).items()
@@ -130,4 +140,5 @@ def verify_hash(path, rel, expected):
     except InputError as err:
         raise TakeError(str(err)) from None
     if sha256_file(file) != expected:
-        raise TakeError(f"{file}: sha256 differs from take.json (file modified?)")
+        raise TakeError(f"{file}: sha256 differs from take.json (file modified, or replaced "
+                        "by another?); restore it or regenerate the take")

@@ -137,6 +137,7 @@ def _train_model(pairs, target, *, states, rule, fraction, genre_options, music,
     from dancebench.audio import analyze
     from dancebench.audio.genre import GenreClassifier
     from dancebench.io import load_audio, load_take
+    from dancebench.io.capture import check_capture
 
     say = progress or (lambda msg: None)
     began = time.perf_counter()
@@ -145,6 +146,7 @@ def _train_model(pairs, target, *, states, rule, fraction, genre_options, music,
     body, per_take, timings, audio, labels, takes = None, [], [], [], [], []
     for take_path, capture_path in pairs:
         take = load_take(take_path)
+        check_capture(capture_path, take)
         if body is None:
             body = take.body
         elif take.body.dof_names != body.dof_names or [d.group for d in take.body.dofs] != [
