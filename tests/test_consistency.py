@@ -9,6 +9,7 @@ import shutil
 
 import numpy as np
 import pytest
+from outdir_fixtures import TINY
 
 from dancebench.capture.quality import LOST_SHARE, track_quality
 from dancebench.capture.run import capture_take
@@ -19,7 +20,6 @@ from dancebench.io.capture import check_capture
 from dancebench.io.meta import take_id
 from dancebench.motion.pipeline import train_model
 from synth_data.scenarios import generate
-from tests.outdir_fixtures import TINY
 
 
 @pytest.fixture(scope="module")
