@@ -82,6 +82,12 @@ def _add_out(p, what, **kwargs):
                         "holding a .dancebench file; never merged)")
 
 
+def _add_allow_outside(p):
+    p.add_argument("--allow-outside", action="store_true",
+                   help="read files that symbolic links in a take lead to outside it "
+                        "(refused by default)")
+
+
 def _build_parser():
     parser = argparse.ArgumentParser(
         prog="dancebench",
@@ -114,6 +120,7 @@ def _build_parser():
     p.add_argument("take", help="take or track directory (its truth/ is not opened)")
     p.add_argument("--any-body", action="store_true",
                    help="accept a body.json of any DoF count (the system expects 22)")
+    _add_allow_outside(p)
     p.set_defaults(func="world:cmd_check")
 
     p = sub.add_parser("analyze-audio", help="tempo, beats, onsets (and genre) of a WAV/FLAC")
@@ -135,6 +142,7 @@ def _build_parser():
                    help="markers2d.npz of an earlier capture of this take (same [detector] "
                         "settings): track from it instead of decoding and detecting")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_allow_outside(p)
     p.add_argument("--strict", action="store_true",
                    help="exit 1 when the track is lost (most frames held or far from their "
                         "detections; capture.json's quality.warning says so either way)")
@@ -211,6 +219,7 @@ def _build_parser():
                    help="extra music of a take's genre for the genre models (WAV or FLAC); "
                         "repeatable")
     _add_out(p, "model directory to write", required=True)
+    _add_allow_outside(p)
     p.add_argument("--min-states", type=COUNT, default=2, help="state sweep start (default 2)")
     p.add_argument("--max-states", type=COUNT, default=19, help="state sweep end (default 19)")
     p.add_argument("--quiet", action="store_true", help="no progress messages")

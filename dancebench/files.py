@@ -9,6 +9,9 @@
 - :func:`short_repr` -- a bad value, cut short for an error message.
 - :func:`read_json`, :func:`read_toml` -- check, then parse a file, or raise one
   :class:`~dancebench.errors.InputError` naming the file and what it should have been.
+- :func:`links_outside` -- the entries of a folder that lead outside it (symbolic
+  links to elsewhere), which the take and model readers refuse unless
+  ``--allow-outside`` is given.
 
 Symbolic links are followed: what counts is the file they lead to.
 """
@@ -62,6 +65,35 @@ def sha256_file(path, *, chunk=1 << 20):
         while block := f.read(chunk):
             h.update(block)
     return h.hexdigest()
+
+
+def links_outside(folder, *, skip=()):
+    """Entries below ``folder`` whose resolved path leaves it (symbolic links elsewhere).
+
+    Parameters
+    ----------
+    folder : path-like
+    skip : iterable of str
+        Top-level names not to look into (``truth`` of a take: the system never opens it).
+
+    Returns
+    -------
+    outside : list of (Path, Path)
+        ``(entry, where it leads)``, sorted; empty when everything stays inside. A link
+        to a folder is reported, not followed.
+    """
+    root = Path(folder).resolve()
+    found, stack = [], [Path(folder)]
+    while stack:
+        for entry in sorted(stack.pop().iterdir()):
+            if entry.parent == Path(folder) and entry.name in skip:
+                continue
+            target = entry.resolve()
+            if not target.is_relative_to(root):
+                found.append((entry, target))
+            elif entry.is_dir() and not entry.is_symlink():
+                stack.append(entry)
+    return sorted(found)
 
 
 def short_repr(value, limit=60):

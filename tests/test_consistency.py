@@ -124,3 +124,29 @@ def test_a_clean_capture_is_not_lost(tmp_path):
                     progress=False, duration_s=0.2, n_cameras=3)
     summary = capture_take(take, tmp_path / "c", tracker="triangulate", progress=False)
     assert summary["quality"]["lost_frames"] == 0 and not summary["quality"]["lost"]
+
+
+@pytest.mark.parametrize("entry", ["audio.wav", "video", "segments.csv"])
+def test_a_link_that_leaves_the_take_is_refused_unless_allowed(takes, tmp_path, capsys, entry):
+    copy = _copy(takes[0], tmp_path)
+    moved = tmp_path / f"elsewhere-{entry}"
+    (copy / entry).rename(moved)
+    (copy / entry).symlink_to(moved)
+    with pytest.raises(TakeError, match=f"{entry}: leads outside the take folder .* pass "
+                                        "--allow-outside"):
+        load_take(copy)
+    assert load_take(copy, verify=True, allow_outside=True).n_frames == 6
+    assert main(["check", str(copy)]) == 1
+    assert f"{entry}: leads outside the folder, to {moved}" in capsys.readouterr().out
+    assert main(["check", str(copy), "--allow-outside"]) == 0
+    argv = ["capture", str(copy), "--out", str(tmp_path / "c"), "--quiet", "--tracker",
+            "triangulate"]
+    assert main(argv) == 2 and not (tmp_path / "c").exists()
+    assert main([*argv, "--allow-outside"]) == 0
+
+
+def test_a_link_inside_the_take_is_fine(takes, tmp_path):
+    copy = _copy(takes[0], tmp_path)
+    (copy / "video" / "cam00.mp4").rename(copy / "cam00-real.mp4")
+    (copy / "video" / "cam00.mp4").symlink_to(copy / "cam00-real.mp4")
+    assert load_take(copy, verify=True).n_frames == 6

@@ -34,8 +34,9 @@ videos are not read. It writes into ``OUT``:
 Bad input: a camera of ``cameras.toml`` without a video, videos of unequal length and a
 file whose sha256 differs from ``take.json`` (a video replaced by another camera's, an
 edited ``body.json``) are refused by :func:`dancebench.io.load_take` before any work;
-detections of another take or other detector settings are refused before any work. A frame in which no camera sees
-any marker holds the last pose and is flagged ``held`` (documented fallback). ``OUT``
+detections of another take or other detector settings are refused before any work. A
+frame in which no camera sees any marker holds the last pose and is flagged ``held``
+(documented fallback). ``OUT``
 follows the output-folder contract (:class:`dancebench.outdir.OutputDir`): it is checked
 before any work, written aside and renamed into place only when every frame was tracked;
 if a video stops decoding, anything else fails mid-take or the run is interrupted, the

@@ -16,6 +16,7 @@ from dancebench.body import Body
 from dancebench.capture.run import capture_take
 from dancebench.errors import InputError
 from dancebench.files import atomic_write
+from dancebench.io import load_take
 from dancebench.metrics.tracking import evaluate
 from dancebench.metrics.truth import load_truth
 
@@ -26,7 +27,8 @@ def cmd_capture(args):
     A lost track (:mod:`dancebench.capture.quality`) is written and warned about; with
     ``--strict`` the command then exits 1.
     """
-    summary = capture_take(args.take, args.out, tracker=args.tracker, config=args.config,
+    take = load_take(args.take, verify=True, allow_outside=args.allow_outside)
+    summary = capture_take(take, args.out, tracker=args.tracker, config=args.config,
                            detections=args.detections, progress=not args.quiet,
                            force=args.force)
     t = summary["timing"]

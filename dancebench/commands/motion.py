@@ -33,7 +33,8 @@ def cmd_train(args):
         music.append((genre, path))
     summary = train_model(list(zip(args.take, args.capture, strict=True)), args.out,
                           states=range(args.min_states, args.max_states + 1), music=music,
-                          progress=None if args.quiet else print, force=args.force)
+                          progress=None if args.quiet else print, force=args.force,
+                          allow_outside=args.allow_outside)
     for name, f in summary["figures"].items():
         print(f"{name} ({f['genre']}): {f['beats']} beats at {f['bpm']:.1f} BPM, states "
               + ", ".join(f"{g} {n}" for g, n in f["states"].items()))

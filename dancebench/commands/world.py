@@ -47,7 +47,8 @@ def cmd_check(args):
                          "directory")
     # a video OpenCV cannot open is reported as a problem line; its own log would repeat it
     cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
-    checks = check_take(args.take, n_dof=None if args.any_body else 22)
+    checks = check_take(args.take, n_dof=None if args.any_body else 22,
+                        allow_outside=args.allow_outside)
     for check in checks:
         print(check)
     problems = sum(c.status == "problem" for c in checks)

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dancebench.errors import InputError
+from dancebench.files import links_outside
 from dancebench.io.meta import (
     FIELD_RULES,
     N_DOF,
@@ -52,7 +53,7 @@ class Check:
         return f"{self.status:<8} {self.file}: {self.message}"
 
 
-def check_take(path, *, n_dof=N_DOF):
+def check_take(path, *, n_dof=N_DOF, allow_outside=False):
     """Check every file of a take (or music track) folder against the take format.
 
     The checks are those of :func:`load_take` with ``verify=True``, run one by one so that
@@ -66,12 +67,15 @@ def check_take(path, *, n_dof=N_DOF):
         A take folder (``take.json``) or a music track folder (``track.json``).
     n_dof : int or None
         Expected DoF count of ``body.json``, as :func:`load_take`.
+    allow_outside : bool
+        Accept entries that lead outside the folder, as :func:`load_take`.
 
     Returns
     -------
     checks : list of Check
         In the order ``take.json``, ``body.json``, ``cameras.toml``, the videos,
-        ``audio.wav``, ``segments.csv``, the sha256 of each listed file, ``truth/``. The
+        ``audio.wav``, ``segments.csv``, the sha256 of each listed file, the entries
+        that lead outside the folder, ``truth/``. The
         folder follows the format when no check has status ``"problem"``.
     """
     path = Path(path)
@@ -140,6 +144,11 @@ def check_take(path, *, n_dof=N_DOF):
     if "files" in fields:
         for rel, digest in listed_files(fields):
             attempt(rel, verify_hash, lambda _: "sha256 matches", path, rel, digest)
+    if not allow_outside:
+        for entry, target in links_outside(path, skip=("truth",)):
+            checks.append(Check(relative(path, entry), "problem",
+                                f"{entry}: leads outside the folder, to {target}; copy the "
+                                "file in, or pass --allow-outside"))
     if (path / "truth").exists():
         checks.append(Check("truth/", "note", "present, not checked (simulated take)"))
     return checks

@@ -7,7 +7,7 @@ import re
 from pathlib import Path, PurePosixPath, PureWindowsPath
 
 from dancebench.errors import InputError, TakeError
-from dancebench.files import check_input_file, read_json, sha256_file, short_repr
+from dancebench.files import check_input_file, links_outside, read_json, sha256_file, short_repr
 
 N_DOF = 22
 TAKE_SCHEMA = 1
@@ -122,6 +122,22 @@ def take_id(path):
     take it is given (:func:`dancebench.io.capture.check_capture`).
     """
     return sha256_file(Path(path) / "take.json")[:16]
+
+
+def refuse_outside(path, what="take"):
+    """Refuse a folder with an entry that leads outside it (its ``truth/`` is not looked at).
+
+    Paths in ``take.json`` are checked to be relative and inside (:func:`inside`); this
+    catches the symbolic links that leave the folder all the same. A user who means to
+    read files from elsewhere passes ``--allow-outside`` and this is not called.
+    """
+    outside = links_outside(path, skip=("truth",))
+    if outside:
+        entry, target = outside[0]
+        more = f" (and {len(outside) - 1} more)" if len(outside) > 1 else ""
+        raise TakeError(f"{entry}: leads outside the {what} folder {path}, to {target}{more}; "
+                        "copy the file into the folder, or pass --allow-outside to read it "
+                        "from there")
 
 
 def listed_files(meta):

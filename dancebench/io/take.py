@@ -10,7 +10,7 @@ import cv2
 from dancebench.body import Body
 from dancebench.capture.cameras import CameraGroup
 from dancebench.errors import TakeError
-from dancebench.io.meta import N_DOF, listed_files, read_meta, verify_hash
+from dancebench.io.meta import N_DOF, listed_files, read_meta, refuse_outside, verify_hash
 from dancebench.io.parts import check_audio, check_video, read_body, read_rig, read_segments
 
 
@@ -80,7 +80,7 @@ class Take:
             capture.release()
 
 
-def load_take(path, *, n_dof=N_DOF, verify=False):
+def load_take(path, *, n_dof=N_DOF, verify=False, allow_outside=False):
     """Read and validate a take directory (everything but ``truth/``).
 
     Parameters
@@ -90,6 +90,9 @@ def load_take(path, *, n_dof=N_DOF, verify=False):
         Expected DoF count of ``body.json`` (22 for the paper's body); None accepts any.
     verify : bool
         Also check the sha256 of every file listed in ``take.json``.
+    allow_outside : bool
+        Read files that symbolic links inside the take lead to outside it (by default
+        such a take is refused, :func:`dancebench.io.meta.refuse_outside`).
 
     Returns
     -------
@@ -98,11 +101,14 @@ def load_take(path, *, n_dof=N_DOF, verify=False):
     Raises
     ------
     TakeError
-        A file is missing or disagrees with ``take.json``.
+        A file is missing or disagrees with ``take.json``, or an entry leads outside the
+        take (without ``allow_outside``).
     InputError
         ``body.json`` or ``cameras.toml`` is malformed.
     """
     path = Path(path)
+    if not allow_outside and path.is_dir():
+        refuse_outside(path)
     meta = read_meta(path, "take")
     body = read_body(path, n_dof)
     rig = read_rig(path, meta)

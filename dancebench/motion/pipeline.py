@@ -94,7 +94,7 @@ def _genre_runs(samples, sr, segments, fps):
 
 
 def train_model(pairs, out, *, states=STATE_RANGE, rule=RULES[0], fraction=SATURATION_FRACTION,
-                genre_options=None, music=(), progress=None, force=False):
+                genre_options=None, music=(), progress=None, force=False, allow_outside=False):
     """Train figure HMMs, state sweeps, figure timing and the genre classifier.
 
     Parameters
@@ -118,6 +118,9 @@ def train_model(pairs, out, *, states=STATE_RANGE, rule=RULES[0], fraction=SATUR
         Called with a message string at each step.
     force : bool
         Replace an existing non-empty ``out`` (one dancebench made) whole.
+    allow_outside : bool
+        Read take files that symbolic links lead to outside the take
+        (:func:`dancebench.io.load_take`).
 
     Returns
     -------
@@ -130,10 +133,12 @@ def train_model(pairs, out, *, states=STATE_RANGE, rule=RULES[0], fraction=SATUR
     target = OutputDir(out, force=force, what="model", inputs=inputs)
     with threadpool_limits(1):
         return _train_model(pairs, target, states=states, rule=rule, fraction=fraction,
-                            genre_options=genre_options, music=music, progress=progress)
+                            genre_options=genre_options, music=music, progress=progress,
+                            allow_outside=allow_outside)
 
 
-def _train_model(pairs, target, *, states, rule, fraction, genre_options, music, progress):
+def _train_model(pairs, target, *, states, rule, fraction, genre_options, music, progress,
+                 allow_outside):
     from dancebench.audio import analyze
     from dancebench.audio.genre import GenreClassifier
     from dancebench.io import load_audio, load_take
@@ -145,7 +150,7 @@ def _train_model(pairs, target, *, states, rule, fraction, genre_options, music,
         raise InputError("no training takes given (use --take T --capture C)")
     body, per_take, timings, audio, labels, takes = None, [], [], [], [], []
     for take_path, capture_path in pairs:
-        take = load_take(take_path)
+        take = load_take(take_path, allow_outside=allow_outside)
         check_capture(capture_path, take)
         if body is None:
             body = take.body
