@@ -70,8 +70,10 @@ def test_bench_command_refuses_development_seeds(capsys):
     assert "seed 0 is a development seed" in err and "--dev" in err
     assert main(["compare", "a.toml", "--seed", "17"]) == 2
     assert "seed 17 is a development seed" in capsys.readouterr().err
-    assert main(["bench", "--preset", "smoke", "--worlds", "0", "--out", "unused"]) == 2
-    assert "--worlds/--seeds 0: expected a whole number >= 1" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:  # a usage error, when the arguments are parsed
+        main(["bench", "--preset", "smoke", "--worlds", "0", "--out", "unused"])
+    assert exit_.value.code == 2
+    assert "--worlds: '0': expected a whole number >= 1" in capsys.readouterr().err
 
 
 def test_unknown_preset_lists_known():

@@ -360,7 +360,7 @@ def test_fuzz_metrics_and_baseline(tmp_path_factory, data, which):
 
 
 # ---------------------------------------------------------------------- not regular files
-READERS = {"take.json": lambda p: load_take(p.parent),
+READERS = {"take.json": lambda p: load_take(p.parent, allow_outside=True),
            "body.json": Body.load,
            "cameras.toml": CameraGroup.load,
            "bench.toml": load_bench_config,

@@ -97,7 +97,7 @@ def test_train_and_synthesize_end_to_end(world_takes, monkeypatch, tmp_path):
     root, takes = world_takes
     body = default_body()
 
-    def fake_load_take(path):  # a take as dancebench.io presents it, without the videos
+    def fake_load_take(path, **options):  # a take as dancebench.io presents it, no videos
         perf, wav = takes[path]
         return SimpleNamespace(body=body, segments=perf.segments, n_frames=len(perf.angles),
                                fps=perf.fps, audio_path=wav)

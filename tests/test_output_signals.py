@@ -130,7 +130,7 @@ from synth_data.bodies import default_body_spec
 body = Body(default_body_spec())
 with open(sys.argv.pop(1)) as f:
     takes = json.load(f)
-def load_take(path):
+def load_take(path, **options):
     t = takes[path]
     return SimpleNamespace(body=body, segments=[tuple(s) for s in t["segments"]],
                            n_frames=t["n_frames"], fps=t["fps"], audio_path=t["audio"])
