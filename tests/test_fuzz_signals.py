@@ -1,0 +1,50 @@
+"""Signals at random moments (issue 18, requirement 8): the target folder stays whole.
+
+A capture is sent SIGINT or SIGTERM after a seeded random delay from its start, wherever
+it then is (importing, loading the take, detecting, tracking, writing). Whatever the
+moment, it exits 130/143 within the limit, or 0 when it finished first, and the target
+folder holds either its previous content or the whole new capture, never a mix, and no
+hidden work folder is left. The signals at chosen moments (mid-tracking, mid-write, mid
+train, a running bench) are in ``test_output_signals.py``.
+"""
+
+import json
+import signal
+import time
+
+import numpy as np
+import pytest
+from outdir_fixtures import TINY, folder, hidden, snapshot
+from test_output_signals import EXIT_S, _run_until, _stop
+
+from dancebench.outdir import MARKER
+from synth_data.scenarios import generate
+
+#: Seeds of the random moments; each draws a delay of 0-4 s after the command started.
+MOMENTS = [(0, signal.SIGINT), (1, signal.SIGTERM), (2, signal.SIGINT)]
+STARTED = "print('STARTED', flush=True)"
+
+
+@pytest.fixture(scope="module")
+def take(tmp_path_factory):
+    return generate("random", seed=5, out=tmp_path_factory.mktemp("sig") / "take", **TINY)
+
+
+@pytest.mark.parametrize("seed, signum", MOMENTS)
+def test_a_signal_at_a_random_moment_of_capture_keeps_the_folder_whole(take, tmp_path, seed,
+                                                                       signum):
+    out = folder(tmp_path / "capture")
+    argv = ["capture", str(take), "--tracker", "triangulate", "--quiet", "--out", str(out),
+            "--force"]
+    proc = _run_until(argv, "STARTED", preamble=STARTED)
+    time.sleep(np.random.default_rng(seed).uniform(0.0, 4.0))
+    code, seconds = _stop(proc, signum)
+    assert seconds < EXIT_S
+    after = snapshot(out)
+    if code == 0:  # finished before the signal: the whole new capture
+        assert set(after) == {MARKER, "angles.npy", "markers2d.npz", "capture.json"}
+        assert json.loads(after["capture.json"])["status"] == "complete"
+    else:
+        assert code == {signal.SIGINT: 130, signal.SIGTERM: 143}[signum]
+        assert after == {MARKER: b"{}", "keep.txt": b"old"}
+    assert hidden(tmp_path) == []
