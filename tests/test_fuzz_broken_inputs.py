@@ -3,23 +3,37 @@
 Issue 18, requirement 8: every damage the issue's campaign found, applied to a copy of
 one tiny take (module fixture), gives a one-line error naming the file, key or value and
 exit 2 before any work, or exit 1 from ``check``, never a traceback and never exit 0.
+Broken models (a planted figure model) are refused by their reader, naming the folder.
 The readers' property tests are in ``test_fuzz_readers.py``; the signal tests in
 ``test_output_signals.py``; the gate's in ``test_gate.py``.
 """
 
 import json
 import os
+import re
 import shutil
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 from outdir_fixtures import TINY
-from test_fuzz_readers import FUZZ, json_values, loads_or_refuses, mutated
+from test_fuzz_readers import (
+    FUZZ,
+    _figure_model,
+    json_values,
+    loads_or_refuses,
+    mutated,
+    no_hang,
+)
 
+from dancebench.body import Body
 from dancebench.cli import main
+from dancebench.errors import ModelError
 from dancebench.io import load_take
 from dancebench.io.capture import check_capture
+from dancebench.motion.figures import load_figures, save_figures
+from synth_data.bodies import default_body_spec
 from synth_data.scenarios import generate
 
 
@@ -168,3 +182,43 @@ def test_fuzz_capture_json(take, capture, tmp_path_factory, data):
     (folder / "capture.json").write_text(json.dumps(data.draw(mutated(doc, json_values))))
     loads_or_refuses(lambda p: check_capture(p, load_take(take)), folder,
                      named=folder / "capture.json")
+
+
+@pytest.fixture(scope="module")
+def model(tmp_path_factory):
+    """A stored figure model with planted (not fitted) parameters."""
+    body = Body(default_body_spec())
+    folder = tmp_path_factory.mktemp("broken") / "figures"
+    save_figures([_figure_model(body, np.random.default_rng(0))], body, folder)
+    return folder
+
+
+def _arrays_file(name):
+    def damage(path):
+        doc = json.loads((path / "figures.json").read_text())
+        doc["arrays"]["file"] = name
+        (path / "figures.json").write_text(json.dumps(doc))
+    return damage
+
+
+#: (case id, damage of the model folder, what the message says)
+MODEL_CASES = [
+    ("arrays-dev-zero", _link("figures.npz", "/dev/zero"), "character device"),
+    ("arrays-fifo", _fifo("figures.npz"), "named pipe"),
+    ("arrays-parent-path", _arrays_file("../figures.npz"), "must be a file name inside"),
+    ("arrays-absolute-path", _arrays_file("/etc/passwd"), "must be a file name inside"),
+    ("arrays-truncated", lambda p: (p / "figures.npz").write_bytes(
+        (p / "figures.npz").read_bytes()[:100]), "sha256 differs"),
+    ("meta-binary", _write("figures.json", bytes(range(256))), "figures.json"),
+    ("meta-fifo", _fifo("figures.json"), "named pipe"),
+]
+
+
+@pytest.mark.parametrize("case, damage, says", MODEL_CASES, ids=[c[0] for c in MODEL_CASES])
+def test_a_broken_model_is_one_clear_error(model, tmp_path, case, damage, says):
+    copy = shutil.copytree(model, tmp_path / "figures", symlinks=True)
+    damage(copy)
+    with no_hang():
+        with pytest.raises(ModelError, match=re.escape(says)) as err:
+            load_figures(copy)
+    assert str(copy) in str(err.value)
