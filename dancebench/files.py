@@ -9,9 +9,10 @@
 - :func:`short_repr` -- a bad value, cut short for an error message.
 - :func:`read_json`, :func:`read_toml` -- check, then parse a file, or raise one
   :class:`~dancebench.errors.InputError` naming the file and what it should have been.
-- :func:`links_outside` -- the entries of a folder that lead outside it (symbolic
-  links to elsewhere), which the take and model readers refuse unless
-  ``--allow-outside`` is given.
+- :func:`links_outside`, :func:`refuse_links_outside` -- the entries of a folder that
+  lead outside it (symbolic links to elsewhere), which the take reader refuses unless
+  ``--allow-outside`` is given and the model readers always refuse (dancebench writes
+  a model as one self-contained folder).
 
 Symbolic links are followed: what counts is the file they lead to.
 """
@@ -28,6 +29,9 @@ from pathlib import Path
 
 from dancebench.errors import InputError
 
+#: What to do about a link out of a model folder (the model readers refuse one).
+MODEL_HINT = ("a model is one self-contained folder (dancebench writes no links): copy it "
+              "whole, following links (cp -rL)")
 #: Largest JSON or TOML file the readers parse (bytes): metadata, configs and metric files
 #: are kilobytes; anything near this is not one of them.
 MAX_TEXT_BYTES = 64 * 2**20
@@ -79,9 +83,12 @@ def links_outside(folder, *, skip=()):
     Returns
     -------
     outside : list of (Path, Path)
-        ``(entry, where it leads)``, sorted; empty when everything stays inside. A link
-        to a folder is reported, not followed.
+        ``(entry, where it leads)``, sorted; empty when everything stays inside or
+        ``folder`` is not a folder (its readers say so). A link to a folder is reported,
+        not followed.
     """
+    if not Path(folder).is_dir():
+        return []
     root = Path(folder).resolve()
     found, stack = [], [Path(folder)]
     while stack:
@@ -94,6 +101,29 @@ def links_outside(folder, *, skip=()):
             elif entry.is_dir() and not entry.is_symlink():
                 stack.append(entry)
     return sorted(found)
+
+
+def refuse_links_outside(folder, what, hint, *, skip=(), error=InputError):
+    """Raise ``error`` naming the first entry of :func:`links_outside`, if there is one.
+
+    Parameters
+    ----------
+    folder : path-like
+    what : str
+        What the folder is (``"take"``, ``"model"``), for the message.
+    hint : str
+        What to do instead, for the message.
+    skip : iterable of str
+        As :func:`links_outside`.
+    error : type
+        The :class:`~dancebench.errors.InputError` subclass to raise.
+    """
+    outside = links_outside(folder, skip=skip)
+    if outside:
+        entry, target = outside[0]
+        more = f" (and {len(outside) - 1} more)" if len(outside) > 1 else ""
+        raise error(f"{entry}: leads outside the {what} folder {folder}, to {target}{more}; "
+                    + hint)
 
 
 def short_repr(value, limit=60):

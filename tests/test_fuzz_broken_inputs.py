@@ -27,6 +27,7 @@ from test_fuzz_readers import (
     no_hang,
 )
 
+from dancebench.audio.genre import GenreClassifier
 from dancebench.body import Body
 from dancebench.cli import main
 from dancebench.errors import ModelError
@@ -203,7 +204,8 @@ def _arrays_file(name):
 
 #: (case id, damage of the model folder, what the message says)
 MODEL_CASES = [
-    ("arrays-dev-zero", _link("figures.npz", "/dev/zero"), "character device"),
+    ("arrays-dev-zero", _link("figures.npz", "/dev/zero"), "leads outside the model folder"),
+    ("arrays-elsewhere", _link("figures.npz", "/etc/hostname"), "copy it whole"),
     ("arrays-fifo", _fifo("figures.npz"), "named pipe"),
     ("arrays-parent-path", _arrays_file("../figures.npz"), "must be a file name inside"),
     ("arrays-absolute-path", _arrays_file("/etc/passwd"), "must be a file name inside"),
@@ -222,3 +224,11 @@ def test_a_broken_model_is_one_clear_error(model, tmp_path, case, damage, says):
         with pytest.raises(ModelError, match=re.escape(says)) as err:
             load_figures(copy)
     assert str(copy) in str(err.value)
+
+
+def test_a_genre_model_with_a_link_out_of_its_folder_is_refused(tmp_path):
+    folder = tmp_path / "genre"
+    folder.mkdir()
+    (folder / "genre.npz").symlink_to("/dev/zero")
+    with pytest.raises(ModelError, match="genre.npz: leads outside the model folder"):
+        GenreClassifier.load(folder)

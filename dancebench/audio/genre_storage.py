@@ -32,7 +32,13 @@ import numpy as np
 from dancebench.audio.genre_features import N_FEATURES
 from dancebench.audio.genre_rejection import MIN_MARGIN, UNKNOWN
 from dancebench.errors import InputError, ModelError
-from dancebench.files import check_input_file, read_json, short_repr
+from dancebench.files import (
+    MODEL_HINT,
+    check_input_file,
+    read_json,
+    refuse_links_outside,
+    short_repr,
+)
 from dancebench.outdir import OutputDir
 
 FORMAT_VERSION = 5
@@ -130,6 +136,7 @@ def load(cls, directory):
     """
     directory = Path(directory)
     meta_path, npz_path = directory / "genre.json", directory / "genre.npz"
+    refuse_links_outside(directory, "model", MODEL_HINT, error=ModelError)
     try:
         meta = read_json(meta_path, "genre model (genre.json)")
         check_input_file(npz_path, "genre model arrays (genre.npz)",

@@ -7,7 +7,13 @@ import re
 from pathlib import Path, PurePosixPath, PureWindowsPath
 
 from dancebench.errors import InputError, TakeError
-from dancebench.files import check_input_file, links_outside, read_json, sha256_file, short_repr
+from dancebench.files import (
+    check_input_file,
+    read_json,
+    refuse_links_outside,
+    sha256_file,
+    short_repr,
+)
 
 N_DOF = 22
 TAKE_SCHEMA = 1
@@ -131,13 +137,8 @@ def refuse_outside(path, what="take"):
     catches the symbolic links that leave the folder all the same. A user who means to
     read files from elsewhere passes ``--allow-outside`` and this is not called.
     """
-    outside = links_outside(path, skip=("truth",))
-    if outside:
-        entry, target = outside[0]
-        more = f" (and {len(outside) - 1} more)" if len(outside) > 1 else ""
-        raise TakeError(f"{entry}: leads outside the {what} folder {path}, to {target}{more}; "
-                        "copy the file into the folder, or pass --allow-outside to read it "
-                        "from there")
+    refuse_links_outside(path, what, "copy the file into the folder, or pass --allow-outside "
+                         "to read it from there", skip=("truth",), error=TakeError)
 
 
 def listed_files(meta):

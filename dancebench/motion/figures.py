@@ -38,7 +38,15 @@ import numpy as np
 
 from dancebench.body import GROUPS
 from dancebench.errors import InputError, ModelError
-from dancebench.files import atomic_write, check_input_file, read_json, sha256_file, short_repr
+from dancebench.files import (
+    MODEL_HINT,
+    atomic_write,
+    check_input_file,
+    read_json,
+    refuse_links_outside,
+    sha256_file,
+    short_repr,
+)
 from dancebench.motion.features import group_features
 from dancebench.motion.hmm import GroupHMM
 from dancebench.motion.repetitions import move_phase
@@ -169,6 +177,7 @@ def load_figures(directory, *, body=None):
     """
     directory = Path(directory)
     meta_path = directory / "figures.json"
+    refuse_links_outside(directory, "model", MODEL_HINT, error=ModelError)
     if not meta_path.exists():
         raise ModelError(f"{meta_path}: not found; is {directory} a model from "
                          "`dancebench train`?")
