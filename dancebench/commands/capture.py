@@ -6,6 +6,7 @@ Each function takes the parsed arguments of its subcommand (:mod:`dancebench.cli
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -15,13 +16,19 @@ from dancebench.body import Body
 from dancebench.capture.run import capture_take
 from dancebench.errors import InputError
 from dancebench.files import atomic_write
+from dancebench.io import load_take
 from dancebench.metrics.tracking import evaluate
 from dancebench.metrics.truth import load_truth
 
 
 def cmd_capture(args):
-    """``dancebench capture``: the pose of every frame of a take into ``--out``."""
-    summary = capture_take(args.take, args.out, tracker=args.tracker, config=args.config,
+    """``dancebench capture``: the pose of every frame of a take into ``--out``.
+
+    A lost track (:mod:`dancebench.capture.quality`) is written and warned about; with
+    ``--strict`` the command then exits 1.
+    """
+    take = load_take(args.take, verify=True, allow_outside=args.allow_outside)
+    summary = capture_take(take, args.out, tracker=args.tracker, config=args.config,
                            detections=args.detections, progress=not args.quiet,
                            force=args.force)
     t = summary["timing"]
@@ -30,6 +37,11 @@ def cmd_capture(args):
     print(f"wrote {args.out}: {summary['frames_tracked']} frames, {summary['tracker']} "
           f"tracking {t['track_fps_cpu']:.1f} frames/s (CPU), {detection}, "
           f"{len(summary['held_frames'])} frames held")
+    warning = summary["quality"]["warning"]
+    if warning:
+        print(f"dancebench capture: WARNING: {warning} (recorded in "
+              f"{Path(args.out) / 'capture.json'})", file=sys.stderr)
+        return 1 if args.strict else 0
     return 0
 
 

@@ -7,7 +7,13 @@ import re
 from pathlib import Path, PurePosixPath, PureWindowsPath
 
 from dancebench.errors import InputError, TakeError
-from dancebench.files import check_input_file, read_json, sha256_file, short_repr
+from dancebench.files import (
+    check_input_file,
+    read_json,
+    refuse_links_outside,
+    sha256_file,
+    short_repr,
+)
 
 N_DOF = 22
 TAKE_SCHEMA = 1
@@ -114,6 +120,27 @@ def read_meta(path, kind="take"):
     return {k: meta[k] for k in TAKE_FIELDS if k in meta}
 
 
+def take_id(path):
+    """16 hex digits of the sha256 of ``take.json``: which take (and which files) it is.
+
+    ``take.json`` lists the sha256 of every file of the take, so two takes share this id
+    only when their files do; a capture records it and ``train`` compares it with the
+    take it is given (:func:`dancebench.io.capture.check_capture`).
+    """
+    return sha256_file(Path(path) / "take.json")[:16]
+
+
+def refuse_outside(path, what="take"):
+    """Refuse a folder with an entry that leads outside it (its ``truth/`` is not looked at).
+
+    Paths in ``take.json`` are checked to be relative and inside (:func:`inside`); this
+    catches the symbolic links that leave the folder all the same. A user who means to
+    read files from elsewhere passes ``--allow-outside`` and this is not called.
+    """
+    refuse_links_outside(path, what, "copy the file into the folder, or pass --allow-outside "
+                         "to read it from there", skip=("truth",), error=TakeError)
+
+
 def listed_files(meta):
     """``(path, sha256)`` of every file ``take.json`` lists, but those of ``truth/``."""
     return [(rel, digest) for rel, digest in meta.get("files", {}).items()
@@ -130,4 +157,5 @@ def verify_hash(path, rel, expected):
     except InputError as err:
         raise TakeError(str(err)) from None
     if sha256_file(file) != expected:
-        raise TakeError(f"{file}: sha256 differs from take.json (file modified?)")
+        raise TakeError(f"{file}: sha256 differs from take.json (file modified, or replaced "
+                        "by another?); restore it or regenerate the take")
