@@ -31,7 +31,7 @@ libsndfile read from the header, larger than what the file holds: truncated), or
 damaged where a decoder says so (libsndfile fails mid-stream; ffmpeg, which decodes
 around damage and exits normally, logs an error).
 
-Offers :func:`load_audio`.
+Offers :func:`load_audio` and :func:`check_container_length`.
 """
 
 from __future__ import annotations
@@ -95,7 +95,7 @@ def load_audio(path, sr=16000):
                              f"{EXPECTED}") from None
         return _read_ffmpeg(path, sr, libsndfile_error=err), sr
     with handle:
-        _check_container_length(path, head, size)
+        check_container_length(path, head, size)
         if handle.frames in (0, UNKNOWN_LENGTH) or _mp3_without_length(path, handle, head):
             return _read_ffmpeg(path, sr), sr
         return _read_soundfile(path, handle, sr), sr
@@ -185,11 +185,25 @@ def _check_finite(path, block, start, rate, proc=None):
                          "expected finite audio (a corrupt float file?)")
 
 
-def _check_container_length(path, head, size):
+def check_container_length(path, head, size):
     """A RIFF (WAV) or FORM (AIFF) header states the file's length; fewer bytes is truncation.
 
     A placeholder length (0 or ``0xFFFFFFFF``, what a writer to a pipe leaves there)
     states nothing and is accepted.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The file, for the message.
+    head : bytes
+        Its first bytes (at least 8 for a check; other containers pass).
+    size : int
+        Its size in bytes.
+
+    Raises
+    ------
+    InputError
+        If the header states more bytes than the file holds.
     """
     kinds = {b"RIFF": ("WAV", "little"), b"FORM": ("AIFF", "big")}
     if head[:4] not in kinds or len(head) < 8:

@@ -12,6 +12,7 @@ from dancebench.body import Body
 from dancebench.capture.cameras import CameraGroup
 from dancebench.errors import InputError, TakeError
 from dancebench.files import check_input_file, short_repr
+from dancebench.io.audio import check_container_length
 from dancebench.io.meta import MAX_SEGMENTS_BYTES, SEGMENT_COLUMNS
 
 
@@ -92,7 +93,8 @@ def check_audio(path, meta):
     try:
         check_input_file(audio, "audio file")
         info = sf.info(str(audio))
-        check_riff_length(audio)
+        with open(audio, "rb") as f:
+            check_container_length(audio, f.read(8), audio.stat().st_size)
     except (sf.LibsndfileError, RuntimeError) as err:
         raise TakeError(f"{audio}: cannot decode audio ({err}); expected WAV") from None
     except InputError as err:
@@ -138,12 +140,3 @@ def read_segments(path, n_frames):
     return segments
 
 
-def check_riff_length(path):
-    """A WAV's RIFF header states the file's length; fewer bytes means truncation."""
-    with open(path, "rb") as f:
-        header = f.read(8)
-    if header[:4] == b"RIFF":
-        stated, actual = int.from_bytes(header[4:8], "little") + 8, path.stat().st_size
-        if actual < stated:
-            raise InputError(f"{path}: WAV header states {stated} bytes, the file has {actual} "
-                             "(truncated copy or interrupted download?)")
