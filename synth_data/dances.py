@@ -28,8 +28,9 @@ The ``*_take`` and ``*_track`` functions here are the scenario factories
 draw from a stream derived from, and independent of, the training stream of the same
 seed. Options (``--set KEY=VALUE``) arrive as strings or JSON values and are converted
 and checked here: dance takes ``bpm``, ``variability``, ``tempo_kind`` (default: ``drift``
-when the card's music drifts, else ``constant``); ``tempo-ramp`` ``depth``; ``unknown``
-``style``; ``bvh`` ``bvh`` (a file); ``*-music`` ``index``.
+when the card's music drifts, else ``constant``), ``turn_share``, ``max_turn_rate`` and
+``travel_m`` (dancers who turn and travel, :mod:`synth_data.turns`; default: neither);
+``tempo-ramp`` ``depth``; ``unknown`` ``style``; ``bvh`` ``bvh`` (a file); ``*-music`` ``index``.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from synth_data import choreography, figures, music
+from synth_data import choreography, figures, music, turns
 from synth_data.bodies import default_body_spec, draw_body_spec
 from synth_data.bvh import load_bvh, resample
 from synth_data.errors import InputError
@@ -89,7 +90,8 @@ def plant_feet(body, angles):
     return body.clip(angles)
 
 
-def dance(figure, body, tempo, *, n_frames, fps, first_beat_s, variability=1.0, rng=None):
+def dance(figure, body, tempo, *, n_frames, fps, first_beat_s, variability=1.0, rng=None,
+          turning=None, turn_rng=None):
     """The figure danced back to back on the beats of a tempo curve.
 
     Parameters
@@ -107,12 +109,18 @@ def dance(figure, body, tempo, *, n_frames, fps, first_beat_s, variability=1.0, 
     variability : float
         Per-repetition variation (see :func:`synth_data.figures.realise`).
     rng : None, int or np.random.Generator
+    turning : dict, optional
+        A card's ``turns`` entry: the dancer turns and travels
+        (:func:`synth_data.turns.turn_dance`, drawn from ``turn_rng``); None: neither.
+    turn_rng : np.random.Generator, optional
 
     Returns
     -------
     angles : np.ndarray [shape=(T, n_dof)]
     segments : list of (str, str, int, int)
         ``(figure, genre, start_frame, end_frame)`` of every complete repetition.
+    schedule : list of (float, float, float)
+        Only with ``turning``: the turns, ``(start_beat, end_beat, turns)``.
 
     Raises
     ------
@@ -140,7 +148,12 @@ def dance(figure, body, tempo, *, n_frames, fps, first_beat_s, variability=1.0, 
     frames = np.round(bounds * fps).astype(int)
     segments = [(figure.name, figure.genre, int(a), int(b))
                 for a, b in zip(frames[:-1], frames[1:], strict=True) if b <= n_frames]
-    return angles, segments
+    if turning is None:
+        return angles, segments
+    angles, schedule = turns.turn_dance(body, angles, turning, beats=figure.beats,
+                                        beat_phase=phase, times=times,
+                                        bpm_max=float(tempo[:, 1].max()), rng=turn_rng)
+    return angles, segments, schedule
 
 
 def performance(genre, preset, rng, *, scenario, card=None, bpm=None, variability=1.0,
@@ -175,6 +188,9 @@ def performance(genre, preset, rng, *, scenario, card=None, bpm=None, variabilit
     entry = card["genres"][genre]
     tempo_rng, music_rng, motion_rng = rng.spawn(3)
     spec = draw_body_spec(rng.spawn(1)[0]) if card["dancer"] == "family" else None
+    turning, turn_rng = card.get("turns"), None
+    if turning is not None:  # after every other draw: a take without turns is unchanged
+        spec, turn_rng = turns.turning_body_spec(spec or default_body_spec()), rng.spawn(1)[0]
     body = _body(spec)
     figure = choreography.card_figure(genre, entry, body)
     spread = entry["tempo_spread"]
@@ -187,16 +203,47 @@ def performance(genre, preset, rng, *, scenario, card=None, bpm=None, variabilit
     audio, beats = music.render(genre, tempo, duration_s=duration,
                                 sample_rate=preset.sample_rate, first_beat_s=first_beat,
                                 rng=music_rng, style=entry["style"])
-    angles, segments = dance(figure, body, tempo, n_frames=preset.n_frames, fps=preset.fps,
-                             first_beat_s=first_beat, variability=variability, rng=motion_rng)
+    danced = dance(figure, body, tempo, n_frames=preset.n_frames, fps=preset.fps,
+                   first_beat_s=first_beat, variability=variability, rng=motion_rng,
+                   turning=turning, turn_rng=turn_rng)
+    angles, segments = danced[:2]
+    config = {"genre": genre, "bpm": float(bpm), "tempo_kind": tempo_kind,
+              "variability": float(variability), "first_beat_s": first_beat,
+              "repetitions": len(segments)}
+    if turning is not None:
+        config["turns"] = _turn_record(danced[2], tempo, first_beat, preset.fps)
     return Performance(
         scenario=scenario, audio=audio, sample_rate=preset.sample_rate, beats=beats,
         tempo=tempo, genres=[(0.0, duration, genre)], angles=angles, fps=preset.fps,
         segments=segments, keyposes={figure.name: figure.keypose_truth()},
-        config={"genre": genre, "bpm": float(bpm), "tempo_kind": tempo_kind,
-                "variability": float(variability), "first_beat_s": first_beat,
-                "repetitions": len(segments)},
-        card=card, body_spec=spec, rig_options=card["rig"])
+        config=config, card=card, body_spec=spec, rig_options=card["rig"])
+
+
+def _turn_record(schedule, tempo, first_beat_s, fps):
+    """The turns of a take for ``world.json``: beats, frames and signed turns."""
+    record = []
+    for start, end, n_turns in schedule:
+        frames = np.round(phase_to_time(tempo, np.array([start, end]),
+                                        first_beat_s=first_beat_s) * fps).astype(int)
+        record.append({"start_beat": start, "end_beat": end, "start_frame": int(frames[0]),
+                       "end_frame": int(frames[1]), "turns": n_turns})
+    return record
+
+
+def _with_turn_options(card, options):
+    """The card with the turns of options ``turn_share``, ``max_turn_rate``, ``travel_m``.
+
+    Nobody turns or travels unless ``turn_share`` or ``travel_m`` is above 0; the
+    settings not given are drawn from the card's seed (:func:`synth_data.turns.draw_settings`).
+    """
+    share = option_float(options, "turn_share", 0.0)
+    rate = option_float(options, "max_turn_rate", None) if "max_turn_rate" in options else None
+    travel = option_float(options, "travel_m", None) if "travel_m" in options else None
+    card = world_of(card)
+    if share == 0.0 and not travel:
+        return card
+    return turns.with_turns(card, turns.draw_settings(card, share, max_turn_rate=rate,
+                                                      travel_m=travel))
 
 
 def _dance_factory(genre, split):
@@ -206,6 +253,7 @@ def _dance_factory(genre, split):
         bpm = option_float(options, "bpm", None) if "bpm" in options else None
         variability = option_float(options, "variability", 1.0)
         tempo_kind = options.pop("tempo_kind", None)
+        card = _with_turn_options(card, options)
         no_more_options(options, scenario)
         stream = held_out_stream(rng) if split == "test" else rng
         return performance(genre, preset, stream, scenario=scenario, card=card,
@@ -214,7 +262,8 @@ def _dance_factory(genre, split):
 
     factory.__name__ = f"{genre}_{split}_take"
     factory.__doc__ = (f"{genre.capitalize()} {split} take: the {genre} figure repeated to "
-                       f"{genre} music (options: card, bpm, variability, tempo_kind).")
+                       f"{genre} music (options: card, bpm, variability, tempo_kind, turn_share, "
+                       f"max_turn_rate, travel_m).")
     return factory
 
 

@@ -182,7 +182,7 @@ def _draw_genre(genre, rng):
             "figure_seed": int(figure_rng.integers(2**31))}
 
 
-def min_fov_deg(radius_m, height_m):
+def min_fov_deg(radius_m, height_m, view_radius_m=VIEW_RADIUS_M):
     """The narrowest horizontal field of view that shows the view cylinder (4:3 image).
 
     The camera stands at ``(radius_m, 0, height_m)`` aimed at
@@ -195,6 +195,9 @@ def min_fov_deg(radius_m, height_m):
     ----------
     radius_m, height_m : float
         Camera distance from the vertical axis and height (m).
+    view_radius_m : float
+        Radius of the view cylinder (m); wider for a dancer who travels
+        (:mod:`synth_data.turns`).
 
     Returns
     -------
@@ -203,10 +206,12 @@ def min_fov_deg(radius_m, height_m):
     position = np.array([radius_m, 0.0, height_m])
     R = rig.look_at(position, rig.DEFAULT_TARGET)
     a = np.linspace(0.0, 2 * np.pi, 64, endpoint=False)
-    rim = np.column_stack([VIEW_RADIUS_M * np.cos(a), VIEW_RADIUS_M * np.sin(a),
+    rim = np.column_stack([view_radius_m * np.cos(a), view_radius_m * np.sin(a),
                            np.zeros_like(a)])
     points = np.concatenate([rim, rim + [0.0, 0.0, VIEW_TOP_M]]) - position
     cam = points @ R.T
+    if np.any(cam[:, 2] <= 0):  # part of the cylinder behind the camera: no view shows it
+        return 180.0
     tan_half = max(np.abs(cam[:, 0] / cam[:, 2]).max(),
                    np.abs(cam[:, 1] / cam[:, 2]).max() / _ASPECT) / VIEW_MARGIN
     return float(np.rad2deg(2 * np.arctan(tan_half)))
