@@ -292,7 +292,8 @@ def turn_dance(body, angles, settings, *, beats, beat_phase, times, bpm_max, rng
     """
     n_reps = int(np.ceil(max(beat_phase[-1], 0.0) / beats))  # those starting in the take
     schedule_rng, path_rng = rng.spawn(2)
-    schedule = turn_schedule(settings, beats, n_reps, bpm_max, schedule_rng)
+    schedule = [turn for turn in turn_schedule(settings, beats, n_reps, bpm_max, schedule_rng)
+                if turn[0] < beat_phase[-1]]
     yaw = yaw_at(schedule, beat_phase)
     names = body.dof_names
     xy = [names.index("root_tx"), names.index("root_ty")]
