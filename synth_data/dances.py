@@ -169,7 +169,9 @@ def performance(genre, preset, rng, *, scenario, card=None, bpm=None, variabilit
     scenario : str
         Name recorded in the performance.
     card : dict, optional
-        The world card (default: the paper's): figure, music, rig and dancer.
+        The world card (default: the paper's): figure, music, rig, dancer and, if it has
+        a ``turns`` entry, how the dancer turns and travels (:mod:`synth_data.turns`; the
+        dancer's root yaw limits are widened, the turns are drawn after every other draw).
     bpm : float, optional
         Tempo; drawn within the card's spread of its typical tempo when omitted.
     variability : float

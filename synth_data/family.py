@@ -52,6 +52,10 @@ written as keyword arguments of :func:`synth_data.rig.make_rig` (per-camera sequ
 Dancers: ``"dancer": "family"`` draws a body per take from
 :func:`synth_data.bodies.draw_body_spec`; ``"default"`` uses the default body.
 
+Turning and travelling dancers: a card drawn here never turns; a scenario option
+(``--set turn_share=...``) adds a ``turns`` entry and widens the rig to show the travel
+(:mod:`synth_data.turns`).
+
 This module offers :func:`world_card`, :func:`check_card` and :func:`min_fov_deg`.
 """
 
