@@ -58,7 +58,7 @@ _RAMP_PEAK = 1.5
 #: Spawn index (under the card's stream) of the turn settings.
 _TURNS_CHILD = 3
 #: Box limit of the root exp-map's yaw component of a turning dancer (rad).
-ROOT_YAW_LIMIT = 2 * np.pi
+ROOT_YAW_LIMIT = 4 * np.pi
 _ROOT_ROT = ("root_rx", "root_ry", "root_rz")
 
 
