@@ -45,7 +45,7 @@ def click_train(bpm_at, duration_s, *, seed=0, noise=0.01, accent_every=0):
     return audio.astype(np.float32), np.array(beats)
 
 
-@pytest.mark.parametrize("bpm", [60, 120, 185, 200])
+@pytest.mark.parametrize("bpm", [52, 60, 120, 185, 200, 215, 240])
 def test_click_train_tempo_and_beats(bpm):
     audio, beats = click_train(lambda t: bpm, 12.0)
     result = analyze(audio, SR)
@@ -53,6 +53,14 @@ def test_click_train_tempo_and_beats(bpm):
     assert abs(result.tempo_bpm / bpm - 1) < TEMPO_TOL
     assert mir_eval.beat.f_measure(beats, result.beats) >= MIN_F
     assert np.all(np.abs(result.tempo_curve[:, 1] / bpm - 1) < 0.04)
+
+
+def test_the_tempo_range_is_a_setting():
+    # 225 BPM is past the old 60-200 default; a narrower range can still be asked for
+    audio, _ = click_train(lambda t: 225, 12.0)
+    assert abs(analyze(audio, SR).tempo_bpm / 225 - 1) < TEMPO_TOL
+    narrow = analyze(audio, SR, bpm_min=60.0, bpm_max=200.0).tempo_bpm
+    assert 60.0 * (1 - TEMPO_TOL) <= narrow <= 200.0 * (1 + TEMPO_TOL)
 
 
 def test_accented_half_tempo_is_not_preferred():
@@ -73,12 +81,9 @@ def test_a_long_maqsum_is_not_followed_at_a_one_lag_subharmonic():
     assert abs(result.tempo_bpm / take.config["bpm"] - 1) < TEMPO_TOL
 
 
-@pytest.mark.xfail(strict=True, reason="known limitation: with the mild compression (mu 1) "
-                   "the change from salsa to belly at 20 s is not cut, and the last salsa "
-                   "part's beat has 0.74 of its half tempo's comb score (0.75 competes): "
-                   "tracked at half tempo throughout (seeds 6 and 7 are tracked right)")
 def test_each_part_of_a_mixed_track_finds_its_own_level():
-    # 60 s salsa-belly-salsa (seed 5): x2 of the path is needed in the salsa parts only
+    # 60 s salsa-belly-salsa (seed 5): x2 of the path is needed in the salsa parts only;
+    # tracked at half tempo throughout with the old 60-200 BPM range (a strict xfail then)
     from synth_data.scenarios import get, get_preset
 
     preset = get_preset("default").replace(duration_s=60.0)
@@ -136,7 +141,7 @@ def test_tempo_curves_offer_octave_levels():
     env, rate = spectral_flux(audio, SR)
     candidates = tempo_curves(env, rate)
     assert 1.0 in candidates and len(candidates) >= 3
-    medians = {m: np.median(c[:, 1]) for m, (c, _) in candidates.items()}
+    medians = {m: np.median(c[:, 1]) for m, (c, _, _) in candidates.items()}
     assert any(abs(v / 120 - 1) < 0.02 for v in medians.values())
 
 

@@ -52,7 +52,7 @@ from dancebench.audio.levels import choose_level
 from dancebench.audio.onsets import spectral_flux, validate_samples
 from dancebench.audio.peers import librosa_beats
 from dancebench.audio.pulse import pulse_evidence
-from dancebench.audio.tempo import global_tempo, tempo_curves
+from dancebench.audio.tempo import TEMPO_RANGE_BPM, global_tempo, tempo_curves
 from dancebench.errors import InputError
 
 SAMPLE_RATE = 16000
@@ -115,8 +115,8 @@ class AudioAnalysis:
     librosa: dict | None = None
 
 
-def analyze(samples, sr, *, bpm_min=60.0, bpm_max=200.0, compare=False, onset_options=None,
-            tempo_options=None, beat_options=None):
+def analyze(samples, sr, *, bpm_min=TEMPO_RANGE_BPM[0], bpm_max=TEMPO_RANGE_BPM[1],
+            compare=False, onset_options=None, tempo_options=None, beat_options=None):
     """Onset envelope, global and local tempo and beats of a mono clip.
 
     Parameters
@@ -126,7 +126,9 @@ def analyze(samples, sr, *, bpm_min=60.0, bpm_max=200.0, compare=False, onset_op
     sr : int
         Sample rate in Hz.
     bpm_min, bpm_max : float
-        Tempo range in BPM.
+        Tempo range in BPM; :data:`~dancebench.audio.tempo.TEMPO_RANGE_BPM` (50-240) by
+        default, a setting from the field's trackers, not the range of any simulated
+        music (:mod:`dancebench.audio.tempo` says where it comes from).
     compare : bool
         Also run librosa's beat tracker on the same samples.
     onset_options, tempo_options, beat_options : dict or None

@@ -5,7 +5,10 @@ Richard, ISMIR 2004)
 ----------------------------------------------------------------------------------------
 The level is chosen per stretch of music, not once per track (:func:`choose_level`).
 First the stretches: in every window the levels whose comb score is within
-``octave_ratio`` (0.75) of the best compete and the fastest whose best-phase pulse train
+``octave_ratio`` (0.75) of the best compete (the best among the levels whose comb
+averages at least two harmonics: a slow level with one harmonic in the window scores a
+single autocorrelation lag, which a bar of repetitive music makes higher than any mean
+over beats; see :func:`_rated`), and the fastest whose best-phase pulse train
 meets an onset nearly every time (:func:`beat_presence` at least ``min_presence``, 0.18)
 wins; a level path agreeing with the most window winners, less 1.5 s of windows per
 change, cuts the track, a stretch whose windows are unsure of its level (mean comb below
@@ -29,9 +32,24 @@ from __future__ import annotations
 import numpy as np
 
 from dancebench.audio.beats import MAX_DISAGREEMENT, beat_presence, track_beats, window_presence
+from dancebench.audio.tempo import MIN_PATH_HARMONICS
 
 MIN_STRETCH_COMB = 0.4
 MIN_STRETCH_PASS = 0.5
+
+
+def _rated(combs, harmonics):
+    """Comb scores a level's rivals are measured against: -inf for a lone-lag comb.
+
+    A comb of one harmonic (a slow level whose second beat falls outside the window)
+    is a single autocorrelation lag, which outscores a mean over several (a bar of
+    repetitive music correlates better than its beats). Such a level still competes,
+    but sets the bar, and wins as best, only where no level averages
+    ``MIN_PATH_HARMONICS`` harmonics. ``combs`` and ``harmonics`` are (L, W) or (L,).
+    """
+    several = harmonics >= MIN_PATH_HARMONICS
+    several = several | ~several.any(axis=0, keepdims=True)
+    return np.where(several, combs, -np.inf)
 
 
 def _level_path(choice, n_levels, switch_cost):
@@ -131,8 +149,9 @@ def choose_level(envelope, frame_rate, candidates, *, octave_ratio=0.75,
     frame_rate : float
         Envelope frames per second.
     candidates : dict
-        ``{multiple: (curve, comb)}`` from :func:`dancebench.audio.tempo.tempo_curves`
-        (curves on the same window centres, ``comb`` per window).
+        ``{multiple: (curve, comb, harmonics)}`` from
+        :func:`dancebench.audio.tempo.tempo_curves` (curves on the same window centres,
+        ``comb`` and its number of harmonics per window).
     octave_ratio : float
         A level competes in a window if its comb score reaches this fraction of the best ...
     min_presence : float
@@ -154,9 +173,11 @@ def choose_level(envelope, frame_rate, candidates, *, octave_ratio=0.75,
     multiples = sorted(candidates, reverse=True)
     curves = np.stack([candidates[m][0] for m in multiples])
     combs = np.stack([candidates[m][1] for m in multiples])
+    harmonics = np.stack([candidates[m][2] for m in multiples])
+    rated = _rated(combs, harmonics)
     centres = curves[0, :, 0]
-    competing = combs >= octave_ratio * combs.max(axis=0)
-    choice = np.argmax(combs, axis=0)
+    competing = combs >= octave_ratio * rated.max(axis=0)
+    choice = np.argmax(rated, axis=0)
     passed = np.zeros_like(competing)
     for i in np.flatnonzero(competing.any(axis=1)):
         passed[i] = competing[i] & (window_presence(envelope, frame_rate, curves[i],
@@ -170,7 +191,8 @@ def choose_level(envelope, frame_rate, candidates, *, octave_ratio=0.75,
     times = _change_times(centres, combs.max(axis=0), cuts, window_s / 2 / hop_s)
     while True:
         edges = [0.0, *times, len(envelope) / frame_rate]
-        stretches = [_stretch_level(envelope, frame_rate, curves, combs, start_s, end_s,
+        stretches = [_stretch_level(envelope, frame_rate, curves, combs, harmonics, start_s,
+                                    end_s,
                                     octave_ratio=octave_ratio, min_presence=min_presence,
                                     clear_s=window_s / 2, **options)
                      for start_s, end_s in zip(edges[:-1], edges[1:], strict=True)]
@@ -210,8 +232,8 @@ def _same_music(level_a, level_b, path_ratio):
         MAX_DISAGREEMENT / 2))
 
 
-def _stretch_level(envelope, frame_rate, curves, combs, start_s, end_s, *, octave_ratio,
-                   min_presence, clear_s, **options):
+def _stretch_level(envelope, frame_rate, curves, combs, harmonics, start_s, end_s, *,
+                   octave_ratio, min_presence, clear_s, **options):
     """Level (index into ``curves``) and beats of the stretch ``[start_s, end_s)``.
 
     The fastest level whose mean comb score over the stretch is within ``octave_ratio``
@@ -224,8 +246,9 @@ def _stretch_level(envelope, frame_rate, curves, combs, start_s, end_s, *, octav
         (centres < end_s - clear_s * (end_s < len(envelope) / frame_rate))
     inside = clear if clear.any() else inside if inside.any() else np.ones_like(inside)
     means = combs[:, inside].mean(axis=1)
-    best = int(np.argmax(means))
-    competing = means >= octave_ratio * means[best]
+    rated = _rated(means, np.median(harmonics[:, inside], axis=1))
+    best = int(np.argmax(rated))
+    competing = means >= octave_ratio * rated[best]
 
     def tracked(level):
         """The stretch's beats at a level."""

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dancebench.audio.tempo import periodicity, tempo_grid
+from dancebench.audio.tempo import TEMPO_RANGE_BPM, periodicity, tempo_grid
 from dancebench.errors import InputError
 
 STRETCH_BATCH = 256
@@ -47,7 +47,7 @@ def _stretch_score(envelopes, frame_rate, bpm, width):
     return best.reshape(len(envelopes), -1).mean(axis=1)
 
 
-def pulse_evidence(envelope, frame_rate, *, bpm_min=60.0, bpm_max=200.0,
+def pulse_evidence(envelope, frame_rate, *, bpm_min=TEMPO_RANGE_BPM[0], bpm_max=TEMPO_RANGE_BPM[1],
                    window_s=(3.0, 6.0), block_s=0.1, n_surrogates=32, rng=0):
     """How far the periodicity of an envelope stands above that of its shuffled blocks.
 

@@ -10,7 +10,17 @@ and normalised so that ``r(0) = 1``. A tempo of ``b`` BPM is a beat period of
     S(b) = mean over h = 1..H of r(h * lag(b))      (a comb of H harmonics, H = 4),
 
 sampled by linear interpolation on a log-spaced grid from ``bpm_min`` to ``bpm_max``
-(60-200 BPM by default) in steps of ``step`` (0.5 %).
+(``TEMPO_RANGE_BPM`` by default) in steps of ``step`` (0.5 %).
+
+The tempo range
+---------------
+``TEMPO_RANGE_BPM`` (50-240 BPM) is a setting taken from the field's trackers, not from
+any world this benchmark simulates: it lies between the ranges of madmom's DBN beat
+tracker (55-215 BPM, Boeck et al. 2014), essentia's RhythmExtractor2013 (40-208 BPM)
+and librosa, whose tempo estimator searches up to 320 BPM under a log-normal prior
+(Ellis 2007); it reaches past 200 BPM, where fast dance music is still played.
+A wider range admits more octave alternatives; the decision record on the tempo range
+measures what that costs and buys.
 
 Octave errors and their remedy
 ------------------------------
@@ -40,7 +50,7 @@ through the windows maximises the summed score minus ``smoothness`` (50) times t
 squared jump in octaves between neighbours; a change faster than ``max_change``
 (20 % per second) costs a flat ``switch_cost`` (3, the score of several windows), so a
 cut from one piece to another is followed but an octave slip is not worth it (dynamic
-programming over the 60-200 BPM grid widened by ``margin``, 1.25, so that a track
+programming over the tempo range widened by ``margin``, 1.25, so that a track
 sped up by a quarter is still followed). A single autocorrelation lag outscores a
 comb's mean over several, so a free path can lock to a slow tempo whose window holds
 one harmonic only, none of whose multiples need be the beat (2/5 of it, say). A second
@@ -56,6 +66,13 @@ Whether there is a beat at all is :func:`dancebench.audio.pulse.pulse_evidence`.
 
 Offers :func:`tempo_grid`, :func:`periodicity`, :func:`global_tempo`,
 :func:`tempo_curves` and :func:`parabolic_offset`.
+
+References
+----------
+S. Boeck, F. Krebs and G. Widmer, "A multi-model approach to beat tracking considering
+heterogeneous music styles", ISMIR 2014.
+D. P. W. Ellis, "Beat tracking by dynamic programming", Journal of New Music Research
+36(1), 2007.
 """
 
 from __future__ import annotations
@@ -68,9 +85,11 @@ N_HARMONICS = 4
 MIN_PATH_HARMONICS = 2
 MIN_INSIDE = 0.25
 OCTAVE_MULTIPLES = (1 / 4, 1 / 3, 1 / 2, 2 / 3, 1.0, 3 / 2, 2.0, 3.0, 4.0)
+#: Default tempo range in BPM (the module docstring says where it comes from).
+TEMPO_RANGE_BPM = (50.0, 240.0)
 
 
-def tempo_grid(bpm_min=60.0, bpm_max=200.0, *, step=0.005):
+def tempo_grid(bpm_min=TEMPO_RANGE_BPM[0], bpm_max=TEMPO_RANGE_BPM[1], *, step=0.005):
     """Log-spaced candidate tempi.
 
     Parameters
@@ -185,7 +204,8 @@ def _refine(bpm, score, index):
     return float(np.exp(log_bpm[index] + shift * (log_bpm[index + 1] - log_bpm[index])))
 
 
-def global_tempo(envelope, frame_rate, near_bpm, *, bpm_min=60.0, bpm_max=200.0):
+def global_tempo(envelope, frame_rate, near_bpm, *, bpm_min=TEMPO_RANGE_BPM[0],
+                 bpm_max=TEMPO_RANGE_BPM[1]):
     """Whole-track tempo: the comb-score peak nearest a tempo (in octaves).
 
     Parameters
@@ -249,8 +269,8 @@ def _climb(score, index, reach=3):
 
 
 def tempo_curves(envelope, frame_rate, *, window_s=3.0, hop_s=0.25, smoothness=50.0,
-                 max_change=0.2, switch_cost=3.0, margin=1.25, step=0.005, bpm_min=60.0,
-                 bpm_max=200.0):
+                 max_change=0.2, switch_cost=3.0, margin=1.25, step=0.005,
+                 bpm_min=TEMPO_RANGE_BPM[0], bpm_max=TEMPO_RANGE_BPM[1]):
     """Local tempo over sliding windows and its octave alternatives.
 
     Parameters
@@ -272,19 +292,20 @@ def tempo_curves(envelope, frame_rate, *, window_s=3.0, hop_s=0.25, smoothness=5
     step : float
         Relative step of the tempo grid (0.5 %; peaks are refined between grid points).
     margin : float
-        The local tempo may leave the range by this factor (a track sped up from 185 BPM
-        by 25 % reaches 231 BPM), as long as its median stays inside.
+        The local tempo may leave the range by this factor (a track sped up from 220 BPM
+        by 25 % reaches 275 BPM), as long as its median stays inside.
     bpm_min, bpm_max : float
         Tempo range in BPM.
 
     Returns
     -------
     candidates : dict
-        ``{multiple: (curve, comb)}`` for each multiple of the best path (among
+        ``{multiple: (curve, comb, harmonics)}`` for each multiple of the best path (among
         ``OCTAVE_MULTIPLES``) that stays in the widened range on ``MIN_INSIDE`` (a
         quarter) of the windows and whose median is in range; ``curve`` has
         shape (W, 2), rows ``(time_s, bpm)`` at the window centres; ``comb`` (W,) is the
-        comb score of each window at that tempo (0 where the multiple leaves the grid).
+        comb score of each window at that tempo (0 where the multiple leaves the grid);
+        ``harmonics`` (W,) how many harmonics that comb averages (:func:`harmonics_within`).
     """
     width = min(int(round(window_s * frame_rate)), len(envelope))
     hop = max(1, int(round(hop_s * frame_rate)))
@@ -296,22 +317,23 @@ def tempo_curves(envelope, frame_rate, *, window_s=3.0, hop_s=0.25, smoothness=5
     octaves, max_step = np.log2(bpm), np.log2(1 + max_change) * hop_s
     times = (starts + width / 2) / frame_rate
     best = _candidates(_viterbi(score, octaves, smoothness, max_step, switch_cost), score, bpm,
-                       times, bpm_min=bpm_min, bpm_max=bpm_max, step=step)
+                       times, bpm_min=bpm_min, bpm_max=bpm_max, step=step, max_lag_s=max_lag_s)
     combed = np.where(60.0 / bpm * MIN_PATH_HARMONICS <= max_lag_s, score, 0.0)
     if combed.any() and not np.array_equal(combed, score):
         other = _candidates(_viterbi(combed, octaves, smoothness, max_step, switch_cost),
-                            score, bpm, times, bpm_min=bpm_min, bpm_max=bpm_max, step=step)
+                            score, bpm, times, bpm_min=bpm_min, bpm_max=bpm_max, step=step,
+                            max_lag_s=max_lag_s)
         if _best_mean(other) > _best_mean(best):
             best = other
     return best
 
 
 def _best_mean(candidates):
-    return max((comb.mean() for _, comb in candidates.values()), default=0.0)
+    return max((comb.mean() for _, comb, _ in candidates.values()), default=0.0)
 
 
-def _candidates(path, score, bpm, times, *, bpm_min, bpm_max, step):
-    """The multiples of a path that stay in range: ``{multiple: (curve, comb)}``."""
+def _candidates(path, score, bpm, times, *, bpm_min, bpm_max, step, max_lag_s):
+    """The multiples of a path that stay in range: ``{multiple: (curve, comb, harmonics)}``."""
     windows = np.arange(len(path))
     candidates = {}
     for multiple in OCTAVE_MULTIPLES:
@@ -325,5 +347,30 @@ def _candidates(path, score, bpm, times, *, bpm_min, bpm_max, step):
         if not bpm_min * (1 - step) <= np.median(local) <= bpm_max * (1 + step):
             continue
         candidates[multiple] = (np.column_stack([times, local]),
-                                score[windows, shifted] * inside)
+                                score[windows, shifted] * inside,
+                                harmonics_within(np.asarray(local), max_lag_s))
     return candidates
+
+
+def harmonics_within(bpm, max_lag_s):
+    """How many comb harmonics of each tempo fit within ``max_lag_s`` (at least one).
+
+    Parameters
+    ----------
+    bpm : np.ndarray [shape=(W,)]
+        Tempi in BPM.
+    max_lag_s : float
+        Longest lag the comb uses, in seconds (half the tempo window).
+
+    Returns
+    -------
+    count : np.ndarray [shape=(W,)]
+        Integers in ``1..N_HARMONICS``.
+
+    Examples
+    --------
+    >>> harmonics_within(np.array([50.0, 120.0, 200.0]), 1.5).tolist()
+    [1, 3, 4]
+    """
+    periods = 60.0 / np.asarray(bpm, dtype=float)
+    return np.clip(np.floor(max_lag_s / periods + 1e-9), 1, N_HARMONICS).astype(int)

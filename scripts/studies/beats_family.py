@@ -157,6 +157,8 @@ def main(argv=None):
     parser.add_argument("--bpm-max", type=float, help="the tracker's highest tempo")
     parser.add_argument("--draw-bpm", type=float, nargs=2, default=BPM_RANGE,
                         metavar=("LO", "HI"), help="the family's tempo draw (BPM)")
+    parser.add_argument("--crop-s", type=float,
+                        help="keep only each track's first CROP_S seconds (short takes)")
     args = parser.parse_args(argv)
     limits = {key: value for key, value in (("bpm_min", args.bpm_min),
                                             ("bpm_max", args.bpm_max)) if value is not None}
@@ -167,6 +169,10 @@ def main(argv=None):
     rows, ours_s, audio_s = [], 0.0, 0.0
     for i in range(args.n):
         audio, ref_beats, ref_curve, info = family_track(args.first_seed, i, args.draw_bpm)
+        if args.crop_s:
+            audio = audio[:int(args.crop_s * SAMPLE_RATE)]
+            ref_beats = ref_beats[ref_beats < args.crop_s]
+            ref_curve = ref_curve[ref_curve[:, 0] < args.crop_s]
         info["curve_bpm"] = [float(ref_curve[:, 1].min()), float(ref_curve[:, 1].max())]
         result = analyze(audio, SAMPLE_RATE, **limits)
         ours_s += result.seconds
