@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-DEBIAN_PACKAGES="libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libopengl0 libgles2 libosmesa6 libsndfile1 chromium"
+DEBIAN_PACKAGES="libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libopengl0 libgles2 libosmesa6 libsndfile1 chromium fluidsynth fluid-soundfont-gm"
 missing=""
 for p in $DEBIAN_PACKAGES; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

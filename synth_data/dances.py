@@ -185,7 +185,8 @@ def performance(genre, preset, rng, *, scenario, card=None, bpm=None, variabilit
     tempo = section_tempo(tempo_kind, bpm, duration, entry, tempo_rng)
     audio, beats = music.render(genre, tempo, duration_s=duration,
                                 sample_rate=preset.sample_rate, first_beat_s=first_beat,
-                                rng=music_rng, style=entry["style"])
+                                rng=music_rng, style=entry["style"],
+                                realism=preset.music_realism)
     angles, segments = dance(figure, body, tempo, n_frames=preset.n_frames, fps=preset.fps,
                              first_beat_s=first_beat, variability=variability, rng=motion_rng)
     return Performance(
@@ -247,7 +248,8 @@ def bvh_take(preset, rng, *, card=None, **options):
     first = float(rng.uniform(*FIRST_BEAT_S))
     tempo = tempo_curve("constant", typical_tempo("salsa", rng, world_of(None)), duration)
     audio, beats = music.render("salsa", tempo, duration_s=duration,
-                                sample_rate=preset.sample_rate, first_beat_s=first, rng=rng)
+                                sample_rate=preset.sample_rate, first_beat_s=first, rng=rng,
+                                realism=preset.music_realism)
     return Performance(
         scenario="bvh", audio=audio, sample_rate=preset.sample_rate, beats=beats, tempo=tempo,
         genres=[(0.0, duration, "salsa")], angles=angles, fps=preset.fps,

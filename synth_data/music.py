@@ -58,6 +58,7 @@ import numbers
 
 import numpy as np
 
+from synth_data import arrangement
 from synth_data.errors import InputError
 from synth_data.mix import METERS, Mix
 from synth_data.patterns import RENDERERS
@@ -90,6 +91,12 @@ STRAIGHT_SHARE = 0.25
 TIMING_SD_FAMILY_S = (0.005, 0.02)
 #: Keys of a style dict.
 STYLE_KEYS = ("meter", "chord_every", "swing", "timing_sd_s")
+
+#: How the music is made: ``studio`` synthesises it (this module), ``lab`` and ``field``
+#: play an arrangement on sampled instruments in a room (:func:`recorded`).
+REALISMS = ("studio", "lab", "field")
+#: A style with no steady pulse, rendered only at the recorded-sounding levels.
+RUBATO = "rubato"
 
 #: Peak level of the rendered audio.
 PEAK = 0.8
@@ -199,7 +206,7 @@ def _perform(genre, tempo, n_samples, sample_rate, first_beat_s, rng, style):
 
 
 def render(genre, tempo, *, duration_s, sample_rate=16000, first_beat_s=0.0, rng=None,
-           style=None):
+           style=None, realism="studio"):
     """Synthesise music of a genre and style following a tempo curve.
 
     Parameters
@@ -221,6 +228,10 @@ def render(genre, tempo, *, duration_s, sample_rate=16000, first_beat_s=0.0, rng
         ``meter``, ``chord_every``, ``swing``, ``timing_sd_s`` (module docstring); keys
         left out or None take the genre's defaults (:func:`default_style`), and None
         renders the genre's own style.
+    realism : str
+        One of :data:`REALISMS`: ``studio`` (synthesised, the default) or the
+        recorded-sounding ``lab`` and ``field`` (:func:`recorded`), which also play
+        :data:`RUBATO`.
 
     Returns
     -------
@@ -228,21 +239,28 @@ def render(genre, tempo, *, duration_s, sample_rate=16000, first_beat_s=0.0, rng
         Samples in [-1, 1], ``N = round(duration_s * sample_rate)``.
     beats : np.ndarray [shape=(B, 2)]
         Rows of ``(time_s, bar_position)`` of the beats within the audio, bar positions
-        1 .. beats per bar of the meter.
+        1 .. beats per bar of the meter; none for :data:`RUBATO`.
 
     Raises
     ------
     InputError
-        If the genre is unknown, a style key or value is out of its range, or the
-        duration, sample rate or tempo are invalid.
+        If the genre or realism is unknown, a style key or value is out of its range, or
+        the duration, sample rate or tempo are invalid.
     """
-    _check_genre(genre)
+    if realism not in REALISMS:
+        raise InputError(f"music realism {realism!r} not one of {', '.join(REALISMS)}")
+    if not (genre == RUBATO and realism != "studio"):
+        _check_genre(genre)
     if not duration_s > 0 or not sample_rate >= 8000:
         raise InputError(f"music needs duration_s > 0 and sample_rate >= 8000 Hz, got "
                          f"{duration_s} s at {sample_rate} Hz")
     tempo = validate_tempo(tempo, name=f"{genre} music tempo")
-    style = _style(genre, style)
+    style = _style("salsa" if genre == RUBATO else genre, style)
     rng = np.random.default_rng(rng)
+    if realism != "studio":
+        return recorded(genre, tempo, duration_s=duration_s, sample_rate=int(sample_rate),
+                        first_beat_s=float(first_beat_s), rng=rng, style=style,
+                        realism=realism)
     sound_rng, noise_rng = rng.spawn(2)
     n = int(round(duration_s * sample_rate))
     audio = _perform(genre, tempo, n, int(sample_rate), float(first_beat_s), sound_rng,
@@ -253,3 +271,31 @@ def render(genre, tempo, *, duration_s, sample_rate=16000, first_beat_s=0.0, rng
     beats = beat_times(tempo, duration_s=duration_s, first_beat_s=first_beat_s,
                        beats_per_bar=METERS[style["meter"]][0])
     return np.clip(audio, -1.0, 1.0), beats
+
+
+def recorded(genre, tempo, *, duration_s, sample_rate, first_beat_s, rng, style, realism):
+    """Recorded-sounding music: an arrangement on sampled instruments, in a room.
+
+    The genre's arrangement (:func:`synth_data.arrangement.arrange`, the style's meter,
+    swing, harmony and expressive timing and dynamics) is rendered by FluidSynth
+    (:func:`synth_data.instruments.render`) and passed through the room and master
+    chain of the realism level (:func:`synth_data.master.master`). Arguments are those
+    of :func:`render`, checked. The beats are the tempo curve's, as at ``studio``; the
+    notes on them carry the timing noise, the beats do not.
+    """
+    from synth_data import instruments, master
+
+    score_rng, master_rng = rng.spawn(2)
+    native = GENRES[genre]["meter"] if genre in GENRES else "4/4"
+    notes = arrangement.arrange(genre, tempo, duration_s=duration_s, first_beat_s=first_beat_s,
+                                rng=score_rng, style=style, native=native)
+    dry = instruments.render(notes, duration_s)
+    audio = master.master(dry, instruments.RENDER_RATE, realism, master_rng,
+                          sample_rate=sample_rate, peak=PEAK)
+    n = int(round(duration_s * sample_rate))
+    audio = np.pad(audio[:n], (0, max(n - len(audio), 0)))
+    if genre == RUBATO:
+        return audio, np.zeros((0, 2))
+    beats = beat_times(tempo, duration_s=duration_s, first_beat_s=first_beat_s,
+                       beats_per_bar=METERS[style["meter"]][0])
+    return audio, beats

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth_data import dances, family, tracks
+from synth_data import dances, family, music, tracks
 from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError, UnknownNameError
 from synth_data.motion import random_motion
@@ -69,6 +69,10 @@ class Preset:
         Fraction of (camera, frame, marker) marker drawings hidden (painted as body).
     noise_sigma : float
         Standard deviation of Gaussian pixel noise added to every frame (0-255 scale).
+    music_realism : str
+        How the music is made (:data:`synth_data.music.REALISMS`): ``studio``
+        (synthesised), ``lab`` (sampled instruments in a room, mastered) or ``field``
+        (a larger room, crowd noise, MP3 coding).
     """
 
     name: str
@@ -81,8 +85,12 @@ class Preset:
     lossless: bool = False
     marker_dropout: float = 0.0
     noise_sigma: float = 0.0
+    music_realism: str = "studio"
 
     def __post_init__(self):
+        if self.music_realism not in music.REALISMS:
+            raise InputError(f"preset {self.name!r}: music_realism {self.music_realism!r} not "
+                             f"one of {', '.join(music.REALISMS)}")
         checks = [self.duration_s > 0, self.fps > 0, self.sample_rate > 0, self.width >= 16,
                   self.height >= 16, self.n_cameras >= 1, 0.0 <= self.marker_dropout <= 1.0,
                   self.noise_sigma >= 0.0]

@@ -63,7 +63,7 @@ def sections(parts, preset, rng, scenario, card):
             int(round(start * preset.sample_rate))
         a, b = music.render(genre, curve, duration_s=samples / preset.sample_rate,
                             sample_rate=preset.sample_rate, first_beat_s=first, rng=part_rng,
-                            style=entry["style"])
+                            style=entry["style"], realism=preset.music_realism)
         audio.append(a)
         beats.append(b[b[:, 0] < want - 1e-9] + [start, 0.0])  # the next section's first beat
         tempo.append(curve + [start, 0.0])
@@ -95,7 +95,8 @@ def tempo_ramp_track(preset, rng, *, card=None, **options):
     curve = tempo_curve("slow-fast", bpm, total, depth=depth)
     audio, beats = music.render("salsa", curve, duration_s=total,
                                 sample_rate=preset.sample_rate, first_beat_s=first, rng=rng,
-                                style=card["genres"]["salsa"]["style"])
+                                style=card["genres"]["salsa"]["style"],
+                                realism=preset.music_realism)
     return Track(scenario="tempo-ramp", audio=audio, sample_rate=preset.sample_rate,
                  beats=beats, tempo=curve, genres=[(0.0, total, "salsa")],
                  config={"bpm": float(bpm), "depth": depth, "first_beat_s": first}, card=card)
