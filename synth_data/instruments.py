@@ -47,13 +47,24 @@ class MissingSynthError(WorldError):
 
 
 def soundfont():
-    """Path of the General MIDI SoundFont (``DANCEBENCH_SOUNDFONT`` or :data:`SOUNDFONTS`)."""
+    """Path of the General MIDI SoundFont (``DANCEBENCH_SOUNDFONT`` or :data:`SOUNDFONTS`).
+
+    Raises
+    ------
+    MissingSynthError
+        The file named by ``DANCEBENCH_SOUNDFONT`` does not exist, or (unset) none of
+        :data:`SOUNDFONTS` does.
+    """
     named = os.environ.get("DANCEBENCH_SOUNDFONT")
-    for path in ([named] if named else []) + list(SOUNDFONTS):
+    if named:
+        if not Path(named).is_file():
+            raise MissingSynthError(f"DANCEBENCH_SOUNDFONT={named}: no such SoundFont file")
+        return named
+    for path in SOUNDFONTS:
         if Path(path).is_file():
-            return str(path)
-    raise MissingSynthError(f"no General MIDI SoundFont at {named or ' or '.join(SOUNDFONTS)}; "
-                            "install Debian's fluid-soundfont-gm (scripts/setup.sh) or set "
+            return path
+    raise MissingSynthError(f"no General MIDI SoundFont at {' or '.join(SOUNDFONTS)}; install "
+                            "Debian's fluid-soundfont-gm (scripts/setup.sh) or set "
                             "DANCEBENCH_SOUNDFONT")
 
 
