@@ -5,7 +5,8 @@ Tracks (music only) for the synthesis demonstrations:
 - :func:`mixed_track` -- salsa, then belly, then salsa, with the genre intervals;
 - :func:`tempo_ramp_track` -- salsa slowed down, then sped up (``slow-fast`` curve);
 - :func:`unknown_track` -- music of neither training genre (genre ``none``): the card's
-  unknown style, one no rule was designed against (card ``paper``: rock or waltz).
+  unknown style, one no rule was designed against (card ``paper``: rock or waltz), or
+  (option ``style=rubato``, at ``lab`` or ``field`` music realism) a piece with no pulse.
 
 And music to train the genre models on (a labelled music collection, as the paper's
 genre HMMs had): :func:`salsa_music_track` and :func:`belly_music_track`, one genre at
@@ -35,6 +36,8 @@ from synth_data.tempo import phase_to_time, tempo_curve, time_to_phase
 FIRST_BEAT_S = (0.2, 0.6)
 #: Spawn key of the genre training music (``*-music``) streams.
 MUSIC_KEY = 7927
+#: Nominal tempo of a ``rubato`` section (its notes ignore the tempo curve).
+RUBATO_BPM = 100.0
 #: Genres of the ``unknown`` track of the paper's card.
 UNKNOWN_GENRES = ("rock", "waltz")
 
@@ -106,12 +109,15 @@ def unknown_track(preset, rng, *, card=None, **options):
     """Music of neither training genre (genre ``none``): the card's unknown style.
 
     Option ``style`` picks one of the paper's (rock, waltz) or of the styles no rule
-    saw (:data:`synth_data.music.UNKNOWN_STYLES`). Without it the paper's card draws rock
-    or waltz from ``rng``. The tempo is the card's unknown tempo, or (paper) the style's
-    typical tempo within the paper's spread.
+    saw (:data:`synth_data.music.UNKNOWN_STYLES`), or, at a recorded-sounding
+    ``music_realism``, ``rubato`` (no steady pulse: no truth beats). Without it the
+    paper's card draws rock or waltz from ``rng``. The tempo is the card's unknown
+    tempo, or (paper) the style's typical tempo within the paper's spread.
     """
     card = world_of(card)
     known = UNKNOWN_GENRES + tuple(music.UNKNOWN_STYLES)
+    if preset.music_realism != "studio":
+        known += (music.RUBATO,)
     style = options.pop("style", None) or card["unknown"]["style"] or \
         UNKNOWN_GENRES[int(rng.integers(len(UNKNOWN_GENRES)))]
     no_more_options(options, "unknown")
@@ -119,6 +125,8 @@ def unknown_track(preset, rng, *, card=None, **options):
         raise InputError(f"unknown: style {style!r} not one of {known}")
     if card["unknown"]["bpm"] is not None:
         bpm = card["unknown"]["bpm"]
+    elif style == music.RUBATO:  # unmetred: the curve only sets the section's length
+        bpm = RUBATO_BPM
     else:
         bpm = music.GENRES[style]["bpm"] * (1 + rng.uniform(-family.TEMPO_SPREAD,
                                                              family.TEMPO_SPREAD))

@@ -118,3 +118,12 @@ def test_a_missing_soundfont_is_named(monkeypatch, tmp_path):
     monkeypatch.setenv("DANCEBENCH_SOUNDFONT", str(tmp_path / "none.sf2"))
     with pytest.raises(instruments.MissingSynthError, match="none.sf2"):
         instruments.render(np.zeros(0, NOTE_DTYPE), 1.0)
+
+
+def test_an_unknown_rubato_track_has_no_truth_beats_and_needs_recorded_music():
+    track = scenarios.build("unknown", preset="smoke", seed=2, duration_s=2,
+                            music_realism="lab", style="rubato")
+    assert track.beats.shape == (0, 2) and track.genres[0][2] == "none"
+    assert np.abs(track.audio).max() > 0
+    with pytest.raises(InputError, match="rubato"):
+        scenarios.build("unknown", preset="smoke", seed=2, duration_s=2, style="rubato")
