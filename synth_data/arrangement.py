@@ -23,8 +23,10 @@ MIDI instruments: salsa (clave, cowbell, conga tumbao, timbales, bass tumbao, pi
 montuno, brass), belly (darbuka doum and tek, riq, a string drone, oud-like guitar and
 qanun-like dulcimer melody, strings), rock, waltz, techno, bossa, reggae and jazz; and
 ``rubato``, a piano piece with no steady pulse (onsets at intervals drawn from a
-wandering, unmetred tempo), whose beats are empty. Every style with a pulse sounds an
-instrument on every beat, in every meter.
+wandering, unmetred tempo), whose beats are empty. Every style with a pulse has an
+*anchor* part that sounds every beat, in every meter; the other parts rest in whole
+phrases of ``PHRASE_BARS`` bars now and then (entries, breaks, drop-outs: a form, not a
+loop).
 
 References
 ----------
@@ -52,6 +54,9 @@ LEVEL_SD = 0.15
 #: Range of the phrase swell's depth (relative velocity) and its period (bars).
 PHRASE_DEPTH = (0.0, 0.25)
 PHRASE_BARS = 4
+#: Range of the share of phrases in which a part that is not the anchor rests (the
+#: arrangement's form: entries, breaks and drop-outs).
+REST_SHARE = (0.0, 0.3)
 #: Mean inter-onset interval range (s) of the rubato piece, and its spread (log-normal sd).
 RUBATO_IOI_S = (0.35, 0.9)
 RUBATO_IOI_SD = 0.6
@@ -80,16 +85,22 @@ class Score:
         self.rng = mix.rng
         self.depth = float(self.rng.uniform(*PHRASE_DEPTH))
         self.swell = float(self.rng.uniform(0, 2 * np.pi))
+        self.rest_share = float(self.rng.uniform(*REST_SHARE))
         self.parts = []
 
-    def add(self, phases, pitch, velocity, program, *, length=0.5, level=None):
+    def add(self, phases, pitch, velocity, program, *, length=0.5, level=None, anchor=False):
         """Play ``pitch`` (scalar or per phase) at the grid ``phases``, ``length`` beats long.
 
         Onsets are swung, then displaced by the timing noise; velocity (``velocity`` of
         1 = 127) gets the part's level, the metrical accent, the phrase swell and the
-        per-note spread.
+        per-note spread. A part that is not the style's ``anchor`` (the one sounding
+        every beat) rests in whole phrases (:meth:`resting`).
         """
         phases = np.atleast_1d(np.asarray(phases, dtype=float))
+        pitch = np.broadcast_to(pitch, phases.shape)
+        if not anchor:
+            playing = ~self.resting(phases)
+            phases, pitch = phases[playing], pitch[playing]
         if len(phases) == 0:
             return
         m = self.m
@@ -106,21 +117,37 @@ class Score:
         notes = np.zeros(len(on), NOTE_DTYPE)
         notes["onset_s"] = on
         notes["duration_s"] = np.maximum(off - on, 0.02)
-        notes["pitch"] = np.clip(np.broadcast_to(pitch, on.shape), 0, 127)
+        notes["pitch"] = np.clip(pitch, 0, 127)
         notes["velocity"] = np.clip(np.round(127 * velocity * level * accent * swell * spread),
                                     1, 127)
         notes["program"] = program
         self.parts.append(notes)
+
+    def resting(self, phases):
+        """Whether a part rests at each phase, drawn per part and phrase.
+
+        A part rests in a phrase of ``PHRASE_BARS`` bars with probability ``rest_share``
+        (drawn per track in ``REST_SHARE``).
+        """
+        phrase = np.floor(np.asarray(phases) / (PHRASE_BARS * self.m.bar)).astype(int)
+        n = int(phrase.max()) + 1 if len(phrase) else 0
+        rests = self.rng.random(n) < self.rest_share
+        return rests[phrase] if n else np.zeros(0, bool)
 
     def drums(self, phases, key, velocity, **kw):
         """Percussion ``key`` of the General MIDI kit at ``phases``."""
         self.add(phases, key, velocity, DRUMS, length=kw.pop("length", 0.25), **kw)
 
     def chords(self, phases, roots, intervals, velocity, program, **kw):
-        """A chord on each phase: the root sounding there plus ``intervals`` (semitones)."""
+        """A chord on each phase: the root sounding there plus ``intervals`` (semitones).
+
+        The chord's notes rest together (one draw of :meth:`resting` for the chord).
+        """
+        phases = np.atleast_1d(np.asarray(phases, dtype=float))
+        phases = phases[~self.resting(phases)]
         root = self.m.chord(phases, roots)
         for i in intervals:
-            self.add(phases, root + i, velocity, program, **kw)
+            self.add(phases, root + i, velocity, program, anchor=True, **kw)
 
     def notes(self, duration_s):
         """All notes starting before ``duration_s``, in onset order."""
@@ -134,7 +161,7 @@ def _salsa(s, key, rng):
     m = s.m
     roots = key + np.array([0, 5, 7, 5])
     s.drums(m.positions([0, 1.5, 3, 5, 6], 8), CLAVES, 0.7)
-    s.drums(m.beat_grid(), COWBELL, 0.6)
+    s.drums(m.beat_grid(), COWBELL, 0.6, anchor=True)
     s.drums(m.positions([0, 0.5, 1.5, 2, 2.5], 4), CONGA_MUTE, 0.35)
     s.drums(m.positions([1], 4), CONGA_MUTE, 0.75)
     s.drums(m.positions([3, 3.5], 4), CONGA_OPEN, 0.7)
@@ -156,7 +183,7 @@ def _belly(s, key, rng):
     s.drums(m.positions([0, 2], 4), CONGA_LOW, 0.85)
     s.drums(m.positions([0, 2], 4), DEEP_KICK, 0.5)
     s.drums(m.positions([0.5, 1.5, 3], 4), CONGA_MUTE, 0.7)
-    s.drums(m.beat_grid(), TAMBOURINE, 0.5)
+    s.drums(m.beat_grid(), TAMBOURINE, 0.5, anchor=True)
     fills = m.positions([0.5, 1.5, 2.5, 3.5], 4)
     s.drums(fills[rng.random(len(fills)) < 0.5], TAMBOURINE, 0.25)
     changes = m.chord_onsets() if m.chord_every is not None else m.positions([0], 16)
@@ -181,7 +208,7 @@ def _rock(s, key, rng):
     m = s.m
     s.drums(m.positions([0, 2] + ([2.5] if rng.random() < 0.5 else []), 4), KICK, 0.9)
     s.drums(m.positions([1, 3], 4), SNARE, 0.85)
-    s.drums(m.eighth_grid(), HAT, 0.45)
+    s.drums(m.eighth_grid(), HAT, 0.45, anchor=True)
     s.drums(m.every_bar([0])[::4], CRASH, 0.6)
     roots = key + np.array([0, 5, 7, 5]) - 12
     eighths = m.eighth_grid()
@@ -202,12 +229,12 @@ def _waltz(s, key, rng):
     walk = np.clip(np.cumsum(rng.integers(-2, 3, len(phases))), -4, 7)
     major = key + 12 + np.array([0, 2, 4, 5, 7, 9, 11])
     tune = major[walk % 7] + 12 * (walk // 7)
-    s.add(phases, tune, 0.55, FLUTE, length=0.95)
+    s.add(phases, tune, 0.55, FLUTE, length=0.95, anchor=True)
 
 
 def _techno(s, key, rng):
     m = s.m
-    s.drums(m.beat_grid(), KICK, 1.0)
+    s.drums(m.beat_grid(), KICK, 1.0, anchor=True)
     s.drums(m.positions([0.5, 1.5, 2.5, 3.5], 4), OPEN_HAT, 0.5)
     s.drums(m.positions([1, 3], 4), CLAP, 0.6)
     bass = m.positions([0.5, 0.75, 1.5, 1.75, 2.5, 2.75, 3.5, 3.75], 4)
@@ -226,7 +253,7 @@ def _bossa(s, key, rng):
     roots = key + np.array([2, 7, 0, 0])
     beats = m.beat_grid()
     thumb = m.chord(beats, roots - 24) + np.where(np.round(beats) % 2 == 1, 7, 0)
-    s.add(beats, thumb, 0.6, NYLON, length=0.9)
+    s.add(beats, thumb, 0.6, NYLON, length=0.9, anchor=True)
     comp = m.positions([0, 1.5, 3, 4.5, 6], 8)
     s.chords(comp, roots, (0, 3, 7, 10), 0.4, NYLON, length=0.6)
     halves = m.every_bar([0, m.bar / 2])
@@ -238,7 +265,7 @@ def _reggae(s, key, rng):
     drop = [2] if m.bar >= 3 else [1]
     s.drums(m.every_bar(drop), KICK, 0.85)
     s.drums(m.every_bar(drop), SIDE_STICK, 0.7)
-    s.drums(m.eighth_grid(), HAT, 0.4)
+    s.drums(m.eighth_grid(), HAT, 0.4, anchor=True)
     roots = key + np.array([0, 5, 7, 5]) - 12
     skank = m.positions([1, 3], 4)
     s.chords(skank, roots + 12, (0, 4, 7), 0.55, MUTED_GUITAR, length=0.3)
@@ -259,7 +286,7 @@ def _jazz(s, key, rng):
     nxt = m.chord(beats + 1, roots - 12)
     last = np.isclose((beats + 1) % m.bar, 0)
     walk = np.where(last, nxt + rng.choice([-1, 1], len(beats)), walk)
-    s.add(beats, walk, 0.75, UPRIGHT, length=0.95)
+    s.add(beats, walk, 0.75, UPRIGHT, length=0.95, anchor=True)
     comp = m.positions([1.5, 3.5], 4)
     comp = comp[rng.random(len(comp)) < 0.8]
     s.chords(comp, roots + 12, (4, 10, 14), 0.4, PIANO, length=0.4)

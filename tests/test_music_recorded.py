@@ -127,3 +127,14 @@ def test_an_unknown_rubato_track_has_no_truth_beats_and_needs_recorded_music():
     assert np.abs(track.audio).max() > 0
     with pytest.raises(InputError, match="rubato"):
         scenarios.build("unknown", preset="smoke", seed=2, duration_s=2, style="rubato")
+
+
+def test_parts_other_than_the_anchor_rest_in_whole_phrases():
+    notes, beats = _notes("rock", "4/4", bpm=180.0, duration=60.0, seed=1)
+    bar = 4 * arrangement.PHRASE_BARS
+    phrase = np.floor((notes["onset_s"] - 0.3) * 180.0 / 60.0 / bar + 1e-9)  # no timing noise
+    n_phrases = int(np.ceil(len(beats) / bar))
+    plays = {(int(p), int(pr)) for p, pr in zip(notes["program"], phrase, strict=True)}
+    guitar = [(arrangement.DIST_GUITAR, k) in plays for k in range(n_phrases)]
+    hat = [(DRUMS, k) in plays for k in range(n_phrases)]
+    assert all(hat) and not all(guitar) and any(guitar)
