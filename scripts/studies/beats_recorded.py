@@ -7,7 +7,8 @@ uniform in 60-200 BPM, constant for even tracks and a slow ``drift`` for odd one
 length uniform in 20-30 s. Each track is analysed by :func:`dancebench.audio.analyze`
 and librosa's tracker (:func:`dancebench.audio.peers.librosa_beats`) and scored with
 :func:`dancebench.metrics.beats.evaluate` (mir_eval), as ``beats_family.py`` does. The
-``rubato`` style has no pulse: its row is the "no beat" rate, the right answer.
+``rubato`` style has no pulse: its row is the "no beat" rate, the right answer (it has
+no ``studio`` rendering and is left out there).
 
 Printed: per style, Acc1, beat F and the "no beat" rate, ours / librosa; the render cost
 (CPU seconds of this process and of FluidSynth per second of audio).
@@ -76,6 +77,8 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if args.first_seed not in DEV_SEEDS:
         parser.error(f"studies use development seeds {DEV_SEEDS.start}-{DEV_SEEDS.stop - 1}")
+    if args.realism == "studio" and music.RUBATO in args.styles:  # synthesised: no rubato
+        args.styles.remove(music.RUBATO)
     rows, render_s, audio_s = [], 0.0, 0.0
     for name in args.styles:
         s = arrangement.STYLES.index(name)
