@@ -40,6 +40,12 @@ Output: ``audio`` (N,) float in [-1, 1] at ``sample_rate`` Hz (16 kHz by default
 ``(time_s, bar_position)`` from :func:`synth_data.tempo.beat_times` on the grid of the
 tempo curve and the meter.
 
+Realism (:func:`render` ``realism``, :data:`REALISMS`). All of the above is the
+``studio`` level. At ``lab`` and ``field`` the same styles are arranged as General MIDI
+note lists (:mod:`synth_data.arrangement`), played by FluidSynth on sampled instruments
+(:mod:`synth_data.instruments`) and mastered in a room (:mod:`synth_data.master`); they
+add :data:`RUBATO`, a piece with no steady pulse and no beats (its style is ignored).
+
 The genres' patterns are in :mod:`synth_data.patterns`, the voices in
 :mod:`synth_data.mix`. This module offers :data:`GENRES` (native meter, beats per bar
 and typical tempo per genre), :data:`UNKNOWN_STYLES`, the family of styles
@@ -255,7 +261,7 @@ def render(genre, tempo, *, duration_s, sample_rate=16000, first_beat_s=0.0, rng
         raise InputError(f"music needs duration_s > 0 and sample_rate >= 8000 Hz, got "
                          f"{duration_s} s at {sample_rate} Hz")
     tempo = validate_tempo(tempo, name=f"{genre} music tempo")
-    style = _style("salsa" if genre == RUBATO else genre, style)
+    style = _style("salsa" if genre == RUBATO else genre, style)  # rubato: checked, unused
     rng = np.random.default_rng(rng)
     if realism != "studio":
         return recorded(genre, tempo, duration_s=duration_s, sample_rate=int(sample_rate),
