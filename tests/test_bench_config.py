@@ -22,6 +22,7 @@ def test_config_file_overrides_stage_settings(tmp_path):
     ({"wrold": {}}, r"unknown tables or keys \['wrold'\]"),
     ({"world": {"cameras": 3}}, r"\[world\]: unknown keys \['cameras'\]"),
     ({"world": {"marker_dropout": 1.5}}, "marker_dropout = 1.5, expected 0 <= x < 1"),
+    ({"world": {"music_realism": "hifi"}}, "music_realism = .hifi., expected .studio., .lab."),
     ({"capture": {"apf": {"n_particls": 3}}}, "n_particls"),
     ({"motion": {"n_states": 0}}, r"state counts \[0\] must be integers in 1..40"),
     ({"motion": {"covariance": "diag"}}, r"\[motion\]: unknown keys \['covariance'\]"),

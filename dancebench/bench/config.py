@@ -8,7 +8,7 @@ own report seed, :mod:`dancebench.bench.seeds`) and whether the paper's own worl
     name = "apf-400"          # label in comparison tables (default: the file name)
 
     [world]                   # synth_data preset overrides (n_cameras, marker_dropout,
-    n_cameras = 4             # noise_sigma, width, height, lossless)
+    n_cameras = 4             # noise_sigma, width, height, lossless, music_realism)
 
     [capture]                 # dancebench.capture.config (tracker, cameras, [apf], ...)
     [capture.apf]
@@ -167,7 +167,9 @@ RULES = {
               "marker_dropout": _real(lambda v: 0 <= v < 1, "0 <= x < 1"),
               "noise_sigma": _real(lambda v: v >= 0, "a finite number >= 0 (pixels)"),
               "width": _whole(16, 8192), "height": _whole(16, 8192),
-              "lossless": (lambda v: isinstance(v, bool), "true or false")},
+              "lossless": (lambda v: isinstance(v, bool), "true or false"),
+              "music_realism": (lambda v: v in ("studio", "lab", "field"),
+                                "'studio', 'lab' or 'field' (the world's music)")},
     "audio": {"n_states": _whole(1), "n_iter": _whole(1),
               "window_s": _real(lambda v: v > 0, "a finite number > 0 (s)"),
               "hop_s": _real(lambda v: v > 0, "a finite number > 0 (s)"),
