@@ -16,7 +16,8 @@ A joint's world rotation is ``R_parent @ R_local`` and its world position is
 
 The DoF vector (22 values for the default body) lists the DoF of every joint in joint
 order; each DoF has a name, a group (``torso``, ``upper``, ``lower``) and box limits.
-Exponential-map limits are box limits on the three components.
+Exponential-map limits are box limits on the three components; those of the root
+rotation are read but never enforced (:meth:`Body.clip`), so the root turns freely.
 
 This module offers
 
@@ -34,7 +35,7 @@ import numpy as np
 
 from dancebench.errors import InputError
 from dancebench.files import read_json, short_repr
-from dancebench.rotations import expmap_to_matrix
+from dancebench.rotations import expmap_to_matrix, normalise_expmap
 
 BODY_SCHEMA = 1
 GROUPS = ("torso", "upper", "lower")
@@ -177,6 +178,11 @@ class Body:
                 self._fail(f"DoF {d.name!r}: limits {d.limits} are not increasing")
         self.lower = np.array([d.limits[0] for d in self.dofs])
         self.upper = np.array([d.limits[1] for d in self.dofs])
+        # the root rotation is free: its file limits never clip (see clip)
+        self.root_rotation = np.arange(self.dof_slices[0].start + 3, self.dof_slices[0].stop)
+        self.clip_lower, self.clip_upper = self.lower.copy(), self.upper.copy()
+        self.clip_lower[self.root_rotation] = -np.inf
+        self.clip_upper[self.root_rotation] = np.inf
         markers = self._entries(spec, "markers", {"name": (str,), "joint": (str,)})
         for m in markers:
             rgb = m.get("rgb")
@@ -308,12 +314,36 @@ class Body:
                                           self.marker_offsets)
 
     def clip(self, angles):
-        """Project DoF values back into the joint limits (box projection)."""
-        return np.clip(angles, self.lower, self.upper)
+        """Re-normalise the exponential maps, then project into the joint limits.
+
+        The root rotation is re-normalised to an angle of at most pi
+        (:func:`dancebench.rotations.normalise_expmap`) and never clipped: a box on the
+        components of an exponential map is no limit on a heading, and clipping it puts
+        a wall at the seam where a turning dancer crosses pi. A ball joint's exponential
+        map is re-normalised where the re-normalised one lies within its box (the same
+        rotation), then every other DoF is box-projected into its limits.
+
+        Parameters
+        ----------
+        angles : np.ndarray [shape=(..., n_dof)]
+
+        Returns
+        -------
+        angles : np.ndarray [shape=(..., n_dof)]
+        """
+        angles = np.array(self._check_angles(angles), dtype=float)
+        rot = self.root_rotation
+        angles[..., rot] = normalise_expmap(angles[..., rot])
+        for kind, sl in zip(self.kinds, self.dof_slices, strict=True):
+            if kind == "ball":
+                v = normalise_expmap(angles[..., sl])
+                inside = np.all((v >= self.lower[sl]) & (v <= self.upper[sl]), axis=-1)
+                angles[..., sl] = np.where(inside[..., None], v, angles[..., sl])
+        return np.clip(angles, self.clip_lower, self.clip_upper)
 
     def within_limits(self, angles):
-        """Whether each pose lies within the joint limits, shape ``angles.shape[:-1]``."""
-        return np.all((angles >= self.lower) & (angles <= self.upper), axis=-1)
+        """Whether each pose lies within the limits :meth:`clip` enforces."""
+        return np.all((angles >= self.clip_lower) & (angles <= self.clip_upper), axis=-1)
 
     def rest_pose(self):
         """All rotations zero, the root at the spec's ``rest_root`` (m) or the origin."""

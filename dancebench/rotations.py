@@ -2,9 +2,11 @@
 
 An exponential map ``v`` is a rotation about the unit axis ``v / |v|`` by the angle
 ``|v|`` radians (Grassia, "Practical parameterization of rotations using the exponential
-map", J. Graphics Tools 3(3), 1998). Both functions act on any leading shape.
+map", J. Graphics Tools 3(3), 1998). All functions act on any leading shape.
 
-Offers :func:`expmap_to_matrix` and :func:`matrix_to_expmap`.
+Offers :func:`expmap_to_matrix`, :func:`matrix_to_expmap`, :func:`normalise_expmap`
+(re-normalisation to an angle of at most pi), :func:`compose_expmap` and
+:func:`relative_expmap` (increments in a rotation's own frame).
 """
 
 from __future__ import annotations
@@ -86,3 +88,76 @@ def matrix_to_expmap(R):
         axis = S[np.arange(len(k)), k] / np.sqrt(diag[np.arange(len(k)), k])[:, None]
         v[near_pi] = axis * theta[near_pi][:, None]
     return v
+
+
+def normalise_expmap(v):
+    """The same rotations as exponential maps of angle at most pi (Grassia 1998, sec. 4).
+
+    An exponential map of angle ``|v|`` and one of angle ``|v| - 2 pi`` about the same
+    axis are one rotation; re-normalising keeps ``|v|`` in ``[0, pi]``, away from the
+    singular shell ``|v| = 2 pi`` where a small rotation change needs a large change of
+    ``v`` (Grassia, "Practical parameterization of rotations using the exponential
+    map", J. Graphics Tools 3(3), 1998).
+
+    Parameters
+    ----------
+    v : np.ndarray [shape=(..., 3)]
+
+    Returns
+    -------
+    v : np.ndarray [shape=(..., 3)]
+        ``v / |v| * (((|v| + pi) mod 2 pi) - pi)``; unchanged where ``|v| <= pi``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> normalise_expmap([0.0, 0.0, 1.5 * np.pi]) / np.pi + 0.0
+    array([ 0. ,  0. , -0.5])
+    """
+    v = np.asarray(v, dtype=float)
+    theta = np.sqrt(np.einsum("...i,...i->...", v, v))
+    wrapped = np.mod(theta + np.pi, 2.0 * np.pi) - np.pi
+    scale = np.where(theta > np.pi, wrapped / np.where(theta > 0, theta, 1.0), 1.0)
+    return v * scale[..., None]
+
+
+def compose_expmap(base, delta):
+    """``log(exp(base) exp(delta))``: a rotation moved by an increment in its own frame.
+
+    Parameters
+    ----------
+    base, delta : np.ndarray [shape=(..., 3)]
+        Exponential maps (broadcasting).
+
+    Returns
+    -------
+    v : np.ndarray [shape=(..., 3)]
+        Angle in ``[0, pi]``.
+    """
+    return matrix_to_expmap(expmap_to_matrix(base) @ expmap_to_matrix(delta))
+
+
+def relative_expmap(start, end):
+    """``log(exp(start)^T exp(end))``: the increment taking ``start`` to ``end``.
+
+    The inverse of :func:`compose_expmap` in its second argument; its angle is the
+    geodesic distance of the two rotations, so a 2 pi wrap of either is no difference.
+
+    Parameters
+    ----------
+    start, end : np.ndarray [shape=(..., 3)]
+
+    Returns
+    -------
+    delta : np.ndarray [shape=(..., 3)]
+        Angle in ``[0, pi]``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> d = relative_expmap([0.0, 0.0, 3.1], [0.0, 0.0, -3.1])
+    >>> bool(np.allclose(d, [0.0, 0.0, 2 * np.pi - 6.2]))
+    True
+    """
+    Rs = expmap_to_matrix(start)
+    return matrix_to_expmap(np.swapaxes(Rs, -1, -2) @ expmap_to_matrix(end))

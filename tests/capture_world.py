@@ -9,7 +9,7 @@ import numpy as np
 from dancebench.body import Body
 from dancebench.capture.cameras import Camera, CameraGroup
 from dancebench.capture.markers import MarkerDetections, marker_colour_groups
-from dancebench.rotations import matrix_to_expmap
+from dancebench.rotations import expmap_to_matrix, matrix_to_expmap
 from synth_data.bodies import default_body_spec
 
 
@@ -55,6 +55,16 @@ def smooth_motion(body, n_frames, *, fps=30.0, rng=0, speed=1.0):
             angles[:, j] = 1.5 * wave
         else:
             angles[:, j] = 0.25 * span[j] * wave
+    return body.clip(angles)
+
+
+def turning_motion(body, n_frames, *, start_yaw=np.pi - 0.2, turns=1.0, rng=0):
+    """:func:`smooth_motion` turned about the vertical from ``start_yaw`` by ``turns``."""
+    angles = smooth_motion(body, n_frames, rng=rng)
+    yaw = start_yaw + 2 * np.pi * turns * np.arange(n_frames) / max(n_frames - 1, 1)
+    rot = body.root_rotation
+    Rz = expmap_to_matrix(np.stack([0 * yaw, 0 * yaw, yaw], axis=-1))
+    angles[:, rot] = matrix_to_expmap(Rz @ expmap_to_matrix(angles[:, rot]))
     return body.clip(angles)
 
 

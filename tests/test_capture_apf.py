@@ -1,6 +1,12 @@
 import numpy as np
 import pytest
-from capture_world import default_body, ring_rig, smooth_motion, synthetic_detections
+from capture_world import (
+    default_body,
+    ring_rig,
+    smooth_motion,
+    synthetic_detections,
+    turning_motion,
+)
 
 from dancebench.capture.apf import (
     AnnealedParticleFilter,
@@ -139,3 +145,18 @@ def test_cameras_that_see_part_of_the_dancer(world, focal_px):
     assert np.all(seen[[1, 3]] < 0.8) and np.all(seen[[0, 2]] == 1.0)
     a, _, held = _track(body, rig, det)
     assert _mpjpe(body, a, ref) < MPJPE_DEGRADED_MM and not held.any()
+
+
+@pytest.mark.parametrize("start, turns", [(np.pi - 0.2, 1.0), (0.2 - np.pi, -1.0)])
+def test_tracks_a_full_turn_that_starts_backwards(world, start, turns):
+    # the heading starts near pi and crosses the exp-map seam at pi twice per turn; a
+    # tracker with a box on root_rz sticks at the wall there (hundreds of mm)
+    body, rig, _ = world
+    ref = turning_motion(body, T, start_yaw=start, turns=turns, rng=1)
+    det = synthetic_detections(body, rig, ref, noise_px=0.5, rng=2)
+    a, _, held = _track(body, rig, det, seed=5)
+    err = 1000 * np.linalg.norm(body.marker_positions(a) - body.marker_positions(ref),
+                                axis=-1).mean(-1)
+    assert not held.any()
+    assert err.max() < 50.0 and err.mean() < MPJPE_DEGRADED_MM
+    assert np.all(np.linalg.norm(a[:, body.root_rotation], axis=-1) <= np.pi + 1e-9)

@@ -1,6 +1,12 @@
 import numpy as np
 import pytest
-from capture_world import default_body, ring_rig, smooth_motion, synthetic_detections
+from capture_world import (
+    default_body,
+    ring_rig,
+    smooth_motion,
+    synthetic_detections,
+    turning_motion,
+)
 
 from dancebench.capture.ik import Chain, PoseFitter
 from dancebench.capture.triangulate import (
@@ -149,3 +155,18 @@ def test_poor_warm_fit_is_refitted_from_every_heading(world):
     err = 1000 * np.linalg.norm(body.marker_positions(pose) - body.marker_positions(ref[1]),
                                 axis=-1)
     assert err.max() < MPJPE_TOL_MM
+
+
+@pytest.mark.parametrize("start, turns", [(np.pi - 0.2, 1.0), (0.2 - np.pi, -2.0)])
+def test_baseline_tracks_turns_across_the_seam(world, start, turns):
+    # a full turn and a double spin starting backwards: the warm fits cross the exp-map
+    # seam at pi, which a box on root_rz turns into a wall
+    body, rig, _ = world
+    ref = turning_motion(body, 30, start_yaw=start, turns=turns, rng=1)
+    det = synthetic_detections(body, rig, ref, noise_px=0.3, rng=1)
+    tracker = TriangulationTracker(body, rig, det.colour)
+    est, _, held = tracker.step_frames(det.uv)
+    err = 1000 * np.linalg.norm(body.marker_positions(est) - body.marker_positions(ref),
+                                axis=-1).mean(-1)
+    assert not held.any() and err.max() < MPJPE_TOL_MM
+    assert np.all(np.linalg.norm(est[:, body.root_rotation], axis=-1) <= np.pi + 1e-9)

@@ -21,6 +21,16 @@ particles, the way Ofli et al. (2008) track their 22 DoF:
 3. **Estimate** after the last layer's weighting: the weighted mean (``estimate =
    "mean"``) or the heaviest particle (``"map"``).
 
+**The root rotation has no seam.** Its particles are exponential-map increments
+``delta`` in the frame of the predicted rotation ``R_pred`` (the particle's rotation is
+``R_pred exp(delta)``), so diffusion, spread and weighted mean act on small vectors and a
+heading crossing pi is no different from one crossing zero; the estimate is mapped back
+and re-normalised to an angle of at most pi (Grassia, "Practical parameterization of
+rotations using the exponential map", J. Graphics Tools 3(3), 1998). The root rotation
+is never clipped, the prediction extrapolates it on the rotation group
+(:meth:`AnnealedParticleFilter.predict`), and the limbs' exponential maps are
+re-normalised by :meth:`dancebench.body.Body.clip`.
+
 **Partitioned sampling** (``partitioned = true``, after MacCormick & Isard 2000 and
 Deutscher & Reid's hierarchical search): the likelihood factorises over body parts once
 the root is known, since a limb's markers depend only on the root and that limb. So the
@@ -66,6 +76,7 @@ from dancebench.capture.triangulate import (
     triangulate_frame,
 )
 from dancebench.errors import InputError
+from dancebench.rotations import compose_expmap, relative_expmap
 
 ESTIMATES = ("mean", "map")
 #: Floor of the adaptive diffusion, as a fraction of the base sigma.
@@ -247,8 +258,15 @@ class AnnealedParticleFilter:
         self.previous = self.pose
 
     def predict(self):
-        """The constant-velocity prediction of the next pose, shape (n_dof,)."""
+        """The constant-velocity prediction of the next pose, shape (n_dof,).
+
+        The root rotation is extrapolated on the rotation group: the last increment
+        ``log(R_{t-2}^T R_{t-1})``, scaled by ``velocity``, applied to ``R_{t-1}``.
+        """
         pred = self.pose + self.settings.velocity * (self.pose - self.previous)
+        rot = self.body.root_rotation
+        step = relative_expmap(self.previous[rot], self.pose[rot])
+        pred[rot] = compose_expmap(self.pose[rot], self.settings.velocity * step)
         return self.body.clip(pred)
 
     def initialise(self, uv):
@@ -311,11 +329,14 @@ class AnnealedParticleFilter:
         markers = np.concatenate([m for _, m in parts])
         owner = np.concatenate([np.full(len(m), p) for p, (_, m) in enumerate(parts)])
         sigma = self.sigma[active]
-        lo, hi = body.lower[active], body.upper[active]
+        lo, hi = body.clip_lower[active], body.clip_upper[active]
+        rot = body.root_rotation if np.isin(body.root_rotation, active).all() else None
         x = np.repeat(base[None], N, axis=0)
+        if rot is not None:  # the root rotation's particles are increments around base's
+            x[:, rot] = 0.0
         x[:, active] = np.clip(x[:, active] + rng.normal(size=(N, len(active))) * sigma, lo, hi)
         for m in range(s.n_layers):
-            cost = lik.pose_costs(body, x, markers)                     # (N, M')
+            cost = lik.pose_costs(body, self._absolute(x, base, rot), markers)  # (N, M')
             log_l = -0.5 * np.stack([cost[:, owner == p].sum(1) for p in range(P)], axis=1)
             w = _anneal_weights(log_l, s.survival)                     # (N, P)
             if m == s.n_layers - 1:
@@ -338,7 +359,16 @@ class AnnealedParticleFilter:
                 pose[d] = w[:, p] @ x[:, d]
             else:
                 pose[d] = x[np.argmax(w[:, p]), d]
-        return body.clip(pose)
+        return body.clip(self._absolute(pose[None], base, rot)[0])
+
+    @staticmethod
+    def _absolute(x, base, rot):
+        """Poses ``x`` (N, n_dof) with the root increments ``x[:, rot]`` applied to ``base``."""
+        if rot is None:
+            return x
+        out = x.copy()
+        out[:, rot] = compose_expmap(base[rot], x[:, rot])
+        return out
 
     def track(self, detections, *, progress=None):
         """Track every frame of ``detections``, initialising from the first frames.

@@ -23,6 +23,9 @@ exponential map ``v`` with ``R = exp([v]x)``,
 the box limits: DoF at a limit whose gradient pushes outwards are held fixed for the step
 (the active set of Bertsekas' projected Newton method), the step of the others is clipped
 into the box, and a step is kept only if it lowers the cost (else the damping grows).
+The root rotation has no box (:meth:`dancebench.body.Body.clip`): within one fit it may
+cross an angle of pi (the Jacobian above holds up to 2 pi), and the result is
+re-normalised to an angle of at most pi (Grassia 1998), so a turning dancer meets no wall.
 
 **Shared colours.** Points of a shared colour are assigned to the model markers by the
 cheaper of the two orders (distance to the start plus ``BONE_WEIGHT`` times the
@@ -309,7 +312,7 @@ class PoseFitter:
         if not np.any(seen):
             return body.clip(np.asarray(start, dtype=float)), float("inf")
         tgt, w = target[seen], self.prior_weight
-        lo, hi = body.lower, body.upper
+        lo, hi = body.clip_lower, body.clip_upper   # the root rotation is unbounded
         x0 = body.clip(np.asarray(start, dtype=float))
 
         def evaluate(x):
@@ -341,4 +344,4 @@ class PoseFitter:
             x, (f, r, dX), damping = x_new, trial, damping / _DOWN
             if converged:
                 break
-        return x, float(np.sqrt(np.mean(np.sum(r * r, axis=-1))))
+        return body.clip(x), float(np.sqrt(np.mean(np.sum(r * r, axis=-1))))
