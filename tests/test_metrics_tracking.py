@@ -111,3 +111,54 @@ def test_degenerate_inputs(body):
         tracking.share_over([])
     with pytest.raises(InputError, match="two equal \\(T, M, 3\\) arrays"):
         tracking.mpjpe(np.zeros((2, 15, 3)), np.zeros((2, 14, 3)))
+
+
+def _turned(body, angles, yaw):
+    """``angles`` with the root turned about the vertical by ``yaw`` (rad, per frame)."""
+    out = angles.copy()
+    yaw = np.broadcast_to(yaw, len(angles))
+    Rz = expmap_to_matrix(np.stack([0 * yaw, 0 * yaw, yaw], axis=-1))
+    rot = body.root_rotation
+    out[:, rot] = matrix_to_expmap(Rz @ expmap_to_matrix(angles[:, rot]))
+    return out
+
+
+def test_a_2pi_wrap_is_no_error(body, ref, markers):
+    # the same rotations written with |v| - 2 pi: no angle and no yaw error
+    est = ref.copy()
+    v = est[:, body.root_rotation]
+    theta = np.linalg.norm(v, axis=-1, keepdims=True)
+    est[:, body.root_rotation] = v / theta * (theta - 2 * np.pi)
+    s = tracking.evaluate(ref, est, body, reference_markers=markers, fps=30.0)
+    assert s["angle_error_deg_torso"] < 1e-6 and s["root_yaw_error_max_deg"] < 1e-6
+    assert s["mpjpe_mm"] < 1e-6
+
+
+def test_yaw_error_known_answer_across_the_seam(body):
+    ref = _turned(body, np.tile(body.rest_pose(), (4, 1)), np.radians([170, 178, -178, -170]))
+    est = _turned(body, ref, np.radians(12.0))
+    assert np.allclose(tracking.root_yaw_errors(ref, est, body), 12.0, atol=1e-6)
+    assert np.allclose(tracking.root_yaw_errors(ref, _turned(body, ref, np.pi), body), 180.0)
+
+
+def test_turns_lost_runs_and_recovery(body):
+    fps, T = 10.0, 40
+    yaw = np.zeros(T)
+    yaw[10:15] = np.linspace(0, 2 * np.pi, 6)[1:]        # a full turn in half a second
+    yaw[15:] = 2 * np.pi
+    yaw[30:32] = 2 * np.pi + np.radians([40, 80])          # 80 deg: below a turn
+    ref = _turned(body, np.tile(body.rest_pose(), (T, 1)), yaw)
+    assert tracking.turns(ref, body, fps) == [(9, 15)]
+    err = np.zeros(T)
+    err[12:19] = 80.0                                      # lost from mid-turn to frame 18
+    err[25] = 60.0
+    assert tracking.lost_runs(err) == [(12, 19), (25, 26)]
+    assert np.allclose(tracking.recovery_times(err, [(9, 15)], fps), 0.4)
+    assert np.allclose(tracking.recovery_times(np.full(T, 99.0), [(9, 15)], fps), 2.5)
+    s = tracking.spin_scores(ref, ref, body, err, fps)
+    assert s["n_turns"] == 1 and s["lost_run_max_s"] == 0.7
+    assert s["turn_recovery_max_s"] == pytest.approx(0.4)
+    still = tracking.spin_scores(ref[:8], ref[:8], body, err[:8], fps)
+    assert still["n_turns"] == 0 and np.isnan(still["turn_recovery_max_s"])
+    with pytest.raises(InputError, match="frame rate 0"):
+        tracking.turns(ref, body, 0)

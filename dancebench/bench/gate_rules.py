@@ -107,6 +107,13 @@ UNGATED = (
     ("tracking.*.triangulate.frames_over_*", "the triangulation baseline tracker: its "
                                              "marker error is gated, its tail is read beside "
                                              "the APF's"),
+    ("tracking.*.root_yaw_error*", "the root's heading error, a part of the torso angle "
+                                   "error (gated); read beside the turns of the take"),
+    ("tracking.*.lost_run_max_s", "one run of lost frames, too noisy to gate; the share of "
+                                  "lost frames (frames_over_50mm) is gated"),
+    ("tracking.*.n_turns", "the number of turns of the true motion, a property of the take"),
+    ("tracking.*.turn_recovery_max_s", "undefined (NaN) on a take without turns; the share "
+                                       "of lost frames (frames_over_50mm) is gated"),
     ("motion.*.spread_rms_deg", "Figure 5's reference: the held-out repetitions' spread "
                                 "among themselves, a property of the dance, not the model"),
     ("synthesis.unknown*.boundary_offset_*", "defined only when the avatar dances a "

@@ -47,6 +47,16 @@ shared by two markers (left/right) are assigned to the sides in every camera by 
 prediction (:func:`dancebench.capture.likelihood.associate`); without it a limb whose
 own marker is not seen can claim the other side's, and legs then cross and stay crossed.
 
+**Detector proposal** (``proposal = true``), after Isard & Blake's ICondensation
+("ICONDENSATION: unifying low-level and high-level tracking in a stochastic
+framework", ECCV 1998), which draws particles from a bottom-up detector beside the
+motion model: every frame's markers are triangulated as for the initialisation, and
+when they lie further than ``refit_m`` (RMS, after assigning left and right) from the
+prediction -- a spin faster than the motion model, a lost track -- the IK fit to them
+(warm from the prediction and from every heading, the better kept) becomes the
+annealing's starting point if it fits them better. A prediction that agrees with the
+triangulated markers is annealed as before.
+
 **Initialisation** without ground truth: the first frame with at least ``min_points``
 triangulated markers gives the starting pose by robust triangulation and multi-start
 inverse kinematics (:mod:`dancebench.capture.triangulate`); frames before it are held at
@@ -56,17 +66,18 @@ A frame in which no camera sees any marker keeps the predicted pose (its velocit
 drops to zero) and is flagged ``held``. Conventions: metres, radians, DoF order of
 ``body.json``; randomness only through ``rng``.
 
-This module offers :class:`APFSettings`, :func:`body_partitions` and
-:class:`AnnealedParticleFilter` (``reset``, ``step``, ``track``).
+This module offers :class:`APFSettings` and :class:`AnnealedParticleFilter` (``reset``,
+``step``, ``track``); the partitions, the annealing weights and the resampling are
+:mod:`dancebench.capture.annealing`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
+from dancebench.capture.annealing import _anneal_weights, _systematic, body_partitions
 from dancebench.capture.ik import PoseFitter
 from dancebench.capture.likelihood import FrameLikelihood, LikelihoodSettings
 from dancebench.capture.triangulate import (
@@ -99,6 +110,7 @@ class APFSettings:
     sigma_torso_rad: float = 0.05
     sigma_upper_rad: float = 0.1
     sigma_lower_rad: float = 0.06
+    proposal: bool = True
 
     def __post_init__(self):
         if self.estimate not in ESTIMATES:
@@ -115,105 +127,6 @@ class APFSettings:
                     "lower": self.sigma_lower_rad}
         return np.array([self.sigma_translation_m if d.role == "translation"
                          else by_group[d.group] for d in body.dofs])
-
-
-def body_partitions(body):
-    """The root partition and the limb partitions of a body.
-
-    Returns
-    -------
-    root : tuple of (np.ndarray, np.ndarray)
-        DoF indices of the root joint and the markers that depend on them alone.
-    limbs : list of tuple of (np.ndarray, np.ndarray)
-        For each subtree hanging from the root by a joint with DoF: its DoF indices
-        and the markers it moves.
-    """
-    n = body.n_joints
-    children = [[c for c in range(n) if body.parents[c] == j] for j in range(n)]
-
-    def subtree(j):
-        out = [j]
-        for c in children[j]:
-            out += subtree(c)
-        return out
-
-    def ndof(j):
-        sl = body.dof_slices[j]
-        return sl.stop - sl.start
-
-    # joints whose own DoF are the first below the root on their branch
-    heads, stack = [], list(children[0])
-    while stack:
-        j = stack.pop()
-        if ndof(j):
-            heads.append(j)
-        else:
-            stack += children[j]
-    heads.sort()
-    owner = np.full(n, -1)                      # limb of each joint, -1 = moves with root
-    for k, h in enumerate(heads):
-        owner[subtree(h)] = k
-    moving = np.array([np.any(np.asarray(m.offset) != 0) for m in body.markers])
-    limbs = []
-    for k, h in enumerate(heads):
-        dofs = np.concatenate([np.arange(body.dof_slices[j].start, body.dof_slices[j].stop)
-                               for j in subtree(h)]).astype(int)
-        mk = [i for i, j in enumerate(body.marker_joints)
-              if owner[j] == k and (j != h or moving[i])]
-        limbs.append((dofs, np.array(mk, dtype=int)))
-    limb_markers = np.concatenate([mk for _, mk in limbs]) if limbs else np.array([], int)
-    root_markers = np.setdiff1d(np.arange(len(body.markers)), limb_markers)
-    sl = body.dof_slices[0]
-    return (np.arange(sl.start, sl.stop), root_markers), limbs
-
-
-def _systematic(weights, rng):
-    """Systematic resampling per column: weights (N, P) -> indices (N, P)."""
-    N, P = weights.shape
-    cdf = np.cumsum(weights, axis=0)
-    cdf /= cdf[-1]
-    u = (rng.random(P) + np.arange(N)[:, None]) / N
-    idx = np.empty((N, P), dtype=int)
-    for p in range(P):
-        idx[:, p] = np.searchsorted(cdf[:, p], u[:, p])
-    return np.minimum(idx, N - 1)
-
-
-@numba.njit(cache=True)
-def _anneal_weights(log_l, survival, n_iter=24):
-    """Weights ``exp(beta (log_l - max))`` with beta set so the survival rate is ``survival``.
-
-    Bisection on ``log beta`` in [-8, 8] per column, after scaling each column so that
-    its median particle sits at -1 (the bracket is then scale-free).
-
-    Parameters
-    ----------
-    log_l : np.ndarray [shape=(N, P)]
-    survival : float
-
-    Returns
-    -------
-    weights : np.ndarray [shape=(N, P)]
-        Normalised per column.
-    """
-    N, P = log_l.shape
-    out = np.empty((N, P))
-    for p in range(P):
-        d = log_l[:, p] - np.max(log_l[:, p])
-        spread = max(-np.median(d), 1e-12)
-        d = d / spread
-        lo, hi = -8.0, 8.0
-        for _ in range(n_iter):
-            mid = 0.5 * (lo + hi)
-            w = np.exp(np.exp(mid) * d)
-            alpha = np.sum(w) ** 2 / (N * np.sum(w * w))
-            if alpha < survival:
-                hi = mid
-            else:
-                lo = mid
-        w = np.exp(np.exp(0.5 * (lo + hi)) * d)
-        out[:, p] = w / np.sum(w)
-    return out
 
 
 class AnnealedParticleFilter:
@@ -245,6 +158,9 @@ class AnnealedParticleFilter:
         self.sigma = self.settings.sigmas(body)
         self.fundamental = cameras.fundamental_matrices()
         self.init_inlier_px = inlier_thresholds(cameras, body, self.init)
+        self.colour = self.candidates[:, 0]  # a colour's slots share their first candidate
+        self.fitter = PoseFitter(body, self.colour, prior_weight=self.init.prior_weight)
+        self.proposals = 0  # frames whose annealing started from the detector's pose
         root, limbs = body_partitions(body)
         if self.settings.partitioned:
             self.stages = [[root], limbs] if limbs else [[root]]
@@ -276,13 +192,38 @@ class AnnealedParticleFilter:
         ----------
         uv : np.ndarray [shape=(C, S, 2)]
         """
-        colour = self.candidates[:, 0]  # a colour's slots share their first candidate
-        points, _ = triangulate_frame(self.cameras, uv, colour, inlier_px=self.init_inlier_px)
-        if np.count_nonzero(np.isfinite(points[:, 0])) < self.init.min_points:
+        points = self._points(uv)
+        if points is None:
             return False
-        pose, _ = PoseFitter(self.body, colour, prior_weight=self.init.prior_weight).fit(points)
-        self.reset(pose)
+        self.reset(self.fitter.fit(points)[0])
         return True
+
+    def _points(self, uv):
+        """Triangulated markers of one frame (M, 3); None when fewer than ``min_points``."""
+        points, _ = triangulate_frame(self.cameras, uv, self.colour,
+                                      inlier_px=self.init_inlier_px)
+        return points if np.count_nonzero(np.isfinite(points[:, 0])) >= self.init.min_points \
+            else None
+
+    def propose(self, uv, pred):
+        """The start of this frame's annealing: ``pred``, or the detector's pose if it is lost.
+
+        The prediction is kept unless the frame's triangulated markers lie further than
+        the triangulation's ``refit_m`` (RMS) from it; then the inverse-kinematics fit to
+        them (warm from ``pred``, else from every heading) replaces it if it fits better.
+        """
+        points = self._points(uv) if self.settings.proposal else None
+        if points is None:
+            return pred
+        worst = self.fitter.residual(pred, points)
+        if worst <= self.init.refit_m:
+            return pred
+        fits = [self.fitter.fit(points, pred), self.fitter.fit(points)]
+        pose, rms = min(fits, key=lambda f: f[1])
+        if not rms < worst:
+            return pred
+        self.proposals += 1
+        return self.body.clip(pose)
 
     def step(self, uv):
         """Advance one frame.
@@ -302,7 +243,7 @@ class AnnealedParticleFilter:
         """
         if self.pose is None and not self.initialise(uv):
             return self.body.rest_pose(), float("nan"), True
-        pred = self.predict()
+        pred = self.propose(uv, self.predict())
         reference = None
         if self.settings.associate:
             reference = self.cameras.project_batch(self.body.marker_positions(pred))

@@ -229,6 +229,16 @@ class PoseFitter:
                 out[i], out[j] = b, a
         return out
 
+    def residual(self, pose, points):
+        """RMS distance (m) of ``points``, assigned to ``pose`` (:meth:`assign`), to its markers.
+
+        Infinite when no point is present.
+        """
+        pose = np.asarray(pose, dtype=float)
+        d = np.sum((self.chain.markers(pose) - self.assign(pose, points)) ** 2, axis=-1)
+        d = d[np.isfinite(d)]
+        return float(np.sqrt(d.mean())) if d.size else float("inf")
+
     def _order_cost(self, model, assigned, markers, points):
         """Cost of giving ``points`` to ``markers``: warm-start distance + bone mismatch."""
         c = 0.0

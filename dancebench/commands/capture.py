@@ -43,8 +43,9 @@ def cmd_score_capture(args):
     except FileNotFoundError:
         raise InputError(f"{angles_path}: not found; run `dancebench capture {take} --out "
                          f"{out}` first") from None
+    fps = float(json.loads((take / "take.json").read_text())["fps"])
     report = {"capture": evaluate(truth["angles"], estimated, Body.load(take / "body.json"),
-                                  reference_markers=truth["markers3d"]),
+                                  reference_markers=truth["markers3d"], fps=fps),
               "detection": detection_scores(take, out)}
     width = max(len(k) for scores in report.values() for k in scores) + len("detection.")
     for stage, scores in report.items():

@@ -34,7 +34,15 @@ Conventions: poses are DoF vectors (T, n_dof) in the DoF order of ``body.json``
   reference is MuJoCo's ``markers3d`` and the estimate the system's FK of the captured
   angles (:func:`marker_errors`).
 - **Share over threshold** (:func:`share_over`): fraction of frames whose MPJPE exceeds
-  ``threshold_mm`` (50 mm by default).
+  ``threshold_mm`` (50 mm by default): the frames where the track is *lost*.
+- **Spins** (:func:`root_yaw_errors`, :func:`lost_runs`, :func:`turns`,
+  :func:`recovery_times`): the root's heading is the direction of its forward (x) axis
+  on the floor; the yaw error per frame is the wrapped heading difference (a 2 pi wrap
+  is no error); the longest *lost run* is the longest run of consecutive frames over
+  the threshold; a *turn* is a run of frames whose true heading rate exceeds
+  :data:`TURN_RATE_DEG_S` and that turns the body by at least :data:`TURN_MIN_DEG`; the
+  recovery time after a turn is the time from its end until the MPJPE is back at or
+  under the threshold (0 when it already is; until the end of the take when never).
 
 Degenerate input: empty sequences, shape mismatches (including a marker count that
 differs from ``body.json``'s) and non-finite values raise
@@ -43,7 +51,9 @@ held frames included).
 
 This module offers :func:`validate`, :func:`joint_angle_errors`,
 :func:`group_angle_errors`, :func:`root_translation_error`, :func:`mpjpe`,
-:func:`marker_errors`, :func:`share_over` and :func:`evaluate`.
+:func:`marker_errors`, :func:`share_over`, :func:`root_headings`,
+:func:`root_yaw_errors`, :func:`lost_runs`, :func:`turns`, :func:`recovery_times` and
+:func:`evaluate`.
 """
 
 from __future__ import annotations
@@ -57,6 +67,10 @@ from dancebench.errors import InputError
 from dancebench.rotations import expmap_to_matrix
 
 THRESHOLD_MM = 50.0
+#: True heading rate (deg/s) above which the root is turning, and the least heading
+#: change (deg) of a run of turning frames that makes it a turn (a quarter turn).
+TURN_RATE_DEG_S = 90.0
+TURN_MIN_DEG = 90.0
 
 
 def validate(reference, estimated, *, n_dof=None):
@@ -207,7 +221,113 @@ def share_over(errors_mm, *, threshold_mm=THRESHOLD_MM):
     return float(np.mean(errors_mm > threshold_mm))
 
 
-def evaluate(reference, estimated, body, *, reference_markers, threshold_mm=THRESHOLD_MM):
+def root_headings(angles, body):
+    """Heading of the root per frame: its forward (x) axis on the floor, unwrapped, rad.
+
+    Parameters
+    ----------
+    angles : np.ndarray [shape=(T, n_dof)]
+    body : dancebench.body.Body
+
+    Returns
+    -------
+    heading : np.ndarray [shape=(T,)]
+        ``atan2(R[1, 0], R[0, 0])`` of the root rotation, unwrapped over frames.
+    """
+    R = expmap_to_matrix(np.asarray(angles, dtype=float)[:, body.root_rotation])
+    return np.unwrap(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
+
+
+def root_yaw_errors(reference, estimated, body):
+    """Heading error of the root per frame, degrees in ``[0, 180]`` (wrapped)."""
+    reference, estimated = validate(reference, estimated, n_dof=body.n_dof)
+    d = root_headings(estimated, body) - root_headings(reference, body)
+    return np.degrees(np.abs(np.angle(np.exp(1j * d))))
+
+
+def _runs(mask):
+    """``(start, stop)`` of every run of True in a boolean sequence."""
+    edges = np.diff(np.concatenate([[0], np.asarray(mask, dtype=int), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
+
+
+def lost_runs(errors_mm, *, threshold_mm=THRESHOLD_MM):
+    """``(start, stop)`` frames of every run of frames whose error exceeds the threshold."""
+    errors_mm = np.asarray(errors_mm, dtype=float)
+    if errors_mm.size == 0:
+        raise InputError("no frames to score")
+    return [(int(a), int(b)) for a, b in _runs(errors_mm > threshold_mm)]
+
+
+def turns(reference, body, fps, *, rate_deg_s=TURN_RATE_DEG_S, min_deg=TURN_MIN_DEG):
+    """The turns of the true motion: ``(start, stop)`` frames (module docstring).
+
+    Parameters
+    ----------
+    reference : np.ndarray [shape=(T, n_dof)]
+    body : dancebench.body.Body
+    fps : float
+    rate_deg_s, min_deg : float
+
+    Returns
+    -------
+    turns : list of tuple of int
+    """
+    if not fps > 0:
+        raise InputError(f"frame rate {fps!r}, expected a positive number of frames/s")
+    heading = np.degrees(root_headings(reference, body))
+    if len(heading) < 2:
+        return []
+    rate = np.gradient(heading) * fps
+    out = []
+    for sign in (1.0, -1.0):
+        for a, b in _runs(sign * rate > rate_deg_s):
+            if abs(heading[b - 1] - heading[a]) >= min_deg:
+                out.append((int(a), int(b)))
+    return sorted(out)
+
+
+def recovery_times(errors_mm, spans, fps, *, threshold_mm=THRESHOLD_MM):
+    """Seconds from the end of each turn until the error is at or under the threshold.
+
+    Parameters
+    ----------
+    errors_mm : np.ndarray [shape=(T,)]
+    spans : list of tuple of int
+        ``(start, stop)`` frames of the turns (:func:`turns`).
+    fps : float
+
+    Returns
+    -------
+    seconds : np.ndarray [shape=(len(spans),)]
+        0 when the track is not lost at the turn's end; up to the take's end when it
+        never recovers.
+    """
+    errors_mm = np.asarray(errors_mm, dtype=float)
+    out = []
+    for _, stop in spans:
+        t = min(stop, len(errors_mm) - 1)
+        ok = np.flatnonzero(errors_mm[t:] <= threshold_mm)
+        out.append((ok[0] if ok.size else len(errors_mm) - t) / fps)
+    return np.array(out, dtype=float)
+
+
+def spin_scores(reference, estimated, body, errors_mm, fps, *, threshold_mm=THRESHOLD_MM):
+    """The spin-aware scores of :func:`evaluate` (see there)."""
+    yaw = root_yaw_errors(reference, estimated, body)
+    lost = lost_runs(errors_mm, threshold_mm=threshold_mm)
+    scores = OrderedDict(root_yaw_error_deg=float(yaw.mean()),
+                         root_yaw_error_max_deg=float(yaw.max()))
+    scores["lost_run_max_s"] = max((b - a for a, b in lost), default=0) / fps
+    spans = turns(reference, body, fps)
+    scores["n_turns"] = len(spans)
+    rec = recovery_times(errors_mm, spans, fps, threshold_mm=threshold_mm)
+    scores["turn_recovery_max_s"] = float(rec.max()) if rec.size else float("nan")
+    return scores
+
+
+def evaluate(reference, estimated, body, *, reference_markers, threshold_mm=THRESHOLD_MM,
+             fps=None):
     """All tracking metrics of an estimated pose sequence.
 
     Parameters
@@ -220,6 +340,8 @@ def evaluate(reference, estimated, body, *, reference_markers, threshold_mm=THRE
         The world's marker centres (``truth/markers3d.npy``), the reference of the
         marker errors.
     threshold_mm : float
+    fps : float, optional
+        Frame rate; given, the spin scores are added.
 
     Returns
     -------
@@ -227,7 +349,11 @@ def evaluate(reference, estimated, body, *, reference_markers, threshold_mm=THRE
         ``n_frames``, ``mpjpe_mm`` (mean over frames of :func:`marker_errors`),
         ``mpjpe_median_mm``, ``mpjpe_max_mm``,
         ``frames_over_{threshold}mm`` (share), ``root_translation_mm``, ``angle_error_deg``
-        and ``angle_error_deg_{group}``, then ``angle_error_deg/{joint}`` per joint.
+        and ``angle_error_deg_{group}``; with ``fps`` then ``root_yaw_error_deg`` and
+        ``root_yaw_error_max_deg`` (:func:`root_yaw_errors`), ``lost_run_max_s`` (the
+        longest lost run), ``n_turns`` and ``turn_recovery_max_s`` (the longest
+        :func:`recovery_times`, NaN without turns); then ``angle_error_deg/{joint}``
+        per joint.
     """
     reference, estimated = validate(reference, estimated, n_dof=body.n_dof)
     d = marker_errors(reference_markers, estimated, body)
@@ -241,6 +367,9 @@ def evaluate(reference, estimated, body, *, reference_markers, threshold_mm=THRE
                                                                  body).mean())
     for g, v in group_angle_errors(reference, estimated, body).items():
         scores["angle_error_deg" if g == "all" else f"angle_error_deg_{g}"] = v
+    if fps is not None:
+        scores.update(spin_scores(reference, estimated, body, d, fps,
+                                  threshold_mm=threshold_mm))
     for name, e in joint_angle_errors(reference, estimated, body).items():
         scores[f"angle_error_deg/{name}"] = float(e.mean())
     return scores

@@ -16,9 +16,10 @@ from dancebench.metrics import detection, tracking
 from dancebench.metrics.truth import load_truth
 
 DETECTION_METRICS = ("recall", "precision", "px_error_median")
-TRACKING_COLUMNS = ("mpjpe_mm", "mpjpe_max_mm", "frames_over_50mm", "root_translation_mm",
-                    "angle_error_deg", "angle_error_deg_torso", "angle_error_deg_upper",
-                    "angle_error_deg_lower")
+TRACKING_COLUMNS = ("mpjpe_mm", "mpjpe_max_mm", "frames_over_50mm", "lost_run_max_s",
+                    "root_translation_mm", "angle_error_deg", "angle_error_deg_torso",
+                    "angle_error_deg_upper", "angle_error_deg_lower", "root_yaw_error_deg",
+                    "n_turns", "turn_recovery_max_s")
 
 
 def _group_error_series(reference, estimated, body):
@@ -77,17 +78,17 @@ def score_tracking(takes, captures, out):
         truth = load_truth(take)
         estimated = np.load(cap / "angles.npy")
         info = json.loads((cap / "capture.json").read_text())
+        fps = float(json.loads((take / "take.json").read_text())["fps"])
         scores = tracking.evaluate(truth["angles"], estimated, body,
-                                   reference_markers=truth["markers3d"])
+                                   reference_markers=truth["markers3d"], fps=fps)
         scores["frames_held"] = len(info.get("held_frames", []))
         prefix = f"tracking.{scenario}.{tracker}"
         for k, v in scores.items():
             if "/" not in k:
                 metrics[f"{prefix}.{k}"] = float(v)
-        fps = float(info["timing"]["track_fps_cpu"])
-        speed[f"{prefix}.fps_cpu"] = fps
-        rows.append([scenario, tracker, *(float(scores[c]) for c in TRACKING_COLUMNS), fps,
-                     scores["frames_held"]])
+        speed[f"{prefix}.fps_cpu"] = float(info["timing"]["track_fps_cpu"])
+        rows.append([scenario, tracker, *(float(scores[c]) for c in TRACKING_COLUMNS),
+                     speed[f"{prefix}.fps_cpu"], scores["frames_held"]])
         if f"detection.{scenario}.recall" not in metrics:  # one detector feeds both trackers
             found = detection_scores(take, cap)
             for k in DETECTION_METRICS:
@@ -96,22 +97,29 @@ def score_tracking(takes, captures, out):
                                    found["px_error_median"], found["px_error_p95"],
                                    found["n_visible"], found["n_ignored"]])
         if tracker == "apf" and scenario.endswith("-test"):
-            fps = float(json.loads((take / "take.json").read_text())["fps"])
             d = tracking.marker_errors(truth["markers3d"], estimated, body)
+            series = _group_error_series(truth["angles"], estimated, body)
+            series["root yaw"] = tracking.root_yaw_errors(truth["angles"], estimated, body)
             figures.append(plots.tracking_error(
                 out / f"tracking_{scenario}.png", fps=fps,
-                group_error_deg=_group_error_series(truth["angles"], estimated, body),
+                group_error_deg=series,
                 mpjpe_mm=d, title=f"{scenario}: APF tracking error (MPJPE against MuJoCo)").name)
-    header = ["take", "tracker", "MPJPE (mm)", "max (mm)", "share > 50 mm", "root (mm)",
-              "angle (deg)", "torso (deg)", "upper (deg)", "lower (deg)", "frames/s (CPU)",
-              "held"]
+    header = ["take", "tracker", "MPJPE (mm)", "max (mm)", "share > 50 mm (lost)",
+              "longest lost (s)", "root (mm)", "angle (deg)", "torso (deg)", "upper (deg)",
+              "lower (deg)", "root yaw (deg)", "turns", "recovery after a turn (s)",
+              "frames/s (CPU)", "held"]
     detection_header = ["take", "recall", "precision", "pixel error median", "p95",
                         "visible markers", "ignored detections"]
     text = ("Marker-based capture from the videos alone: annealed particle filter (APF) "
             "and the triangulation + inverse-kinematics baseline. MPJPE over the 15 "
             "markers (HumanEva D) of the system's forward kinematics of the estimate "
             "against the world's own marker positions (MuJoCo, truth/markers3d.npy); joint "
-            "angles by geodesic angle for ball joints; tracking speed is CPU time of the "
+            "angles by geodesic angle for ball joints; the root yaw error is the wrapped "
+            "heading difference; a turn is a run of frames whose true heading turns faster "
+            f"than {tracking.TURN_RATE_DEG_S:g} deg/s and by at least "
+            f"{tracking.TURN_MIN_DEG:g} deg, and the recovery is the longest time from a "
+            "turn's end until the MPJPE is back under 50 mm (NaN without turns); tracking "
+            "speed is CPU time of the "
             "tracker, detection excluded. Marker detection against the world's projections "
             f"(truth/markers2d.npz): a detection finds a visible marker of its colour within "
             f"{detection.TOLERANCE_PX:g} px; detections of occluded markers are ignored.")
