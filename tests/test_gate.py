@@ -21,7 +21,10 @@ def world(i):
             m.update({f"{p}.n_frames": 120.0, f"{p}.mpjpe_mm": base + 0.1 * i,
                       f"{p}.mpjpe_median_mm": base, f"{p}.mpjpe_max_mm": 3 * base,
                       f"{p}.frames_over_50mm": 0.0, f"{p}.root_translation_mm": 2.0,
-                      f"{p}.angle_error_deg": 1.8, f"{p}.frames_held": 0.0})
+                      f"{p}.angle_error_deg": 1.8, f"{p}.frames_held": 0.0,
+                      f"{p}.root_yaw_error_deg": 0.8, f"{p}.root_yaw_error_max_deg": 2.0,
+                      f"{p}.lost_run_max_s": 0.0, f"{p}.n_turns": 0.0,
+                      f"{p}.turn_recovery_max_s": float("nan")})
             m.update({f"{p}.angle_error_deg_{g}": 1.5 + 0.05 * i
                       for g in ("torso", "upper", "lower")})
         m.update({f"detection.{take}.recall": 0.98, f"detection.{take}.precision": 0.99,

@@ -50,12 +50,14 @@ own marker is not seen can claim the other side's, and legs then cross and stay 
 **Detector proposal** (``proposal = true``), after Isard & Blake's ICondensation
 ("ICONDENSATION: unifying low-level and high-level tracking in a stochastic
 framework", ECCV 1998), which draws particles from a bottom-up detector beside the
-motion model: every frame's markers are triangulated as for the initialisation, and
-when they lie further than ``refit_m`` (RMS, after assigning left and right) from the
-prediction -- a spin faster than the motion model, a lost track -- the IK fit to them
-(warm from the prediction and from every heading, the better kept) becomes the
-annealing's starting point if it fits them better. A prediction that agrees with the
-triangulated markers is annealed as before.
+motion model: every frame's markers are triangulated as for the initialisation (those
+seen by :data:`PROPOSAL_VIEWS` cameras kept), and when their median distance from the
+prediction's markers (left and right assigned by the prediction) exceeds ``lost_m`` (a
+spin faster than the motion model, a lost track), the IK fit to them (warm from the
+prediction and from every heading, the better kept) becomes the annealing's starting
+point if its likelihood (shared colours associated by it) is higher than the
+prediction's. A prediction that agrees with the triangulated markers is annealed as
+before; the median ignores a few ghost points, and so also a single lost limb.
 
 **Initialisation** without ground truth: the first frame with at least ``min_points``
 triangulated markers gives the starting pose by robust triangulation and multi-start
@@ -92,6 +94,9 @@ from dancebench.rotations import compose_expmap, relative_expmap
 ESTIMATES = ("mean", "map")
 #: Floor of the adaptive diffusion, as a fraction of the base sigma.
 MIN_SPREAD = 0.01
+#: Cameras a triangulated marker needs to count for the detector proposal: a two-view
+#: point has no third view to reject a ghost crossing of the rays.
+PROPOSAL_VIEWS = 3
 
 
 @dataclass(frozen=True)
@@ -111,6 +116,7 @@ class APFSettings:
     sigma_upper_rad: float = 0.1
     sigma_lower_rad: float = 0.06
     proposal: bool = True
+    lost_m: float = 0.04
 
     def __post_init__(self):
         if self.estimate not in ESTIMATES:
@@ -198,32 +204,48 @@ class AnnealedParticleFilter:
         self.reset(self.fitter.fit(points)[0])
         return True
 
-    def _points(self, uv):
-        """Triangulated markers of one frame (M, 3); None when fewer than ``min_points``."""
-        points, _ = triangulate_frame(self.cameras, uv, self.colour,
-                                      inlier_px=self.init_inlier_px)
+    def _points(self, uv, min_views=2):
+        """Markers of one frame seen by ``min_views`` cameras (M, 3), NaN elsewhere.
+
+        None when fewer than ``min_points`` are.
+        """
+        points, views = triangulate_frame(self.cameras, uv, self.colour,
+                                          inlier_px=self.init_inlier_px)
+        points = np.where((views >= min_views)[:, None], points, np.nan)
         return points if np.count_nonzero(np.isfinite(points[:, 0])) >= self.init.min_points \
             else None
 
-    def propose(self, uv, pred):
-        """The start of this frame's annealing: ``pred``, or the detector's pose if it is lost.
+    def _likelihood(self, uv, pose):
+        """The likelihood of one frame, its shared colours associated by ``pose``."""
+        reference = None
+        if self.settings.associate:
+            reference = self.cameras.project_batch(self.body.marker_positions(pose))
+        return FrameLikelihood(self.cameras, uv, self.candidates, self.likelihood,
+                               fundamental=self.fundamental, reference=reference)
 
-        The prediction is kept unless the frame's triangulated markers lie further than
-        the triangulation's ``refit_m`` (RMS) from it; then the inverse-kinematics fit to
-        them (warm from ``pred``, else from every heading) replaces it if it fits better.
+    def propose(self, uv, pred, lik):
+        """The start of this frame's annealing and its likelihood (module docstring).
+
+        Returns ``(pred, lik)`` unless the median distance of the frame's triangulated
+        markers (assigned left/right by ``pred``) from ``pred``'s exceeds ``lost_m``;
+        then the inverse-kinematics fit to them (warm from ``pred`` or from every
+        heading, the better) and its likelihood if that likelihood is the higher.
         """
-        points = self._points(uv) if self.settings.proposal else None
+        points = self._points(uv, PROPOSAL_VIEWS) if self.settings.proposal else None
         if points is None:
-            return pred
-        worst = self.fitter.residual(pred, points)
-        if worst <= self.init.refit_m:
-            return pred
+            return pred, lik
+        d = np.linalg.norm(self.fitter.chain.markers(pred) - self.fitter.assign(pred, points),
+                           axis=-1)
+        if not np.nanmedian(d) > self.settings.lost_m:
+            return pred, lik
         fits = [self.fitter.fit(points, pred), self.fitter.fit(points)]
-        pose, rms = min(fits, key=lambda f: f[1])
-        if not rms < worst:
-            return pred
+        pose = self.body.clip(min(fits, key=lambda f: f[1])[0])
+        other = self._likelihood(uv, pose)
+        if not (other.log_likelihood(self.body, pose[None])[0]
+                > lik.log_likelihood(self.body, pred[None])[0]):
+            return pred, lik
         self.proposals += 1
-        return self.body.clip(pose)
+        return pose, other
 
     def step(self, uv):
         """Advance one frame.
@@ -243,16 +265,12 @@ class AnnealedParticleFilter:
         """
         if self.pose is None and not self.initialise(uv):
             return self.body.rest_pose(), float("nan"), True
-        pred = self.propose(uv, self.predict())
-        reference = None
-        if self.settings.associate:
-            reference = self.cameras.project_batch(self.body.marker_positions(pred))
-        lik = FrameLikelihood(self.cameras, uv, self.candidates, self.likelihood,
-                              fundamental=self.fundamental, reference=reference)
+        pred = self.predict()
+        lik = self._likelihood(uv, pred)
         if lik.n_seen == 0:
             self.previous, self.pose = pred, pred
             return pred.copy(), float("nan"), True
-        pose = pred
+        pose, lik = self.propose(uv, pred, lik)
         for parts in self.stages:
             pose = self._anneal(lik, pose, parts)
         self.previous, self.pose = self.pose, pose
