@@ -34,11 +34,12 @@ when the card's music drifts, else ``constant``); ``tempo-ramp`` ``depth``; ``un
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 
-from synth_data import choreography, figures, music
+from synth_data import choreography, figures, music, turns
 from synth_data.bodies import default_body_spec, draw_body_spec
 from synth_data.bvh import load_bvh, resample
 from synth_data.errors import InputError
@@ -46,6 +47,7 @@ from synth_data.humanoid import Humanoid
 from synth_data.options import (
     held_out_stream,
     no_more_options,
+    option_bool,
     option_float,
     section_tempo,
     typical_tempo,
@@ -58,6 +60,8 @@ from synth_data.tempo import phase_to_time, tempo_curve, time_to_phase
 
 #: The first beat falls within this interval (s) after the start of the audio.
 FIRST_BEAT_S = (0.2, 0.6)
+#: Spawn key of the stream of the turns laid over a take (option ``turns``).
+TURNS_KEY = 6007
 
 
 def _body(spec=None):
@@ -205,16 +209,32 @@ def _dance_factory(genre, split):
         bpm = option_float(options, "bpm", None) if "bpm" in options else None
         variability = option_float(options, "variability", 1.0)
         tempo_kind = options.pop("tempo_kind", None)
+        turning = option_bool(options, "turns", False)
+        travel_m = option_float(options, "travel_m", 0.0)
         no_more_options(options, scenario)
         stream = held_out_stream(rng) if split == "test" else rng
-        return performance(genre, preset, stream, scenario=scenario, card=card,
+        perf = performance(genre, preset, stream, scenario=scenario, card=card,
                            variability=variability, bpm=bpm,
                            tempo_kind=None if tempo_kind is None else str(tempo_kind))
+        return with_turns(perf, held_out_stream(stream, TURNS_KEY), travel_m) if turning \
+            else perf
 
     factory.__name__ = f"{genre}_{split}_take"
     factory.__doc__ = (f"{genre.capitalize()} {split} take: the {genre} figure repeated to "
-                       f"{genre} music (options: card, bpm, variability, tempo_kind).")
+                       f"{genre} music (options: card, bpm, variability, tempo_kind, turns, "
+                       "travel_m).")
     return factory
+
+
+def with_turns(perf, rng, travel_m=0.0):
+    """A performance with random turns laid over its dance (:mod:`synth_data.turns`).
+
+    The turns are recorded in ``config["turns"]`` as rows ``(start_s, duration_s, deg)``.
+    """
+    body = _body(perf.body_spec)
+    angles, plan = turns.add_turns(body, perf.angles, perf.fps, rng, travel_m=travel_m)
+    config = {**perf.config, "turns": plan.tolist(), "travel_m": float(travel_m)}
+    return dataclasses.replace(perf, angles=angles, config=config)
 
 
 salsa_train_take = _dance_factory("salsa", "train")

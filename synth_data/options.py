@@ -4,7 +4,7 @@ Options (``--set KEY=VALUE``) arrive as strings or JSON values and are converted
 checked here; held-out streams are derived from, and independent of, a seed's training
 stream.
 
-Offers :func:`world_of`, :func:`option_float`, :func:`no_more_options`,
+Offers :func:`world_of`, :func:`option_float`, :func:`option_bool`, :func:`no_more_options`,
 :func:`held_out_stream`, :func:`typical_tempo` and :func:`section_tempo`.
 """
 
@@ -40,6 +40,19 @@ def option_float(options, key, default):
         return float(value)
     except (TypeError, ValueError):
         raise InputError(f"option {key}={value!r}: expected a number") from None
+
+
+def option_bool(options, key, default):
+    """Pop option ``key`` from ``options`` as a boolean (true/false, yes/no, on/off, 1/0)."""
+    value = options.pop(key, default)
+    if isinstance(value, bool):
+        return value
+    text = str(value).strip().lower()
+    if text in ("1", "true", "yes", "on"):
+        return True
+    if text in ("0", "false", "no", "off"):
+        return False
+    raise InputError(f"option {key}={value!r}: expected true or false")
 
 
 def no_more_options(options, scenario):

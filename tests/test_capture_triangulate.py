@@ -170,3 +170,16 @@ def test_baseline_tracks_turns_across_the_seam(world, start, turns):
                                 axis=-1).mean(-1)
     assert not held.any() and err.max() < MPJPE_TOL_MM
     assert np.all(np.linalg.norm(est[:, body.root_rotation], axis=-1) <= np.pi + 1e-9)
+
+
+@pytest.mark.parametrize("yaw_deg", [0.0, 100.0, 180.0, -150.0])
+def test_first_frame_is_found_at_every_heading(world, yaw_deg):
+    # the cold fit tries headings round the whole circle: a dancer facing backwards (or
+    # across the exp-map seam at pi) starts as well as one facing forwards
+    body, rig, _ = world
+    ref = turning_motion(body, 1, start_yaw=np.radians(yaw_deg), turns=0.0, rng=4)
+    colour = synthetic_detections(body, rig, ref).colour
+    truth = body.marker_positions(ref[0])
+    pose, rms = PoseFitter(body, colour).fit(truth)
+    assert rms < 1e-3
+    assert 1000 * np.abs(body.marker_positions(pose) - truth).max() < MPJPE_TOL_MM
