@@ -287,6 +287,7 @@ def _summary(take, config, cameras, run):
         a = config.apf
         stages = 2 if a.partitioned else 1
         timing["particle_evaluations_per_frame"] = a.n_particles * a.n_layers * stages
+        timing["detector_proposals"] = run.engine.proposals
     else:
         timing["ik_refits"] = run.engine.refits
     return {
