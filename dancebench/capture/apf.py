@@ -21,6 +21,16 @@ particles, the way Ofli et al. (2008) track their 22 DoF:
 3. **Estimate** after the last layer's weighting: the weighted mean (``estimate =
    "mean"``) or the heaviest particle (``"map"``).
 
+**The root rotation has no seam.** Its particles are exponential-map increments
+``delta`` in the frame of the predicted rotation ``R_pred`` (the particle's rotation is
+``R_pred exp(delta)``), so diffusion, spread and weighted mean act on small vectors and a
+heading crossing pi is no different from one crossing zero; the estimate is mapped back
+and re-normalised to an angle of at most pi (Grassia, "Practical parameterization of
+rotations using the exponential map", J. Graphics Tools 3(3), 1998). The root rotation
+is never clipped, the prediction extrapolates it on the rotation group
+(:meth:`AnnealedParticleFilter.predict`), and the limbs' exponential maps are
+re-normalised by :meth:`dancebench.body.Body.clip`.
+
 **Partitioned sampling** (``partitioned = true``, after MacCormick & Isard 2000 and
 Deutscher & Reid's hierarchical search): the likelihood factorises over body parts once
 the root is known, since a limb's markers depend only on the root and that limb. So the
@@ -37,6 +47,18 @@ shared by two markers (left/right) are assigned to the sides in every camera by 
 prediction (:func:`dancebench.capture.likelihood.associate`); without it a limb whose
 own marker is not seen can claim the other side's, and legs then cross and stay crossed.
 
+**Detector proposal** (``proposal = true``), after Isard & Blake's ICondensation
+("ICONDENSATION: unifying low-level and high-level tracking in a stochastic
+framework", ECCV 1998), which draws particles from a bottom-up detector beside the
+motion model: every frame's markers are triangulated as for the initialisation (those
+seen by :data:`PROPOSAL_VIEWS` cameras kept), and when their median distance from the
+prediction's markers (left and right assigned by the prediction) exceeds ``lost_m`` (a
+spin faster than the motion model, a lost track), the IK fit to them (warm from the
+prediction and from every heading, the better kept) becomes the annealing's starting
+point if its likelihood (shared colours associated by it) is higher than the
+prediction's. A prediction that agrees with the triangulated markers is annealed as
+before; the median ignores a few ghost points, and so also a single lost limb.
+
 **Initialisation** without ground truth: the first frame with at least ``min_points``
 triangulated markers gives the starting pose by robust triangulation and multi-start
 inverse kinematics (:mod:`dancebench.capture.triangulate`); frames before it are held at
@@ -46,17 +68,18 @@ A frame in which no camera sees any marker keeps the predicted pose (its velocit
 drops to zero) and is flagged ``held``. Conventions: metres, radians, DoF order of
 ``body.json``; randomness only through ``rng``.
 
-This module offers :class:`APFSettings`, :func:`body_partitions` and
-:class:`AnnealedParticleFilter` (``reset``, ``step``, ``track``).
+This module offers :class:`APFSettings` and :class:`AnnealedParticleFilter` (``reset``,
+``step``, ``track``); the partitions, the annealing weights and the resampling are
+:mod:`dancebench.capture.annealing`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
+from dancebench.capture.annealing import _anneal_weights, _systematic, body_partitions
 from dancebench.capture.ik import PoseFitter
 from dancebench.capture.likelihood import FrameLikelihood, LikelihoodSettings
 from dancebench.capture.triangulate import (
@@ -66,10 +89,14 @@ from dancebench.capture.triangulate import (
     triangulate_frame,
 )
 from dancebench.errors import InputError
+from dancebench.rotations import compose_expmap, relative_expmap
 
 ESTIMATES = ("mean", "map")
 #: Floor of the adaptive diffusion, as a fraction of the base sigma.
 MIN_SPREAD = 0.01
+#: Cameras a triangulated marker needs to count for the detector proposal: a two-view
+#: point has no third view to reject a ghost crossing of the rays.
+PROPOSAL_VIEWS = 3
 
 
 @dataclass(frozen=True)
@@ -88,6 +115,8 @@ class APFSettings:
     sigma_torso_rad: float = 0.05
     sigma_upper_rad: float = 0.1
     sigma_lower_rad: float = 0.06
+    proposal: bool = True
+    lost_m: float = 0.04
 
     def __post_init__(self):
         if self.estimate not in ESTIMATES:
@@ -104,105 +133,6 @@ class APFSettings:
                     "lower": self.sigma_lower_rad}
         return np.array([self.sigma_translation_m if d.role == "translation"
                          else by_group[d.group] for d in body.dofs])
-
-
-def body_partitions(body):
-    """The root partition and the limb partitions of a body.
-
-    Returns
-    -------
-    root : tuple of (np.ndarray, np.ndarray)
-        DoF indices of the root joint and the markers that depend on them alone.
-    limbs : list of tuple of (np.ndarray, np.ndarray)
-        For each subtree hanging from the root by a joint with DoF: its DoF indices
-        and the markers it moves.
-    """
-    n = body.n_joints
-    children = [[c for c in range(n) if body.parents[c] == j] for j in range(n)]
-
-    def subtree(j):
-        out = [j]
-        for c in children[j]:
-            out += subtree(c)
-        return out
-
-    def ndof(j):
-        sl = body.dof_slices[j]
-        return sl.stop - sl.start
-
-    # joints whose own DoF are the first below the root on their branch
-    heads, stack = [], list(children[0])
-    while stack:
-        j = stack.pop()
-        if ndof(j):
-            heads.append(j)
-        else:
-            stack += children[j]
-    heads.sort()
-    owner = np.full(n, -1)                      # limb of each joint, -1 = moves with root
-    for k, h in enumerate(heads):
-        owner[subtree(h)] = k
-    moving = np.array([np.any(np.asarray(m.offset) != 0) for m in body.markers])
-    limbs = []
-    for k, h in enumerate(heads):
-        dofs = np.concatenate([np.arange(body.dof_slices[j].start, body.dof_slices[j].stop)
-                               for j in subtree(h)]).astype(int)
-        mk = [i for i, j in enumerate(body.marker_joints)
-              if owner[j] == k and (j != h or moving[i])]
-        limbs.append((dofs, np.array(mk, dtype=int)))
-    limb_markers = np.concatenate([mk for _, mk in limbs]) if limbs else np.array([], int)
-    root_markers = np.setdiff1d(np.arange(len(body.markers)), limb_markers)
-    sl = body.dof_slices[0]
-    return (np.arange(sl.start, sl.stop), root_markers), limbs
-
-
-def _systematic(weights, rng):
-    """Systematic resampling per column: weights (N, P) -> indices (N, P)."""
-    N, P = weights.shape
-    cdf = np.cumsum(weights, axis=0)
-    cdf /= cdf[-1]
-    u = (rng.random(P) + np.arange(N)[:, None]) / N
-    idx = np.empty((N, P), dtype=int)
-    for p in range(P):
-        idx[:, p] = np.searchsorted(cdf[:, p], u[:, p])
-    return np.minimum(idx, N - 1)
-
-
-@numba.njit(cache=True)
-def _anneal_weights(log_l, survival, n_iter=24):
-    """Weights ``exp(beta (log_l - max))`` with beta set so the survival rate is ``survival``.
-
-    Bisection on ``log beta`` in [-8, 8] per column, after scaling each column so that
-    its median particle sits at -1 (the bracket is then scale-free).
-
-    Parameters
-    ----------
-    log_l : np.ndarray [shape=(N, P)]
-    survival : float
-
-    Returns
-    -------
-    weights : np.ndarray [shape=(N, P)]
-        Normalised per column.
-    """
-    N, P = log_l.shape
-    out = np.empty((N, P))
-    for p in range(P):
-        d = log_l[:, p] - np.max(log_l[:, p])
-        spread = max(-np.median(d), 1e-12)
-        d = d / spread
-        lo, hi = -8.0, 8.0
-        for _ in range(n_iter):
-            mid = 0.5 * (lo + hi)
-            w = np.exp(np.exp(mid) * d)
-            alpha = np.sum(w) ** 2 / (N * np.sum(w * w))
-            if alpha < survival:
-                hi = mid
-            else:
-                lo = mid
-        w = np.exp(np.exp(0.5 * (lo + hi)) * d)
-        out[:, p] = w / np.sum(w)
-    return out
 
 
 class AnnealedParticleFilter:
@@ -234,6 +164,9 @@ class AnnealedParticleFilter:
         self.sigma = self.settings.sigmas(body)
         self.fundamental = cameras.fundamental_matrices()
         self.init_inlier_px = inlier_thresholds(cameras, body, self.init)
+        self.colour = self.candidates[:, 0]  # a colour's slots share their first candidate
+        self.fitter = PoseFitter(body, self.colour, prior_weight=self.init.prior_weight)
+        self.proposals = 0  # frames whose annealing started from the detector's pose
         root, limbs = body_partitions(body)
         if self.settings.partitioned:
             self.stages = [[root], limbs] if limbs else [[root]]
@@ -247,8 +180,15 @@ class AnnealedParticleFilter:
         self.previous = self.pose
 
     def predict(self):
-        """The constant-velocity prediction of the next pose, shape (n_dof,)."""
+        """The constant-velocity prediction of the next pose, shape (n_dof,).
+
+        The root rotation is extrapolated on the rotation group: the last increment
+        ``log(R_{t-2}^T R_{t-1})``, scaled by ``velocity``, applied to ``R_{t-1}``.
+        """
         pred = self.pose + self.settings.velocity * (self.pose - self.previous)
+        rot = self.body.root_rotation
+        step = relative_expmap(self.previous[rot], self.pose[rot])
+        pred[rot] = compose_expmap(self.pose[rot], self.settings.velocity * step)
         return self.body.clip(pred)
 
     def initialise(self, uv):
@@ -258,13 +198,54 @@ class AnnealedParticleFilter:
         ----------
         uv : np.ndarray [shape=(C, S, 2)]
         """
-        colour = self.candidates[:, 0]  # a colour's slots share their first candidate
-        points, _ = triangulate_frame(self.cameras, uv, colour, inlier_px=self.init_inlier_px)
-        if np.count_nonzero(np.isfinite(points[:, 0])) < self.init.min_points:
+        points = self._points(uv)
+        if points is None:
             return False
-        pose, _ = PoseFitter(self.body, colour, prior_weight=self.init.prior_weight).fit(points)
-        self.reset(pose)
+        self.reset(self.fitter.fit(points)[0])
         return True
+
+    def _points(self, uv, min_views=2):
+        """Markers of one frame seen by ``min_views`` cameras (M, 3), NaN elsewhere.
+
+        None when fewer than ``min_points`` are.
+        """
+        points, views = triangulate_frame(self.cameras, uv, self.colour,
+                                          inlier_px=self.init_inlier_px)
+        points = np.where((views >= min_views)[:, None], points, np.nan)
+        return points if np.count_nonzero(np.isfinite(points[:, 0])) >= self.init.min_points \
+            else None
+
+    def _likelihood(self, uv, pose):
+        """The likelihood of one frame, its shared colours associated by ``pose``."""
+        reference = None
+        if self.settings.associate:
+            reference = self.cameras.project_batch(self.body.marker_positions(pose))
+        return FrameLikelihood(self.cameras, uv, self.candidates, self.likelihood,
+                               fundamental=self.fundamental, reference=reference)
+
+    def propose(self, uv, pred, lik):
+        """The start of this frame's annealing and its likelihood (module docstring).
+
+        Returns ``(pred, lik)`` unless the median distance of the frame's triangulated
+        markers (assigned left/right by ``pred``) from ``pred``'s exceeds ``lost_m``;
+        then the inverse-kinematics fit to them (warm from ``pred`` or from every
+        heading, the better) and its likelihood if that likelihood is the higher.
+        """
+        points = self._points(uv, PROPOSAL_VIEWS) if self.settings.proposal else None
+        if points is None:
+            return pred, lik
+        d = np.linalg.norm(self.fitter.chain.markers(pred) - self.fitter.assign(pred, points),
+                           axis=-1)
+        if not np.nanmedian(d) > self.settings.lost_m:
+            return pred, lik
+        fits = [self.fitter.fit(points, pred), self.fitter.fit(points)]
+        pose = self.body.clip(min(fits, key=lambda f: f[1])[0])
+        other = self._likelihood(uv, pose)
+        if not (other.log_likelihood(self.body, pose[None])[0]
+                > lik.log_likelihood(self.body, pred[None])[0]):
+            return pred, lik
+        self.proposals += 1
+        return pose, other
 
     def step(self, uv):
         """Advance one frame.
@@ -285,15 +266,11 @@ class AnnealedParticleFilter:
         if self.pose is None and not self.initialise(uv):
             return self.body.rest_pose(), float("nan"), True
         pred = self.predict()
-        reference = None
-        if self.settings.associate:
-            reference = self.cameras.project_batch(self.body.marker_positions(pred))
-        lik = FrameLikelihood(self.cameras, uv, self.candidates, self.likelihood,
-                              fundamental=self.fundamental, reference=reference)
+        lik = self._likelihood(uv, pred)
         if lik.n_seen == 0:
             self.previous, self.pose = pred, pred
             return pred.copy(), float("nan"), True
-        pose = pred
+        pose, lik = self.propose(uv, pred, lik)
         for parts in self.stages:
             pose = self._anneal(lik, pose, parts)
         self.previous, self.pose = self.pose, pose
@@ -311,11 +288,14 @@ class AnnealedParticleFilter:
         markers = np.concatenate([m for _, m in parts])
         owner = np.concatenate([np.full(len(m), p) for p, (_, m) in enumerate(parts)])
         sigma = self.sigma[active]
-        lo, hi = body.lower[active], body.upper[active]
+        lo, hi = body.clip_lower[active], body.clip_upper[active]
+        rot = body.root_rotation if np.isin(body.root_rotation, active).all() else None
         x = np.repeat(base[None], N, axis=0)
+        if rot is not None:  # the root rotation's particles are increments around base's
+            x[:, rot] = 0.0
         x[:, active] = np.clip(x[:, active] + rng.normal(size=(N, len(active))) * sigma, lo, hi)
         for m in range(s.n_layers):
-            cost = lik.pose_costs(body, x, markers)                     # (N, M')
+            cost = lik.pose_costs(body, self._absolute(x, base, rot), markers)  # (N, M')
             log_l = -0.5 * np.stack([cost[:, owner == p].sum(1) for p in range(P)], axis=1)
             w = _anneal_weights(log_l, s.survival)                     # (N, P)
             if m == s.n_layers - 1:
@@ -338,7 +318,16 @@ class AnnealedParticleFilter:
                 pose[d] = w[:, p] @ x[:, d]
             else:
                 pose[d] = x[np.argmax(w[:, p]), d]
-        return body.clip(pose)
+        return body.clip(self._absolute(pose[None], base, rot)[0])
+
+    @staticmethod
+    def _absolute(x, base, rot):
+        """Poses ``x`` (N, n_dof) with the root increments ``x[:, rot]`` applied to ``base``."""
+        if rot is None:
+            return x
+        out = x.copy()
+        out[:, rot] = compose_expmap(base[rot], x[:, rot])
+        return out
 
     def track(self, detections, *, progress=None):
         """Track every frame of ``detections``, initialising from the first frames.
