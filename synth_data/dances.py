@@ -295,7 +295,8 @@ def bvh_take(preset, rng, *, card=None, **options):
     no_more_options(options, "bvh")
     if path is None:
         raise InputError("scenario 'bvh' needs a motion-capture file: --set bvh=FILE.bvh")
-    body = _body()
+    spec = turns.turning_body_spec(default_body_spec())  # real dancers turn
+    body = _body(spec)
     clip = load_bvh(path)
     fit = retarget(resample(clip, preset.fps), body,
                    joint_map=choose_joint_map(clip, skeleton=skeleton, joint_map=joint_map))
@@ -311,7 +312,7 @@ def bvh_take(preset, rng, *, card=None, **options):
     return Performance(
         scenario="bvh", audio=audio, sample_rate=preset.sample_rate, beats=beats, tempo=tempo,
         genres=[(0.0, duration, "salsa")], angles=angles, fps=preset.fps,
-        segments=[("bvh", "salsa", 0, n)], keyposes={},
+        segments=[("bvh", "salsa", 0, n)], keyposes={}, body_spec=spec,
         config={"bvh": Path(path).name, "bvh_frames": clip.n_frames, "bvh_fps": clip.fps,
                 "bvh_skeleton": fit.skeleton, "bvh_units": fit.units,
                 "bvh_limb_error_deg": round(fit.median_error_deg, 3),

@@ -27,8 +27,9 @@ joint's own zero-pose forward, carried by its world rotation, takes over smoothl
 (:data:`STRAIGHT_LIMB_BLEND`); a limb bent more follows its bend plane exactly. Limb
 directions are matched in the world frame, so the clip's spine bending is folded into
 the shoulders (the body's spine is rigid). The hinge angle is the angle between the
-two bones. Angles outside the joint limits are clipped (spins still wrap the root's
-exponential map at +-pi).
+two bones. Angles outside the joint limits are clipped; the root's exponential map is
+kept continuous within its limits (:func:`synth_data.turns.seamless_rotvec`), so a
+spinning clip's yaw runs on past +-pi where the body's limits allow.
 
 **Scale and units.** Root translation is scaled by the ratio of the body's leg length
 to the clip's (CMU's rescaled figures are about 70 % of human size) and centred on the
@@ -56,6 +57,7 @@ from scipy.spatial.transform import Rotation
 from synth_data.errors import InputError, RetargetError
 from synth_data.humanoid import Humanoid
 from synth_data.joint_maps import BUILTIN_MAPS
+from synth_data.turns import seamless_rotvec
 
 #: Weight of the joint's own forward axis when choosing the bend plane of a straight limb,
 #: fading to 0 at a bend whose sine is :data:`STRAIGHT_LIMB_SIN` (about 3 degrees).
@@ -277,7 +279,9 @@ def _angles(body, joints, pos, rot, turn, axes):
     trans[:, :2] -= trans[:, :2].mean(axis=0)
     sl = body.dof_slices[0]
     angles[:, sl.start:sl.start + 3] = trans
-    angles[:, sl.start + 3:sl.stop] = Rotation.from_matrix(root_rot).as_rotvec()
+    root = slice(sl.start + 3, sl.stop)
+    angles[:, root] = seamless_rotvec(Rotation.from_matrix(root_rot), body.lower[root],
+                                      body.upper[root])
     for joint, hinge, end, bend_sign in _LIMBS:
         a, b, c = joints[joint], joints[hinge], joints[end]
         bone, child = _unit(pos[:, b] - pos[:, a]), _unit(pos[:, c] - pos[:, b])
