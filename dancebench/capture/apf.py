@@ -87,6 +87,7 @@ from dancebench.capture.triangulate import (
     inlier_thresholds,
     track_frames,
     triangulate_frame,
+    triangulate_frames,
 )
 from dancebench.errors import InputError
 from dancebench.rotations import compose_expmap, relative_expmap
@@ -191,26 +192,29 @@ class AnnealedParticleFilter:
         pred[rot] = compose_expmap(self.pose[rot], self.settings.velocity * step)
         return self.body.clip(pred)
 
-    def initialise(self, uv):
+    def initialise(self, uv, triangulated=None):
         """Set the pose from one frame by triangulation and IK; False if too few markers.
 
         Parameters
         ----------
         uv : np.ndarray [shape=(C, S, 2)]
+        triangulated : tuple or None
+            The frame's ``(points, n_views)`` if already triangulated.
         """
-        points = self._points(uv)
+        points = self._points(uv, triangulated=triangulated)
         if points is None:
             return False
         self.reset(self.fitter.fit(points)[0])
         return True
 
-    def _points(self, uv, min_views=2):
+    def _points(self, uv, min_views=2, triangulated=None):
         """Markers of one frame seen by ``min_views`` cameras (M, 3), NaN elsewhere.
 
-        None when fewer than ``min_points`` are.
+        None when fewer than ``min_points`` are. ``triangulated`` is the frame's
+        ``(points, n_views)`` if already computed.
         """
-        points, views = triangulate_frame(self.cameras, uv, self.colour,
-                                          inlier_px=self.init_inlier_px)
+        points, views = triangulated if triangulated is not None else triangulate_frame(
+            self.cameras, uv, self.colour, inlier_px=self.init_inlier_px)
         points = np.where((views >= min_views)[:, None], points, np.nan)
         return points if np.count_nonzero(np.isfinite(points[:, 0])) >= self.init.min_points \
             else None
@@ -223,7 +227,7 @@ class AnnealedParticleFilter:
         return FrameLikelihood(self.cameras, uv, self.candidates, self.likelihood,
                                fundamental=self.fundamental, reference=reference)
 
-    def propose(self, uv, pred, lik):
+    def propose(self, uv, pred, lik, triangulated=None):
         """The start of this frame's annealing and its likelihood (module docstring).
 
         Returns ``(pred, lik)`` unless the median distance of the frame's triangulated
@@ -231,7 +235,8 @@ class AnnealedParticleFilter:
         then the inverse-kinematics fit to them (warm from ``pred`` or from every
         heading, the better) and its likelihood if that likelihood is the higher.
         """
-        points = self._points(uv, PROPOSAL_VIEWS) if self.settings.proposal else None
+        points = self._points(uv, PROPOSAL_VIEWS, triangulated) if self.settings.proposal \
+            else None
         if points is None:
             return pred, lik
         d = np.linalg.norm(self.fitter.chain.markers(pred) - self.fitter.assign(pred, points),
@@ -247,13 +252,16 @@ class AnnealedParticleFilter:
         self.proposals += 1
         return pose, other
 
-    def step(self, uv):
+    def step(self, uv, triangulated=None):
         """Advance one frame.
 
         Parameters
         ----------
         uv : np.ndarray [shape=(C, S, 2)]
             This frame's (undistorted) detections per camera and slot.
+        triangulated : tuple or None
+            The frame's markers ``(points, n_views)`` if already triangulated
+            (:meth:`step_frames`); else they are triangulated here when needed.
 
         Returns
         -------
@@ -263,18 +271,42 @@ class AnnealedParticleFilter:
         held : bool
             True when no camera saw any marker and the prediction was kept.
         """
-        if self.pose is None and not self.initialise(uv):
+        if self.pose is None and not self.initialise(uv, triangulated):
             return self.body.rest_pose(), float("nan"), True
         pred = self.predict()
         lik = self._likelihood(uv, pred)
         if lik.n_seen == 0:
             self.previous, self.pose = pred, pred
             return pred.copy(), float("nan"), True
-        pose, lik = self.propose(uv, pred, lik)
+        pose, lik = self.propose(uv, pred, lik, triangulated)
         for parts in self.stages:
             pose = self._anneal(lik, pose, parts)
         self.previous, self.pose = self.pose, pose
         return pose.copy(), float(lik.log_likelihood(self.body, pose[None])[0]), False
+
+    def step_frames(self, uv):
+        """:meth:`step` over a chunk ``uv`` (C, F, S, 2), its markers triangulated at once.
+
+        The detector proposal (and the first frame's initialisation) need each frame's
+        triangulated markers; :func:`triangulate_frames` computes a chunk's in one batch.
+
+        Returns
+        -------
+        angles : np.ndarray [shape=(F, n_dof)]
+        log_l : np.ndarray [shape=(F,)]
+        held : np.ndarray [shape=(F,), dtype=bool]
+        """
+        uv = np.asarray(uv, dtype=float)
+        F = uv.shape[1]
+        found = triangulate_frames(self.cameras, uv, self.colour,
+                                   inlier_px=self.init_inlier_px) \
+            if self.settings.proposal or self.pose is None else None
+        angles, log_l = np.empty((F, self.body.n_dof)), np.full(F, np.nan)
+        held = np.zeros(F, dtype=bool)
+        for t in range(F):
+            frame = None if found is None else (found[0][t], found[1][t])
+            angles[t], log_l[t], held[t] = self.step(uv[:, t], frame)
+        return angles, log_l, held
 
     def _anneal(self, lik, base, parts):
         """Anneal the DoF of independent partitions from ``base``; returns the new pose."""
