@@ -9,8 +9,8 @@ is its memory address, so that order, and with it the rounding of the shader's s
 over the lights and which of two equally near surfaces wins the depth test, would
 change from one process to the next.
 
-This module offers :func:`import_pyrender`, :func:`ranked_node`, :func:`light_pose`
-and :func:`skin_material`.
+This module offers :func:`import_pyrender`, :func:`ranked_node`, :func:`light_pose`,
+:func:`skin_material` and :func:`composite` (a body pass laid over the backdrop).
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from __future__ import annotations
 import functools
 import os
 
+import cv2
 import numpy as np
 
 from synth_data.errors import WorldError
@@ -96,3 +97,31 @@ def light_pose(*, elevation_deg, azimuth_deg):
     pose = np.eye(4)
     pose[:3, :3] = np.column_stack([x, np.cross(z, x), z])
     return pose
+
+
+def composite(rgba, depth, floor_rgb, floor_depth):
+    """Lay the body (premultiplied by its coverage) over the backdrop.
+
+    Parameters
+    ----------
+    rgba : np.ndarray [shape=(H, W, 4), dtype=uint8]
+        The body pass, premultiplied by its coverage (alpha).
+    depth : np.ndarray [shape=(H, W)]
+        The body pass's depth (m), 0 where it drew nothing.
+    floor_rgb : np.ndarray [shape=(H, W, 3), dtype=uint8]
+    floor_depth : np.ndarray [shape=(H, W)]
+        The same pixels of the backdrop.
+
+    Returns
+    -------
+    rgb : np.ndarray [shape=(H, W, 3), dtype=uint8]
+    depth : np.ndarray [shape=(H, W)]
+        The nearer of the body and the floor.
+    """
+    uncovered = cv2.cvtColor(255 - rgba[..., 3], cv2.COLOR_GRAY2RGB)
+    rgb = cv2.add(cv2.cvtColor(rgba, cv2.COLOR_RGBA2RGB),
+                  cv2.multiply(floor_rgb, uncovered, scale=1 / 255))
+    under_floor = (depth > 0) & (floor_depth > 0) & (floor_depth < depth)
+    np.copyto(rgb, floor_rgb, where=under_floor[..., None])
+    np.copyto(depth, floor_depth, where=under_floor | (depth == 0))
+    return rgb, depth

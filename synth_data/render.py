@@ -52,6 +52,10 @@ drawn and lit in the order they were added (:func:`synth_data.gl_scene.ranked_no
 floor, key light, fill light, camera, skin, markers), not in the order of their memory
 addresses.
 
+A motion-blurred frame (:mod:`synth_data.realism`) renders the body pass once per
+sub-frame inside one crop holding them all, and averages the composited passes in
+linear light; its depth is that of the frame's own instant.
+
 Visibility is read from the rendered depth (:func:`marker_visibility`): a marker is
 visible when its centre projects inside the image and the depth buffer at that pixel is
 no nearer than the marker's front surface (minus ``DEPTH_TOLERANCE_M``) -- so
@@ -66,7 +70,6 @@ from __future__ import annotations
 import itertools
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from synth_data.body_mesh import (
@@ -77,7 +80,13 @@ from synth_data.body_mesh import (
     tangent_extent,
 )
 from synth_data.errors import InputError
-from synth_data.gl_scene import import_pyrender, light_pose, ranked_node, skin_material
+from synth_data.gl_scene import (
+    composite,
+    import_pyrender,
+    light_pose,
+    ranked_node,
+    skin_material,
+)
 from synth_data.rig import gl_intrinsics, gl_pose
 
 BACKGROUND_RGB = (0.80, 0.82, 0.86)
@@ -232,12 +241,14 @@ class CameraRenderer:
             self.scene.bg_color = (0.0, 0.0, 0.0, 0.0)
 
     def render(self, poses, *, dropped=None):
-        """Render one frame.
+        """Render one frame, instantaneous or exposed over sub-frame poses.
 
         Parameters
         ----------
-        poses : np.ndarray [shape=(G, 4, 4)]
-            World pose of every geom.
+        poses : np.ndarray [shape=(G, 4, 4) or (S, G, 4, 4)]
+            World pose of every geom; with ``S`` sub-frames (an odd number, evenly spaced
+            over the exposure), the body's passes are averaged in linear light (motion
+            blur, :mod:`synth_data.realism`) inside one crop holding them all.
         dropped : np.ndarray [shape=(M,)], optional
             Markers drawn as body in this frame.
 
@@ -245,30 +256,39 @@ class CameraRenderer:
         -------
         rgb : np.ndarray [shape=(H, W, 3), dtype=uint8]
         depth : np.ndarray [shape=(H, W)]
-            Distance along the optical axis (m); 0 where nothing was drawn.
+            Distance along the optical axis (m) at the frame's own (middle) instant; 0
+            where nothing was drawn.
         """
-        poses = np.asarray(poses)
+        exposure = np.asarray(poses)
+        exposure = exposure.reshape(-1, *exposure.shape[-3:])
         floor_rgb, floor_depth = self._backdrop
         rgb, depth = floor_rgb.copy(), floor_depth.copy()
-        box = self.body_box(poses) if self.crop else (0, 0, *self.size)
+        box = self.body_box(exposure) if self.crop else (0, 0, *self.size)
         if box is None:
             return rgb, depth  # the body is wholly outside this camera's view
+        x0, y0, w, h = self._crop(box)
+        window = np.s_[y0:y0 + h, x0:x0 + w]
+        passes = [composite(*self._body_pass(sub, dropped, (x0, y0, w, h)),
+                            floor_rgb[window], floor_depth[window]) for sub in exposure]
+        rgb[window] = passes[0][0] if len(passes) == 1 else _linear_mean([p[0] for p in passes])
+        depth[window] = passes[len(passes) // 2][1]
+        return rgb, depth
+
+    def _body_pass(self, poses, dropped, crop):
+        """The body alone over a transparent background, rendered in ``crop``."""
         meshes = self._body_meshes(poses, dropped)
         if not self.body_nodes:
             self.body_nodes = [self._add(mesh=mesh) for mesh in meshes]
         for node, mesh in zip(self.body_nodes, meshes, strict=True):
             node.mesh = mesh  # pyrender uploads the new one and frees the last
-        x0, y0, w, h = self._crop(box)
+        x0, y0, w, h = crop
         cam = self.camera_node.camera
         cam.cx, cam.cy = self._principal[0] - x0, self._principal[1] - y0
         self.renderer.viewport_width, self.renderer.viewport_height = w, h
         try:
-            body = self.renderer.render(self.scene, flags=self._pyrender.RenderFlags.RGBA)
+            return self.renderer.render(self.scene, flags=self._pyrender.RenderFlags.RGBA)
         finally:
             cam.cx, cam.cy = self._principal
-        window = np.s_[y0:y0 + h, x0:x0 + w]
-        rgb[window], depth[window] = _composite(*body, floor_rgb[window], floor_depth[window])
-        return rgb, depth
 
     def body_box(self, poses):
         """Pixels the body's geoms can cover in the current camera.
@@ -331,32 +351,14 @@ class CameraRenderer:
         self.renderer.delete()
 
 
-def _composite(rgba, depth, floor_rgb, floor_depth):
-    """Lay the body (premultiplied by its coverage) over the backdrop.
+#: 8-bit code value -> linear light, by the shaders' 2.2 output gamma.
+_LINEAR = ((np.arange(256) / 255.0) ** 2.2).astype(np.float32)
 
-    Parameters
-    ----------
-    rgba : np.ndarray [shape=(H, W, 4), dtype=uint8]
-        The body pass, premultiplied by its coverage (alpha).
-    depth : np.ndarray [shape=(H, W)]
-        The body pass's depth (m), 0 where it drew nothing.
-    floor_rgb : np.ndarray [shape=(H, W, 3), dtype=uint8]
-    floor_depth : np.ndarray [shape=(H, W)]
-        The same pixels of the backdrop.
 
-    Returns
-    -------
-    rgb : np.ndarray [shape=(H, W, 3), dtype=uint8]
-    depth : np.ndarray [shape=(H, W)]
-        The nearer of the body and the floor.
-    """
-    uncovered = cv2.cvtColor(255 - rgba[..., 3], cv2.COLOR_GRAY2RGB)
-    rgb = cv2.add(cv2.cvtColor(rgba, cv2.COLOR_RGBA2RGB),
-                  cv2.multiply(floor_rgb, uncovered, scale=1 / 255))
-    under_floor = (depth > 0) & (floor_depth > 0) & (floor_depth < depth)
-    np.copyto(rgb, floor_rgb, where=under_floor[..., None])
-    np.copyto(depth, floor_depth, where=under_floor | (depth == 0))
-    return rgb, depth
+def _linear_mean(images):
+    """The mean of 8-bit images in linear light (an exposure's samples), 8-bit again."""
+    mean = np.mean(_LINEAR[np.stack(images)], axis=0)
+    return np.round(255.0 * mean ** (1 / 2.2)).astype(np.uint8)
 
 
 def marker_visibility(depth, camera, markers, radius_m):

@@ -41,6 +41,7 @@ from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError, UnknownNameError
 from synth_data.motion import random_motion
 from synth_data.performance import Performance
+from synth_data.realism import settings as realism_settings
 from synth_data.skeleton import Skeleton
 
 KINDS = ("take", "track")
@@ -69,6 +70,11 @@ class Preset:
         Fraction of (camera, frame, marker) marker drawings hidden (painted as body).
     noise_sigma : float
         Standard deviation of Gaussian pixel noise added to every frame (0-255 scale).
+    realism : str
+        Realism level, ``studio`` (the ideal), ``lab`` or ``field``
+        (:data:`synth_data.realism.LEVELS`): the effects below that are left negative.
+    shutter_s : float
+        Exposure time (s) of the motion blur, 0 for none; negative: the level's.
     """
 
     name: str
@@ -81,6 +87,8 @@ class Preset:
     lossless: bool = False
     marker_dropout: float = 0.0
     noise_sigma: float = 0.0
+    realism: str = "studio"
+    shutter_s: float = -1.0
 
     def __post_init__(self):
         checks = [self.duration_s > 0, self.fps > 0, self.sample_rate > 0, self.width >= 16,
@@ -90,6 +98,7 @@ class Preset:
             raise InputError(f"preset {self.name!r}: invalid values {dataclasses.asdict(self)}; "
                              "expected duration_s, fps, sample_rate > 0, width and height >= 16,"
                              " n_cameras >= 1, 0 <= marker_dropout <= 1, noise_sigma >= 0")
+        realism_settings(self)  # a known level, a shutter within a frame
 
     @property
     def n_frames(self):

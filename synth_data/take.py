@@ -55,6 +55,7 @@ import numpy as np
 import soundfile as sf
 
 import synth_data
+from synth_data import realism
 from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError, WorldError
 from synth_data.humanoid import Humanoid
@@ -201,8 +202,8 @@ def _meta(made, *, kind):
             "n_samples": int(np.asarray(made.audio).shape[0])}
 
 
-def _write_world(truth, made, preset, seed):
-    """``truth/world.json``: how the world made this take or track."""
+def _write_world(truth, made, preset, seed, effects=None):
+    """``truth/world.json``: how the world made this take or track (and its realism)."""
     card = dict(made.card or {})
     world = {"schema": WORLD_SCHEMA,
              "generator": {"package": "synth_data", "version": synth_data.__version__},
@@ -210,6 +211,8 @@ def _write_world(truth, made, preset, seed):
              "card": card.get("card", made.config.get("card")) if card else None,
              "preset": asdict(preset), "seed": int(seed), "config": made.config,
              "world": card}
+    if effects is not None:
+        world["realism"] = effects
     (truth / "world.json").write_text(json.dumps(world, indent=2, default=str) + "\n")
 
 
@@ -300,6 +303,12 @@ def write_take(performance, out, *, preset, seed, rng, force=False, workers=None
     joints, markers, poses = humanoid.kinematics(angles)
     rig = make_rig(**_rig_options(performance.rig_options, preset))
     T, M, C = len(angles), len(body.markers), len(rig)
+    effects = realism.settings(preset)
+    exposure = None  # sub-frame marker centres and geom poses of motion blur
+    if effects["shutter_s"] > 0:
+        sub = realism.subframe_angles(angles, preset.fps, effects["shutter_s"])
+        _, sub_markers, sub_poses = humanoid.kinematics(sub.reshape(-1, body.n_dof))
+        exposure = (sub_markers.reshape(T, -1, M, 3), sub_poses.reshape(T, -1, *poses.shape[1:]))
     dropped = rng.random((C, T, M)) < preset.marker_dropout
     noise_seed = np.random.SeedSequence(int(rng.integers(2**63)))
     with _atomic_dir(out, force=force) as folder:
@@ -311,7 +320,7 @@ def write_take(performance, out, *, preset, seed, rng, force=False, workers=None
             marker_geoms=[humanoid.geom_names.index(f"marker_{m.name}") for m in body.markers],
             radius_m=float(body.spec.get("marker_radius_m", 0.035)), lossless=preset.lossless,
             noise_sigma=preset.noise_sigma, dropped=dropped, seed=noise_seed, workers=workers,
-            progress=progress)
+            progress=progress, exposure=exposure)
         _check_videos(folder / "video", rig, T, lossless=preset.lossless)
         _write_audio(folder / "audio.wav", performance)
         _write_csv(folder / "segments.csv", ["figure", "genre", "start_frame", "end_frame"],
@@ -324,7 +333,7 @@ def write_take(performance, out, *, preset, seed, rng, force=False, workers=None
         _save_npz(truth / "markers2d.npz", uv=rig.project(markers), visible=visible,
                   dropped=dropped)
         _write_music_truth(truth, performance)
-        _write_world(truth, performance, preset, seed)
+        _write_world(truth, performance, preset, seed, effects)
         (truth / "keyposes.json").write_text(json.dumps(performance.keyposes, indent=2) + "\n")
         meta = _meta(performance, kind="take")
         meta.update({"fps": float(preset.fps), "n_frames": T, "size": list(rig[0].size),

@@ -10,7 +10,8 @@ rendered in the calling process.
 
 Degradations, drawn by the caller: ``dropped`` (C, T, M) marks marker drawings painted as
 body instead; ``noise_sigma`` adds Gaussian pixel noise (0-255 scale) from a per-camera
-seed. A marker is ``visible`` in a frame when
+seed; ``exposure``, sub-frame poses of motion blur (:mod:`synth_data.realism`). A
+marker is ``visible`` in a frame when
 :func:`synth_data.render.marker_visibility` shows it and its drawing was not dropped.
 
 This module offers :func:`video_name` and :func:`render_views`.
@@ -29,6 +30,7 @@ import numpy as np
 from tqdm import tqdm
 
 from synth_data.errors import WorldError
+from synth_data.realism import exposure_samples
 from synth_data.render import CameraRenderer, marker_visibility
 
 _PROGRESS_EVERY = 10
@@ -69,7 +71,7 @@ def _render_camera(job):
     q = _STATE.get("queue")
     try:
         for t in range(len(poses)):
-            rgb, depth = renderer.render(poses[t], dropped=dropped[t])
+            rgb, depth = renderer.render(_exposed(job, t), dropped=dropped[t])
             visible[t] = marker_visibility(depth, camera, job["markers"][t], job["radius_m"])
             visible[t] &= ~dropped[t]
             frame = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
@@ -86,9 +88,17 @@ def _render_camera(job):
     return visible
 
 
+def _exposed(job, t):
+    """Frame ``t``'s poses: its own, or the sub-frames its exposure needs in this camera."""
+    if job["exposure"] is None:
+        return job["poses"][t]
+    markers, poses = job["exposure"]
+    return poses[t][exposure_samples(job["camera"], markers[t])]
+
+
 def render_views(geoms, poses, markers, cameras, out_dir, *, fps, marker_geoms, radius_m,
                  lossless=False, noise_sigma=0.0, dropped=None, seed=0, workers=None,
-                 progress=True):
+                 progress=True, exposure=None):
     """Render every camera's video of a performance.
 
     Parameters
@@ -116,6 +126,11 @@ def render_views(geoms, poses, markers, cameras, out_dir, *, fps, marker_geoms, 
         Worker processes; default ``min(2, os.cpu_count(), C)``. With 1 the cameras are
         rendered in this process.
     progress : bool
+    exposure : tuple of np.ndarray, optional
+        Motion blur: marker centres (T, S, M, 3) and geom poses (T, S, G, 4, 4) at the
+        ``S`` instants of each frame's exposure (:func:`synth_data.realism.subframe_angles`);
+        each camera renders those its image speed needs
+        (:func:`synth_data.realism.exposure_samples`).
 
     Returns
     -------
@@ -130,7 +145,8 @@ def render_views(geoms, poses, markers, cameras, out_dir, *, fps, marker_geoms, 
     jobs = [{"geoms": geoms, "poses": poses, "markers": markers, "camera": cam,
              "path": out_dir / video_name(cam.name, lossless=lossless), "fps": fps,
              "marker_geoms": list(marker_geoms), "radius_m": radius_m, "lossless": lossless,
-             "noise_sigma": float(noise_sigma), "dropped": dropped[c], "noise_seed": seeds[c]}
+             "noise_sigma": float(noise_sigma), "dropped": dropped[c], "noise_seed": seeds[c],
+             "exposure": exposure}
             for c, cam in enumerate(cameras)]
     workers = min(C, workers or min(2, os.cpu_count() or 1))
     bar = tqdm(total=C * T, unit="view", desc="render", disable=not progress, leave=False)

@@ -1,0 +1,124 @@
+"""The studio's realism levels (issue 13): how far the films are from the ideal.
+
+``studio`` is today's ideal; ``lab`` and ``field`` turn effects on. Every effect is its
+own preset field, so that ``--set`` and compare configs can sweep one alone; a field
+left at its "from the level" value takes the level's (:func:`settings`). So far:
+
+- **Motion blur** (``shutter_s``). A camera integrates light over its exposure, so a
+  moving marker draws a streak. The exposure, centred on the frame's instant, is
+  sampled at :data:`MAX_SUBFRAMES` instants (:func:`subframe_angles`: the joint angles
+  between frames by a cubic spline, ``scipy.interpolate.CubicSpline``); for each camera
+  and frame, only as many of them are rendered as the fastest marker's image path over
+  the exposure needs for one sample every ``blur_step_px`` pixels
+  (:func:`exposure_samples`; nested sets that all hold the frame's own instant). The
+  body layer alone is rendered per sample and the samples are averaged in linear light
+  (:meth:`synth_data.render.CameraRenderer.render`), the accumulation-buffer method of
+  Haeberli & Akeley (1990), "The accumulation buffer: hardware support for
+  high-quality rendering", SIGGRAPH.
+
+This module offers :data:`LEVELS`, :func:`settings`, :func:`subframe_angles` and
+:func:`exposure_samples`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from synth_data.errors import InputError
+
+#: Each level's effects; a preset field left negative takes its level's value.
+LEVELS = {
+    "studio": {"shutter_s": 0.0},
+    "lab": {"shutter_s": 1 / 60},
+    "field": {"shutter_s": 1 / 30},
+}
+#: Instants sampled over one exposure: ``2**k + 1``, so that the nested subsets of
+#: 1, 3, 5 and 9 instants are evenly spaced and all hold the exposure's centre.
+MAX_SUBFRAMES = 9
+#: Spacing (pixels) of the exposure's samples along the fastest marker's image path.
+BLUR_STEP_PX = 2.0
+
+
+def settings(preset):
+    """The realism effects of a preset: its level's, overridden by its own fields.
+
+    Parameters
+    ----------
+    preset : synth_data.scenarios.Preset
+
+    Returns
+    -------
+    dict
+        ``realism`` (the level) and ``shutter_s``; recorded in ``truth/world.json``.
+
+    Raises
+    ------
+    InputError
+        An unknown level, or a shutter longer than a frame.
+    """
+    if preset.realism not in LEVELS:
+        raise InputError(f"preset field realism={preset.realism!r}: expected one of "
+                         f"{', '.join(LEVELS)}")
+    level = LEVELS[preset.realism]
+    shutter = level["shutter_s"] if preset.shutter_s < 0 else float(preset.shutter_s)
+    if shutter > 1.0 / preset.fps:
+        raise InputError(f"preset field shutter_s={shutter}: expected at most one frame "
+                         f"(1 / fps = {1.0 / preset.fps:.4f} s)")
+    return {"realism": preset.realism, "shutter_s": shutter}
+
+
+def subframe_angles(angles, fps, shutter_s):
+    """Joint angles at :data:`MAX_SUBFRAMES` instants over each frame's exposure.
+
+    Parameters
+    ----------
+    angles : np.ndarray [shape=(T, n_dof)]
+        At the frame instants ``t / fps``.
+    fps : float
+    shutter_s : float
+        Exposure time, centred on each frame's instant (> 0).
+
+    Returns
+    -------
+    np.ndarray [shape=(T, MAX_SUBFRAMES, n_dof)]
+        A not-a-knot cubic spline through the frames (exact at the frame instants),
+        held at the first and last frame beyond the take's ends.
+    """
+    angles = np.asarray(angles, dtype=float)
+    T = len(angles)
+    offsets = np.linspace(-0.5, 0.5, MAX_SUBFRAMES) * shutter_s * fps  # in frames
+    times = np.clip(np.arange(T)[:, None] + offsets, 0, T - 1)
+    if T < 2:
+        return np.broadcast_to(angles[:, None], (T, MAX_SUBFRAMES, angles.shape[1])).copy()
+    from scipy.interpolate import CubicSpline  # here: scenarios imports this module
+
+    sub = CubicSpline(np.arange(T), angles, axis=0)(times)
+    sub[:, MAX_SUBFRAMES // 2] = angles  # the frame's own instant, exactly
+    return sub
+
+
+def exposure_samples(camera, markers, step_px=BLUR_STEP_PX):
+    """Which of an exposure's instants to render for one camera and frame.
+
+    Parameters
+    ----------
+    camera : synth_data.rig.Camera
+    markers : np.ndarray [shape=(MAX_SUBFRAMES, M, 3)]
+        Marker centres at the exposure's instants (m).
+    step_px : float
+        Wanted spacing of the samples along the fastest marker's image path.
+
+    Returns
+    -------
+    np.ndarray [shape=(n,), dtype=int]
+        Indices of the fewest of 1, 3, 5 or 9 evenly spaced instants (the centre always
+        among them) whose ``n - 1`` steps cover the longest marker image path over the
+        exposure in steps of about ``step_px`` (9 at most).
+    """
+    uv = camera.project(markers)
+    steps = np.nan_to_num(np.linalg.norm(np.diff(uv, axis=0), axis=-1))  # behind: no path
+    needed = round(float(steps.sum(axis=0).max(initial=0.0)) / step_px)  # steps of the path
+    n = next((k for k in (1, 3, 5) if k - 1 >= needed), MAX_SUBFRAMES)
+    if n == 1:
+        return np.array([MAX_SUBFRAMES // 2])
+    return np.arange(0, MAX_SUBFRAMES, (MAX_SUBFRAMES - 1) // (n - 1))
