@@ -15,9 +15,17 @@ left at its "from the level" value takes the level's (:func:`settings`). So far:
   (:meth:`synth_data.render.CameraRenderer.render`), the accumulation-buffer method of
   Haeberli & Akeley (1990), "The accumulation buffer: hardware support for
   high-quality rendering", SIGGRAPH.
+- **Sensor noise** (``full_well_e``, ``read_noise_e``). Noise is added in linear light,
+  before the gamma, in electrons: a pixel's code value sets its mean charge (the full
+  well at white), shot noise has the charge's variance and read noise a constant one
+  (the photon-transfer model, Janesick 2007, "Photon transfer", SPIE), both drawn as
+  one Gaussian (:func:`sensor_noise`; Poisson is Gaussian at these charges).
+- **Codec** (``bitrate_mbps``). H.264 (libx264) at a constant average bitrate through
+  the ffmpeg that imageio-ffmpeg ships, in place of OpenCV's ``mp4v``
+  (:mod:`synth_data.videos`).
 
-This module offers :data:`LEVELS`, :func:`settings`, :func:`subframe_angles` and
-:func:`exposure_samples`.
+This module offers :data:`LEVELS`, :func:`settings`, :func:`subframe_angles`,
+:func:`exposure_samples` and :func:`sensor_noise`.
 """
 
 from __future__ import annotations
@@ -27,11 +35,17 @@ import numpy as np
 from synth_data.errors import InputError
 
 #: Each level's effects; a preset field left negative takes its level's value.
+#: ``full_well_e`` 0 means no sensor noise, ``bitrate_mbps`` 0 the ``mp4v`` codec.
 LEVELS = {
-    "studio": {"shutter_s": 0.0},
-    "lab": {"shutter_s": 1 / 60},
-    "field": {"shutter_s": 1 / 30},
+    "studio": {"shutter_s": 0.0, "full_well_e": 0.0, "read_noise_e": 0.0, "bitrate_mbps": 0.0},
+    "lab": {"shutter_s": 1 / 60, "full_well_e": 6000.0, "read_noise_e": 8.0,
+            "bitrate_mbps": 4.0},
+    "field": {"shutter_s": 1 / 30, "full_well_e": 2500.0, "read_noise_e": 15.0,
+              "bitrate_mbps": 2.0},
 }
+#: 8-bit code value -> linear light, and 16-bit linear light -> 8-bit code (gamma 2.2).
+_LINEAR = ((np.arange(256) / 255.0) ** 2.2).astype(np.float32)
+_ENCODE = np.round(255.0 * (np.arange(65536) / 65535.0) ** (1 / 2.2)).astype(np.uint8)
 #: Instants sampled over one exposure: ``2**k + 1``, so that the nested subsets of
 #: 1, 3, 5 and 9 instants are evenly spaced and all hold the exposure's centre.
 MAX_SUBFRAMES = 9
@@ -49,7 +63,8 @@ def settings(preset):
     Returns
     -------
     dict
-        ``realism`` (the level) and ``shutter_s``; recorded in ``truth/world.json``.
+        ``realism`` (the level) and every effect of :data:`LEVELS`; recorded in
+        ``truth/world.json``.
 
     Raises
     ------
@@ -59,12 +74,15 @@ def settings(preset):
     if preset.realism not in LEVELS:
         raise InputError(f"preset field realism={preset.realism!r}: expected one of "
                          f"{', '.join(LEVELS)}")
-    level = LEVELS[preset.realism]
-    shutter = level["shutter_s"] if preset.shutter_s < 0 else float(preset.shutter_s)
-    if shutter > 1.0 / preset.fps:
-        raise InputError(f"preset field shutter_s={shutter}: expected at most one frame "
-                         f"(1 / fps = {1.0 / preset.fps:.4f} s)")
-    return {"realism": preset.realism, "shutter_s": shutter}
+    effects = {key: level if getattr(preset, key) < 0 else float(getattr(preset, key))
+               for key, level in LEVELS[preset.realism].items()}
+    if effects["shutter_s"] > 1.0 / preset.fps:
+        raise InputError(f"preset field shutter_s={effects['shutter_s']}: expected at most "
+                         f"one frame (1 / fps = {1.0 / preset.fps:.4f} s)")
+    if 0 < effects["full_well_e"] < 100:
+        raise InputError(f"preset field full_well_e={effects['full_well_e']}: expected 0 "
+                         "(no sensor noise) or at least 100 electrons")
+    return {"realism": preset.realism, **effects}
 
 
 def subframe_angles(angles, fps, shutter_s):
@@ -122,3 +140,27 @@ def exposure_samples(camera, markers, step_px=BLUR_STEP_PX):
     if n == 1:
         return np.array([MAX_SUBFRAMES // 2])
     return np.arange(0, MAX_SUBFRAMES, (MAX_SUBFRAMES - 1) // (n - 1))
+
+
+def sensor_noise(rgb, rng, *, full_well_e, read_noise_e):
+    """Shot and read noise of an image sensor, added before the gamma.
+
+    Parameters
+    ----------
+    rgb : np.ndarray [shape=(H, W, C), dtype=uint8]
+        The noiseless frame (gamma 2.2 code values).
+    rng : np.random.Generator
+    full_well_e : float
+        Charge of a white pixel (electrons); shot noise is relatively larger below it.
+    read_noise_e : float
+        Standard deviation of the read noise (electrons).
+
+    Returns
+    -------
+    np.ndarray [shape=(H, W, C), dtype=uint8]
+    """
+    charge = _LINEAR[rgb] * np.float32(full_well_e)
+    sigma = np.sqrt(charge + np.float32(read_noise_e) ** 2)
+    charge += sigma * rng.standard_normal(rgb.shape, dtype=np.float32)
+    code = np.clip(charge * np.float32(65535.0 / full_well_e), 0, 65535)
+    return _ENCODE[code.astype(np.uint16)]

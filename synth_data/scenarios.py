@@ -75,6 +75,11 @@ class Preset:
         (:data:`synth_data.realism.LEVELS`): the effects below that are left negative.
     shutter_s : float
         Exposure time (s) of the motion blur, 0 for none; negative: the level's.
+    full_well_e, read_noise_e : float
+        Sensor noise (electrons at white, read noise), full well 0 for none; negative:
+        the level's.
+    bitrate_mbps : float
+        H.264 bitrate (Mbit/s) of lossy videos, 0 for ``mp4v``; negative: the level's.
     """
 
     name: str
@@ -89,6 +94,9 @@ class Preset:
     noise_sigma: float = 0.0
     realism: str = "studio"
     shutter_s: float = -1.0
+    full_well_e: float = -1.0
+    read_noise_e: float = -1.0
+    bitrate_mbps: float = -1.0
 
     def __post_init__(self):
         checks = [self.duration_s > 0, self.fps > 0, self.sample_rate > 0, self.width >= 16,
@@ -98,7 +106,7 @@ class Preset:
             raise InputError(f"preset {self.name!r}: invalid values {dataclasses.asdict(self)}; "
                              "expected duration_s, fps, sample_rate > 0, width and height >= 16,"
                              " n_cameras >= 1, 0 <= marker_dropout <= 1, noise_sigma >= 0")
-        realism_settings(self)  # a known level, a shutter within a frame
+        realism_settings(self)  # a known level, effects in range
 
     @property
     def n_frames(self):

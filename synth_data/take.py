@@ -320,7 +320,7 @@ def write_take(performance, out, *, preset, seed, rng, force=False, workers=None
             marker_geoms=[humanoid.geom_names.index(f"marker_{m.name}") for m in body.markers],
             radius_m=float(body.spec.get("marker_radius_m", 0.035)), lossless=preset.lossless,
             noise_sigma=preset.noise_sigma, dropped=dropped, seed=noise_seed, workers=workers,
-            progress=progress, exposure=exposure)
+            progress=progress, effects=effects, exposure=exposure)
         _check_videos(folder / "video", rig, T, lossless=preset.lossless)
         _write_audio(folder / "audio.wav", performance)
         _write_csv(folder / "segments.csv", ["figure", "genre", "start_frame", "end_frame"],

@@ -10,7 +10,8 @@ rendered in the calling process.
 
 Degradations, drawn by the caller: ``dropped`` (C, T, M) marks marker drawings painted as
 body instead; ``noise_sigma`` adds Gaussian pixel noise (0-255 scale) from a per-camera
-seed; ``exposure``, sub-frame poses of motion blur (:mod:`synth_data.realism`). A
+seed; ``exposure``, sub-frame poses of motion blur, and ``effects``, sensor noise and
+H.264 (:mod:`synth_data.realism`). A
 marker is ``visible`` in a frame when
 :func:`synth_data.render.marker_visibility` shows it and its drawing was not dropped.
 
@@ -30,10 +31,13 @@ import numpy as np
 from tqdm import tqdm
 
 from synth_data.errors import WorldError
-from synth_data.realism import exposure_samples
+from synth_data.realism import exposure_samples, sensor_noise
 from synth_data.render import CameraRenderer, marker_visibility
 
 _PROGRESS_EVERY = 10
+#: libx264 options: a fast preset (a camera's hardware encoder is no slower), one thread
+#: per render worker (which is one core), deterministic output.
+X264_PARAMS = ("-preset", "veryfast", "-threads", "1")
 
 
 def video_name(camera_name, *, lossless=False):
@@ -61,11 +65,8 @@ def _render_camera(job):
         _STATE["renderer"] = renderer
     camera, poses, dropped = job["camera"], job["poses"], job["dropped"]
     rng = np.random.default_rng(job["noise_seed"])
-    fourcc = cv2.VideoWriter_fourcc(*("FFV1" if job["lossless"] else "mp4v"))
-    writer = cv2.VideoWriter(str(job["path"]), fourcc, float(job["fps"]), tuple(camera.size))
-    if not writer.isOpened():
-        raise WorldError(f"{job['path']}: OpenCV cannot open a video writer "
-                              f"({'FFV1' if job['lossless'] else 'mp4v'})")
+    writer = _VideoWriter(job["path"], camera.size, job["fps"], lossless=job["lossless"],
+                          bitrate_mbps=job["effects"].get("bitrate_mbps", 0.0))
     renderer.set_camera(camera)
     visible = np.zeros(dropped.shape, dtype=bool)
     q = _STATE.get("queue")
@@ -74,6 +75,9 @@ def _render_camera(job):
             rgb, depth = renderer.render(_exposed(job, t), dropped=dropped[t])
             visible[t] = marker_visibility(depth, camera, job["markers"][t], job["radius_m"])
             visible[t] &= ~dropped[t]
+            if job["effects"].get("full_well_e", 0.0) > 0:
+                rgb = sensor_noise(rgb, rng, full_well_e=job["effects"]["full_well_e"],
+                                   read_noise_e=job["effects"]["read_noise_e"])
             frame = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
             if job["noise_sigma"] > 0:
                 noisy = frame + rng.normal(0.0, job["noise_sigma"], frame.shape)
@@ -88,6 +92,39 @@ def _render_camera(job):
     return visible
 
 
+class _VideoWriter:
+    """One camera's video: FFV1 or mp4v by OpenCV, or H.264 by imageio-ffmpeg's ffmpeg."""
+
+    def __init__(self, path, size, fps, *, lossless, bitrate_mbps):
+        self._ffmpeg = None
+        if bitrate_mbps > 0 and not lossless:
+            import imageio_ffmpeg
+
+            self._ffmpeg = imageio_ffmpeg.write_frames(
+                str(path), tuple(size), fps=float(fps), codec="libx264",
+                bitrate=f"{bitrate_mbps:g}M", pix_fmt_in="bgr24", macro_block_size=1,
+                ffmpeg_log_level="error", output_params=list(X264_PARAMS))
+            self._ffmpeg.send(None)
+            return
+        codec = "FFV1" if lossless else "mp4v"
+        self._cv = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*codec), float(fps),
+                                   tuple(size))
+        if not self._cv.isOpened():
+            raise WorldError(f"{path}: OpenCV cannot open a video writer ({codec})")
+
+    def write(self, bgr):
+        if self._ffmpeg is not None:
+            self._ffmpeg.send(np.ascontiguousarray(bgr))
+        else:
+            self._cv.write(bgr)
+
+    def release(self):
+        if self._ffmpeg is not None:
+            self._ffmpeg.close()
+        else:
+            self._cv.release()
+
+
 def _exposed(job, t):
     """Frame ``t``'s poses: its own, or the sub-frames its exposure needs in this camera."""
     if job["exposure"] is None:
@@ -98,7 +135,7 @@ def _exposed(job, t):
 
 def render_views(geoms, poses, markers, cameras, out_dir, *, fps, marker_geoms, radius_m,
                  lossless=False, noise_sigma=0.0, dropped=None, seed=0, workers=None,
-                 progress=True, exposure=None):
+                 progress=True, effects=None, exposure=None):
     """Render every camera's video of a performance.
 
     Parameters
@@ -126,6 +163,10 @@ def render_views(geoms, poses, markers, cameras, out_dir, *, fps, marker_geoms, 
         Worker processes; default ``min(2, os.cpu_count(), C)``. With 1 the cameras are
         rendered in this process.
     progress : bool
+    effects : dict, optional
+        Realism effects (:func:`synth_data.realism.settings`): sensor noise
+        (``full_well_e``, ``read_noise_e``, drawn from the camera's noise stream) and
+        H.264 at ``bitrate_mbps`` instead of mp4v; None: neither.
     exposure : tuple of np.ndarray, optional
         Motion blur: marker centres (T, S, M, 3) and geom poses (T, S, G, 4, 4) at the
         ``S`` instants of each frame's exposure (:func:`synth_data.realism.subframe_angles`);
@@ -146,7 +187,7 @@ def render_views(geoms, poses, markers, cameras, out_dir, *, fps, marker_geoms, 
              "path": out_dir / video_name(cam.name, lossless=lossless), "fps": fps,
              "marker_geoms": list(marker_geoms), "radius_m": radius_m, "lossless": lossless,
              "noise_sigma": float(noise_sigma), "dropped": dropped[c], "noise_seed": seeds[c],
-             "exposure": exposure}
+             "exposure": exposure, "effects": dict(effects or {})}
             for c, cam in enumerate(cameras)]
     workers = min(C, workers or min(2, os.cpu_count() or 1))
     bar = tqdm(total=C * T, unit="view", desc="render", disable=not progress, leave=False)

@@ -23,7 +23,11 @@ def test_levels_set_the_shutter_and_a_field_overrides_its_level():
     assert settings(smoke)["shutter_s"] == 0.0  # studio: no blur
     assert settings(smoke.replace(realism="lab"))["shutter_s"] == pytest.approx(1 / 60)
     assert settings(smoke.replace(realism="lab", shutter_s=0.0))["shutter_s"] == 0.0
-    assert settings(smoke.replace(shutter_s=0.01)) == {"realism": "studio", "shutter_s": 0.01}
+    assert settings(smoke.replace(shutter_s=0.01)) == {
+        "realism": "studio", "shutter_s": 0.01, "full_well_e": 0.0, "read_noise_e": 0.0,
+        "bitrate_mbps": 0.0}
+    with pytest.raises(InputError, match="full_well_e=10.0"):
+        settings(smoke.replace(full_well_e=10))
     with pytest.raises(InputError, match="realism='office'"):
         smoke.replace(realism="office")
     with pytest.raises(InputError, match="shutter_s=0.05"):
@@ -112,9 +116,10 @@ def test_a_lab_take_is_blurred_and_records_its_realism(tmp_path):
                "workers": 1}
     studio = generate("random", preset="smoke", seed=4, out=tmp_path / "studio", **options)
     lab, again = (generate("random", preset="smoke", seed=4, out=tmp_path / name, realism="lab",
-                           shutter_s=1 / 30, **options) for name in ("lab", "again"))
+                           shutter_s=1 / 30, full_well_e=0, **options)
+                  for name in ("lab", "again"))  # the blur alone: no sensor noise
     world = json.loads((lab / "truth" / "world.json").read_text())
-    assert world["realism"] == {"realism": "lab", "shutter_s": pytest.approx(1 / 30)}
+    assert world["realism"]["shutter_s"] == pytest.approx(1 / 30)
     assert json.loads((studio / "truth" / "world.json").read_text())["realism"]["shutter_s"] == 0
 
     def frames(take):
@@ -128,3 +133,33 @@ def test_a_lab_take_is_blurred_and_records_its_realism(tmp_path):
     assert np.array_equal(frames(lab), frames(again))
     assert np.array_equal(np.load(lab / "truth" / "markers3d.npy"),
                           np.load(studio / "truth" / "markers3d.npy"))  # truth at the instant
+
+
+def test_sensor_noise_follows_the_photon_transfer_model_and_its_seed():
+    from synth_data.realism import sensor_noise
+
+    grey = np.full((200, 200, 3), 128, dtype=np.uint8)
+    noisy = sensor_noise(grey, np.random.default_rng(1), full_well_e=6000.0, read_noise_e=8.0)
+    again = sensor_noise(grey, np.random.default_rng(1), full_well_e=6000.0, read_noise_e=8.0)
+    assert np.array_equal(noisy, again)
+    charge = 6000.0 * (128 / 255) ** 2.2
+    expected_e = np.sqrt(charge + 8.0**2)  # shot + read, electrons
+    # through the gamma's slope at 128: d code / d charge
+    slope = 255 / 2.2 * (charge / 6000.0) ** (1 / 2.2 - 1) / 6000.0
+    assert np.std(noisy.astype(float)) == pytest.approx(expected_e * slope, rel=0.08)
+    assert abs(np.mean(noisy.astype(float)) - 128) < 0.3
+    dark = sensor_noise(np.zeros_like(grey), np.random.default_rng(2), full_well_e=6000.0,
+                        read_noise_e=8.0)
+    assert dark.min() == 0 and dark.max() > 0  # read noise lifts black, clipped at 0
+
+
+def test_a_lab_take_is_h264_at_its_bitrate(tmp_path):
+    take = generate("random", preset="smoke", seed=5, out=tmp_path / "lab", realism="lab",
+                    duration_s=0.5, width=96, height=72, n_cameras=1, progress=False,
+                    workers=1)
+    capture = cv2.VideoCapture(str(take / "video" / "cam00.mp4"))
+    fourcc = int(capture.get(cv2.CAP_PROP_FOURCC)).to_bytes(4, "little").decode().lower()
+    assert fourcc in ("avc1", "h264"), fourcc
+    assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == 15
+    world = json.loads((take / "truth" / "world.json").read_text())
+    assert world["realism"]["bitrate_mbps"] == 4.0 and world["realism"]["full_well_e"] == 6000.0
