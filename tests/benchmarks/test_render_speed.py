@@ -7,6 +7,10 @@
   thread. ``extra_info`` has ``views_per_cpu_s`` and ``cpu_ms_per_view`` (CPU time of
   the process, which stays meaningful on a shared, loaded machine) and ``load_1min``,
   the machine's load average when the case ran.
+- ``render-realism``: the same renderer on two seconds of salsa, ``studio`` (instants)
+  against ``lab`` (motion blur over a 1/60 s shutter, :mod:`synth_data.realism`); issue
+  13's target: ``lab`` at most twice ``studio``'s CPU per view. Sensor noise and H.264
+  are per-frame costs outside the renderer, not counted here.
 - ``render-workers``: six cameras x 90 frames at 640x480 through ``render_views`` with 1
   and 2 worker processes (spawn and scene set-up included), llvmpipe single-threaded
   (``LP_NUM_THREADS=0``) so that one worker is one core; target near-linear scaling.
@@ -30,6 +34,7 @@ import numpy as np
 import psutil
 import pytest
 
+from synth_data import realism, scenarios, take
 from synth_data.bodies import default_body_spec
 from synth_data.humanoid import Humanoid
 from synth_data.render import CameraRenderer
@@ -80,6 +85,50 @@ def test_views_per_second_one_renderer(benchmark, world, size, crop):
     benchmark.extra_info["load_1min"] = round(os.getloadavg()[0], 1)
     renderer.close()
     assert rgb.shape == (size[1], size[0], 3) and depth.shape == (size[1], size[0])
+
+
+@pytest.fixture(scope="module")
+def dance():
+    """Two seconds of salsa (dance-speed motion) and its lab exposure's sub-frames."""
+    made, preset, _ = scenarios._made("salsa-train", "default", 3, {"duration_s": "2"})
+    body = Skeleton(made.body_spec or default_body_spec(), source="salsa")
+    humanoid = Humanoid(body)
+    _, _, poses = humanoid.kinematics(made.angles)
+    sub = realism.subframe_angles(made.angles, preset.fps, realism.LEVELS["lab"]["shutter_s"])
+    _, sub_markers, sub_poses = humanoid.kinematics(sub.reshape(-1, body.n_dof))
+    T, M = len(poses), len(body.markers)
+    marker_geoms = [humanoid.geom_names.index(f"marker_{m.name}") for m in body.markers]
+    rig = make_rig(**take._rig_options(made.rig_options, preset))
+    return (humanoid, poses, sub_markers.reshape(T, -1, M, 3),
+            sub_poses.reshape(T, -1, *poses.shape[1:]), marker_geoms, rig[0])
+
+
+@pytest.mark.benchmark(group="render-realism")
+@pytest.mark.parametrize("level", ["studio", "lab"])
+def test_views_per_second_lab_blur(benchmark, dance, level):
+    """One renderer at 640x480 on dance motion: instants (studio) or lab's motion blur."""
+    _skip_if_disabled(benchmark)
+    humanoid, poses, sub_markers, sub_poses, marker_geoms, camera = dance
+    renderer = CameraRenderer(humanoid.geoms(), width=640, height=480, marker_geoms=marker_geoms)
+    renderer.set_camera(camera)
+    renderer.render(poses[0])
+    frame = iter(range(10**9))
+
+    def one_view():
+        t = next(frame) % len(poses)
+        if level == "studio":
+            return renderer.render(poses[t])
+        return renderer.render(sub_poses[t][realism.exposure_samples(camera, sub_markers[t])])
+
+    cpu = time.process_time()
+    rgb, _ = benchmark(one_view)
+    cpu = time.process_time() - cpu
+    views = next(frame)
+    benchmark.extra_info["views_per_cpu_s"] = round(views / cpu, 1)
+    benchmark.extra_info["cpu_ms_per_view"] = round(1000 * cpu / views, 2)
+    benchmark.extra_info["load_1min"] = round(os.getloadavg()[0], 1)
+    renderer.close()
+    assert rgb.shape == (480, 640, 3)
 
 
 @pytest.mark.benchmark(group="render-workers")
