@@ -42,6 +42,7 @@ from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError, UnknownNameError
 from synth_data.motion import random_motion
 from synth_data.performance import Performance
+from synth_data.realism import settings as realism_settings
 from synth_data.skeleton import Skeleton
 
 KINDS = ("take", "track")
@@ -74,6 +75,16 @@ class Preset:
         How the music is made (:data:`synth_data.music.REALISMS`): ``studio``
         (synthesised), ``lab`` (sampled instruments in a room, mastered) or ``field``
         (a larger room, crowd noise, MP3 coding).
+    realism : str
+        Realism level, ``studio`` (the ideal), ``lab`` or ``field``
+        (:data:`synth_data.realism.LEVELS`): the effects below that are left negative.
+    shutter_s : float
+        Exposure time (s) of the motion blur, 0 for none; negative: the level's.
+    full_well_e, read_noise_e : float
+        Sensor noise (electrons at white, read noise), full well 0 for none; negative:
+        the level's.
+    bitrate_mbps : float
+        H.264 bitrate (Mbit/s) of lossy videos, 0 for ``mp4v``; negative: the level's.
     """
 
     name: str
@@ -87,6 +98,11 @@ class Preset:
     marker_dropout: float = 0.0
     noise_sigma: float = 0.0
     music_realism: str = "studio"
+    realism: str = "studio"
+    shutter_s: float = -1.0
+    full_well_e: float = -1.0
+    read_noise_e: float = -1.0
+    bitrate_mbps: float = -1.0
 
     def __post_init__(self):
         if self.music_realism not in music.REALISMS:
@@ -102,6 +118,7 @@ class Preset:
                              "expected finite numbers: duration_s, fps, sample_rate > 0, "
                              "width and height >= 16, n_cameras >= 1, 0 <= marker_dropout "
                              "<= 1, noise_sigma >= 0")
+        realism_settings(self)  # a known level, effects in range
 
     @property
     def n_frames(self):
