@@ -8,7 +8,8 @@ own report seed, :mod:`dancebench.bench.seeds`) and whether the paper's own worl
     name = "apf-400"          # label in comparison tables (default: the file name)
 
     [world]                   # synth_data preset overrides (n_cameras, marker_dropout,
-    n_cameras = 4             # noise_sigma, width, height, lossless, music_realism)
+    n_cameras = 4             # noise_sigma, width, height, lossless, music_realism,
+                              # realism, shutter_s, full_well_e, read_noise_e, bitrate_mbps)
 
     [capture]                 # dancebench.capture.config (tracker, cameras, [apf], ...)
     [capture.apf]
@@ -169,7 +170,12 @@ RULES = {
               "width": _whole(16, 8192), "height": _whole(16, 8192),
               "lossless": (lambda v: isinstance(v, bool), "true or false"),
               "music_realism": (lambda v: v in ("studio", "lab", "field"),
-                                "'studio', 'lab' or 'field' (the world's music)")},
+                                "'studio', 'lab' or 'field' (the world's music)"),
+              "realism": (lambda v: v in ("studio", "lab", "field"),
+                          "'studio', 'lab' or 'field' (the world's cameras)"),
+              # each camera effect on its own; negative: the realism level's value
+              "shutter_s": _ANY, "full_well_e": _ANY, "read_noise_e": _ANY,
+              "bitrate_mbps": _ANY},
     "audio": {"n_states": _whole(1), "n_iter": _whole(1),
               "window_s": _real(lambda v: v > 0, "a finite number > 0 (s)"),
               "hop_s": _real(lambda v: v > 0, "a finite number > 0 (s)"),
