@@ -8,7 +8,6 @@ from dancebench.audio import NOISE_Z, analyze
 from dancebench.audio.beats import beat_presence, beat_tempo_curve, track_beats
 from dancebench.audio.harmony import bass_chroma, chord_novelty, harmonic_period
 from dancebench.audio.onsets import spectral_flux, validate_samples
-from dancebench.audio.peers import librosa_beats
 from dancebench.audio.pulse import pulse_evidence
 from dancebench.audio.tempo import (
     parabolic_offset,
@@ -17,6 +16,7 @@ from dancebench.audio.tempo import (
     tempo_grid,
 )
 from dancebench.errors import InputError
+from dancebench.plugins.beats import librosa_beats
 
 SR = 16000
 #: A click train's global tempo must be within this relative error.
@@ -163,8 +163,6 @@ def test_same_input_same_output():
 
 def test_librosa_side_by_side():
     audio, beats = click_train(lambda t: 185, 10.0)
-    result = analyze(audio, SR, compare=True)
-    assert set(result.librosa) == {"beats", "tempo_bpm", "seconds"}
     times, bpm, seconds = librosa_beats(audio, SR)
     assert bpm is not None and seconds >= 0 and len(times) > 0
 

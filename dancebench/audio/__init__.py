@@ -8,7 +8,6 @@ The audio half of Ofli et al. (ICASSP 2008). Modules:
 - :mod:`~dancebench.audio.pulse` -- whether there is a beat at all (surrogate test);
 - :mod:`~dancebench.audio.beats` -- pulse-train phase and tempo-following beats;
 - :mod:`~dancebench.audio.levels` -- the metrical level of the beat, per stretch of music;
-- :mod:`~dancebench.audio.peers` -- peer trackers (librosa) for the side-by-side tables;
 - :mod:`~dancebench.audio.harmony` -- chord changes in the bass: every how many beats
   the harmony changes;
 - :mod:`~dancebench.audio.genre` -- 39-D MFCC features and the per-genre HMM classifier
@@ -50,7 +49,6 @@ from dancebench.audio.beats import beat_presence, beat_tempo_curve
 from dancebench.audio.harmony import bass_chroma, chord_novelty, harmonic_period
 from dancebench.audio.levels import choose_level
 from dancebench.audio.onsets import spectral_flux, validate_samples
-from dancebench.audio.peers import librosa_beats
 from dancebench.audio.pulse import pulse_evidence
 from dancebench.audio.tempo import global_tempo, tempo_curves
 from dancebench.errors import InputError
@@ -95,9 +93,6 @@ class AudioAnalysis:
         Every how many beats the bass harmony changes
         (:func:`~dancebench.audio.harmony.harmonic_period`); ``None`` without evidence
         (a drone, no beats, too few of them).
-    librosa : dict or None
-        With ``compare=True``: ``beats``, ``tempo_bpm`` and ``seconds`` of
-        :func:`~dancebench.audio.peers.librosa_beats` on the same samples.
     """
 
     envelope: np.ndarray
@@ -112,10 +107,9 @@ class AudioAnalysis:
     confidence: float = 0.0
     presence: float = 0.0
     harmonic_period: int | None = None
-    librosa: dict | None = None
 
 
-def analyze(samples, sr, *, bpm_min=60.0, bpm_max=200.0, compare=False, onset_options=None,
+def analyze(samples, sr, *, bpm_min=60.0, bpm_max=200.0, onset_options=None,
             tempo_options=None, beat_options=None):
     """Onset envelope, global and local tempo and beats of a mono clip.
 
@@ -127,8 +121,6 @@ def analyze(samples, sr, *, bpm_min=60.0, bpm_max=200.0, compare=False, onset_op
         Sample rate in Hz.
     bpm_min, bpm_max : float
         Tempo range in BPM.
-    compare : bool
-        Also run librosa's beat tracker on the same samples.
     onset_options, tempo_options, beat_options : dict or None
         Keyword options of :func:`~dancebench.audio.onsets.spectral_flux`,
         :func:`~dancebench.audio.tempo.tempo_curves` and
@@ -183,7 +175,4 @@ def analyze(samples, sr, *, bpm_min=60.0, bpm_max=200.0, compare=False, onset_op
     result = AudioAnalysis(envelope, frame_rate, beats, bpm, curve, window_curve, duration,
                            seconds, reason, confidence,
                            beat_presence(envelope, frame_rate, beats), period)
-    if compare:
-        lib_beats, lib_bpm, lib_seconds = librosa_beats(samples, sr)
-        result.librosa = {"beats": lib_beats, "tempo_bpm": lib_bpm, "seconds": lib_seconds}
     return result

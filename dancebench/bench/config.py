@@ -14,6 +14,10 @@ own report seed, :mod:`dancebench.bench.seeds`) and whether the paper's own worl
     [capture.apf]
     n_particles = 400
 
+    [capture.plugins.mytracker]          # a tracker plugin in any language
+    command = "mytracker {take} {out}"   # (dancebench.plugins.registry; also
+    timeout_s = 600                      # [audio.plugins.NAME] for a beat tracker)
+
     [audio]                   # dancebench.audio.genre.GenreClassifier keywords
     n_states = 6              # (n_states, n_iter, window_s, hop_s, smoothing, reject_llr,
                               # reject_share, reject_occupancy, reject_occupancy_copies,
@@ -131,11 +135,16 @@ class BenchConfig:
     capture: CaptureConfig = field(default_factory=CaptureConfig)
     audio: dict = field(default_factory=dict)
     motion: dict = field(default_factory=dict)
+    #: command-template plugins (:func:`dancebench.plugins.registry.command_specs`)
+    plugins: tuple = ()
 
     def to_dict(self):
         """Plain data of every setting (what the config hash covers)."""
-        return {"world": dict(sorted(self.world.items())), "capture": self.capture.to_dict(),
-                "audio": self.audio, "motion": self.motion}
+        out = {"world": dict(sorted(self.world.items())), "capture": self.capture.to_dict(),
+               "audio": self.audio, "motion": self.motion}
+        if self.plugins:  # absent when none, so that older configs keep their hash
+            out["plugins"] = [p.to_dict() for p in self.plugins]
+        return out
 
     @property
     def hash(self):
@@ -198,6 +207,7 @@ def bench_config_from_dict(data, *, source="config", name=None):
     any stage runs, naming the file, the table and the key.
     """
     known = {"name", "world", "capture", "audio", "motion"}
+    data, plugins = _split_plugins(data, source)
     unknown = sorted(set(data) - known)
     if unknown:
         raise InputError(f"{source}: unknown tables or keys {unknown}; known: {sorted(known)}")
@@ -232,7 +242,23 @@ def bench_config_from_dict(data, *, source="config", name=None):
     capture = config_from_dict(data.get("capture", {}), source=f"{source} [capture]")
     return BenchConfig(name=data.get("name", name or "default"),
                        world=dict(data.get("world", {})), capture=capture,
-                       audio=dict(data.get("audio", {})), motion=dict(motion))
+                       audio=dict(data.get("audio", {})), motion=dict(motion),
+                       plugins=tuple(plugins))
+
+
+def _split_plugins(data, source):
+    """``data`` without the ``plugins`` sub-tables of [capture] and [audio], and their specs."""
+    from dancebench.plugins.registry import COMMAND_TABLES, command_specs
+
+    data, tables = dict(data), {}
+    for table in COMMAND_TABLES:
+        if isinstance(data.get(table), dict) and "plugins" in data[table]:
+            data[table] = dict(data[table])
+            tables[table] = data[table].pop("plugins")
+            if not isinstance(tables[table], dict):
+                raise InputError(f"{source} [{table}.plugins]: expected tables "
+                                 f"[{table}.plugins.NAME], got {short_repr(tables[table])}")
+    return data, command_specs(tables, source=source)
 
 
 def load_bench_config(path):

@@ -12,9 +12,12 @@ own card beside them. Stages, each cached under a key of its inputs and settings
    angles and *detected* beats (never the truth), the genre HMMs also from the genre
    training music, labelled by the genre its scenario was made for;
 4. ``audio`` -- the test takes' and tracks' audio: onsets, tempo, beats, genre windows
-   with the trained model, and librosa's beat tracker beside;
-5. ``synthesize`` -- the avatar dances to each music track;
-6. ``score`` -- every output against the world's truth (:mod:`dancebench.bench.scoring`).
+   with the trained model;
+5. ``plugins`` -- every installed tracker and beat tracker plugin (the field's peers
+   among them: aniposelib, librosa, essentia) on the same recordings
+   (:mod:`dancebench.bench.plugin_units`);
+6. ``synthesize`` -- the avatar dances to each music track;
+7. ``score`` -- every output against the world's truth (:mod:`dancebench.bench.scoring`).
 
 A stage runs at once for every world: the units of all worlds go to the executor
 together (a local process pool, or Dask), so the cores stay busy while one world trains.
@@ -39,6 +42,7 @@ from pathlib import Path
 from dancebench.bench import units as stage_units
 from dancebench.bench.cache import StageCache, stage_key
 from dancebench.bench.config import MUSIC, BenchConfig, get_bench_preset
+from dancebench.bench.plugin_units import plan, plugin_jobs, plugin_unit
 from dancebench.bench.report import StageMonitor
 from dancebench.bench.seeds import check_report_seeds
 from dancebench.errors import InputError
@@ -83,10 +87,12 @@ class Pipeline:
     fresh : bool
         Ignore cached stage outputs.
     executor : dancebench.bench.executor.Executor
+    plugins : collection of str, optional
+        Run only these plugins (also those not run by default); default: every one.
     """
 
     def __init__(self, preset, worlds, *, config=None, cache_root=".cache/bench", fresh=False,
-                 executor):
+                 executor, plugins=None):
         self.preset = get_bench_preset(preset)
         self.worlds = list(worlds)
         if not self.worlds or len({w.label for w in self.worlds}) != len(self.worlds):
@@ -99,6 +105,8 @@ class Pipeline:
         self.timings = {}
         self.keys = {}  # (stage, world label, subject) -> cache key
         self.reused = {}  # stage -> units reused / units
+        self.only_plugins = None if plugins is None else set(plugins)
+        self.skipped_plugins = {}  # plugin name -> why it did not run
 
     def _map(self, stage, fn, subjects, units, *, waves=None):
         """Run a stage's units; ``subjects`` are ``(world label, subject)`` pairs.
@@ -212,6 +220,27 @@ class Pipeline:
                                   str(models[label])))
         return self._map("audio", stage_units.audio_unit, subjects, units)
 
+    def plugins(self, recordings):
+        """Run every plugin on every world; returns ``{label: {name: (stage, entry)}}``.
+
+        Trackers run on the test takes from the APF capture's detections, beat trackers
+        on the audio the audio stage analysed.
+        """
+        specs, self.skipped_plugins = plan(self.config.plugins, self.only_plugins)
+        cache = StageCache(self.cache_root)
+        subjects, units = [], []
+        for world in self.worlds:
+            for spec in specs:
+                jobs, inputs = plugin_jobs(spec, self.preset, self.keys, world.label,
+                                           recordings[world.label], cache)
+                key = stage_key("plugins", plugin=spec.to_dict(), inputs=inputs)
+                subjects.append((world.label, spec.name))
+                units.append((self.cache_root, self.fresh, key, spec.to_dict(), jobs))
+        stage = {spec.name: spec.stage for spec in specs}
+        entries = self._map("plugins", plugin_unit, subjects, units) if units else {}
+        return {w.label: {name: (stage[name], e) for name, e in entries.get(w.label, {}).items()}
+                for w in self.worlds}
+
     def synthesize(self, recordings, models):
         """Dance to every music track; returns ``{label: {scenario: dir}}``."""
         switch = self.config.motion.get("switch", "beat")
@@ -260,7 +289,8 @@ def bench_worlds(preset, seeds, *, paper=None, dev=False):
 
 
 def run_bench(preset, seeds, out, *, config=None, cache_root=".cache/bench", fresh=False,
-              executor, say=print, paper=None, dev=False, force=False, against=None):
+              executor, say=print, paper=None, dev=False, force=False, against=None,
+              plugins=None):
     """Run the whole pipeline on every world and write the report into ``out``.
 
     Parameters
@@ -286,6 +316,8 @@ def run_bench(preset, seeds, out, *, config=None, cache_root=".cache/bench", fre
     against : path-like, optional
         Run whose metrics the summary's change line compares with (default: the newest
         other run of the preset beside ``out``).
+    plugins : collection of str, optional
+        Run only these plugins (:class:`Pipeline`); default: every installed one.
 
     Returns
     -------
@@ -294,29 +326,31 @@ def run_bench(preset, seeds, out, *, config=None, cache_root=".cache/bench", fre
     """
     worlds = bench_worlds(preset, seeds, paper=paper, dev=dev)
     pipe = Pipeline(preset, worlds, config=config, cache_root=cache_root, fresh=fresh,
-                    executor=executor)
+                    executor=executor, plugins=plugins)
     target = OutputDir(out, force=force, what="bench report", inputs=[cache_root])
     began = time.perf_counter()
     names = ", ".join(w.label for w in worlds)
-    say(f"bench {pipe.preset.name}, worlds {names}: 1/6 generating the worlds")
+    say(f"bench {pipe.preset.name}, worlds {names}: 1/7 generating the worlds")
     recordings = pipe.generate()
-    say("2/6 capturing the takes from their videos")
+    say("2/7 capturing the takes from their videos")
     captures = pipe.capture(recordings)
-    say("3/6 training figure and genre models on the captured training takes")
+    say("3/7 training figure and genre models on the captured training takes")
     models = pipe.train(recordings, captures)
-    say("4/6 analysing the audio")
+    say("4/7 analysing the audio")
     audio = pipe.audio(recordings, models)
-    say("5/6 synthesising dances to the music tracks")
+    say("5/7 running the plugins (trackers and beat trackers beside ours)")
+    plugins = pipe.plugins(recordings)
+    say("6/7 synthesising dances to the music tracks")
     synths = pipe.synthesize(recordings, models)
-    say("6/6 scoring")
+    say("7/7 scoring")
     with target as build:
-        _report(pipe, build, recordings, captures, models, audio, synths, began=began, dev=dev,
-                against=against)
+        _report(pipe, build, recordings, captures, models, audio, synths, plugins, began=began,
+                dev=dev, against=against)
         metrics = json.loads((build / "metrics.json").read_text())["metrics"]
     return metrics
 
 
-def _report(pipe, out, recordings, captures, models, audio, synths, *, began, dev,
+def _report(pipe, out, recordings, captures, models, audio, synths, plugins, *, began, dev,
             against=None):
     """Score every world (on the executor) into ``out`` and write the report there."""
     from dancebench.bench.report import environment, write_bench_report
@@ -326,7 +360,7 @@ def _report(pipe, out, recordings, captures, models, audio, synths, *, began, de
         w, rec = world.label, recordings[world.label]
         units.append((str(out / "worlds" / w), {s: rec[s] for s in pipe.preset.takes},
                       {s: rec[s] for s in pipe.preset.tracks}, rec, captures[w], models[w],
-                      audio[w], synths[w]))
+                      audio[w], synths[w], plugins[w]))
     monitor = StageMonitor()
     with monitor:
         scored = pipe.executor.map(stage_units.score_unit, units, desc="score", first_alone=True)
@@ -338,6 +372,8 @@ def _report(pipe, out, recordings, captures, models, audio, synths, *, began, de
             "wall_s_total": round(time.perf_counter() - began, 1),
             "cpu_s_total": round(sum(m.cpu_s for m in pipe.timings.values()), 1),
             "peak_mb": round(max(m.peak_mb for m in pipe.timings.values())),
+            "plugins": {"run": sorted({n for p in plugins.values() for n in p}),
+                        "skipped": pipe.skipped_plugins},
             "stages": {name: {"wall_s": round(m.wall_s, 1), "cpu_s": round(m.cpu_s, 1),
                               "peak_mb": round(m.peak_mb),
                               "reused": pipe.reused.get(name, "-")}

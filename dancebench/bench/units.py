@@ -9,14 +9,12 @@ them over the worlds.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from dancebench.audio import analyze
 from dancebench.audio.outputs import analyze_file
-from dancebench.audio.peers import librosa_beats, librosa_summary
 from dancebench.bench import scoring
 from dancebench.bench.cache import StageCache
 from dancebench.capture.run import capture_take
@@ -73,16 +71,14 @@ def train_unit(args):
 
 
 def audio_unit(args):
-    """One recording analysed (ours and librosa's beats; genre with the model)."""
+    """One recording analysed (our beats; genre with the model)."""
     cache_root, fresh, key, audio_path, model = args
 
     def build(d):
         # Warm the compiled kernels (numba) so the speed figures exclude compilation.
         warm = np.random.default_rng(0).normal(size=4 * 16000) * 0.1
         analyze(warm, 16000)
-        librosa_beats(warm, 16000)
         analyze_file(audio_path, d, model=model)
-        (d / "librosa.json").write_text(json.dumps(librosa_summary(audio_path)))
 
     return run_unit(cache_root, fresh, "audio", key, build)
 
@@ -99,12 +95,12 @@ def synthesize_unit(args):
 
 def score_unit(args):
     """Score one world into its report folder; returns ``(metrics, speed, sections)``."""
-    out, takes, tracks, recordings, captures, model, audio, synths = args
+    out, takes, tracks, recordings, captures, model, audio, synths, plugins = args
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     metrics, speed, sections = {}, {}, []
-    for m, v, s in (scoring.score_tracking(takes, captures, out),
-                    scoring.score_audio(recordings, audio, model, out),
+    for m, v, s in (scoring.score_tracking(takes, captures, out, plugins=plugins),
+                    scoring.score_audio(recordings, audio, model, out, plugins=plugins),
                     scoring.score_motion(takes, captures, model, out),
                     scoring.score_synthesis(takes, tracks, synths, model, out)):
         metrics.update(m)

@@ -14,6 +14,7 @@ import numpy as np
 
 from dancebench.audio import analyze
 from dancebench.metrics.beats import evaluate
+from dancebench.plugins.beats import librosa_beats
 from synth_data import music
 from synth_data import scenarios as registry
 from synth_data.tempo import tempo_curve
@@ -83,12 +84,12 @@ def measure(tracks, *, compare=True):
     """
     rows = []
     for track in tracks:
-        result = analyze(track["audio"], track["sr"], compare=compare)
+        result = analyze(track["audio"], track["sr"])
         runs = [("dancebench", result.beats, result.tempo_bpm, result.tempo_curve,
                  result.seconds)]
         if compare:
-            lib = result.librosa
-            runs.append(("librosa", lib["beats"], lib["tempo_bpm"], None, lib["seconds"]))
+            lib_beats, lib_bpm, lib_seconds = librosa_beats(track["audio"], track["sr"])
+            runs.append(("librosa", lib_beats, lib_bpm, None, lib_seconds))
         for tracker, beats, bpm, curve, seconds in runs:
             row = OrderedDict([("name", track["name"]), ("seed", track["seed"]),
                                ("duration_s", result.duration_s), ("tracker", tracker)])

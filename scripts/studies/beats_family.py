@@ -7,7 +7,7 @@ unless told; the world renders 40-300 BPM, so the draw may reach past the family
 of the tracks at a constant tempo and half with a slow ``drift``
 (:func:`synth_data.tempo.tempo_curve`), length uniform in 20-30 s. Each track is analysed
 by :func:`dancebench.audio.analyze` and by librosa's tracker
-(:func:`dancebench.audio.peers.librosa_beats`) and scored with
+(:func:`dancebench.plugins.beats.librosa_beats`) and scored with
 :func:`dancebench.metrics.beats.evaluate` (mir_eval). Also white noise, pink noise and
 silence clips, where the right answer is "no beat". ``--bpm-min``/``--bpm-max`` set
 the tracker's tempo range (``analyze``'s defaults unless told) for every clip; the
@@ -42,9 +42,9 @@ from collections import defaultdict
 import numpy as np
 
 from dancebench.audio import SAMPLE_RATE, analyze
-from dancebench.audio.peers import librosa_beats
 from dancebench.bench.seeds import DEV_SEEDS
 from dancebench.metrics.beats import evaluate
+from dancebench.plugins.beats import librosa_beats
 from dancebench.studies.beats import world_tracks
 from synth_data import music
 from synth_data.tempo import DRIFT_DEPTH, tempo_curve

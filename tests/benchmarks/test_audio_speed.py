@@ -10,7 +10,7 @@ import pytest
 
 from dancebench.audio import analyze
 from dancebench.audio.genre import GenreClassifier
-from dancebench.audio.peers import librosa_beats
+from dancebench.plugins.beats import librosa_beats
 from synth_data import music
 from synth_data.tempo import tempo_curve
 

@@ -10,13 +10,14 @@ import numpy as np
 
 from dancebench.audio import analyze
 from dancebench.audio.figure import plot_figure3
-from dancebench.audio.peers import librosa_summary
 from dancebench.bench import plots
 from dancebench.bench.report import Section, Table
+from dancebench.bench.scoring.plugins import plugin_error_table, plugin_outcomes
 from dancebench.io import load_audio
 from dancebench.metrics import beats as beat_metrics
 from dancebench.metrics import genre as genre_metrics
 from dancebench.metrics.truth import load_truth
+from dancebench.plugins.beats import librosa_summary
 
 
 def _read_rows(path):
@@ -25,16 +26,7 @@ def _read_rows(path):
         return list(csv.DictReader(f))
 
 
-def _librosa_result(analysis_dir, audio_path):
-    """The bench's stored ``librosa.json`` beside an analysis, else librosa run now."""
-    path = Path(analysis_dir) / "librosa.json"
-    if path.exists():
-        return json.loads(path.read_text())
-
-    return librosa_summary(audio_path)
-
-
-def audio_scores(recording, analysis_dir, *, known_genres=None):
+def audio_scores(recording, analysis_dir, *, known_genres=None, peers=None):
     """Scores of one ``analyze-audio`` output against a take's or track's truth.
 
     Parameters
@@ -45,24 +37,30 @@ def audio_scores(recording, analysis_dir, *, known_genres=None):
         What ``dancebench analyze-audio`` wrote.
     known_genres : collection of str, optional
         Genres of the classifier, for the genre scores (with ``genre.csv``).
+    peers : dict, optional
+        ``{name: {"beats", "tempo_bpm", "seconds"}}`` of beat-tracker plugins on the same
+        audio (the bench's plugin stage); default: librosa's, run now.
 
     Returns
     -------
     scores : dict
-        ``ours`` and ``librosa`` beat and tempo scores (:func:`dancebench.metrics.beats.
-        evaluate`), ``genre`` scores when ``genre.csv`` exists, ``speed`` (times real
-        time of both), and the parsed ``curve`` and ``windows``.
+        ``ours`` and each peer's beat and tempo scores under its name
+        (:func:`dancebench.metrics.beats.evaluate`), ``peers`` (their names), ``genre``
+        scores when ``genre.csv`` exists, ``speed`` (times real time of each), and the
+        parsed ``curve`` and ``windows``.
     """
     d = Path(analysis_dir)
     truth = load_truth(recording)
     info = json.loads((d / "analysis.json").read_text())
     ours = np.array([r["time_s"] for r in _read_rows(d / "beats.csv")], dtype=float)
     curve = np.loadtxt(d / "tempo.csv", delimiter=",", skiprows=1, ndmin=2).reshape(-1, 2)
-    lib = _librosa_result(d, Path(recording) / "audio.wav")
-    out = {"curve": curve, "windows": [], "speed": {}, "truth": truth}
-    for who, beats, bpm, est_curve, seconds in (
-            ("ours", ours, info["tempo_bpm"], curve if len(curve) else None, info["seconds"]),
-            ("librosa", np.asarray(lib["beats"]), lib["tempo_bpm"], None, lib["seconds"])):
+    if peers is None:
+        peers = {"librosa": librosa_summary(Path(recording) / "audio.wav")}
+    out = {"curve": curve, "windows": [], "speed": {}, "truth": truth, "peers": list(peers)}
+    runs = [("ours", ours, info["tempo_bpm"], curve if len(curve) else None, info["seconds"])]
+    runs += [(name, np.asarray(p["beats"], dtype=float), p["tempo_bpm"], None, p["seconds"])
+             for name, p in peers.items()]
+    for who, beats, bpm, est_curve, seconds in runs:
         out[who] = beat_metrics.evaluate(truth["beats"][:, 0], beats, truth["tempo"],
                                          estimated_bpm=bpm, estimated_curve=est_curve)
         out["speed"][who] = info["duration_s"] / max(seconds, 1e-9)
@@ -74,17 +72,21 @@ def audio_scores(recording, analysis_dir, *, known_genres=None):
     return out
 
 
-def score_audio(recordings, audio, model, out):
-    """Tempo, beats (ours and librosa's) and genre of every analysed recording."""
+def score_audio(recordings, audio, model, out, *, plugins=None):
+    """Tempo, beats (ours and every beat-tracker plugin's) and genre of every recording."""
     known = {f["genre"] for f in json.loads((Path(model) / "model.json")
                                              .read_text())["figures"].values()}
     metrics, speed, rows, genre_rows, figures = {}, {}, [], [], []
+    outcomes = plugin_outcomes(plugins, "beat_tracker")
     for scenario, d in audio.items():
-        result = audio_scores(recordings[scenario], d, known_genres=known)
+        peers = {name: done[scenario]["data"] for name, (_, done) in outcomes.items()
+                 if done.get(scenario, {}).get("ok")}
+        result = audio_scores(recordings[scenario], d, known_genres=known,
+                              peers=peers if plugins is not None else None)
         truth, curve, windows = result["truth"], result["curve"], result["windows"]
-        for who in ("ours", "librosa"):
+        for who in ["ours", *result["peers"]]:
             scores = result[who]
-            prefix = f"audio.{scenario}" + ("" if who == "ours" else ".librosa")
+            prefix = f"audio.{scenario}" + ("" if who == "ours" else f".{who}")
             for k, v in scores.items():
                 metrics[f"{prefix}.{k}"] = float(v)
             speed[f"{prefix}.x_realtime"] = result["speed"][who]
@@ -116,10 +118,12 @@ def score_audio(recordings, audio, model, out):
               "CMLt", "AMLt", "Cemgil", "local tempo within 4 %", "x real time"]
     genre_header = ["recording", "window accuracy", "unknown rate", "windows",
                     "change delay (s)"]
-    text = ("Tempo and beats after Alonso, David & Richard (2004) beside librosa's "
-            "beat_track on the same audio; beat scores by mir_eval (first 5 s skipped on "
-            "clips over 15 s). Genre by 39-D MFCC HMMs over sliding windows; music of "
+    text = ("Tempo and beats after Alonso, David & Richard (2004) beside every beat-tracker "
+            "plugin on the same audio (librosa's beat_track, essentia's "
+            "RhythmExtractor2013); beat scores by mir_eval (first 5 s skipped on clips "
+            "over 15 s). Genre by 39-D MFCC HMMs over sliding windows; music of "
             "neither genre should be called unknown.")
-    return metrics, speed, Section("Tempo, beats and genre", text,
-                            [Table(header, rows, "tempo and beats"),
-                             Table(genre_header, genre_rows, "genre")], figures)
+    tables = [Table(header, rows, "tempo and beats"), Table(genre_header, genre_rows, "genre")]
+    errors = plugin_error_table(outcomes)
+    tables += [errors] if errors is not None else []
+    return metrics, speed, Section("Tempo, beats and genre", text, tables, figures)

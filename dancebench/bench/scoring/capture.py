@@ -9,6 +9,7 @@ import numpy as np
 
 from dancebench.bench import plots
 from dancebench.bench.report import Section, Table
+from dancebench.bench.scoring.plugins import plugin_error_table, plugin_outcomes
 from dancebench.body import Body
 from dancebench.capture.markers import MarkerDetections
 from dancebench.errors import InputError
@@ -60,7 +61,7 @@ def detection_scores(take, capture):
     return detection.evaluate(truth["uv"][idx], truth["visible"][idx], found.uv, found.colour)
 
 
-def score_tracking(takes, captures, out):
+def score_tracking(takes, captures, out, *, plugins=None):
     """Tracking accuracy and speed of every (take, tracker), and marker detection per take.
 
     Parameters
@@ -69,8 +70,14 @@ def score_tracking(takes, captures, out):
     captures : dict of (str, str) to Path
     out : Path
         Report directory (figures are written there).
+    plugins : dict, optional
+        The world's plugin entries (``{name: (stage, entry)}``); each tracker plugin's
+        captures are scored beside ours and its failures listed.
     """
     metrics, speed, rows, figures, detection_rows = {}, {}, [], [], []
+    outcomes = plugin_outcomes(plugins, "tracker")
+    captures = dict(captures) | {(s, name): entry / s for name, (entry, done) in outcomes.items()
+                                 for s, o in done.items() if o["ok"]}
     for (scenario, tracker), cap in captures.items():
         take = Path(takes[scenario])
         body = Body.load(take / "body.json")
@@ -88,7 +95,7 @@ def score_tracking(takes, captures, out):
         speed[f"{prefix}.fps_cpu"] = fps
         rows.append([scenario, tracker, *(float(scores[c]) for c in TRACKING_COLUMNS), fps,
                      scores["frames_held"]])
-        if f"detection.{scenario}.recall" not in metrics:  # one detector feeds both trackers
+        if f"detection.{scenario}.recall" not in metrics and (cap / "markers2d.npz").exists():
             found = detection_scores(take, cap)
             for k in DETECTION_METRICS:
                 metrics[f"detection.{scenario}.{k}"] = float(found[k])
@@ -108,13 +115,17 @@ def score_tracking(takes, captures, out):
     detection_header = ["take", "recall", "precision", "pixel error median", "p95",
                         "visible markers", "ignored detections"]
     text = ("Marker-based capture from the videos alone: annealed particle filter (APF) "
-            "and the triangulation + inverse-kinematics baseline. MPJPE over the 15 "
-            "markers (HumanEva D) of the system's forward kinematics of the estimate "
-            "against the world's own marker positions (MuJoCo, truth/markers3d.npy); joint "
-            "angles by geodesic angle for ball joints; tracking speed is CPU time of the "
+            "and the triangulation + inverse-kinematics baseline, beside every tracker "
+            "plugin on the test takes (aniposelib: its triangulation of our detections, "
+            "then our IK; frames/s for a plugin is the CPU time of its whole process). "
+            "MPJPE over the 15 markers (HumanEva D) of the system's forward kinematics of "
+            "the estimate against the world's own marker positions (MuJoCo, "
+            "truth/markers3d.npy); joint angles by geodesic angle for ball joints; tracking speed is CPU time of the "
             "tracker, detection excluded. Marker detection against the world's projections "
             f"(truth/markers2d.npz): a detection finds a visible marker of its colour within "
             f"{detection.TOLERANCE_PX:g} px; detections of occluded markers are ignored.")
     tables = [Table(header, rows, "tracking"),
               Table(detection_header, detection_rows, "marker detection")]
+    errors = plugin_error_table(outcomes)
+    tables += [errors] if errors is not None else []
     return metrics, speed, Section("Tracking", text, tables, figures)

@@ -1,0 +1,119 @@
+"""The bench's plugin stage: every installed tracker and beat tracker beside ours.
+
+After the capture and audio stages, :func:`plan` picks the plugins a bench runs (every
+available one of :func:`dancebench.plugins.registry.discover`, those a bench config's
+command templates add, and any named with ``only``), and :func:`plugin_unit` runs one
+plugin on one world's recordings in a cache entry (:mod:`dancebench.plugins.run`): a
+tracker on the test takes, from the APF capture's ``markers2d.npz``; a beat tracker on
+the audio of every recording our beat tracker analyses. The entry holds one folder per
+recording and ``outcomes.json`` (each recording's :class:`~dancebench.plugins.base.Outcome`):
+a plugin that fails leaves its error there and costs nothing else. A tracker's folder
+gets the ``capture.json`` the tracking scores read (its CPU frame rate; no held frames).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+from dancebench.bench.units import run_unit
+from dancebench.files import atomic_write
+from dancebench.plugins.base import PluginError
+from dancebench.plugins.registry import PluginSpec, availability, discover
+from dancebench.plugins.run import run_beat_trackers, run_trackers
+
+#: Stages the bench runs plugins of, and names a plugin may not take (ours).
+BENCH_STAGES = ("tracker", "beat_tracker")
+RESERVED = {"apf", "triangulate", "ours"}
+
+
+def plan(commands=(), only=None):
+    """The plugins a bench runs and those it skips.
+
+    Parameters
+    ----------
+    commands : sequence of PluginSpec
+        A bench config's command-template plugins.
+    only : collection of str, optional
+        Run these plugins even if not run by default (``in_bench`` False), and no others.
+
+    Returns
+    -------
+    run : list of PluginSpec
+    skipped : dict
+        ``{name: why}`` of the known plugins not run.
+    """
+    run, skipped = [], {}
+    for spec in [s for st in BENCH_STAGES for s in discover(st, commands=commands)]:
+        if only is not None and spec.name not in only:
+            continue
+        if spec.name in RESERVED:
+            skipped[spec.name] = str(PluginError(spec.name, "the name is one of ours"))
+            continue
+        ok, why, in_bench = availability(spec)
+        if not ok:
+            skipped[spec.name] = why
+        elif not in_bench and only is None:
+            skipped[spec.name] = "runs only when named (dancebench compare NAME)"
+        else:
+            run.append(spec)
+    return run, skipped
+
+
+def plugin_jobs(spec, preset, keys, label, rec, cache):
+    """The jobs of one plugin on one world, and the cache keys they depend on.
+
+    ``keys`` are the pipeline's ``{(stage, world label, subject): cache key}``; a
+    tracker's jobs are the preset's test takes, a beat tracker's every recording the
+    audio stage analysed.
+    """
+    import soundfile
+
+    jobs, inputs = [], []
+    if spec.stage == "tracker":
+        for s in (s for s in preset.takes if s.endswith("-test")):
+            capture = keys["capture", label, (s, "apf")]
+            info = json.loads((Path(rec[s]) / "take.json").read_text())
+            body = json.loads((Path(rec[s]) / "body.json").read_text())
+            jobs.append({"subject": s, "take": str(rec[s]), "n_frames": info["n_frames"],
+                         "n_dof": len(body["dofs"]),
+                         "detections": str(cache.path("capture", capture) / "markers2d.npz")})
+            inputs.append([keys["generate", label, s], capture])
+        return jobs, inputs
+    for s in rec:
+        if ("audio", label, s) in keys:
+            audio = Path(rec[s]) / "audio.wav"
+            jobs.append({"subject": s, "audio": str(audio),
+                         "duration_s": float(soundfile.info(str(audio)).duration)})
+            inputs.append(keys["generate", label, s])
+    return jobs, inputs
+
+
+def plugin_unit(args):
+    """One plugin on one world's recordings; returns ``(entry, reused)``."""
+    cache_root, fresh, key, spec, jobs = args
+    spec = PluginSpec(**spec)
+
+    def build(d):
+        for job in jobs:
+            job["out"] = str(d / job["subject"])
+        runner = run_trackers if spec.stage == "tracker" else run_beat_trackers
+        outcomes = runner(spec, jobs)
+        doc = {}
+        for job, outcome in zip(jobs, outcomes, strict=True):
+            doc[job["subject"]] = dataclasses.asdict(outcome)
+            if spec.stage == "tracker" and outcome.ok:
+                fps = job["n_frames"] / max(outcome.cpu_s, 1e-9)
+                atomic_write(Path(job["out"]) / "capture.json", json.dumps(
+                    {"status": "complete", "tracker": spec.name, "plugin": spec.to_dict(),
+                     "held_frames": [], "timing": {"track_fps_cpu": fps,
+                                                   "track_cpu_s": outcome.cpu_s}}))
+        atomic_write(d / "outcomes.json", json.dumps(doc, indent=1))
+
+    return run_unit(cache_root, fresh, "plugins", key, build)
+
+
+def read_outcomes(entry):
+    """``{subject: outcome dict}`` of a plugin's cache entry."""
+    return json.loads((Path(entry) / "outcomes.json").read_text())
