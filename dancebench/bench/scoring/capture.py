@@ -120,8 +120,8 @@ def score_tracking(takes, captures, out, *, plugins=None):
             "then our IK; frames/s for a plugin is the CPU time of its whole process). "
             "MPJPE over the 15 markers (HumanEva D) of the system's forward kinematics of "
             "the estimate against the world's own marker positions (MuJoCo, "
-            "truth/markers3d.npy); joint angles by geodesic angle for ball joints; tracking speed is CPU time of the "
-            "tracker, detection excluded. Marker detection against the world's projections "
+            "truth/markers3d.npy); joint angles by geodesic angle for ball joints; "
+            "tracking speed is CPU time of the tracker, detection excluded. Marker detection against the world's projections "
             f"(truth/markers2d.npz): a detection finds a visible marker of its colour within "
             f"{detection.TOLERANCE_PX:g} px; detections of occluded markers are ignored.")
     tables = [Table(header, rows, "tracking"),
