@@ -121,9 +121,10 @@ def score_tracking(takes, captures, out, *, plugins=None):
             "MPJPE over the 15 markers (HumanEva D) of the system's forward kinematics of "
             "the estimate against the world's own marker positions (MuJoCo, "
             "truth/markers3d.npy); joint angles by geodesic angle for ball joints; "
-            "tracking speed is CPU time of the tracker, detection excluded. Marker detection against the world's projections "
-            f"(truth/markers2d.npz): a detection finds a visible marker of its colour within "
-            f"{detection.TOLERANCE_PX:g} px; detections of occluded markers are ignored.")
+            "tracking speed is CPU time of the tracker, detection excluded. Marker "
+            "detection against the world's projections (truth/markers2d.npz): a detection "
+            f"finds a visible marker of its colour within {detection.TOLERANCE_PX:g} px; "
+            "detections of occluded markers are ignored.")
     tables = [Table(header, rows, "tracking"),
               Table(detection_header, detection_rows, "marker detection")]
     errors = plugin_error_table(outcomes)
