@@ -127,13 +127,20 @@ def _build_parser():
     p.set_defaults(func="bench:cmd_bench")
 
     p = sub.add_parser("compare", help="run settings side by side over seeds, with intervals")
-    p.add_argument("configs", nargs="+", help="bench config TOML files; the first is the "
-                                              "reference")
+    p.add_argument("configs", nargs="+", help="bench config TOML files (the first is the "
+                                              "reference) and plugin names (dancebench "
+                                              "plugins), each a column against ours")
     _add_run_options(p)
     p.add_argument("--seeds", type=int, default=3, help="number of seeds (K)")
     _add_out(p, "folder of the comparison (default reports/compare)",
              default="reports/compare")
     p.set_defaults(func="bench:cmd_compare")
+
+    p = sub.add_parser("plugins", help="list the installed trackers, beat trackers, genre "
+                                        "classifiers and dance models (docs/plugins.md)")
+    p.add_argument("--config", default=None, help="bench config TOML whose command-template "
+                                                  "plugins to list too")
+    p.set_defaults(func="plugins:cmd_plugins")
 
     p = sub.add_parser("gate", help="compare a multi-world metrics.json with the committed "
                                      "baseline thresholds")

@@ -11,6 +11,14 @@ every seed give a zero-width interval and are reported as not significant.
 - :func:`summarise` -- mean and interval of one metric over seeds.
 - :func:`paired` -- paired difference of two configurations on one metric.
 - :func:`compare_table` -- the side-by-side text table of every metric.
+- :func:`plugin_view` -- a plugin's metrics in the place of ours, for its column.
+
+A plugin name may stand beside the configuration files (``dancebench compare
+reference.toml essentia``): its column holds the plugin's scores on the reference
+configuration's runs under our metric names -- a beat tracker's in place of our beat
+tracker's (``audio.S.K``), a tracker's in place of the APF's (``tracking.S.apf.K``) --
+so the paired differences read plugin against ours, seed by seed. Metrics the plugin
+has no counterpart of are ``n/a`` in its column.
 """
 
 from __future__ import annotations
@@ -98,17 +106,32 @@ def compare_table(names, runs):
     return "\n".join(lines)
 
 
+def plugin_view(metrics, name, stage):
+    """``name``'s metrics renamed to ours (module docstring); the others dropped."""
+    out = {}
+    for key, value in metrics.items():
+        parts = key.split(".")
+        if len(parts) != 4 or parts[2] != name:
+            continue
+        if stage == "beat_tracker" and parts[0] == "audio":
+            out[f"audio.{parts[1]}.{parts[3]}"] = value
+        elif stage == "tracker" and parts[0] == "tracking":
+            out[f"tracking.{parts[1]}.apf.{parts[3]}"] = value
+    return out
+
+
 def _bench_unit(args):
     """One (configuration, seed) bench run in a worker; returns its flat metrics."""
-    preset, seed, config, out, cache_root, dev = args
+    preset, seed, config, out, cache_root, dev, plugins = args
 
     with Executor("serial", progress=False) as serial:
         return run_bench(preset, [seed], out, config=config, cache_root=cache_root,
-                         executor=serial, say=lambda msg: None, paper=False, dev=dev)
+                         executor=serial, say=lambda msg: None, paper=False, dev=dev,
+                         plugins=plugins)
 
 
 def run_compare(configs, *, seeds, preset, out, executor, cache_root=".cache/bench",
-                dev=False, force=False):
+                dev=False, force=False, plugins=()):
     """Run every configuration on the same seeds and tabulate the metrics.
 
     Parameters
@@ -129,21 +152,31 @@ def run_compare(configs, *, seeds, preset, out, executor, cache_root=".cache/ben
         Accept development seeds (a study while tuning, never a report).
     force : bool
         Replace an existing non-empty ``out`` (one dancebench made) whole.
+    plugins : sequence of str
+        Plugin names, each a column beside the configurations (module docstring); the
+        runs then run only these plugins. An unknown name is refused before any run.
 
     Returns
     -------
     table : str
         The markdown table (also written to ``OUT/compare.md``).
     """
+    from dancebench.plugins.registry import find
+
     check_report_seeds(seeds, allow_dev=dev)
     names = [check_name(c.name, "configuration name") for c in configs]
+    names += [check_name(p, "plugin name") for p in plugins]
     if len(set(names)) != len(names):
-        raise InputError(f"configuration names must differ to be compared: {names}")
+        raise InputError(f"configuration and plugin names must differ to be compared: {names}")
+    specs = [find(p, commands=configs[0].plugins) for p in plugins]
+    only = set(plugins) if plugins else None
     target = OutputDir(out, force=force, what="comparison", inputs=[cache_root])
     with target as folder:
         units = [(preset, seed, cfg, str(folder / cfg.name / f"seed{seed}"), str(cache_root),
-                  dev) for cfg in configs for seed in seeds]
+                  dev, only) for cfg in configs for seed in seeds]
         flat = executor.map(_bench_unit, units, desc="compare", first_alone=True)
+        flat += [plugin_view(m, spec.name, spec.stage) for spec in specs
+                 for m in flat[:len(seeds)]]
         table = _write_compare(folder, names, flat, len(seeds), preset, seeds, dev)
     return table
 

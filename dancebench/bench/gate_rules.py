@@ -61,6 +61,8 @@ GATE_RULES = (
 UNGATED = (
     ("*.librosa.*", "librosa's beat tracker on the same audio: a peer to read ours "
                     "against, not dancebench"),
+    ("audio.*.*.*", "a beat-tracker plugin on the same audio (essentia, or a user's): a peer "
+                    "to read ours against in the leaderboard, not dancebench"),
     ("*-truth.*", "the world's own true motion of the training takes: the level to reach, "
                   "not the system"),
     ("*.n_frames", "a count of the frames scored, not a quality"),
@@ -148,10 +150,24 @@ def _first(name, table):
     return None
 
 
+#: Our trackers; a tracking metric of any other tracker is a plugin's, not gated.
+OUR_TRACKERS = ("apf", "triangulate")
+
+
 def ungated_reason(name):
-    """Why a metric is not gated, or None when :data:`UNGATED` does not list it."""
+    """Why a metric is not gated, or None when :data:`UNGATED` does not list it.
+
+    A tracking metric of a tracker plugin (any tracker but :data:`OUR_TRACKERS`) is not
+    gated either: a peer read beside ours, whatever its name.
+    """
     entry = _first(name, UNGATED)
-    return None if entry is None else entry[1]
+    if entry is not None:
+        return entry[1]
+    parts = name.split(".")
+    if parts[0] == "tracking" and len(parts) == 4 and parts[2] not in OUR_TRACKERS:
+        return (f"tracker plugin {parts[2]!r} (aniposelib, or a user's): a peer read beside "
+                "our trackers in the leaderboard, not dancebench")
+    return None
 
 
 def gate_rule(name):

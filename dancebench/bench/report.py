@@ -236,7 +236,10 @@ def write_bench_pages(out, doc, world_sections, *, title, env, against=None, pap
     env_section = Section("Environment", tables=[Table(["key", "value"],
                                                        [[k, v] for k, v in _flatten(env)])],
                           folded=True)
-    sections = [intro, *_distribution_sections(doc), *world_sections, env_section]
+    from dancebench.bench.leaderboard import leaderboard_section
+
+    sections = [leaderboard_section(doc), intro, *_distribution_sections(doc), *world_sections,
+                env_section]
     atomic_write(out / "metrics.json", json.dumps(doc, indent=1, allow_nan=True))
     atomic_write(out / "environment.json", json.dumps(env, indent=1, default=str))
     atomic_write(out / "report.md", markdown(sections, title, summary=summary))

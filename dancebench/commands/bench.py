@@ -54,12 +54,16 @@ def cmd_diff(args):
 
 def cmd_compare(args):
     """``dancebench compare``: settings side by side over seeds."""
+    from pathlib import Path
+
     seeds = seeds_of(args, args.seeds)
-    configs = [load_bench_config(path) for path in args.configs]
+    files = [a for a in args.configs if a.endswith(".toml") or Path(a).exists()]
+    plugins = [a for a in args.configs if a not in files]
+    configs = [load_bench_config(path) for path in files] or [BenchConfig(name="reference")]
     with make_executor(args.scheduler, workers=args.workers) as executor:
         table = run_compare(configs, seeds=seeds, preset=args.preset, out=args.out,
                             executor=executor, cache_root=args.cache, dev=args.dev,
-                            force=args.force)
+                            force=args.force, plugins=plugins)
     print(table)
     print(f"wrote {args.out}/compare.md")
     return 0
