@@ -25,5 +25,9 @@ if [ ! -x .venv/bin/python ]; then
     "$PYTHON" -m venv .venv
 fi
 .venv/bin/python -m pip install -q --upgrade pip >/dev/null 2>&1 || true
-.venv/bin/python -m pip install -q -e '.[dev]'
+.venv/bin/python -m pip install -q -e '.[dev,peers]'
+# aniposelib 0.7.2 without its dependencies: it requires opencv-contrib-python, which would
+# replace the headless build above (its other needs come with the peers extra); 0.8
+# triangulates through jax. See docs/plugins.md.
+.venv/bin/python -m pip install -q --no-deps 'aniposelib==0.7.2'
 touch .venv/.installed
