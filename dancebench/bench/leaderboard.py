@@ -94,7 +94,7 @@ def leaderboard_section(doc):
         values = board_values(doc["worlds"], prefix, metric)
         if values:
             tables.append(Table(["rank", "entrant", "worlds", f"{label}: mean [95 % interval]",
-                                 "worst world"], _rows(values, metric, which),
+                                 "worst world"], _rows(values, f"{prefix}.x.{metric}", which),
                                 f"{stage}: {label}"))
     text = ("Every tracker and beat tracker on the same recordings of every world: ours "
             "(apf, triangulate; ours) beside each plugin (dancebench plugins). A world's "

@@ -112,8 +112,3 @@ def plugin_unit(args):
         atomic_write(d / "outcomes.json", json.dumps(doc, indent=1))
 
     return run_unit(cache_root, fresh, "plugins", key, build)
-
-
-def read_outcomes(entry):
-    """``{subject: outcome dict}`` of a plugin's cache entry."""
-    return json.loads((Path(entry) / "outcomes.json").read_text())

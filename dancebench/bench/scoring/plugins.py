@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
-from dancebench.bench.plugin_units import read_outcomes
 from dancebench.bench.report import Table
+
+
+def read_outcomes(entry):
+    """``{subject: outcome dict}`` of a plugin's cache entry (its ``outcomes.json``)."""
+    return json.loads((Path(entry) / "outcomes.json").read_text())
 
 
 def plugin_outcomes(plugins, stage):
