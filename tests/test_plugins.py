@@ -148,3 +148,13 @@ def test_plugins_command_lists_shipped(capsys):
     assert main(["plugins"]) == 0
     out = capsys.readouterr().out
     assert "aniposelib" in out and "librosa" in out and "essentia" in out
+
+
+def test_system_may_not_import_plugins_or_peer_libraries():
+    import tomllib
+
+    root = Path(__file__).resolve().parents[1]
+    config = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["importlinter"]
+    system = next(c for c in config["contracts"] if "dancebench.audio" in c["source_modules"])
+    assert {"dancebench.plugins", "essentia", "aniposelib", "madmom"} <= set(
+        system["forbidden_modules"])
