@@ -40,6 +40,10 @@ STAGE_CODE = {
     "train": (*_SYSTEM, "dancebench/audio", "dancebench/motion"),
     "audio": (*_SYSTEM, "dancebench/audio"),
     "synthesize": (*_SYSTEM, "dancebench/audio", "dancebench/motion", "dancebench/animate"),
+    # the shipped peers and their runner; an external plugin's own code is not hashed
+    # (its name, source and target are in the key: --fresh after upgrading it)
+    "plugins": (*_SYSTEM, "dancebench/capture", "dancebench/plugins",
+                "dancebench/bench/plugin_units.py"),
 }
 
 
