@@ -53,8 +53,9 @@ def test_report_has_every_stage_of_every_world(first_run):
         assert any(k.startswith(prefix) for k in metrics), prefix
     assert "data:image/png;base64," in (out / "worlds" / "10000" / "report.html").read_text()
     env = json.loads((out / "environment.json").read_text())
-    assert set(env["stages"]) == {"generate", "capture", "train", "audio", "synthesize",
-                                  "score"}
+    assert set(env["stages"]) == {"generate", "capture", "train", "audio", "plugins",
+                                  "synthesize", "score"}
+    assert "librosa" in env["plugins"]["run"]  # librosa is a dependency: always a peer
     assert env["worlds"] == ["10000", "10001"] and env["peak_mb"] > 0
 
 

@@ -176,7 +176,7 @@ def test_ctrl_c_stops_a_running_bench_at_once(tmp_path):
     config.write_text('name = "tiny"\n[world]\nwidth = 64\nheight = 48\nn_cameras = 2\n')
     argv = ["bench", "--preset", "smoke", "--worlds", "1", "--workers", "1", "--config",
             str(config), "--cache", str(tmp_path / "cache"), "--out", str(out), "--force"]
-    proc = _run_until(argv, "1/6 generating")
+    proc = _run_until(argv, "1/7 generating")
     time.sleep(3.0)  # the worker is busy rendering a take
     got, seconds = _stop(proc, signal.SIGINT)
     assert got == 130 and seconds < EXIT_S
