@@ -18,8 +18,8 @@ This is harness code: the system under test imports none of it (import-linter co
 """
 
 from dancebench.plugins.base import (
-    BeatTracker,
     Beats,
+    BeatTracker,
     DanceModel,
     GenreClassifier,
     Outcome,
