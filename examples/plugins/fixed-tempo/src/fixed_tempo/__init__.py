@@ -8,7 +8,7 @@ floor a real tracker must beat (any clip at 120 BPM with a beat at 0 scores well
 
 import numpy as np
 
-from dancebench.plugins import BeatTracker, Beats
+from dancebench.plugins import Beats, BeatTracker
 
 
 class FixedTempo(BeatTracker):
