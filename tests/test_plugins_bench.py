@@ -1,6 +1,7 @@
 """Plugins in the harness: leaderboards, compare columns, gate rules, an external package."""
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -58,11 +59,11 @@ def test_plugin_view_puts_a_plugin_in_our_place():
 
 
 def _install_example(tmp_path):
-    target = tmp_path / "site"
+    """pip-install a copy of the example (its build files stay out of the tree)."""
+    source, target = tmp_path / "fixed-tempo", tmp_path / "site"
+    shutil.copytree(ROOT / "examples" / "plugins" / "fixed-tempo", source)
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps",
-                    "--target", str(target),
-                    str(ROOT / "examples" / "plugins" / "fixed-tempo")], check=True,
-                   capture_output=True)
+                    "--target", str(target), str(source)], check=True, capture_output=True)
     return target
 
 
