@@ -86,3 +86,34 @@ def test_truth_beat_align_reference_rows(take):
     assert sorted(ref) == sorted(f"synthesis.random-train-truth.beat_align_{k}" for k in (
         "motion_to_music", "music_to_motion", "harmonic_mean", "aist"))
     assert 0.0 <= ref["synthesis.random-train-truth.beat_align_aist"] <= 1.0
+
+
+def test_tracker_plugins_are_scored_beside_ours_and_failures_listed(take, tmp_path):
+    import sys
+
+    from dancebench.bench.cache import stage_key
+    from dancebench.bench.plugin_units import plugin_unit
+    from dancebench.plugins.registry import PluginSpec
+
+    cap = _fake_capture(take, tmp_path / "cap", cameras=["cam01", "cam00"])
+    np.save(tmp_path / "true.npy", load_truth(take)["angles"])
+    copy = f"import shutil, sys; shutil.copy(\"{tmp_path / 'true.npy'}\", sys.argv[2])"
+    specs = [PluginSpec("copycat", "tracker", "command", f"{sys.executable} -c '{copy}' "
+                        "{take} {out}/angles.npy"),
+             PluginSpec("sleepy", "tracker", "command", f"{sys.executable} -c 'import time; "
+                        "time.sleep(30)' {take} {out}", 1.0)]
+    job = {"subject": "random", "take": str(take), "detections": str(cap / "markers2d.npz"),
+           "n_frames": json.loads((take / "take.json").read_text())["n_frames"], "n_dof": 22}
+    plugins = {}
+    for spec in specs:
+        key = stage_key("plugins", plugin=spec.to_dict(), inputs=[str(take)])
+        entry, _ = plugin_unit((str(tmp_path / "cache"), False, key, spec.to_dict(), [job]))
+        plugins[spec.name] = ("tracker", entry)
+    metrics, speed, section = scoring.score_tracking(
+        {"random": take}, {("random", "apf"): cap}, tmp_path, plugins=plugins)
+    assert metrics["tracking.random.copycat.mpjpe_mm"] < FK_AGREEMENT_MM
+    assert metrics["tracking.random.apf.mpjpe_mm"] < FK_AGREEMENT_MM  # ours kept
+    assert not any(".sleepy." in k for k in metrics)
+    assert speed["tracking.random.copycat.fps_cpu"] > 0
+    [error] = section.tables[-1].rows
+    assert error[:2] == ["sleepy", "random"] and "plugin 'sleepy': timed out" in error[2]
