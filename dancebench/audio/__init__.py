@@ -8,7 +8,6 @@ The audio half of Ofli et al. (ICASSP 2008). Modules:
 - :mod:`~dancebench.audio.pulse` -- whether there is a beat at all (surrogate test);
 - :mod:`~dancebench.audio.beats` -- pulse-train phase and tempo-following beats;
 - :mod:`~dancebench.audio.levels` -- the metrical level of the beat, per stretch of music;
-- :mod:`~dancebench.audio.peers` -- peer trackers (librosa) for the side-by-side tables;
 - :mod:`~dancebench.audio.harmony` -- chord changes in the bass: every how many beats
   the harmony changes;
 - :mod:`~dancebench.audio.genre` -- 39-D MFCC features and the per-genre HMM classifier
@@ -50,7 +49,6 @@ from dancebench.audio.beats import beat_presence, beat_tempo_curve
 from dancebench.audio.harmony import bass_chroma, chord_novelty, harmonic_period
 from dancebench.audio.levels import choose_level
 from dancebench.audio.onsets import spectral_flux, validate_samples
-from dancebench.audio.peers import librosa_beats
 from dancebench.audio.pulse import pulse_evidence
 from dancebench.audio.tempo import TEMPO_RANGE_BPM, global_tempo, tempo_curves
 from dancebench.errors import InputError
@@ -95,9 +93,6 @@ class AudioAnalysis:
         Every how many beats the bass harmony changes
         (:func:`~dancebench.audio.harmony.harmonic_period`); ``None`` without evidence
         (a drone, no beats, too few of them).
-    librosa : dict or None
-        With ``compare=True``: ``beats``, ``tempo_bpm`` and ``seconds`` of
-        :func:`~dancebench.audio.peers.librosa_beats` on the same samples.
     """
 
     envelope: np.ndarray
@@ -112,11 +107,10 @@ class AudioAnalysis:
     confidence: float = 0.0
     presence: float = 0.0
     harmonic_period: int | None = None
-    librosa: dict | None = None
 
 
 def analyze(samples, sr, *, bpm_min=TEMPO_RANGE_BPM[0], bpm_max=TEMPO_RANGE_BPM[1],
-            compare=False, onset_options=None, tempo_options=None, beat_options=None):
+            onset_options=None, tempo_options=None, beat_options=None):
     """Onset envelope, global and local tempo and beats of a mono clip.
 
     Parameters
@@ -129,8 +123,6 @@ def analyze(samples, sr, *, bpm_min=TEMPO_RANGE_BPM[0], bpm_max=TEMPO_RANGE_BPM[
         Tempo range in BPM; :data:`~dancebench.audio.tempo.TEMPO_RANGE_BPM` (50-240) by
         default, a setting from the field's trackers, not the range of any simulated
         music (:mod:`dancebench.audio.tempo` says where it comes from).
-    compare : bool
-        Also run librosa's beat tracker on the same samples.
     onset_options, tempo_options, beat_options : dict or None
         Keyword options of :func:`~dancebench.audio.onsets.spectral_flux`,
         :func:`~dancebench.audio.tempo.tempo_curves` and
@@ -185,7 +177,4 @@ def analyze(samples, sr, *, bpm_min=TEMPO_RANGE_BPM[0], bpm_max=TEMPO_RANGE_BPM[
     result = AudioAnalysis(envelope, frame_rate, beats, bpm, curve, window_curve, duration,
                            seconds, reason, confidence,
                            beat_presence(envelope, frame_rate, beats), period)
-    if compare:
-        lib_beats, lib_bpm, lib_seconds = librosa_beats(samples, sr)
-        result.librosa = {"beats": lib_beats, "tempo_bpm": lib_bpm, "seconds": lib_seconds}
     return result

@@ -32,8 +32,8 @@ import numpy as np
 from beats_family import score
 
 from dancebench.audio import SAMPLE_RATE, analyze
-from dancebench.audio.peers import librosa_beats
 from dancebench.bench.seeds import DEV_SEEDS
+from dancebench.plugins.beats import librosa_beats
 from synth_data import arrangement, music
 from synth_data.tempo import DRIFT_DEPTH, tempo_curve
 
