@@ -1,47 +1,27 @@
 """Music genre by MFCC features and one HMM per genre (Bagci & Erzin 2007, as in Ofli 2008).
 
-Features
---------
-39 MFCC features per 10 ms frame, standardised by the training frames
-(:mod:`dancebench.audio.genre_features`, which also explains the transposed training
-copies).
+:class:`GenreClassifier` holds the settings and the fitted models and offers the
+classifier's interface; each idea lives in its own module:
 
-Classifier
-----------
-:class:`GenreClassifier` fits one ergodic HMM per genre (hmmlearn ``GaussianHMM``,
-``n_states`` states with diagonal covariances; means initialised by k-means++ from
-``seed`` via scipy, covariances from the global spread, uniform start and transition
-probabilities, then ``n_iter`` Baum-Welch iterations) on the training tracks of that
-genre and their transposed copies (:mod:`~dancebench.audio.genre_features`), cut into
-windows of ``window_s``. A test track is cut into windows of ``window_s`` every
-``hop_s``; each window scores the mean per-frame log-likelihood under every genre model
-(a forward pass over all windows at once; it equals hmmlearn's ``score``), optionally
-averaged over ``smoothing`` neighbouring windows, and takes the genre of the highest
-score.
-
-Change voting
--------------
-A window straddling a change of genre is scored against the change, not as a whole: when
-the best genre of its first half (given the pass so far) differs from that of its second
-half, the window takes the genre most frames near its centre vote for (each frame's
-winner under the per-frame state mixture of every model, :func:`_frame_loglik`, averaged
-over ``VOTE_SMOOTH_S``; the vote over ``VOTE_S`` either side of the centre). Frames, not
-nats: a window's mean log-likelihood is ruled by the genre that fits the *other* genre's
-frames least badly, so a window whose centre is just inside one genre's part could be
-called the other.
-
-Rejection ("unknown")
----------------------
-Beyond the paper: a window is ``"unknown"`` when its margin, margin share or state
-occupancy is out of bounds (:mod:`dancebench.audio.genre_rejection` explains the rule;
-:meth:`GenreClassifier.rejection_statistics` returns the statistics, and
-``docs/decisions/0006-genre-on-the-family.md`` and ``0011`` how the thresholds were
-chosen).
-
-Storage
--------
-:meth:`GenreClassifier.save` and :meth:`GenreClassifier.load`
-(:mod:`dancebench.audio.genre_storage`, which describes the files).
+- Features: 39 MFCC features per 10 ms frame, standardised by the training frames, and
+  the transposed training copies (:mod:`dancebench.audio.genre_features`).
+- Fitting: one ergodic diagonal-Gaussian HMM per genre, trained by Baum-Welch on windows
+  of ``window_s`` of that genre's clips and their copies
+  (:mod:`dancebench.audio.genre_training`).
+- Scoring: the scaled forward recursion on every window at once and the per-frame
+  likelihoods (:mod:`dancebench.audio.genre_hmm`).
+- Decision and change voting: a test track is cut into windows of ``window_s`` every
+  ``hop_s``; each window takes the genre of the highest mean per-frame log-likelihood,
+  or, when it straddles a change of genre, the genre most frames near its centre vote
+  for (:mod:`dancebench.audio.genre_decision`).
+- Rejection ("unknown"), beyond the paper: a window is ``"unknown"`` when its margin,
+  margin share or state occupancy is out of bounds
+  (:mod:`dancebench.audio.genre_rejection` explains the rule;
+  :meth:`GenreClassifier.rejection_statistics` returns the statistics, and
+  ``docs/decisions/0006-genre-on-the-family.md`` and ``0011`` how the thresholds were
+  chosen).
+- Storage: :meth:`GenreClassifier.save` and :meth:`GenreClassifier.load`
+  (:mod:`dancebench.audio.genre_storage`, which describes the files).
 
 References
 ----------
@@ -51,16 +31,6 @@ similarity", IEEE Signal Processing Letters 14(8), 2007.
 F. Ofli et al., "Audio-driven human body
 motion analysis and synthesis", ICASSP 2008.
 
-N. Jaitly and G. E. Hinton, "Vocal tract length perturbation (VTLP) improves speech
-recognition", ICML Workshop on Deep Learning for Audio, Speech and Language, 2013.
-
-L. R. Rabiner, "A tutorial on hidden Markov models and selected applications in speech
-recognition", Proceedings of the IEEE 77(2), 1989 (the scaled forward recursion).
-
-R. Auckenthaler, M. Carey and H. Lloyd-Thomas, "Score normalization for
-text-independent speaker verification systems", Digital Signal Processing 10, 2000
-(cohort and Z-norm score normalisation).
-
 Offers :func:`features`, :class:`GenreClassifier` and :data:`UNKNOWN`.
 """
 
@@ -68,11 +38,8 @@ from __future__ import annotations
 
 import numpy as np
 from hmmlearn.hmm import GaussianHMM
-from scipy.cluster.vq import kmeans2
-from scipy.ndimage import uniform_filter1d
-from threadpoolctl import threadpool_limits
 
-from dancebench.audio import genre_storage
+from dancebench.audio import genre_decision, genre_storage, genre_training
 from dancebench.audio.genre_features import (  # noqa: F401  (public names of this module)
     FRAME_RATE,
     N_FEATURES,
@@ -183,22 +150,6 @@ class GenreClassifier:
                            n_iter=int(self.n_iter), min_covar=1e-3, init_params="st",
                            random_state=int(self.seed) + seed_offset)
 
-    def _fit_model(self, name, chunks, seed_offset):
-        chunks = [c for c in chunks if len(c) >= 2]
-        frames = np.concatenate(chunks) if chunks else np.zeros((0, N_FEATURES))
-        if len(frames) < 10 * int(self.n_states):
-            raise InputError(f"genre {name!r}: {len(frames)} feature frames "
-                             f"({len(frames) / FRAME_RATE:.2f} s) are too few for "
-                             f"{self.n_states} HMM states; give it more training audio")
-        model = self._new_model(seed_offset)
-        rng = np.random.default_rng(int(self.seed) + seed_offset)
-        means, _ = kmeans2(frames, int(self.n_states), minit="++", seed=rng)
-        model.means_ = means
-        model.covars_ = np.tile(np.maximum(frames.var(axis=0), 1e-3), (int(self.n_states), 1))
-        with threadpool_limits(1):
-            model.fit(frames, [len(c) for c in chunks])
-        return model
-
     def fit(self, tracks, labels, sr=SAMPLE_RATE):
         """Fit one HMM per genre, and its occupancy model and statistics.
 
@@ -219,114 +170,12 @@ class GenreClassifier:
         -------
         self : GenreClassifier
         """
-        self._check_settings()
-        tracks, labels = list(tracks), [str(g) for g in labels]
-        if len(tracks) != len(labels) or not tracks:
-            raise InputError(f"fit needs one genre label per track, got {len(tracks)} tracks "
-                             f"and {len(labels)} labels")
-        if UNKNOWN in labels:
-            raise InputError(f"{UNKNOWN!r} is a reserved name and cannot be trained as a "
-                             "genre")
-        feats = [features(t, sr) for t in tracks]
-        stacked = np.concatenate(feats)
-        self.mean_ = stacked.mean(axis=0)
-        self.scale_ = np.maximum(stacked.std(axis=0), 1e-6)
-        window = int(round(self.window_s * FRAME_RATE))
-        feats = [(f - self.mean_) / self.scale_ for f in feats]
-        self.genres_ = sorted(set(labels))
-        references = {g: self._fit_model(g, _chunks(feats, labels, g, window), i)
-                      for i, g in enumerate(self.genres_)}
-        self.models_ = references
-        copies, copy_labels = [], []
-        if len(self.transpose_semitones):
-            copies = [(features(_transposed(t, sr, k), sr) - self.mean_) / self.scale_
-                      for t in tracks for k in self.transpose_semitones]
-            copy_labels = [g for g in labels for _ in self.transpose_semitones]
-            self.models_ = {g: self._fit_model(g, _chunks(feats + copies,
-                                                          labels + copy_labels, g, window), i)
-                            for i, g in enumerate(self.genres_)}
-        hop = max(1, int(round(self.hop_s * FRAME_RATE)))
-        self.occupancy_, self.occupancy_copies_ = {}, {}
-        for g, model in references.items():
-            clips = [f for f, label in zip(feats, labels, strict=True) if label == g]
-            self.occupancy_[g] = (model, *occupancy_profile(model, clips, window, hop))
-            clips += [f for f, label in zip(copies, copy_labels, strict=True) if label == g]
-            self.occupancy_copies_[g] = occupancy_profile(model, clips, window, hop)
-        self.margin_scale_ = None
-        margins = {g: [] for g in self.genres_}
-        for f, label in zip(feats, labels, strict=True):
-            if len(f) >= window:
-                _, _, best, margin, *_ = self._decide(None, sr, f)
-                margins[label].append(margin[np.asarray(best) == self.genres_.index(label)])
-        self.margin_scale_ = {g: float(max(np.median(np.concatenate(m)) if m and
-                                           np.concatenate(m).size else 1.0, MIN_MARGIN))
-                              for g, m in margins.items()}
-        return self
+        return genre_training.fit(self, tracks, labels, sr)
 
     # --------------------------------------------------------------- prediction
     def _check_fitted(self):
         if not hasattr(self, "models_"):
             raise NotFittedError("GenreClassifier is not fitted: call fit() or load() first")
-
-    def _score(self, samples, sr, feats=None):
-        """Spans, window scores, quarter scores, votes and occupancy z-scores.
-
-        Shapes (W, 2), (W, G + 1), (W, 4, G + 1), (W,) and (W, 3, G, 2). The background is
-        the last column of the scores. The quarters are the mean per-frame
-        log-likelihood of each quarter of the window given the frames before it in the
-        window (one forward pass). The z-scores are those of the whole window and of its
-        two halves under every genre's model, against both profiles (:meth:`_occupancy_z`).
-        """
-        self._check_fitted()
-        if feats is None:
-            feats = (features(samples, sr) - self.mean_) / self.scale_
-        window = min(int(round(self.window_s * FRAME_RATE)), len(feats))
-        starts = _windows(len(feats), window, max(1, int(round(self.hop_s * FRAME_RATE))))
-        bounds = np.unique(np.clip(np.round(window * np.arange(1, 5) / 4).astype(int), 1,
-                                   window))
-        models = [self.models_[g] for g in self.genres_]
-        passes = [_window_loglik(m, feats, starts, window, checkpoints=tuple(bounds))
-                  for m in models]
-        background = np.concatenate([[0.0], np.cumsum(_background_loglik(feats))])
-        passes.append((
-            (background[starts + window] - background[starts]) / window,
-            background[starts[:, None] + bounds[None, :]] - background[starts][:, None]))
-        scores = np.stack([p[0] for p in passes], axis=1)
-        sums = np.stack([np.diff(p[1], axis=1, prepend=0.0) for p in passes], axis=2)
-        sizes = np.diff(bounds, prepend=0)
-        quarters = sums / sizes[None, :, None]
-        quarters = quarters[:, np.minimum(np.arange(4) * len(bounds) // 4, len(bounds) - 1)]
-        votes = centre_votes(feats, models, starts + window // 2)
-        occupancy_z = self._occupancy_z(feats, starts, window)
-        if self.smoothing > 1 and len(starts) > 1:
-            kernel = np.ones(int(self.smoothing)) / int(self.smoothing)
-            padded = np.pad(scores, ((len(kernel) // 2, (len(kernel) - 1) // 2), (0, 0)),
-                            mode="edge")
-            scores = np.stack([np.convolve(padded[:, j], kernel, mode="valid")
-                               for j in range(scores.shape[1])], axis=1)
-        duration = len(samples) / sr if samples is not None else len(feats) / FRAME_RATE
-        spans = np.column_stack([starts / FRAME_RATE,
-                                 np.minimum((starts + window) / FRAME_RATE, duration)])
-        return spans, scores, quarters, votes, occupancy_z
-
-    def _occupancy_z(self, feats, starts, window):
-        """RMS z-score of the state occupancy against each genre's training windows.
-
-        Parts: the whole window and its halves; shape (W, 3, G, 2), the last axis against
-        the windows of the clips and against those of the clips and their transposed
-        copies. The z-score of a state is the deviation of its occupancy from the mean
-        over the windows divided by their spread (plus ``OCCUPANCY_FLOOR``); the RMS runs
-        over states.
-        """
-        half = max(1, window // 2)
-        parts = [(0, window), (0, half), (window - half, window)]
-        out = []
-        for g in self.genres_:
-            model, mean, scale = self.occupancy_[g]
-            occupancy = _window_occupancy(model, feats, starts, parts)
-            out.append(np.stack([occupancy_z(occupancy, mean, scale),
-                                 occupancy_z(occupancy, *self.occupancy_copies_[g])], axis=2))
-        return np.stack(out, axis=2)
 
     def score_windows(self, samples, sr=SAMPLE_RATE):
         """Mean per-frame log-likelihood of every genre model on every window.
@@ -347,7 +196,7 @@ class GenreClassifier:
             one-Gaussian background last, averaged over ``smoothing`` neighbouring
             windows.
         """
-        spans, scores = self._score(samples, sr)[:2]
+        spans, scores = genre_decision.score(self, samples, sr)[:2]
         return spans, scores
 
     def predict_windows(self, samples, sr=SAMPLE_RATE):
@@ -367,37 +216,13 @@ class GenreClassifier:
             ``genre`` is :data:`UNKNOWN` when the rejection rule fires; log-likelihoods
             are per frame, in nats (the background is not listed).
         """
-        spans, scores, best, margin, share, z, z_copies = self._decide(samples, sr)
+        spans, scores, best, margin, share, z, z_copies = genre_decision.decide(self, samples, sr)
         reject = ((margin < self.reject_llr) | (share < self.reject_share)
                   | ((z > self.reject_occupancy) & (z_copies > self.reject_occupancy_copies)))
         return [(float(start), float(end),
                  UNKNOWN if low else self.genres_[g],
                  {name: float(v) for name, v in zip(self.genres_, row[:-1], strict=True)})
                 for (start, end), g, low, row in zip(spans, best, reject, scores, strict=True)]
-
-    def _decide(self, samples, sr, feats=None):
-        """Spans, scores, best genre, smoothed margin, margin share and both occupancy z.
-
-        The margin share is the margin divided by the typical margin of the best
-        genre's own training clips (``margin_scale_``; 1 before it is known).
-        """
-        spans, scores, quarters, votes, occupancy_z = self._score(samples, sr, feats)
-        halves = np.stack([quarters[:, :2].mean(axis=1), quarters[:, 2:].mean(axis=1)], axis=1)
-        windows = np.arange(len(spans))
-        best = np.argmax(scores[:, :-1], axis=1)
-        straddle = np.argmax(halves[:, 0, :-1], axis=1) != np.argmax(halves[:, 1, :-1], axis=1)
-        best = np.where(straddle, votes, best)
-        margin = np.where(straddle,
-                          np.max(halves[windows, :, best] - _rival(halves, best), axis=1),
-                          scores[windows, best] - _rival(scores, best))
-        z = occupancy_z[windows, :, best]
-        z = np.where(straddle[:, None], z[:, 1:].min(axis=1), z[:, 0])
-        width = int(self.reject_smoothing)
-        margin = uniform_filter1d(margin, width, mode="nearest")
-        z = uniform_filter1d(z, width, axis=0, mode="nearest")
-        scale = getattr(self, "margin_scale_", None)
-        share = margin / (np.array([scale[g] for g in self.genres_])[best] if scale else 1.0)
-        return spans, scores, best, margin, share, z[:, 0], z[:, 1]
 
     def rejection_statistics(self, samples, sr=SAMPLE_RATE):
         """The statistics the rejection rule compares with its thresholds.
@@ -420,7 +245,7 @@ class GenreClassifier:
             reject_share``, or ``occupancy_z > reject_occupancy`` and
             ``occupancy_copies_z > reject_occupancy_copies``.
         """
-        _, _, best, margin, share, z, z_copies = self._decide(samples, sr)
+        _, _, best, margin, share, z, z_copies = genre_decision.decide(self, samples, sr)
         return {"genre": [self.genres_[g] for g in best], "margin": margin,
                 "margin_share": share, "occupancy_z": z, "occupancy_copies_z": z_copies}
 
