@@ -109,16 +109,8 @@ class Body:
             self._fail(f"{where} = {short_repr(value)}, expected {n} finite numbers")
         return vector
 
-    def _parse(self, spec):
-        if not isinstance(spec, dict) or spec.get("schema") != BODY_SCHEMA:
-            got = spec.get("schema") if isinstance(spec, dict) else spec
-            self._fail(f"expected a body spec with schema {BODY_SCHEMA}, got schema "
-                       f"{short_repr(got)}")
-        self.name = spec.get("name", "body")
-        if not isinstance(self.name, str):
-            self._fail(f"name = {short_repr(self.name)}, expected a string")
-        if "rest_root" in spec:
-            self._numbers(spec["rest_root"], 3, "rest_root")
+    def _parse_joints(self, spec):
+        """Joint names, parents, kinds, offsets and hinge axes; returns name -> index."""
         joints = self._entries(spec, "joints", {"name": (str,), "kind": (str,),
                                                 "parent": (str, type(None))})
         if not joints:
@@ -151,6 +143,19 @@ class Body:
                 if abs(np.linalg.norm(axis) - 1.0) > 1e-9:
                     self._fail(f"joint {j['name']!r}: hinge axis {axis.tolist()} is not unit")
                 self.axes[i] = axis
+        return index
+
+    def _parse(self, spec):
+        if not isinstance(spec, dict) or spec.get("schema") != BODY_SCHEMA:
+            got = spec.get("schema") if isinstance(spec, dict) else spec
+            self._fail(f"expected a body spec with schema {BODY_SCHEMA}, got schema "
+                       f"{short_repr(got)}")
+        self.name = spec.get("name", "body")
+        if not isinstance(self.name, str):
+            self._fail(f"name = {short_repr(self.name)}, expected a string")
+        if "rest_root" in spec:
+            self._numbers(spec["rest_root"], 3, "rest_root")
+        index = self._parse_joints(spec)
         expected = sum(JOINT_KINDS[k] for k in self.kinds)
         dofs = self._entries(spec, "dofs", {"name": (str,), "group": (str,), "joint": (str,),
                                             "role": (str,), "limits": (list,)})

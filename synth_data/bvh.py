@@ -144,31 +144,49 @@ def parse_bvh(text, *, source="<bvh>"):
         values, zero frames, a frame time that is not positive.
     """
     lines = text.splitlines()
-    tokens = [(i + 1, tok) for i, line in enumerate(lines) for tok in line.split()]
-    pos = 0
+    tokens = _Tokens([(i + 1, tok) for i, line in enumerate(lines) for tok in line.split()],
+                     source)
+    joints, parents, offsets, channels = _parse_hierarchy(tokens)
+    motion, dt = _parse_motion(tokens, lines, joints, channels)
+    return BvhClip(source=str(source), joints=joints, parents=np.array(parents, dtype=int),
+                   offsets=np.array(offsets, dtype=float), channels=channels, motion=motion,
+                   fps=1.0 / dt)
 
-    def fail(what, line=None):
+
+class _Tokens:
+    """The whitespace-separated tokens of a BVH text with their line numbers, read in turn."""
+
+    def __init__(self, tokens, source):
+        self.tokens, self.source, self.pos = tokens, source, 0
+
+    def fail(self, what, line=None):
+        """Raise :class:`InputError` naming the source, ``what`` and the line."""
         where = f" (line {line})" if line else ""
-        raise InputError(f"{source}: {what}{where}")
+        raise InputError(f"{self.source}: {what}{where}")
 
-    def take():
-        nonlocal pos
-        if pos >= len(tokens):
-            fail("file is truncated inside the HIERARCHY (is the download complete?)")
-        pos += 1
-        return tokens[pos - 1]
+    def take(self):
+        """The next ``(line, token)``."""
+        if self.pos >= len(self.tokens):
+            self.fail("file is truncated inside the HIERARCHY (is the download complete?)")
+        self.pos += 1
+        return self.tokens[self.pos - 1]
 
-    def number(line_tok):
+    def number(self, line_tok):
+        """The token as a finite float."""
         line, tok = line_tok
         try:
             value = float(tok)
         except ValueError:
-            fail(f"expected a number, got {tok!r}", line)
+            self.fail(f"expected a number, got {tok!r}", line)
         if not np.isfinite(value):
-            fail(f"expected a finite number, got {tok!r}", line)
+            self.fail(f"expected a finite number, got {tok!r}", line)
         return value
 
-    if not tokens or tokens[0][1] != "HIERARCHY":
+
+def _parse_hierarchy(tokens):
+    """Joints, parent indices, offsets and channel names of the HIERARCHY, up to MOTION."""
+    fail, take, number = tokens.fail, tokens.take, tokens.number
+    if not tokens.tokens or tokens.tokens[0][1] != "HIERARCHY":
         fail("not a BVH file: it does not start with HIERARCHY")
     take()
     joints, parents, offsets, channels, stack = [], [], [], [], []
@@ -213,7 +231,13 @@ def parse_bvh(text, *, source="<bvh>"):
             fail(f"unexpected token {tok!r} in the HIERARCHY", line)
     if not joints:
         fail("no joints in the HIERARCHY")
-    header = [take() for _ in range(5)]
+    return joints, parents, offsets, channels
+
+
+def _parse_motion(tokens, lines, joints, channels):
+    """The MOTION header and frame lines: motion (F, channels) and the frame time dt."""
+    fail, number = tokens.fail, tokens.number
+    header = [tokens.take() for _ in range(5)]
     words = [t for _, t in header]
     if words[0] != "Frames:" or words[2:4] != ["Frame", "Time:"]:
         fail("expected 'Frames: F' and 'Frame Time: dt' after MOTION", header[0][0])
@@ -246,9 +270,7 @@ def parse_bvh(text, *, source="<bvh>"):
                            for ch in chs][c]
             fail(f"frame {k} holds a non-finite value ({values[c]}) in {joint} {chan}; "
                  "expected finite numbers", first + 1 + k)
-    return BvhClip(source=str(source), joints=joints, parents=np.array(parents, dtype=int),
-                   offsets=np.array(offsets, dtype=float), channels=channels, motion=motion,
-                   fps=1.0 / dt)
+    return motion, dt
 
 
 def load_bvh(path):

@@ -99,6 +99,23 @@ def synthesize(figures, body, beat_times, windows, duration_s, *, fps=30.0,
     rng = np.random.default_rng(rng)
     plan = schedule(figures, beat_times, windows, duration_s, switch=switch)
     index = {g: body.group_indices(g) for g in GROUPS}
+    curves = _curves(_plan_keys(figures, plan, rng, variability))
+    n_frames = int(round(duration_s * fps))
+    t = np.arange(n_frames) / fps
+    motion = evaluate_keys(curves, index, body.n_dof, t)
+    if align and n_frames >= 3:
+        kinematic = motion_beats(body.fk(body.clip(motion)), fps)
+        warp = beat_warp(kinematic, np.asarray(beat_times, dtype=float), duration_s)
+        motion = evaluate_keys(curves, index, body.n_dof, warp(t))
+    return Synthesis(body.clip(motion), float(fps), [e for e, _, _ in plan])
+
+
+def _plan_keys(figures, plan, rng, variability):
+    """Key frames ``{group: (times, values)}`` of every entry of the plan, in time order.
+
+    An idle entry holds the pose reached by its start; a change of figure drops the
+    keys within half of ``TRANSITION_BEATS`` of the change, so the move is slower.
+    """
     origin = (0.0, 0.0, 0.0)
     keys = {g: ([], []) for g in GROUPS}
     first, _ = key_frames(figures[0], np.arange(figures[0].beats + 1.0), origin, rng, 0.0)
@@ -131,8 +148,11 @@ def synthesize(figures, body, beat_times, windows, duration_s, *, fps=30.0,
             keys[g][1].extend(v)
             hold[g] = frames[g][1][-1]
         previous = fig
-    n_frames = int(round(duration_s * fps))
-    t = np.arange(n_frames) / fps
+    return keys
+
+
+def _curves(keys):
+    """Key times made strictly increasing, and the torso rotations made continuous."""
     curves = {}
     for g in GROUPS:
         kt, kv = np.asarray(keys[g][0]), np.asarray(keys[g][1])
@@ -140,12 +160,7 @@ def synthesize(figures, body, beat_times, windows, duration_s, *, fps=30.0,
         if g == "torso":
             kv[:, 3:] = continuous_expmaps(kv[:, 3:])
         curves[g] = (kt, kv)
-    motion = evaluate_keys(curves, index, body.n_dof, t)
-    if align and n_frames >= 3:
-        kinematic = motion_beats(body.fk(body.clip(motion)), fps)
-        warp = beat_warp(kinematic, np.asarray(beat_times, dtype=float), duration_s)
-        motion = evaluate_keys(curves, index, body.n_dof, warp(t))
-    return Synthesis(body.clip(motion), float(fps), [e for e, _, _ in plan])
+    return curves
 
 
 def figure_trajectory(fig, body, *, fps=30.0, bpm=None):
