@@ -9,6 +9,7 @@
 - :func:`short_repr` -- a bad value, cut short for an error message.
 - :func:`read_json`, :func:`read_toml` -- check, then parse a file, or raise one
   :class:`~dancebench.errors.InputError` naming the file and what it should have been.
+- :func:`read_csv` -- check, then read a CSV table whose first row must be its header.
 - :func:`links_outside`, :func:`refuse_links_outside` -- the entries of a folder that
   lead outside it (symbolic links to elsewhere), which the take reader refuses unless
   ``--allow-outside`` is given and the model readers always refuse (dancebench writes
@@ -19,7 +20,9 @@ Symbolic links are followed: what counts is the file they lead to.
 
 from __future__ import annotations
 
+import csv
 import hashlib
+import io
 import json
 import os
 import stat
@@ -228,3 +231,54 @@ def read_json(path, what="file", *, max_bytes=MAX_TEXT_BYTES):
 def read_toml(path, what="file", *, max_bytes=MAX_TEXT_BYTES):
     """Parse a TOML file; checks and errors as :func:`read_json`."""
     return _parse(path, what, max_bytes, tomllib.loads, "TOML")
+
+
+def read_csv(path, header, what="table", *, max_bytes=MAX_TEXT_BYTES, error=InputError):
+    r"""Read a CSV table whose first row is ``header``; checks as :func:`read_json`.
+
+    Parameters
+    ----------
+    path : path-like
+    header : sequence of str
+        The expected first row, column names in order.
+    what : str
+        What the file is, for the error message (``"timeline"``).
+    max_bytes : int
+        Largest accepted file size (:func:`check_input_file`).
+    error : type
+        The :class:`~dancebench.errors.InputError` subclass to raise.
+
+    Returns
+    -------
+    rows : list of list of str
+        The rows after the header, as text.
+
+    Raises
+    ------
+    InputError
+        (as ``error``) The file is missing, not a regular file, too large, not UTF-8
+        CSV text, or its header is not ``header``.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = pathlib.Path(folder) / "beats.csv"
+    ...     _ = path.write_text("time_s,strength\n0.5,1\n")
+    ...     read_csv(path, ["time_s", "strength"])
+    [['0.5', '1']]
+    """
+    path, header = Path(path), list(header)
+    try:
+        rows = list(csv.reader(io.StringIO(_read_text(path, what, max_bytes), newline="")))
+    except csv.Error as err:
+        raise error(f"{path}: not a CSV text file ({err}); expected a {what} with the "
+                    f"columns {header}") from None
+    except InputError as err:
+        if isinstance(err, error):
+            raise
+        raise error(str(err)) from None
+    if not rows or rows[0] != header:
+        raise error(f"{path}: header {short_repr(rows[0]) if rows else None}, expected "
+                    f"{header}")
+    return rows[1:]

@@ -17,13 +17,13 @@ This module is the only reader of ``truth/``; it offers :func:`load_truth` and
 
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 
 import numpy as np
 
 from dancebench.errors import TakeError
+from dancebench.files import read_csv
 
 _TABLES = {"beats": ["time_s", "bar_position"], "tempo": ["time_s", "bpm"]}
 _ARRAYS = ("angles", "joints3d", "markers3d")
@@ -43,14 +43,7 @@ def _truth_dir(path):
 
 
 def _read_table(path, header):
-    try:
-        with open(path, newline="") as f:
-            rows = list(csv.reader(f))
-    except FileNotFoundError:
-        raise TakeError(f"{path}: ground-truth table missing") from None
-    if not rows or rows[0] != header:
-        raise TakeError(f"{path}: header {rows[0] if rows else None}, expected {header}")
-    return rows[1:]
+    return read_csv(path, header, "ground-truth table", error=TakeError)
 
 
 def _float_table(path, header):

@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from dancebench.errors import InputError
-from dancebench.files import atomic_write
+from dancebench.files import atomic_write, read_csv
 
 IDLE = "idle"
 UNKNOWN = "unknown"
@@ -80,7 +80,14 @@ def _genre_lookup(windows):
 
 
 def time_at(beats, pos):
-    """Time of fractional beat positions, extrapolating with the end intervals."""
+    """Time of fractional beat positions, extrapolating with the end intervals.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> time_at(np.array([1.0, 1.5, 2.0]), [0.5, 3.0])
+    array([1.25, 2.5 ])
+    """
     pos = np.asarray(pos, dtype=float)
     idx = np.arange(len(beats))
     first, last = beats[1] - beats[0], beats[-1] - beats[-2]
@@ -163,15 +170,10 @@ def write_timeline(path, timeline):
 def read_timeline(path):
     """Read ``timeline.csv`` into a list of :class:`Entry`."""
     path = Path(path)
+    if not path.exists():
+        raise InputError(f"{path}: timeline not found; run `dancebench synthesize`")
+    rows = read_csv(path, TIMELINE_COLUMNS, "timeline")
     try:
-        with open(path, newline="") as fh:
-            rows = list(csv.reader(fh))
-    except FileNotFoundError:
-        raise InputError(f"{path}: timeline not found; run `dancebench synthesize`") from None
-    if not rows or rows[0] != TIMELINE_COLUMNS:
-        raise InputError(f"{path}: header {rows[0] if rows else None}, expected "
-                         f"{TIMELINE_COLUMNS}")
-    try:
-        return [Entry(float(a), float(b), f, g, float(bpm)) for a, b, f, g, bpm in rows[1:]]
+        return [Entry(float(a), float(b), f, g, float(bpm)) for a, b, f, g, bpm in rows]
     except ValueError:
         raise InputError(f"{path}: rows must be start_s, end_s, figure, genre, bpm") from None
