@@ -65,6 +65,15 @@ def features(samples, sr=SAMPLE_RATE):
     ------
     InputError
         If the clip is not finite mono audio or is shorter than one 25 ms window.
+
+    Examples
+    --------
+    One second of noise gives 101 frames of 39 features:
+
+    >>> import numpy as np
+    >>> clip = 0.1 * np.random.default_rng(0).standard_normal(16000)
+    >>> features(clip).shape
+    (101, 39)
     """
     samples = validate_samples(samples)
     if sr != SAMPLE_RATE:

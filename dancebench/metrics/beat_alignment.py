@@ -35,7 +35,13 @@ AIST_SMOOTH_S = 5 / AIST_FPS
 
 
 def check_times(x, name):
-    """Event times as a sorted float array; NaN or infinity is refused, naming ``name``."""
+    """Event times as a sorted float array; NaN or infinity is refused, naming ``name``.
+
+    Examples
+    --------
+    >>> check_times([2.0, 1.0], "beats")
+    array([1., 2.])
+    """
     x = np.asarray(x, dtype=float).reshape(-1)
     if not np.all(np.isfinite(x)):
         raise InputError(f"{name} contains NaN or infinite times")
@@ -68,6 +74,12 @@ def beat_align(music_beats, kinematic_beats, *, sigma_s=SIGMA_S):
     -------
     scores : OrderedDict
         ``motion_to_music`` (FACT), ``music_to_motion`` (Bailando), ``harmonic_mean``.
+
+    Examples
+    --------
+    >>> scores = beat_align([1.0, 2.0], [1.0, 2.05])
+    >>> {name: round(value, 4) for name, value in scores.items()}
+    {'motion_to_music': 0.8033, 'music_to_motion': 0.8033, 'harmonic_mean': 0.8033}
     """
     m2m = beat_align_score(kinematic_beats, music_beats, sigma_s=sigma_s)
     b2m = beat_align_score(music_beats, kinematic_beats, sigma_s=sigma_s)
@@ -101,6 +113,18 @@ def kinematic_beats_aist(positions, *, fps, smooth_s=AIST_SMOOTH_S):
         speed has no strict minimum (constant speed, or a plateau such as a long hold).
         As in the reference, a minimum spread over two equal samples (a stop exactly
         on a frame of a symmetric move) is not strict and is not found.
+
+    Examples
+    --------
+    A point swinging along x stops at 0, 1 and 2 s (just after each, here); only the
+    stop inside the clip is a minimum of its speed:
+
+    >>> import numpy as np
+    >>> t = np.arange(121) / 60
+    >>> positions = np.zeros((121, 1, 3))
+    >>> positions[:, 0, 0] = np.cos(np.pi * (t - 0.005))
+    >>> kinematic_beats_aist(positions, fps=60.0).round(4)
+    array([1.0083])
     """
     p = np.asarray(positions, dtype=float)
     if p.ndim != 3 or p.shape[2] != 3 or len(p) == 0:
@@ -166,6 +190,17 @@ def beat_align_aist(music_beats, positions, *, fps, sigma_s=AIST_SIGMA_S,
     .. [2] L. Siyao, W. Yu, T. Gu, C. Lin, Q. Wang, C. Qian, C. C. Loy and Z. Liu,
        "Bailando: 3D Dance Generation by Actor-Critic GPT with Choreographic Memory",
        CVPR 2022.
+
+    Examples
+    --------
+    The swing of :func:`kinematic_beats_aist`, with one music beat at 1 s:
+
+    >>> import numpy as np
+    >>> t = np.arange(121) / 60
+    >>> positions = np.zeros((121, 1, 3))
+    >>> positions[:, 0, 0] = np.cos(np.pi * (t - 0.005))
+    >>> round(beat_align_aist([1.0], positions, fps=60.0), 3)
+    0.986
     """
     if not sigma_s > 0:
         raise InputError(f"sigma_s={sigma_s} must be positive")

@@ -186,6 +186,13 @@ def local_tempo_within(reference_curve, estimated_curve, *, tolerance=TEMPO_TOLE
     -------
     share : float
         In [0, 1], on a 0.1 s grid over the reference's time span.
+
+    Examples
+    --------
+    >>> local_tempo_within([[0, 120], [10, 120]], [[0, 118], [10, 118]])
+    1.0
+    >>> local_tempo_within([[0, 120], [10, 120]], [[0, 60], [10, 60]])  # half the tempo
+    0.0
     """
     reference_curve = _curve(reference_curve, "reference tempo")
     estimated_curve = np.asarray(estimated_curve, dtype=float).reshape(-1, 2)
@@ -223,6 +230,16 @@ def evaluate(reference_beats, estimated_beats, reference_curve, *, estimated_bpm
         :func:`beat_scores` then ``reference_bpm``, ``estimated_bpm`` (NaN if none),
         ``tempo_error_bpm``, ``acc1``, ``acc2`` and, with a curve,
         ``local_tempo_within``.
+
+    Examples
+    --------
+    Every beat found 10 ms late, the tempo 1 BPM off:
+
+    >>> import numpy as np
+    >>> beats = np.arange(1, 9) * 0.5
+    >>> scores = evaluate(beats, beats + 0.01, [[0, 120], [5, 120]], estimated_bpm=121.0)
+    >>> scores["f_measure"], scores["tempo_error_bpm"], scores["acc1"]
+    (1.0, 1.0, True)
     """
     scores = beat_scores(reference_beats, estimated_beats, trim_s=trim_s)
     bpm = reference_tempo(reference_curve)

@@ -121,6 +121,15 @@ def change_delays(reference, windows, *, known_genres=None):
     delays : np.ndarray [shape=(C,)]
         One per change, in seconds, ``inf`` when no correct window is centred between
         the change and the next one; empty for a single-genre reference.
+
+    Examples
+    --------
+    Salsa turns to belly at 4 s; the first window called belly is centred at 6 s:
+
+    >>> ref = [(0.0, 4.0, "salsa"), (4.0, 8.0, "belly")]
+    >>> windows = [(float(s), s + 2.0, "salsa" if s < 5 else "belly") for s in range(7)]
+    >>> change_delays(ref, windows)
+    array([2.])
     """
     reference = _intervals(reference)
     centres, genres = _centres(windows)
@@ -152,6 +161,14 @@ def evaluate(reference, windows, *, known_genres=None):
     scores : OrderedDict
         ``window_accuracy``, ``unknown_rate``, ``n_windows``, ``n_changes`` and
         ``max_change_delay_s`` (NaN without changes).
+
+    Examples
+    --------
+    >>> ref = [(0.0, 4.0, "salsa"), (4.0, 8.0, "belly")]
+    >>> windows = [(float(s), s + 2.0, "salsa" if s < 5 else "belly") for s in range(7)]
+    >>> scores = evaluate(ref, windows)
+    >>> round(scores["window_accuracy"], 3), scores["max_change_delay_s"]
+    (0.714, 2.0)
     """
     delays = change_delays(reference, windows, known_genres=known_genres)
     return OrderedDict([

@@ -158,6 +158,14 @@ def mpjpe(reference_points, estimated_points):
     Returns
     -------
     error : np.ndarray [shape=(T,)]
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> reference = np.zeros((2, 1, 3))
+    >>> estimated = np.array([[[0.003, 0.004, 0.0]], [[0.0, 0.0, 0.01]]])
+    >>> mpjpe(reference, estimated)
+    array([ 5., 10.])
     """
     ref = np.asarray(reference_points, dtype=float)
     est = np.asarray(estimated_points, dtype=float)

@@ -34,6 +34,12 @@ def heading(rotvec):
     Returns
     -------
     psi : np.ndarray [shape=(...)]
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> round(float(heading(np.array([0.0, 0.0, np.pi / 2]))), 4)
+    1.5708
     """
     R = expmap_to_matrix(rotvec)
     return np.arctan2(R[..., 1, 0], R[..., 0, 0])

@@ -135,7 +135,16 @@ def drop_after(group_keys, time_s):
 
 
 def continuous_expmaps(v):
-    """Flip each exp map to the equivalent closest to its predecessor (rows of (K, 3))."""
+    """Flip each exp map to the equivalent closest to its predecessor (rows of (K, 3)).
+
+    Examples
+    --------
+    A turn of -3 rad about z is the turn of 2 pi - 3 rad the other way, nearer to 3 rad:
+
+    >>> import numpy as np
+    >>> continuous_expmaps(np.array([[0.0, 0.0, 3.0], [0.0, 0.0, -3.0]]))[:, 2].round(4)
+    array([3.    , 3.2832])
+    """
     v = v.copy()
     for k in range(1, len(v)):
         angle = np.linalg.norm(v[k])

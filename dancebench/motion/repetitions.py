@@ -251,6 +251,14 @@ def cyclic_peaks(signal, prominence):
     """Indices of the peaks of a periodic signal whose prominence reaches ``prominence``.
 
     Three periods side by side, so peaks near the seam get their full prominence.
+
+    Examples
+    --------
+    The first sample is a peak of the periodic signal, though not of the array alone:
+
+    >>> import numpy as np
+    >>> cyclic_peaks(np.array([3.0, 0.0, 1.0, 0.0, 0.0]), 0.5)
+    array([0, 2])
     """
     n = len(signal)
     peaks, _ = find_peaks(np.tile(signal, 3), prominence=prominence)
