@@ -183,6 +183,19 @@ def evaluate(reference_uv, reference_visible, estimated_uv, colour, *,
     scores : OrderedDict
         ``recall``, ``precision``, ``px_error_median``, ``px_error_p95`` (NaN without
         matched pairs), ``n_visible``, ``n_detections`` and ``n_ignored``.
+
+    Examples
+    --------
+    One camera, one frame, two markers of one colour; the one detection lies 5 px from
+    the second marker (which slot holds it does not matter):
+
+    >>> import numpy as np
+    >>> reference = np.array([[[[10.0, 10.0], [50.0, 50.0]]]])
+    >>> visible = np.array([[[True, True]]])
+    >>> detections = np.array([[[[53.0, 54.0], [np.nan, np.nan]]]])
+    >>> scores = evaluate(reference, visible, detections, [0, 0])
+    >>> scores["recall"], scores["precision"], scores["px_error_median"]
+    (0.5, 1.0, 5.0)
     """
     m = match(reference_uv, reference_visible, estimated_uv, colour, tolerance_px=tolerance_px)
     e = m.errors_px

@@ -71,6 +71,17 @@ def figure_accuracy(reference_genres, timeline, *, known_genres, hop_s=0.5):
     -------
     accuracy : float
         In ``[0, 1]``; NaN if no window centre lies in both the truth and the timeline.
+
+    Examples
+    --------
+    Salsa danced to salsa, then an idle hold to music of no trained genre:
+
+    >>> from dancebench.motion.schedule import IDLE, Entry
+    >>> timeline = [Entry(0.0, 2.0, "salsa_basic", "salsa", 120.0),
+    ...             Entry(2.0, 4.0, IDLE, "unknown", 120.0)]
+    >>> figure_accuracy([(0.0, 2.0, "salsa"), (2.0, 4.0, "rock")], timeline,
+    ...                 known_genres={"salsa"})
+    1.0
     """
     timeline = _check_timeline(timeline)
     if not hop_s > 0:
@@ -91,7 +102,13 @@ def figure_accuracy(reference_genres, timeline, *, known_genres, hop_s=0.5):
 
 
 def boundary_offsets_ms(boundaries_s, reference_beats):
-    """Absolute offset (ms) of every boundary to its nearest true beat, shape ``(K,)``."""
+    """Absolute offset (ms) of every boundary to its nearest true beat, shape ``(K,)``.
+
+    Examples
+    --------
+    >>> boundary_offsets_ms([1.02, 2.0], [0.5, 1.0, 1.5, 2.0]).round(6)
+    array([20.,  0.])
+    """
     beats = check_times(reference_beats, "reference beats")
     if len(beats) == 0:
         raise InputError("no reference beats to align figure boundaries with")
@@ -116,6 +133,18 @@ def tempo_following(reference_beats, timeline, *, tolerance=0.05):
         Synthesised over true beat period for each danced (non-idle) figure.
     covered : float
         Share of ``[first, last]`` true beat covered by figures within tolerance.
+
+    Examples
+    --------
+    A figure at 120 BPM on beats 0.5 s apart follows the tempo for the 2 s it dances of
+    the 4 s of beats:
+
+    >>> import numpy as np
+    >>> from dancebench.motion.schedule import Entry
+    >>> timeline = [Entry(0.0, 2.0, "salsa_basic", "salsa", 120.0)]
+    >>> ratios, covered = tempo_following(np.arange(0.0, 4.01, 0.5), timeline)
+    >>> ratios, float(covered)
+    (array([1.]), 0.5)
     """
     beats = check_times(reference_beats, "reference beats")
     if len(beats) < 2:
