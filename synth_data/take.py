@@ -257,6 +257,19 @@ def write_track(track, out, *, preset, seed, force=False):
     return Path(out)
 
 
+def _checked_angles(performance, body, preset):
+    """The performance's angles (T, n_dof), checked against the body and the preset."""
+    angles = np.asarray(performance.angles, dtype=float)
+    if angles.ndim != 2 or angles.shape[1] != body.n_dof or not np.all(np.isfinite(angles)):
+        raise InputError(f"scenario {performance.scenario!r}: angles of shape {angles.shape} "
+                         f"must be finite (T, {body.n_dof})")
+    if float(performance.fps) != float(preset.fps) or performance.sample_rate != preset.sample_rate:
+        raise InputError(f"scenario {performance.scenario!r}: fps {performance.fps} and sample "
+                         f"rate {performance.sample_rate} differ from the preset's {preset.fps} "
+                         f"and {preset.sample_rate}")
+    return angles
+
+
 def write_take(performance, out, *, preset, seed, rng, force=False, workers=None,
                progress=True):
     """Render and write a complete take with its ground truth.
@@ -288,14 +301,7 @@ def write_take(performance, out, *, preset, seed, rng, force=False, workers=None
     """
     body = Skeleton(performance.body_spec or default_body_spec(),
                     source=f"scenario {performance.scenario!r} body spec")
-    angles = np.asarray(performance.angles, dtype=float)
-    if angles.ndim != 2 or angles.shape[1] != body.n_dof or not np.all(np.isfinite(angles)):
-        raise InputError(f"scenario {performance.scenario!r}: angles of shape {angles.shape} "
-                         f"must be finite (T, {body.n_dof})")
-    if float(performance.fps) != float(preset.fps) or performance.sample_rate != preset.sample_rate:
-        raise InputError(f"scenario {performance.scenario!r}: fps {performance.fps} and sample "
-                         f"rate {performance.sample_rate} differ from the preset's {preset.fps} "
-                         f"and {preset.sample_rate}")
+    angles = _checked_angles(performance, body, preset)
     humanoid = Humanoid(body)
     joints, markers, poses = humanoid.kinematics(angles)
     rig = make_rig(**_rig_options(performance.rig_options, preset))
