@@ -49,7 +49,7 @@ from dancebench.errors import InputError
 from dancebench.outdir import OutputDir
 
 #: Stages whose units run numba kernels cached on disk (capture, librosa, the genre HMMs).
-COMPILING_STAGES = {"capture", "train", "audio", "synthesize"}
+COMPILING_STAGES = {"capture", "train", "audio", "plugins", "synthesize"}
 
 
 @dataclasses.dataclass(frozen=True)

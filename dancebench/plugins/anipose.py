@@ -26,7 +26,12 @@ detections). Without detections (a take outside the bench) our detector runs fir
 
 aniposelib 0.7.2 is the version used: 0.8 triangulates through jax. It is installed
 with ``--no-deps`` (``scripts/setup.sh``): its requirement ``opencv-contrib-python``
-would replace the headless OpenCV build dancebench uses.
+would replace the headless OpenCV build dancebench uses. Its per-point DLT,
+``triangulate_simple``, is a numba function compiled with ``parallel=True``, so each
+of its thousands of calls per take starts numba's thread pool. :func:`_serial_dlt`
+recompiles the same Python function serial (not cached on disk: plugin processes run
+side by side, and numba's cache is not safe for concurrent writers); the arithmetic is
+unchanged.
 """
 
 from __future__ import annotations
@@ -107,6 +112,7 @@ class AniposeDLT(Tracker):
 
     def triangulate(self, group, uv):
         """``(C, N, 2)`` raw pixels -> ``(N, 3)`` metres by one DLT per point."""
+        _serial_dlt()
         return group.triangulate(uv, undistort=True)
 
     def track(self, take, out, *, detections=None):
@@ -135,6 +141,17 @@ class AniposeDLT(Tracker):
         atomic_write(out / "angles.npy", lambda f: np.save(f, angles))
 
 
+def _serial_dlt():
+    """Replace aniposelib's ``triangulate_simple`` by a serial build (module docstring)."""
+    import numba
+    from aniposelib import cameras
+
+    if not getattr(cameras.triangulate_simple, "_dancebench_serial", False):
+        serial = numba.njit(cameras.triangulate_simple.py_func)
+        serial._dancebench_serial = True
+        cameras.triangulate_simple = serial
+
+
 class AniposeRansac(AniposeDLT):
     """aniposelib ``triangulate_ransac`` (at least two cameras) per detection slot, then IK.
 
@@ -147,4 +164,5 @@ class AniposeRansac(AniposeDLT):
 
     def triangulate(self, group, uv):
         """``(C, N, 2)`` raw pixels -> ``(N, 3)`` metres, NaN where not triangulated."""
+        _serial_dlt()
         return group.triangulate_ransac(uv, undistort=True, min_cams=2)[0]
