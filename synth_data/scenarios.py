@@ -85,6 +85,10 @@ class Preset:
         the level's.
     bitrate_mbps : float
         H.264 bitrate (Mbit/s) of lossy videos, 0 for ``mp4v``; negative: the level's.
+    calibration : bool
+        Also film a ChArUco calibration session into ``calib/`` (:mod:`synth_data.calibration`).
+    calibration_frames : int
+        Frames of that session.
     """
 
     name: str
@@ -103,6 +107,8 @@ class Preset:
     full_well_e: float = -1.0
     read_noise_e: float = -1.0
     bitrate_mbps: float = -1.0
+    calibration: bool = False
+    calibration_frames: int = 90
 
     def __post_init__(self):
         if self.music_realism not in music.REALISMS:

@@ -57,6 +57,7 @@ import soundfile as sf
 import synth_data
 from synth_data import realism
 from synth_data.bodies import default_body_spec
+from synth_data.calibration import write_calibration
 from synth_data.errors import InputError, WorldError
 from synth_data.humanoid import Humanoid
 from synth_data.rig import make_rig
@@ -341,6 +342,10 @@ def write_take(performance, out, *, preset, seed, rng, force=False, workers=None
         _write_music_truth(truth, performance)
         _write_world(truth, performance, preset, seed, effects)
         (truth / "keyposes.json").write_text(json.dumps(performance.keyposes, indent=2) + "\n")
+        if preset.calibration:
+            write_calibration(folder, rig, np.random.default_rng(rng.integers(2**63)),
+                              n_frames=preset.calibration_frames, fps=preset.fps,
+                              lossless=preset.lossless, noise_sigma=preset.noise_sigma)
         meta = _meta(performance, kind="take")
         meta.update({"fps": float(preset.fps), "n_frames": T, "size": list(rig[0].size),
                      "cameras": rig.names,
