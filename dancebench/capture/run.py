@@ -56,6 +56,7 @@ from pathlib import Path
 import numpy as np
 
 from dancebench.capture.apf import AnnealedParticleFilter
+from dancebench.capture.cameras import CameraGroup
 from dancebench.capture.config import CaptureConfig, load_config
 from dancebench.capture.likelihood import FrameLikelihood
 from dancebench.capture.markers import (
@@ -161,8 +162,22 @@ def _detect(streams, detectors, uv, conf, start, stop):
     return stop, None
 
 
+def _other_cameras(path, take):
+    """A ``cameras.toml`` given in place of the take's, in the take's camera order."""
+    group = CameraGroup.load(path)
+    missing = [n for n in take.cameras.names if n not in group.names]
+    if missing:
+        raise InputError(f"{path}: lacks cameras {missing} of the take {take.path}")
+    group = group.subset(take.cameras.names)
+    wrong = [c.name for c, t in zip(group, take.cameras, strict=True)
+             if tuple(c.size) != tuple(t.size)]
+    if wrong:
+        raise InputError(f"{path}: cameras {wrong} have another image size than the take's")
+    return group
+
+
 def capture_take(take, out, *, tracker=None, config=None, detections=None, progress=True,
-                 force=False):
+                 force=False, cameras=None):
     """Capture the pose of every frame of a take from its videos alone.
 
     Parameters
@@ -181,6 +196,9 @@ def capture_take(take, out, *, tracker=None, config=None, detections=None, progr
         Show a progress bar.
     force : bool
         Replace an existing non-empty ``out`` (one dancebench made) whole.
+    cameras : str or Path, optional
+        A ``cameras.toml`` to capture on instead of the take's (the output of
+        ``dancebench calibrate``); it must name every camera of the take.
 
     Returns
     -------
@@ -196,7 +214,8 @@ def capture_take(take, out, *, tracker=None, config=None, detections=None, progr
         config = dataclasses.replace(config, tracker=tracker)
     if not hasattr(take, "frames"):
         take = load_take(take, verify=True)
-    cameras = take.cameras.subset(list(config.cameras)) if config.cameras else take.cameras
+    cameras = take.cameras if cameras is None else _other_cameras(cameras, take)
+    cameras = cameras.subset(list(config.cameras)) if config.cameras else cameras
     body = take.body
     radius_px = marker_radius_px(cameras, body.spec.get("marker_radius_m"))
     detectors = [MarkerDetector(body, config.detector, marker_radius_px=r) for r in radius_px]
