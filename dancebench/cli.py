@@ -148,12 +148,28 @@ def _build_parser():
     p.add_argument("--detections", default=None, metavar="MARKERS2D",
                    help="markers2d.npz of an earlier capture of this take (same [detector] "
                         "settings): track from it instead of decoding and detecting")
+    p.add_argument("--cameras", default=None, metavar="FILE",
+                   help="cameras.toml to capture on instead of the take's (e.g. from "
+                        "`dancebench calibrate`)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_allow_outside(p)
     p.add_argument("--strict", action="store_true",
                    help="exit 1 when the track is lost (most frames held or far from their "
                         "detections; capture.json's quality.warning says so either way)")
     p.set_defaults(func="capture:cmd_capture")
+
+    p = sub.add_parser("calibrate", help="calibrate the rig from the take's ChArUco videos "
+                                         "(calib/)")
+    p.add_argument("take", help="take directory with calib/board.toml and calib/camNN.*")
+    p.add_argument("--out", required=True, help="cameras.toml to write (atomically)")
+    p.set_defaults(func="calibrate:cmd_calibrate")
+
+    p = score_sub.add_parser("calibration", help="an estimated cameras.toml against the "
+                                                 "world's rig")
+    p.add_argument("take", help="take directory (its truth/cameras.toml is read)")
+    p.add_argument("cameras", help="estimated cameras.toml")
+    p.add_argument("--out", default=None, help="metrics JSON to write")
+    p.set_defaults(func="calibrate:cmd_score_calibration")
 
     p = score_sub.add_parser("capture", help="tracking and marker detection metrics of a "
                                              "capture against the truth")

@@ -220,7 +220,7 @@ def _film(path, drawer, rotations, translations, *, fps, lossless, noise_sigma, 
     if not writer.isOpened():
         raise WorldError(f"{path}: OpenCV cannot open a video writer")
     try:
-        for R, t in zip(rotations, translations):
+        for R, t in zip(rotations, translations, strict=True):
             grey = drawer.draw(R, t)
             if noise_sigma > 0:
                 grey = grey + rng.normal(0.0, noise_sigma, grey.shape)

@@ -17,6 +17,8 @@ from scipy.sparse import lil_matrix
 
 #: Scale of the soft-L1 loss of the bundle adjustment (pixels).
 LOSS_SCALE_PX = 1.0
+#: Most residual evaluations of the bundle adjustment.
+MAX_EVALUATIONS = 60
 _N_INTR = 8  # fx, fy, cx, cy, k1, k2, p1, p2
 _FLOOR = "floor"
 _FLIP = np.diag([1.0, -1.0, -1.0])  # world -> board on the floor: z up is board -z
@@ -174,7 +176,8 @@ def adjust(names, observations, intrinsics, poses, *, floor_frames):
     problem = _Problem(names, observations, boards, floor_frames)
     x0 = problem.pack(intrinsics, poses["cameras"], boards)
     fit = least_squares(problem.residuals, x0, jac_sparsity=problem.sparsity(len(x0)),
-                        loss="soft_l1", f_scale=LOSS_SCALE_PX, x_scale="jac", method="trf")
+                        loss="soft_l1", f_scale=LOSS_SCALE_PX, x_scale="jac", method="trf",
+                        max_nfev=MAX_EVALUATIONS, ftol=1e-6)
     x = fit.x
     residual = problem.residuals(x).reshape(-1, 2)
     distance = np.hypot(residual[:, 0], residual[:, 1])

@@ -30,7 +30,7 @@ def cmd_capture(args):
     take = load_take(args.take, verify=True, allow_outside=args.allow_outside)
     summary = capture_take(take, args.out, tracker=args.tracker, config=args.config,
                            detections=args.detections, progress=not args.quiet,
-                           force=args.force)
+                           force=args.force, cameras=args.cameras)
     t = summary["timing"]
     detection = (f"detections reused from {args.detections}" if t["detections_reused"]
                  else f"detection {t['detect_fps_cpu']:.1f} frames/s")
