@@ -139,33 +139,48 @@ class _BoardCamera:
         u, v = np.meshgrid((np.arange(w * s) + 0.5) / s - 0.5, (np.arange(h * s) + 0.5) / s - 0.5)
         pixels = np.stack([u, v], axis=-1).reshape(-1, 1, 2)
         rays = cv2.undistortPoints(pixels, camera.matrix, camera.distortions).reshape(-1, 2)
-        self.rays = np.column_stack([rays, np.ones(len(rays))])
+        self.rays = np.column_stack([rays, np.ones(len(rays))]).reshape(h * s, w * s, 3)
         self.shape = (h * s, w * s)
 
+    def _window(self, rotation, translation):
+        """Supersampled pixel rows and columns the board (with its margin) may cover."""
+        lo, (hi_x, hi_y) = -_MARGIN_M, self.extent_m
+        outline = np.array([[lo, lo, 0], [hi_x, lo, 0], [hi_x, hi_y, 0], [lo, hi_y, 0]])
+        uv = self.camera.project(outline @ rotation.T + translation)
+        if not np.all(np.isfinite(uv)):
+            return slice(None), slice(None)
+        pad = 4 + 0.1 * np.ptp(uv, axis=0)  # distortion bows the edges
+        (u0, v0), (u1, v1) = (uv.min(0) - pad) * _SUPERSAMPLE, (uv.max(0) + pad) * _SUPERSAMPLE
+        rows = slice(int(np.clip(v0, 0, self.shape[0])), int(np.clip(v1, 0, self.shape[0])))
+        cols = slice(int(np.clip(u0, 0, self.shape[1])), int(np.clip(u1, 0, self.shape[1])))
+        return rows, cols
+
     def draw(self, rotation, translation):
-        """The grey frame of one board pose (board -> world), uint8 (h, w)."""
-        R = self.camera.R @ rotation
-        t = self.camera.R @ translation + self.camera.tvec
-        normal = R[:, 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            depth = (normal @ t) / (self.rays @ normal)
-        local = (self.rays * depth[:, None] - t) @ R  # R^T (s d - t)
-        x, y = local[:, 0], local[:, 1]
-        inside = (depth > 0) & (x > -_MARGIN_M) & (y > -_MARGIN_M) \
-            & (x < self.extent_m[0]) & (y < self.extent_m[1])
-        facing = (R.T @ t)[2] > 0  # the camera, at -R^T t, on the printed side (z < 0)
-        scale = _BOARD_PX_PER_M
-        map_x = (x * scale + self.margin_px).reshape(self.shape).astype(np.float32)
-        map_y = (y * scale + self.margin_px).reshape(self.shape).astype(np.float32)
+        """The grey frame of one board pose (board -> world), float (h, w), 0-255."""
         frame = np.full(self.shape, _BACKDROP, dtype=np.float32)
-        if facing:
-            board = cv2.remap(self.image, map_x, map_y, cv2.INTER_LINEAR,
-                              borderMode=cv2.BORDER_REPLICATE)
-        else:
-            board = np.full(self.shape, _BACK_OF_BOARD, dtype=np.float32)
-        mask = inside.reshape(self.shape)
-        frame[mask] = board[mask]
+        rows, cols = self._window(rotation, translation)
+        rays = self.rays[rows, cols].reshape(-1, 3)
         w, h = self.camera.size
+        if len(rays):
+            R = self.camera.R @ rotation
+            t = self.camera.R @ translation + self.camera.tvec
+            with np.errstate(divide="ignore", invalid="ignore"):
+                depth = (R[:, 2] @ t) / (rays @ R[:, 2])
+            local = (rays * depth[:, None] - t) @ R  # R^T (s d - t)
+            x, y = local[:, 0], local[:, 1]
+            inside = (depth > 0) & (x > -_MARGIN_M) & (y > -_MARGIN_M) \
+                & (x < self.extent_m[0]) & (y < self.extent_m[1])
+            shape = frame[rows, cols].shape
+            if (R.T @ t)[2] > 0:  # the camera, at -R^T t, on the printed side (z < 0)
+                map_x = (x * _BOARD_PX_PER_M + self.margin_px).reshape(shape)
+                map_y = (y * _BOARD_PX_PER_M + self.margin_px).reshape(shape)
+                board = cv2.remap(self.image, map_x.astype(np.float32), map_y.astype(np.float32),
+                                  cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            else:
+                board = np.full(shape, _BACK_OF_BOARD, dtype=np.float32)
+            window = frame[rows, cols]
+            mask = inside.reshape(shape)
+            window[mask] = board[mask]
         return cv2.resize(frame, (w, h), interpolation=cv2.INTER_AREA)
 
 
