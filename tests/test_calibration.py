@@ -80,3 +80,25 @@ def test_umeyama_recovers_a_similarity():
     R = cv2.Rodrigues(np.array([0.3, -0.2, 1.0]))[0]
     s, A, t = umeyama(points, 1.7 * points @ R.T + [1.0, 2.0, 3.0])
     assert s == pytest.approx(1.7) and np.allclose(A, R) and np.allclose(t, [1, 2, 3])
+
+
+def test_capture_cameras_must_cover_the_take(tmp_path):
+    from types import SimpleNamespace
+
+    from dancebench.capture.cameras import Camera, CameraGroup
+    from dancebench.capture.run import _other_cameras
+
+    def group(names, width=320):
+        return CameraGroup([Camera(n, (width, 240), np.diag([300.0, 300.0, 1.0]), np.zeros(3),
+                                   [0.0, 0.0, 3.0]) for n in names])
+
+    take = SimpleNamespace(cameras=group(["cam00", "cam01"]), path=tmp_path)
+    path = tmp_path / "cameras.toml"
+    group(["cam01", "cam00", "cam02"]).dump(path)
+    assert _other_cameras(path, take).names == ["cam00", "cam01"]
+    group(["cam00"]).dump(path)
+    with pytest.raises(InputError, match="cam01"):
+        _other_cameras(path, take)
+    group(["cam00", "cam01"], width=640).dump(path)
+    with pytest.raises(InputError, match="image size"):
+        _other_cameras(path, take)
