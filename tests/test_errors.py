@@ -2,6 +2,7 @@
 
 import inspect
 import pickle
+import re
 
 import pytest
 
@@ -22,12 +23,12 @@ def _instance(cls):
     return cls("take.json: fps = 0, expected a finite number > 0")
 
 
-def test_the_trees_hold_the_classes_their_docstrings_list():
-    names = {c.__name__ for c in _classes(dancebench.errors)}
-    assert names == {"DancebenchError", "InputError", "TakeError", "ModelError", "OutputError",
-                     "NotFittedError", "UnknownNameError", "WorkerError"}
-    assert {c.__name__ for c in _classes(synth_data.errors)} == {"WorldError", "InputError",
-                                                                 "UnknownNameError"}
+@pytest.mark.parametrize("module", [dancebench.errors, synth_data.errors],
+                         ids=lambda m: m.__name__)
+def test_the_trees_hold_the_classes_their_docstrings_list(module):
+    listed = set(re.findall(r":class:`(\w+)`", module.__doc__))
+    assert {c.__name__ for c in _classes(module)} == listed
+    assert len(listed) >= 3
 
 
 @pytest.mark.parametrize("cls", _classes(dancebench.errors) + _classes(synth_data.errors),
