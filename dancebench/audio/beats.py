@@ -28,8 +28,8 @@ Times are in seconds, envelope frame ``k`` at ``k / frame_rate`` (see
 :mod:`dancebench.audio.onsets`); peak positions are refined to a fraction of a frame
 by parabolic interpolation.
 
-Offers :func:`track_beats`, :func:`beat_presence`, :func:`window_presence` and
-:func:`beat_tempo_curve`.
+Offers :func:`track_beats`, :func:`beat_presence`, :func:`local_presence`,
+:func:`window_presence` and :func:`beat_tempo_curve`.
 """
 
 from __future__ import annotations
@@ -92,6 +92,44 @@ def beat_presence(envelope, frame_rate, beats, *, reach_s=0.03):
         In [0, 1]; 0 for fewer than two beats.
     """
     return _presence(_onsets_at(envelope, frame_rate, beats, reach_s=reach_s))
+
+
+def local_presence(envelope, frame_rate, beats, window_s, *, reach_s=0.03):
+    """How reliably beats land on onsets, passage by passage: the median window presence.
+
+    The beats are cut into consecutive windows of ``window_s`` from the first, and
+    :func:`beat_presence` is taken within each window holding two or more; the median
+    over the windows is returned. Over a whole track the 5th percentile of the beats'
+    onsets falls into its quietest passage (a break, a fade, a soft bar played with
+    expression) and fails beats that are sounded in every other passage; within a
+    window a beat train at twice the tempo still finds silence on its off-beats.
+
+    Parameters
+    ----------
+    envelope : np.ndarray [shape=(K,)]
+        Onset envelope at ``frame_rate`` Hz.
+    frame_rate : float
+        Envelope frames per second.
+    beats : np.ndarray [shape=(B,)]
+        Beat times in seconds, increasing.
+    window_s : float
+        Length of each window, in seconds.
+    reach_s : float
+        Half-width of the neighbourhood searched around each beat, in seconds.
+
+    Returns
+    -------
+    presence : float
+        In [0, 1]; 0 for fewer than two beats.
+    """
+    beats = np.asarray(beats, dtype=float)
+    if len(beats) < 2:
+        return 0.0
+    values = _onsets_at(envelope, frame_rate, beats, reach_s=reach_s)
+    windows = np.floor((beats - beats[0]) / window_s).astype(int)
+    counts = np.bincount(windows)
+    each = [_presence(values[windows == w]) for w in np.flatnonzero(counts >= 2)]
+    return float(np.median(each)) if each else _presence(values)
 
 
 def _onset_peaks(envelope, frame_rate, *, reach_s=0.03):

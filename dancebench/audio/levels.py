@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dancebench.audio.beats import MAX_DISAGREEMENT, beat_presence, track_beats, window_presence
+from dancebench.audio.beats import MAX_DISAGREEMENT, local_presence, track_beats, window_presence
 from dancebench.audio.tempo import MIN_PATH_HARMONICS
 
 MIN_STRETCH_COMB = 0.4
@@ -194,7 +194,7 @@ def choose_level(envelope, frame_rate, candidates, *, octave_ratio=0.75,
         stretches = [_stretch_level(envelope, frame_rate, curves, combs, harmonics, start_s,
                                     end_s,
                                     octave_ratio=octave_ratio, min_presence=min_presence,
-                                    clear_s=window_s / 2, **options)
+                                    window_s=window_s, **options)
                      for start_s, end_s in zip(edges[:-1], edges[1:], strict=True)]
         paths = [np.median(curves[level, (centres >= a) & (centres < b), 1]
                            if np.any((centres >= a) & (centres < b)) else curves[level, :, 1])
@@ -233,13 +233,15 @@ def _same_music(level_a, level_b, path_ratio):
 
 
 def _stretch_level(envelope, frame_rate, curves, combs, harmonics, start_s, end_s, *,
-                   octave_ratio, min_presence, clear_s, **options):
+                   octave_ratio, min_presence, window_s, **options):
     """Level (index into ``curves``) and beats of the stretch ``[start_s, end_s)``.
 
     The fastest level whose mean comb score over the stretch is within ``octave_ratio``
     of the best and whose beats, tracked on the stretch alone, have a presence of at
-    least ``min_presence``; else the best scoring level.
+    least ``min_presence`` in the median window of ``window_s`` (:func:`local_presence`,
+    the scale of the window test); else the best scoring level.
     """
+    clear_s = window_s / 2
     centres = curves[0, :, 0]
     inside = (centres >= start_s) & (centres < end_s)
     clear = inside & (centres >= start_s + clear_s * (start_s > 0)) & \
@@ -257,6 +259,6 @@ def _stretch_level(envelope, frame_rate, curves, combs, harmonics, start_s, end_
 
     for level in np.flatnonzero(competing):
         beats = tracked(level)
-        if beat_presence(envelope, frame_rate, beats) >= min_presence:
+        if local_presence(envelope, frame_rate, beats, window_s) >= min_presence:
             return int(level), beats
     return best, tracked(best)

@@ -25,8 +25,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import time
+from pathlib import Path
 
 import numpy as np
 from beats_family import score
@@ -45,6 +47,27 @@ def _cpu():
     """CPU seconds of this process and its finished children (FluidSynth)."""
     child = resource.getrusage(resource.RUSAGE_CHILDREN)
     return time.process_time() + child.ru_utime + child.ru_stime
+
+
+def cached_track(cache, first_seed, s, index, realism):
+    """:func:`track`, read from (or first written to) the directory ``cache`` if given.
+
+    The world is deterministic in its seed, so a rendering can be reused while the
+    tracker changes; the render cost of a cached track is 0.
+    """
+    if cache is None:
+        return track(first_seed, s, index, realism)
+    path = Path(cache) / f"{realism}-{first_seed}-{s}-{index}.npz"
+    if path.exists():
+        with np.load(path, allow_pickle=False) as data:
+            info = json.loads(str(data["info"]))
+            return data["audio"], data["beats"], data["curve"], info, 0.0
+    audio, beats, curve, info, cost = track(first_seed, s, index, realism)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_suffix(".part.npz")
+    np.savez(partial, audio=audio, beats=beats, curve=curve, info=json.dumps(info, default=str))
+    os.replace(partial, path)
+    return audio, beats, curve, info, cost
 
 
 def track(first_seed, s, index, realism):
@@ -74,20 +97,30 @@ def main(argv=None):
     parser.add_argument("--realism", default="lab", choices=music.REALISMS)
     parser.add_argument("--styles", nargs="*", default=list(arrangement.STYLES))
     parser.add_argument("--json", help="write every row to this file")
+    parser.add_argument("--cache", help="directory of rendered tracks, reused between runs")
+    parser.add_argument("--no-librosa", action="store_true", help="skip librosa's tracker")
+    parser.add_argument("--options", default="{}",
+                        help="JSON of analyze() keyword options, e.g. "
+                             "'{\"onset_options\": {\"mu\": 10}}'")
     args = parser.parse_args(argv)
     if args.first_seed not in DEV_SEEDS:
         parser.error(f"studies use development seeds {DEV_SEEDS.start}-{DEV_SEEDS.stop - 1}")
     if args.realism == "studio" and music.RUBATO in args.styles:  # synthesised: no rubato
         args.styles.remove(music.RUBATO)
-    rows, render_s, audio_s = [], 0.0, 0.0
+    options = json.loads(args.options)
+    rows, render_s, audio_s, analyse_s = [], 0.0, 0.0, 0.0
     for name in args.styles:
         s = arrangement.STYLES.index(name)
         for i in range(args.per_style):
-            audio, ref, curve, info, cost = track(args.first_seed, s, i, args.realism)
+            audio, ref, curve, info, cost = cached_track(args.cache, args.first_seed, s, i,
+                                                         args.realism)
             render_s += cost
             audio_s += info["duration_s"]
-            result = analyze(audio, SAMPLE_RATE)
-            lib_beats, lib_bpm, _ = librosa_beats(audio, SAMPLE_RATE)
+            began = time.process_time()
+            result = analyze(audio, SAMPLE_RATE, **options)
+            analyse_s += time.process_time() - began
+            lib_beats, lib_bpm = (np.zeros(0), None) if args.no_librosa else \
+                librosa_beats(audio, SAMPLE_RATE)[:2]
             if name == music.RUBATO:  # no reference beats: only "no beat" is scored
                 nan = {"acc1": np.nan, "f_measure": np.nan}
                 row = {"info": info, "ours": {**nan, "no_beat": float(result.tempo_bpm is None)},
@@ -116,6 +149,7 @@ def main(argv=None):
                  for k in ("acc1", "f_measure", "no_beat")]
         print(f"{'':6s}{name:9s} {len(members):2d}  " + "  ".join(cells))
     print(f"render cost: {render_s / audio_s:.3f} CPU s per audio s ({audio_s:.0f} s of audio)")
+    print(f"analysis: {analyse_s:.2f} CPU s, {audio_s / analyse_s:.0f}x real time")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows, f, indent=1, default=str)
