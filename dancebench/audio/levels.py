@@ -5,12 +5,15 @@ Richard, ISMIR 2004)
 ----------------------------------------------------------------------------------------
 The level is chosen per stretch of music, not once per track (:func:`choose_level`).
 First the stretches: in every window the levels whose comb score is within
-``octave_ratio`` (0.75) of the best compete (the best among the levels whose comb
+``octave_ratio`` (0.65) of the best compete (the best among the levels whose comb
 averages at least two harmonics: a slow level with one harmonic in the window scores a
 single autocorrelation lag, which a bar of repetitive music makes higher than any mean
 over beats; see :func:`_rated`), and the fastest whose best-phase pulse train
 meets an onset nearly every time (:func:`beat_presence` at least ``min_presence``, 0.18)
-wins; a level path agreeing with the most window winners, less 1.5 s of windows per
+wins. The ratio is loose because a fast level's comb averages lags a slower level's
+comb skips (its odd harmonics), which a room's reverberation and expressive timing
+blur more than the bar-length lags; the presence test, not the comb, then decides;
+a level path agreeing with the most window winners, less 1.5 s of windows per
 change, cuts the track, a stretch whose windows are unsure of its level (mean comb below
 0.4 or passing on fewer than half its windows) is merged into its neighbour, and each
 cut is moved to the window of least comb score near it (a window straddling a change of
@@ -126,7 +129,7 @@ def _segment_beats(envelope, frame_rate, curve, start_s, end_s, *, clear_s, **op
     return track_beats(envelope[low:high], frame_rate, local, **options) + low / frame_rate
 
 
-def choose_level(envelope, frame_rate, candidates, *, octave_ratio=0.75,
+def choose_level(envelope, frame_rate, candidates, *, octave_ratio=0.65,
                  min_presence=0.18, window_s=3.0, switch_s=1.5, **options):
     """The metrical level of the beat, window by window, among octave multiples of a path.
 

@@ -16,7 +16,14 @@ Alonso et al. detect note onsets as rises of energy in each frequency band:
    on its off-beats;
 4. a low-pass filter along time in each band (a Hann kernel of ``smooth_s`` seconds);
 5. a differentiator along time (the central difference);
-6. half-wave rectification (only rises count) and the sum over bands.
+6. half-wave rectification (only rises count) and the sum over bands;
+7. band balance (a project choice): the bands are summed in ``n_groups`` (2) groups of
+   consecutive bands, a low and a high one, and each group's envelope is divided by its
+   own largest value before the groups are added. The beat is then where onsets
+   coincide across the spectrum, not where the loudest instrument plays: a loud synth
+   bass on the off-beats (low group only) no longer outweighs a kick drum whose click
+   reaches the high group (multi-band flux in the spirit of Klapuri 1999 and Alonso
+   et al.'s band-wise processing). ``n_groups=0`` is the plain sum.
 
 Steps 4 and 5 are one convolution with the derivative of the Hann kernel. The kernel is
 centred, so a step onset at time ``t0`` peaks at ``t0`` (no filter delay). Finally the
@@ -25,10 +32,11 @@ the bins themselves, as in the paper.
 
 Project choices (the paper leaves them open): 16 kHz input, ``n_fft`` 512 (32 ms),
 hop 128 samples (8 ms, a 125 Hz envelope), ``mu`` 1, ``smooth_s`` 0.04 s, 40 bands
-from 30 Hz (below that is DC drift, not onsets). The envelope peaks about 12 ms before
-a click (energy enters the window before its centre); beat tolerances are 70 ms, so
-this latency is documented rather than compensated. No librosa here: its first call in
-a process costs seconds of just-in-time compilation, more than the whole analysis.
+from 30 Hz (below that is DC drift, not onsets) in 2 balanced groups. The envelope
+peaks about 12 ms before a click (energy enters the window before its centre); beat
+tolerances are 70 ms, so this latency is documented rather than compensated. No
+librosa here: its first call in a process costs seconds of just-in-time compilation,
+more than the whole analysis.
 
 Conventions
 -----------
@@ -36,6 +44,10 @@ Envelope frame ``k`` is centred at ``k * hop_length / sr`` seconds (the STFT is
 centred), so ``frame_rate = sr / hop_length`` Hz.
 
 Offers :func:`spectral_flux` and :func:`validate_samples`.
+
+References
+----------
+A. Klapuri, "Sound onset detection by applying psychoacoustic knowledge", ICASSP 1999.
 """
 
 from __future__ import annotations
@@ -91,7 +103,7 @@ def _band_magnitudes(frames, first, edges):
 
 
 def spectral_flux(samples, sr, *, n_fft=512, hop_length=128, mu=1.0, smooth_s=0.04,
-                  n_bands=40):
+                  n_bands=40, n_groups=2):
     """Spectral energy flux onset envelope of a mono signal.
 
     Parameters
@@ -110,6 +122,10 @@ def spectral_flux(samples, sr, *, n_fft=512, hop_length=128, mu=1.0, smooth_s=0.
         Length of the Hann low-pass kernel along time, in seconds.
     n_bands : int
         Mel-spaced bands the bins are pooled into (0: the bins themselves).
+    n_groups : int
+        0: the rectified flux is summed over all bands. Otherwise the bands are split
+        into this many groups of consecutive bands, each group's sum divided by its own
+        largest value before the groups are added (a band-balanced envelope).
 
     Returns
     -------
@@ -148,6 +164,11 @@ def spectral_flux(samples, sr, *, n_fft=512, hop_length=128, mu=1.0, smooth_s=0.
     kernel = np.convolve(np.hanning(width + 2)[1:-1], [0.5, 0.0, -0.5])
     kernel /= np.hanning(width + 2)[1:-1].sum()
     flux = convolve1d(compressed, kernel, axis=1, mode="nearest")
-    envelope = np.maximum(flux, 0.0).sum(axis=0)
+    rises = np.maximum(flux, 0.0)
+    if n_groups:
+        parts = [part.sum(axis=0) for part in np.array_split(rises, n_groups)]
+        envelope = sum(part / part.max() if part.max() > 0 else part for part in parts)
+    else:
+        envelope = rises.sum(axis=0)
     top = envelope.max()
     return (envelope / top if top > 0 else envelope), frame_rate

@@ -159,9 +159,13 @@ def main(argv=None):
                         metavar=("LO", "HI"), help="the family's tempo draw (BPM)")
     parser.add_argument("--crop-s", type=float,
                         help="keep only each track's first CROP_S seconds (short takes)")
+    parser.add_argument("--options", default="{}",
+                        help="JSON of analyze() keyword options, e.g. "
+                             "'{\"onset_options\": {\"n_groups\": 2}}'")
     args = parser.parse_args(argv)
     limits = {key: value for key, value in (("bpm_min", args.bpm_min),
                                             ("bpm_max", args.bpm_max)) if value is not None}
+    limits.update(json.loads(args.options))
     if any(seed not in DEV_SEEDS for seed in [args.first_seed, *args.paper]):
         parser.error("a report seed was given; studies use "
                      f"development seeds {DEV_SEEDS.start}-{DEV_SEEDS.stop - 1}")
