@@ -25,8 +25,8 @@ def test_balanced_bands_weigh_a_quiet_high_onset_like_a_loud_low_one():
     audio = np.zeros(2 * SR, dtype=np.float32)
     _burst(audio, 0.5, 80.0, 1.0)     # a loud bass note
     _burst(audio, 1.2, 5000.0, 0.05)  # a quiet hi-hat-like burst
-    plain, rate = spectral_flux(audio, SR, n_groups=0)
-    balanced, _ = spectral_flux(audio, SR)
+    plain, rate = spectral_flux(audio, SR)
+    balanced, _ = spectral_flux(audio, SR, n_groups=2)
     ratio_plain = _peak_near(plain, rate, 1.2) / _peak_near(plain, rate, 0.5)
     ratio_balanced = _peak_near(balanced, rate, 1.2) / _peak_near(balanced, rate, 0.5)
     assert ratio_plain < 0.2
@@ -35,10 +35,10 @@ def test_balanced_bands_weigh_a_quiet_high_onset_like_a_loud_low_one():
 
 def test_balanced_envelope_is_normalised_and_silence_is_zero():
     audio = np.zeros(SR, dtype=np.float32)
-    envelope, _ = spectral_flux(audio, SR)
+    envelope, _ = spectral_flux(audio, SR, n_groups=2)
     assert not envelope.any()
     _burst(audio, 0.3, 200.0, 0.5)
-    envelope, _ = spectral_flux(audio, SR)
+    envelope, _ = spectral_flux(audio, SR, n_groups=2)
     assert envelope.max() == 1.0 and envelope.min() >= 0.0
 
 

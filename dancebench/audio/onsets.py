@@ -17,13 +17,15 @@ Alonso et al. detect note onsets as rises of energy in each frequency band:
 4. a low-pass filter along time in each band (a Hann kernel of ``smooth_s`` seconds);
 5. a differentiator along time (the central difference);
 6. half-wave rectification (only rises count) and the sum over bands;
-7. band balance (a project choice): the bands are summed in ``n_groups`` (2) groups of
-   consecutive bands, a low and a high one, and each group's envelope is divided by its
-   own largest value before the groups are added. The beat is then where onsets
-   coincide across the spectrum, not where the loudest instrument plays: a loud synth
-   bass on the off-beats (low group only) no longer outweighs a kick drum whose click
-   reaches the high group (multi-band flux in the spirit of Klapuri 1999 and Alonso
-   et al.'s band-wise processing). ``n_groups=0`` is the plain sum.
+7. optionally (``n_groups`` > 0, off by default), band balance: the bands are summed in
+   ``n_groups`` groups of consecutive bands (2: a low and a high one), each group's
+   envelope divided by its own largest value before the groups are added, so the beat
+   is where onsets coincide across the spectrum rather than where the loudest
+   instrument plays (multi-band flux in the spirit of Klapuri 1999). A loud off-beat
+   synth bass (low group only) then no longer outweighs a kick drum whose click reaches
+   the high group; but an off-beat open hi-hat (high group) weighs as much as the kick.
+   Which of the two a piece does is not known in advance, so the plain sum stays the
+   default; the decision record on recorded music measures both.
 
 Steps 4 and 5 are one convolution with the derivative of the Hann kernel. The kernel is
 centred, so a step onset at time ``t0`` peaks at ``t0`` (no filter delay). Finally the
@@ -32,7 +34,7 @@ the bins themselves, as in the paper.
 
 Project choices (the paper leaves them open): 16 kHz input, ``n_fft`` 512 (32 ms),
 hop 128 samples (8 ms, a 125 Hz envelope), ``mu`` 1, ``smooth_s`` 0.04 s, 40 bands
-from 30 Hz (below that is DC drift, not onsets) in 2 balanced groups. The envelope
+from 30 Hz (below that is DC drift, not onsets), no band balance. The envelope
 peaks about 12 ms before a click (energy enters the window before its centre); beat
 tolerances are 70 ms, so this latency is documented rather than compensated. No
 librosa here: its first call in a process costs seconds of just-in-time compilation,
@@ -103,7 +105,7 @@ def _band_magnitudes(frames, first, edges):
 
 
 def spectral_flux(samples, sr, *, n_fft=512, hop_length=128, mu=1.0, smooth_s=0.04,
-                  n_bands=40, n_groups=2):
+                  n_bands=40, n_groups=0):
     """Spectral energy flux onset envelope of a mono signal.
 
     Parameters
