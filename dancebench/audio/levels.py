@@ -20,9 +20,11 @@ cut is moved to the window of least comb score near it (a window straddling a ch
 music fits neither tempo). Then each stretch is tracked on its own (its phase found
 afresh; the tempo rows of windows reaching over its ends left out) at the fastest level
 whose mean comb is within ``octave_ratio`` of the best and whose beats pass the presence
-test. Neighbouring stretches at the same level, or an octave apart on an unchanged path
-(one piece heard at two levels), are merged and tracked again, so a track of one tempo
-is tracked whole, as by a global level choice. The level is chosen from the onsets
+test in their median window (:func:`dancebench.audio.beats.local_presence`: over a whole
+stretch the quietest passage would decide). Neighbouring stretches at the same level,
+or an octave apart on an unchanged path (one piece heard at two levels), are merged
+and tracked again, so a track of one tempo is tracked whole, as by a global level
+choice. The level is chosen from the onsets
 alone: how often the chords change (1 to 8 beats, or irregularly, in real music) does
 not tell the beat from its subdivisions or its grouping, and no bar length is assumed.
 

@@ -11,7 +11,11 @@ and librosa's tracker (:func:`dancebench.audio.peers.librosa_beats`) and scored 
 no ``studio`` rendering and is left out there).
 
 Printed: per style, Acc1, beat F and the "no beat" rate, ours / librosa; the render cost
-(CPU seconds of this process and of FluidSynth per second of audio).
+(CPU seconds of this process and of FluidSynth per second of audio) and our analysis
+speed (CPU time of :func:`~dancebench.audio.analyze`, as a multiple of real time).
+``--cache DIR`` keeps every rendered track in ``DIR`` (the world is deterministic in its
+seed), so the tracker can be changed and scored again in seconds; ``--options`` passes
+keyword options to ``analyze`` (side-by-side runs of a setting).
 
 Seeds: track ``i`` of style ``s`` draws from ``np.random.default_rng([first_seed, s, i])``;
 ``first_seed`` must be a development seed (0-9999).
@@ -19,6 +23,8 @@ Seeds: track ``i`` of style ``s`` draws from ``np.random.default_rng([first_seed
 Usage::
 
     nice -n 10 python scripts/studies/beats_recorded.py --per-style 6 --first-seed 100
+    nice -n 10 python scripts/studies/beats_recorded.py --per-style 6 --first-seed 100 \
+        --cache /tmp/lab-tracks --no-librosa --options '{"beat_options": {"octave_ratio": 0.75}}'
 """
 
 from __future__ import annotations
