@@ -135,6 +135,8 @@ def main(argv=None):
                 row = {"info": info, "ours": score(result.beats, result.tempo_bpm,
                                                    result.tempo_curve, ref, curve),
                        "librosa": score(lib_beats, lib_bpm, np.zeros((0, 2)), ref, curve)}
+            if args.no_librosa:  # not run: blank, not a score of 0
+                row["librosa"] = {"acc1": np.nan, "f_measure": np.nan, "no_beat": np.nan}
             row["ours"]["confidence"] = result.confidence
             rows.append(row)
             est = "none" if result.tempo_bpm is None else f"{result.tempo_bpm:.1f}"
