@@ -5,21 +5,26 @@ Richard, ISMIR 2004)
 ----------------------------------------------------------------------------------------
 The level is chosen per stretch of music, not once per track (:func:`choose_level`).
 First the stretches: in every window the levels whose comb score is within
-``octave_ratio`` (0.75) of the best compete (the best among the levels whose comb
+``octave_ratio`` (0.65) of the best compete (the best among the levels whose comb
 averages at least two harmonics: a slow level with one harmonic in the window scores a
 single autocorrelation lag, which a bar of repetitive music makes higher than any mean
 over beats; see :func:`_rated`), and the fastest whose best-phase pulse train
 meets an onset nearly every time (:func:`beat_presence` at least ``min_presence``, 0.18)
-wins; a level path agreeing with the most window winners, less 1.5 s of windows per
+wins. The ratio is loose because a fast level's comb averages lags a slower level's
+comb skips (its odd harmonics), which a room's reverberation and expressive timing
+blur more than the bar-length lags; the presence test, not the comb, then decides;
+a level path agreeing with the most window winners, less 1.5 s of windows per
 change, cuts the track, a stretch whose windows are unsure of its level (mean comb below
 0.4 or passing on fewer than half its windows) is merged into its neighbour, and each
 cut is moved to the window of least comb score near it (a window straddling a change of
 music fits neither tempo). Then each stretch is tracked on its own (its phase found
 afresh; the tempo rows of windows reaching over its ends left out) at the fastest level
 whose mean comb is within ``octave_ratio`` of the best and whose beats pass the presence
-test. Neighbouring stretches at the same level, or an octave apart on an unchanged path
-(one piece heard at two levels), are merged and tracked again, so a track of one tempo
-is tracked whole, as by a global level choice. The level is chosen from the onsets
+test in their median window (:func:`dancebench.audio.beats.local_presence`: over a whole
+stretch the quietest passage would decide). Neighbouring stretches at the same level,
+or an octave apart on an unchanged path (one piece heard at two levels), are merged
+and tracked again, so a track of one tempo is tracked whole, as by a global level
+choice. The level is chosen from the onsets
 alone: how often the chords change (1 to 8 beats, or irregularly, in real music) does
 not tell the beat from its subdivisions or its grouping, and no bar length is assumed.
 
@@ -31,7 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dancebench.audio.beats import MAX_DISAGREEMENT, beat_presence, track_beats, window_presence
+from dancebench.audio.beats import MAX_DISAGREEMENT, local_presence, track_beats, window_presence
 from dancebench.audio.tempo import MIN_PATH_HARMONICS
 
 MIN_STRETCH_COMB = 0.4
@@ -126,7 +131,7 @@ def _segment_beats(envelope, frame_rate, curve, start_s, end_s, *, clear_s, **op
     return track_beats(envelope[low:high], frame_rate, local, **options) + low / frame_rate
 
 
-def choose_level(envelope, frame_rate, candidates, *, octave_ratio=0.75,
+def choose_level(envelope, frame_rate, candidates, *, octave_ratio=0.65,
                  min_presence=0.18, window_s=3.0, switch_s=1.5, **options):
     """The metrical level of the beat, window by window, among octave multiples of a path.
 
@@ -194,7 +199,7 @@ def choose_level(envelope, frame_rate, candidates, *, octave_ratio=0.75,
         stretches = [_stretch_level(envelope, frame_rate, curves, combs, harmonics, start_s,
                                     end_s,
                                     octave_ratio=octave_ratio, min_presence=min_presence,
-                                    clear_s=window_s / 2, **options)
+                                    window_s=window_s, **options)
                      for start_s, end_s in zip(edges[:-1], edges[1:], strict=True)]
         paths = [np.median(curves[level, (centres >= a) & (centres < b), 1]
                            if np.any((centres >= a) & (centres < b)) else curves[level, :, 1])
@@ -233,13 +238,15 @@ def _same_music(level_a, level_b, path_ratio):
 
 
 def _stretch_level(envelope, frame_rate, curves, combs, harmonics, start_s, end_s, *,
-                   octave_ratio, min_presence, clear_s, **options):
+                   octave_ratio, min_presence, window_s, **options):
     """Level (index into ``curves``) and beats of the stretch ``[start_s, end_s)``.
 
     The fastest level whose mean comb score over the stretch is within ``octave_ratio``
     of the best and whose beats, tracked on the stretch alone, have a presence of at
-    least ``min_presence``; else the best scoring level.
+    least ``min_presence`` in the median window of ``window_s`` (:func:`local_presence`,
+    the scale of the window test); else the best scoring level.
     """
+    clear_s = window_s / 2
     centres = curves[0, :, 0]
     inside = (centres >= start_s) & (centres < end_s)
     clear = inside & (centres >= start_s + clear_s * (start_s > 0)) & \
@@ -257,6 +264,6 @@ def _stretch_level(envelope, frame_rate, curves, combs, harmonics, start_s, end_
 
     for level in np.flatnonzero(competing):
         beats = tracked(level)
-        if beat_presence(envelope, frame_rate, beats) >= min_presence:
+        if local_presence(envelope, frame_rate, beats, window_s) >= min_presence:
             return int(level), beats
     return best, tracked(best)

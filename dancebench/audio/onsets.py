@@ -16,7 +16,16 @@ Alonso et al. detect note onsets as rises of energy in each frequency band:
    on its off-beats;
 4. a low-pass filter along time in each band (a Hann kernel of ``smooth_s`` seconds);
 5. a differentiator along time (the central difference);
-6. half-wave rectification (only rises count) and the sum over bands.
+6. half-wave rectification (only rises count) and the sum over bands;
+7. optionally (``n_groups`` > 0, off by default), band balance: the bands are summed in
+   ``n_groups`` groups of consecutive bands (2: a low and a high one), each group's
+   envelope divided by its own largest value before the groups are added, so the beat
+   is where onsets coincide across the spectrum rather than where the loudest
+   instrument plays (multi-band flux in the spirit of Klapuri 1999). A loud off-beat
+   synth bass (low group only) then no longer outweighs a kick drum whose click reaches
+   the high group; but an off-beat open hi-hat (high group) weighs as much as the kick.
+   Which of the two a piece does is not known in advance, so the plain sum stays the
+   default; the decision record on recorded music measures both.
 
 Steps 4 and 5 are one convolution with the derivative of the Hann kernel. The kernel is
 centred, so a step onset at time ``t0`` peaks at ``t0`` (no filter delay). Finally the
@@ -25,10 +34,11 @@ the bins themselves, as in the paper.
 
 Project choices (the paper leaves them open): 16 kHz input, ``n_fft`` 512 (32 ms),
 hop 128 samples (8 ms, a 125 Hz envelope), ``mu`` 1, ``smooth_s`` 0.04 s, 40 bands
-from 30 Hz (below that is DC drift, not onsets). The envelope peaks about 12 ms before
-a click (energy enters the window before its centre); beat tolerances are 70 ms, so
-this latency is documented rather than compensated. No librosa here: its first call in
-a process costs seconds of just-in-time compilation, more than the whole analysis.
+from 30 Hz (below that is DC drift, not onsets), no band balance. The envelope
+peaks about 12 ms before a click (energy enters the window before its centre); beat
+tolerances are 70 ms, so this latency is documented rather than compensated. No
+librosa here: its first call in a process costs seconds of just-in-time compilation,
+more than the whole analysis.
 
 Conventions
 -----------
@@ -36,6 +46,10 @@ Envelope frame ``k`` is centred at ``k * hop_length / sr`` seconds (the STFT is
 centred), so ``frame_rate = sr / hop_length`` Hz.
 
 Offers :func:`spectral_flux` and :func:`validate_samples`.
+
+References
+----------
+A. Klapuri, "Sound onset detection by applying psychoacoustic knowledge", ICASSP 1999.
 """
 
 from __future__ import annotations
@@ -91,7 +105,7 @@ def _band_magnitudes(frames, first, edges):
 
 
 def spectral_flux(samples, sr, *, n_fft=512, hop_length=128, mu=1.0, smooth_s=0.04,
-                  n_bands=40):
+                  n_bands=40, n_groups=0):
     """Spectral energy flux onset envelope of a mono signal.
 
     Parameters
@@ -110,6 +124,10 @@ def spectral_flux(samples, sr, *, n_fft=512, hop_length=128, mu=1.0, smooth_s=0.
         Length of the Hann low-pass kernel along time, in seconds.
     n_bands : int
         Mel-spaced bands the bins are pooled into (0: the bins themselves).
+    n_groups : int
+        0: the rectified flux is summed over all bands. Otherwise the bands are split
+        into this many groups of consecutive bands, each group's sum divided by its own
+        largest value before the groups are added (a band-balanced envelope).
 
     Returns
     -------
@@ -148,6 +166,11 @@ def spectral_flux(samples, sr, *, n_fft=512, hop_length=128, mu=1.0, smooth_s=0.
     kernel = np.convolve(np.hanning(width + 2)[1:-1], [0.5, 0.0, -0.5])
     kernel /= np.hanning(width + 2)[1:-1].sum()
     flux = convolve1d(compressed, kernel, axis=1, mode="nearest")
-    envelope = np.maximum(flux, 0.0).sum(axis=0)
+    rises = np.maximum(flux, 0.0)
+    if n_groups:
+        parts = [part.sum(axis=0) for part in np.array_split(rises, n_groups)]
+        envelope = sum(part / part.max() if part.max() > 0 else part for part in parts)
+    else:
+        envelope = rises.sum(axis=0)
     top = envelope.max()
     return (envelope / top if top > 0 else envelope), frame_rate
