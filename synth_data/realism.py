@@ -36,13 +36,24 @@ from synth_data.errors import InputError
 
 #: Each level's effects; a preset field left negative takes its level's value.
 #: ``full_well_e`` 0 means no sensor noise, ``bitrate_mbps`` 0 the ``mp4v`` codec.
+#: A pair ``(low, high)`` is a range the take's seed draws the value from uniformly
+#: (:func:`settings`). ``lit_markers`` and ``head`` are 0 (off) or 1 (on);
+#: ``key_light_k`` 0 is a white key light; ``light_drop`` is the fraction of the
+#: light's brightness lost by the take's end; ``lens_distortion`` the radial
+#: displacement at the image corner as a fraction of its radius (barrel), 0 for none.
 LEVELS = {
-    "studio": {"shutter_s": 0.0, "full_well_e": 0.0, "read_noise_e": 0.0, "bitrate_mbps": 0.0},
+    "studio": {"shutter_s": 0.0, "full_well_e": 0.0, "read_noise_e": 0.0, "bitrate_mbps": 0.0,
+               "lit_markers": 0.0, "key_light_k": 0.0, "light_drop": 0.0, "head": 0.0,
+               "lens_distortion": 0.0},
     "lab": {"shutter_s": 1 / 60, "full_well_e": 6000.0, "read_noise_e": 8.0,
-            "bitrate_mbps": 4.0},
+            "bitrate_mbps": 4.0, "lit_markers": 1.0, "key_light_k": (4500.0, 6500.0),
+            "light_drop": (0.05, 0.15), "head": 1.0, "lens_distortion": (0.01, 0.03)},
     "field": {"shutter_s": 1 / 30, "full_well_e": 2500.0, "read_noise_e": 15.0,
-              "bitrate_mbps": 2.0},
+              "bitrate_mbps": 2.0, "lit_markers": 1.0, "key_light_k": (2800.0, 4200.0),
+              "light_drop": (0.25, 0.35), "head": 1.0, "lens_distortion": (0.03, 0.06)},
 }
+#: Entropy added to a take's seed for the realism draws, apart from its other streams.
+_DRAW_STREAM = 13
 #: 8-bit code value -> linear light, and 16-bit linear light -> 8-bit code (gamma 2.2).
 _LINEAR = ((np.arange(256) / 255.0) ** 2.2).astype(np.float32)
 _ENCODE = np.round(255.0 * (np.arange(65536) / 65535.0) ** (1 / 2.2)).astype(np.uint8)
@@ -53,12 +64,16 @@ MAX_SUBFRAMES = 9
 BLUR_STEP_PX = 2.0
 
 
-def settings(preset):
+def settings(preset, seed=None):
     """The realism effects of a preset: its level's, overridden by its own fields.
 
     Parameters
     ----------
     preset : synth_data.scenarios.Preset
+    seed : int, optional
+        The take's seed, from which a level's ranges are drawn (one uniform draw per
+        effect, in :data:`LEVELS` order, from a stream of its own); None leaves them as
+        ``[low, high]`` (to validate a preset).
 
     Returns
     -------
@@ -74,14 +89,29 @@ def settings(preset):
     if preset.realism not in LEVELS:
         raise InputError(f"preset field realism={preset.realism!r}: expected one of "
                          f"{', '.join(LEVELS)}")
-    effects = {key: level if getattr(preset, key) < 0 else float(getattr(preset, key))
-               for key, level in LEVELS[preset.realism].items()}
+    draws = np.random.default_rng([_DRAW_STREAM, int(seed)]) if seed is not None else None
+    effects = {}
+    for key, level in LEVELS[preset.realism].items():
+        if isinstance(level, tuple):  # drawn even when overridden: the stream stays put
+            level = list(level) if draws is None else float(draws.uniform(*level))
+        effects[key] = level if getattr(preset, key) < 0 else float(getattr(preset, key))
     if effects["shutter_s"] > 1.0 / preset.fps:
         raise InputError(f"preset field shutter_s={effects['shutter_s']}: expected at most "
                          f"one frame (1 / fps = {1.0 / preset.fps:.4f} s)")
     if 0 < effects["full_well_e"] < 100:
         raise InputError(f"preset field full_well_e={effects['full_well_e']}: expected 0 "
                          "(no sensor noise) or at least 100 electrons")
+    for key in ("lit_markers", "head"):
+        if effects[key] not in (0.0, 1.0):
+            raise InputError(f"preset field {key}={effects[key]}: expected 0 (off), 1 (on) or "
+                             "negative (the level's)")
+    kelvin = effects["key_light_k"]
+    if not isinstance(kelvin, list) and not (kelvin == 0 or 1667 <= kelvin <= 25000):
+        raise InputError(f"preset field key_light_k={effects['key_light_k']}: expected 0 "
+                         "(white) or a colour temperature of 1667-25000 K")
+    if not isinstance(effects["light_drop"], list) and effects["light_drop"] >= 1:
+        raise InputError(f"preset field light_drop={effects['light_drop']}: expected a "
+                         "fraction below 1 of the light lost by the take's end")
     return {"realism": preset.realism, **effects}
 
 

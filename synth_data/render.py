@@ -122,9 +122,15 @@ class CameraRenderer:
     crop : bool
         Rasterise the body pass inside the body's bounding box only (default); with
         False, over the whole frame (the reference the crop is tested against).
+    lit_markers : bool
+        Shade the marker balls under the lights (``mesh.frag``) instead of drawing
+        them in their flat colour.
+    key_rgb : tuple of float
+        Colour of the key light (linear RGB; :func:`synth_data.lighting.kelvin_rgb`).
     """
 
-    def __init__(self, geoms, *, width, height, marker_geoms, crop=True):
+    def __init__(self, geoms, *, width, height, marker_geoms, crop=True, lit_markers=False,
+                 key_rgb=(1.0, 1.0, 1.0)):
         pyrender, trimesh = import_pyrender()
         self._pyrender = pyrender
         self.scene = pyrender.Scene(bg_color=(*BACKGROUND_RGB, 1.0),
@@ -140,10 +146,13 @@ class CameraRenderer:
         body = [g for g, geom in enumerate(geoms) if geom["type"] != "plane"]
         skin = [g for g in body if g not in self.marker_geoms]
         # a body-coloured twin of every marker joins the skin when its drawing is dropped
-        self._skin = Tessellation(trimesh, geoms, skin + self.marker_geoms)
+        # one skin mesh per colour (the body's first, with the marker twins; a head's)
+        colours = list(dict.fromkeys(tuple(geoms[g]["rgba"]) for g in skin)) or [(1.0,) * 4]
+        groups = [[g for g in skin if tuple(geoms[g]["rgba"]) == rgba] for rgba in colours]
+        groups[0] = groups[0] + self.marker_geoms
+        self._skins = [(Tessellation(trimesh, geoms, group), skin_material(pyrender, rgba))
+                       for group, rgba in zip(groups, colours, strict=True)]
         self._skin_geoms = np.isin(np.arange(len(geoms)), skin)
-        skin_rgba = geoms[skin[0]]["rgba"] if skin else (1.0, 1.0, 1.0, 1.0)
-        self._skin_material = skin_material(pyrender, skin_rgba)
         # Markers are unlit and coloured per vertex: mesh.frag applies the 1/2.2 output
         # gamma to a vertex colour, so rgb ** 2.2 renders exactly rgb. It reads no normal,
         # but pyrender's program expects the attribute.
@@ -153,9 +162,15 @@ class CameraRenderer:
         self._fan_colours = np.repeat(colours, BALL_FAN_SEGMENTS + 1, axis=0).astype(np.float32)
         self._fan_normals = np.zeros((len(rgb) * (BALL_FAN_SEGMENTS + 1), 3), dtype=np.float32)
         self._ball_radii = np.array([geoms[g]["size"][0] for g in self.marker_geoms], dtype=float)
+        self._lit_markers = bool(lit_markers)
+        if self._lit_markers:  # mesh.frag shades a fan with texture coordinates as a ball
+            self._fan_radii = np.column_stack([np.repeat(self._ball_radii, BALL_FAN_SEGMENTS + 1),
+                                               np.zeros(len(self._fan_colours))]).astype(np.float32)
         self.body_nodes = []  # the skin and the marker fans, added at the first frame
-        for intensity, elevation, azimuth in ((2.5, 55, 30), (1.0, 25, 210)):  # key, fill
-            self._add(light=pyrender.DirectionalLight(color=np.ones(3), intensity=intensity),
+        for intensity, elevation, azimuth, rgb in ((2.5, 55, 30, key_rgb),
+                                                   (1.0, 25, 210, (1.0, 1.0, 1.0))):  # key, fill
+            self._add(light=pyrender.DirectionalLight(color=np.asarray(rgb, dtype=float),
+                                                      intensity=intensity),
                       matrix=light_pose(elevation_deg=elevation, azimuth_deg=azimuth))
         self.camera_node = self._add(camera=pyrender.IntrinsicsCamera(
             1.0, 1.0, 0.0, 0.0, znear=Z_NEAR_M, zfar=Z_FAR_M))
@@ -193,19 +208,24 @@ class CameraRenderer:
         if dropped is not None:
             in_skin[np.asarray(self.marker_geoms, dtype=int)[np.asarray(dropped, bool)]] = True
         meshes = []
-        if self._skin.faces.size:
-            positions, normals = self._skin.posed(poses)
-            meshes.append(self._mesh(self._skin.faces, in_skin[self._skin.face_owner],
-                                     positions=positions, normals=normals,
-                                     material=self._skin_material))
+        for tessellation, material in self._skins:
+            if tessellation.faces.size:
+                positions, normals = tessellation.posed(poses)
+                meshes.append(self._mesh(tessellation.faces, in_skin[tessellation.face_owner],
+                                         positions=positions, normals=normals,
+                                         material=material))
         if self.marker_geoms:
-            positions, faces, outside = ball_fans(
-                poses[self.marker_geoms, :3, 3], self._ball_radii, eye=self._camera.center,
-                right=self._camera.R[0])
+            centres = poses[self.marker_geoms, :3, 3]
+            positions, faces, outside = ball_fans(centres, self._ball_radii,
+                                                  eye=self._camera.center, right=self._camera.R[0])
             shown = outside & ~in_skin[self.marker_geoms]
+            ball = {"normals": self._fan_normals}
+            if self._lit_markers:  # each vertex carries its ball: centre and radius
+                ball = {"normals": np.repeat(centres, BALL_FAN_SEGMENTS + 1, axis=0).astype(
+                    np.float32), "texcoord_0": self._fan_radii}
             meshes.append(self._mesh(faces, shown[np.arange(len(faces)) // BALL_FAN_SEGMENTS],
-                                     positions=positions, normals=self._fan_normals,
-                                     color_0=self._fan_colours, material=self._marker_material))
+                                     positions=positions, color_0=self._fan_colours,
+                                     material=self._marker_material, **ball))
         return meshes
 
     def _mesh(self, faces, keep, **arrays):

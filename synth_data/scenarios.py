@@ -85,6 +85,16 @@ class Preset:
         the level's.
     bitrate_mbps : float
         H.264 bitrate (Mbit/s) of lossy videos, 0 for ``mp4v``; negative: the level's.
+    lit_markers, head : float
+        Markers shaded as painted balls, a head on the humanoid: 1 on, 0 off; negative:
+        the level's.
+    key_light_k : float
+        Colour temperature (K) of the key light, 0 for white; negative: drawn from the
+        level's range by the take's seed (as are the next two).
+    light_drop : float
+        Fraction of the lights' brightness lost, steadily, by the take's end.
+    lens_distortion : float
+        Barrel distortion at the image corner, a fraction of its radius; 0 for none.
     """
 
     name: str
@@ -103,6 +113,11 @@ class Preset:
     full_well_e: float = -1.0
     read_noise_e: float = -1.0
     bitrate_mbps: float = -1.0
+    lit_markers: float = -1.0
+    key_light_k: float = -1.0
+    light_drop: float = -1.0
+    head: float = -1.0
+    lens_distortion: float = -1.0
 
     def __post_init__(self):
         if self.music_realism not in music.REALISMS:

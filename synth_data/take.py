@@ -59,6 +59,7 @@ from synth_data import realism
 from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError, WorldError
 from synth_data.humanoid import Humanoid
+from synth_data.lighting import add_head
 from synth_data.rig import make_rig
 from synth_data.skeleton import Skeleton
 from synth_data.videos import render_views, video_name
@@ -273,6 +274,34 @@ def _checked_angles(performance, body, preset):
     return angles
 
 
+def _filmed_scene(humanoid, body, angles, poses, effects, fps):
+    """The geoms and poses the cameras film: the humanoid's, with a head and blur if asked.
+
+    Returns
+    -------
+    geoms : list of dict
+    poses : np.ndarray [shape=(T, G, 4, 4)]
+    exposure : tuple of np.ndarray or None
+        Sub-frame marker centres (T, S, M, 3) and geom poses (T, S, G, 4, 4) of motion
+        blur (:func:`synth_data.videos.render_views`).
+    """
+    T, M = len(angles), len(body.markers)
+    exposure = None
+    if effects["shutter_s"] > 0:
+        sub = realism.subframe_angles(angles, fps, effects["shutter_s"])
+        _, sub_markers, sub_poses = humanoid.kinematics(sub.reshape(-1, body.n_dof))
+        exposure = (sub_markers.reshape(T, -1, M, 3), sub_poses.reshape(T, -1, *poses.shape[1:]))
+    geoms, names = humanoid.geoms(), humanoid.geom_names
+    if effects["head"] > 0 and {"marker_head", "marker_neck"} <= set(names):
+        head = {"head_marker": names.index("marker_head"),
+                "neck_marker": names.index("marker_neck"),
+                "marker_radius_m": float(body.spec.get("marker_radius_m", 0.035))}
+        if exposure is not None:
+            exposure = (exposure[0], add_head(geoms, exposure[1], **head)[1])
+        geoms, poses = add_head(geoms, poses, **head)
+    return geoms, poses, exposure
+
+
 def write_take(performance, out, *, preset, seed, rng, force=False, workers=None,
                progress=True):
     """Render and write a complete take with its ground truth.
@@ -309,12 +338,8 @@ def write_take(performance, out, *, preset, seed, rng, force=False, workers=None
     joints, markers, poses = humanoid.kinematics(angles)
     rig = make_rig(**_rig_options(performance.rig_options, preset))
     T, M, C = len(angles), len(body.markers), len(rig)
-    effects = realism.settings(preset)
-    exposure = None  # sub-frame marker centres and geom poses of motion blur
-    if effects["shutter_s"] > 0:
-        sub = realism.subframe_angles(angles, preset.fps, effects["shutter_s"])
-        _, sub_markers, sub_poses = humanoid.kinematics(sub.reshape(-1, body.n_dof))
-        exposure = (sub_markers.reshape(T, -1, M, 3), sub_poses.reshape(T, -1, *poses.shape[1:]))
+    effects = realism.settings(preset, seed)
+    geoms, poses, exposure = _filmed_scene(humanoid, body, angles, poses, effects, preset.fps)
     dropped = rng.random((C, T, M)) < preset.marker_dropout
     noise_seed = np.random.SeedSequence(int(rng.integers(2**63)))
     with _atomic_dir(out, force=force) as folder:
@@ -322,7 +347,7 @@ def write_take(performance, out, *, preset, seed, rng, force=False, workers=None
         rig.dump(folder / "cameras.toml")
         (folder / "video").mkdir()
         visible = render_views(
-            humanoid.geoms(), poses, markers, rig, folder / "video", fps=preset.fps,
+            geoms, poses, markers, rig, folder / "video", fps=preset.fps,
             marker_geoms=[humanoid.geom_names.index(f"marker_{m.name}") for m in body.markers],
             radius_m=float(body.spec.get("marker_radius_m", 0.035)), lossless=preset.lossless,
             noise_sigma=preset.noise_sigma, dropped=dropped, seed=noise_seed, workers=workers,

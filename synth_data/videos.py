@@ -31,6 +31,7 @@ import numpy as np
 from tqdm import tqdm
 
 from synth_data.errors import WorldError
+from synth_data.lighting import brightness, dim, kelvin_rgb
 from synth_data.realism import exposure_samples, sensor_noise
 from synth_data.render import CameraRenderer, marker_visibility
 
@@ -57,11 +58,15 @@ def _init_worker(progress_queue):
 def _render_camera(job):
     """Render one camera's video; returns its visibility (T, M)."""
     renderer = _STATE.get("renderer")
-    if renderer is None or renderer.size != tuple(job["camera"].size):
+    if renderer is None or renderer.look != _look(job):
         if renderer is not None:
             renderer.close()
+        effects = job["effects"]
         renderer = CameraRenderer(job["geoms"], width=job["camera"].size[0],
-                                  height=job["camera"].size[1], marker_geoms=job["marker_geoms"])
+                                  height=job["camera"].size[1], marker_geoms=job["marker_geoms"],
+                                  lit_markers=effects.get("lit_markers", 0.0) > 0,
+                                  key_rgb=kelvin_rgb(effects.get("key_light_k", 0.0)))
+        renderer.look = _look(job)
         _STATE["renderer"] = renderer
     camera, poses, dropped = job["camera"], job["poses"], job["dropped"]
     rng = np.random.default_rng(job["noise_seed"])
@@ -75,6 +80,7 @@ def _render_camera(job):
             rgb, depth = renderer.render(_exposed(job, t), dropped=dropped[t])
             visible[t] = marker_visibility(depth, camera, job["markers"][t], job["radius_m"])
             visible[t] &= ~dropped[t]
+            rgb = dim(rgb, brightness(t, len(poses), job["effects"].get("light_drop", 0.0)))
             if job["effects"].get("full_well_e", 0.0) > 0:
                 rgb = sensor_noise(rgb, rng, full_well_e=job["effects"]["full_well_e"],
                                    read_noise_e=job["effects"]["read_noise_e"])
@@ -90,6 +96,13 @@ def _render_camera(job):
     if q is not None:
         q.put(len(poses) % _PROGRESS_EVERY)
     return visible
+
+
+def _look(job):
+    """What a worker's renderer is built for: the image size and the lighting."""
+    effects = job["effects"]
+    return (tuple(job["camera"].size), effects.get("lit_markers", 0.0),
+            effects.get("key_light_k", 0.0), len(job["geoms"]))
 
 
 class _VideoWriter:
@@ -165,8 +178,9 @@ def render_views(geoms, poses, markers, cameras, out_dir, *, fps, marker_geoms, 
     progress : bool
     effects : dict, optional
         Realism effects (:func:`synth_data.realism.settings`): sensor noise
-        (``full_well_e``, ``read_noise_e``, drawn from the camera's noise stream) and
-        H.264 at ``bitrate_mbps`` instead of mp4v; None: neither.
+        (``full_well_e``, ``read_noise_e``, drawn from the camera's noise stream),
+        H.264 at ``bitrate_mbps`` instead of mp4v, lit markers, the key light's colour
+        and the lights' drift (:mod:`synth_data.lighting`); None: none of them.
     exposure : tuple of np.ndarray, optional
         Motion blur: marker centres (T, S, M, 3) and geom poses (T, S, G, 4, 4) at the
         ``S`` instants of each frame's exposure (:func:`synth_data.realism.subframe_angles`);
