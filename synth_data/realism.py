@@ -24,7 +24,15 @@ left at its "from the level" value takes the level's (:func:`settings`). So far:
   the ffmpeg that imageio-ffmpeg ships, in place of OpenCV's ``mp4v``
   (:mod:`synth_data.videos`).
 
-This module offers :data:`LEVELS`, :func:`settings`, :func:`subframe_angles`,
+- **Lit markers, the key light, its drift and a head** (``lit_markers``,
+  ``key_light_k``, ``light_drop``, ``head``): :mod:`synth_data.lighting` and the
+  renderer's shader.
+- **Lens distortion** (``lens_distortion``): :mod:`synth_data.lens`.
+
+A level's ranges are drawn from the take's seed (:func:`draws`), so a take's effects
+follow from its seed alone; the drawn values go to ``truth/world.json``.
+
+This module offers :data:`LEVELS`, :func:`settings`, :func:`draws`, :func:`subframe_angles`,
 :func:`exposure_samples` and :func:`sensor_noise`.
 """
 
@@ -89,11 +97,11 @@ def settings(preset, seed=None):
     if preset.realism not in LEVELS:
         raise InputError(f"preset field realism={preset.realism!r}: expected one of "
                          f"{', '.join(LEVELS)}")
-    draws = np.random.default_rng([_DRAW_STREAM, int(seed)]) if seed is not None else None
+    stream = draws(seed, "levels") if seed is not None else None
     effects = {}
     for key, level in LEVELS[preset.realism].items():
         if isinstance(level, tuple):  # drawn even when overridden: the stream stays put
-            level = list(level) if draws is None else float(draws.uniform(*level))
+            level = list(level) if stream is None else float(stream.uniform(*level))
         effects[key] = level if getattr(preset, key) < 0 else float(getattr(preset, key))
     if effects["shutter_s"] > 1.0 / preset.fps:
         raise InputError(f"preset field shutter_s={effects['shutter_s']}: expected at most "
@@ -113,6 +121,24 @@ def settings(preset, seed=None):
         raise InputError(f"preset field light_drop={effects['light_drop']}: expected a "
                          "fraction below 1 of the light lost by the take's end")
     return {"realism": preset.realism, **effects}
+
+
+def draws(seed, purpose):
+    """The random stream of one of a take's realism draws, apart from its other streams.
+
+    Parameters
+    ----------
+    seed : int
+        The take's seed.
+    purpose : str
+        ``levels`` (the effects' values, :func:`settings`) or ``lens`` (the cameras'
+        distortion coefficients, :func:`synth_data.lens.distort_rig`).
+
+    Returns
+    -------
+    np.random.Generator
+    """
+    return np.random.default_rng([_DRAW_STREAM, ("levels", "lens").index(purpose), int(seed)])
 
 
 def subframe_angles(angles, fps, shutter_s):

@@ -87,6 +87,7 @@ from synth_data.gl_scene import (
     ranked_node,
     skin_material,
 )
+from synth_data.lens import LensMap
 from synth_data.rig import gl_intrinsics, gl_pose
 
 BACKGROUND_RGB = (0.80, 0.82, 0.86)
@@ -238,12 +239,15 @@ class CameraRenderer:
         if tuple(camera.size) != self.size:
             raise InputError(f"camera {camera.name}: size {camera.size} differs from the "
                              f"renderer's {self.size}")
+        self._lens = LensMap(camera) if np.any(camera.distortions) else None
+        camera = camera if self._lens is None else self._lens.pinhole  # its ideal canvas
         cam = self.camera_node.camera
         cam.fx, cam.fy, cam.cx, cam.cy = gl_intrinsics(camera)
         self._camera = camera
+        self._canvas = tuple(camera.size)
         self._principal = (cam.cx, cam.cy)
         self.scene.set_pose(self.camera_node, gl_pose(camera))
-        self.renderer.viewport_width, self.renderer.viewport_height = self.size
+        self.renderer.viewport_width, self.renderer.viewport_height = self._canvas
         self._backdrop = self._render_backdrop()
 
     def _render_backdrop(self):
@@ -283,16 +287,16 @@ class CameraRenderer:
         exposure = exposure.reshape(-1, *exposure.shape[-3:])
         floor_rgb, floor_depth = self._backdrop
         rgb, depth = floor_rgb.copy(), floor_depth.copy()
-        box = self.body_box(exposure) if self.crop else (0, 0, *self.size)
-        if box is None:
-            return rgb, depth  # the body is wholly outside this camera's view
-        x0, y0, w, h = self._crop(box)
-        window = np.s_[y0:y0 + h, x0:x0 + w]
-        passes = [composite(*self._body_pass(sub, dropped, (x0, y0, w, h)),
-                            floor_rgb[window], floor_depth[window]) for sub in exposure]
-        rgb[window] = passes[0][0] if len(passes) == 1 else _linear_mean([p[0] for p in passes])
-        depth[window] = passes[len(passes) // 2][1]
-        return rgb, depth
+        box = self.body_box(exposure) if self.crop else (0, 0, *self._canvas)
+        if box is not None:  # else the body is wholly outside this camera's view
+            x0, y0, w, h = self._crop(box)
+            window = np.s_[y0:y0 + h, x0:x0 + w]
+            passes = [composite(*self._body_pass(sub, dropped, (x0, y0, w, h)),
+                                floor_rgb[window], floor_depth[window]) for sub in exposure]
+            rgb[window] = (passes[0][0] if len(passes) == 1
+                           else _linear_mean([p[0] for p in passes]))
+            depth[window] = passes[len(passes) // 2][1]
+        return (rgb, depth) if self._lens is None else self._lens.remap(rgb, depth)
 
     def _body_pass(self, poses, dropped, crop):
         """The body alone over a transparent background, rendered in ``crop``."""
@@ -339,7 +343,7 @@ class CameraRenderer:
         x, y, z = np.moveaxis(centres @ camera.R.T + camera.tvec, -1, 0)
         radius = np.broadcast_to(radius, z.shape)
         if np.any((z - radius <= Z_NEAR_M) & (z + radius >= Z_NEAR_M)):
-            return (0, 0, *self.size)  # the near plane cuts a sphere: no finite bound
+            return (0, 0, *self._canvas)  # the near plane cuts a sphere: no finite bound
         front = z - radius > Z_NEAR_M
         if not np.any(front):
             return None
@@ -351,7 +355,7 @@ class CameraRenderer:
         x0, y0 = np.floor(np.array([u[0].min(), v[0].min()]) + 0.5).astype(int) - CROP_MARGIN_PX
         x1, y1 = np.floor(np.array([u[1].max(), v[1].max()]) + 0.5).astype(int) + (
             1 + CROP_MARGIN_PX)
-        width, height = self.size
+        width, height = self._canvas
         x0, x1 = max(int(x0), 0), min(int(x1), width)
         y0, y1 = max(int(y0), 0), min(int(y1), height)
         if x0 >= x1 or y0 >= y1:
@@ -361,7 +365,7 @@ class CameraRenderer:
     def _crop(self, box):
         """Origin and size ``(x0, y0, w, h)`` of the rendered crop holding ``box``."""
         x0, y0, x1, y1 = box
-        width, height = self.size
+        width, height = self._canvas
         w = min(width, -(-(x1 - x0) // CROP_STEP_PX) * CROP_STEP_PX)
         h = min(height, -(-(y1 - y0) // CROP_STEP_PX) * CROP_STEP_PX)
         return min(x0, width - w), min(y0, height - h), w, h

@@ -59,6 +59,7 @@ from synth_data import realism
 from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError, WorldError
 from synth_data.humanoid import Humanoid
+from synth_data.lens import distort_rig
 from synth_data.lighting import add_head
 from synth_data.rig import make_rig
 from synth_data.skeleton import Skeleton
@@ -339,6 +340,7 @@ def write_take(performance, out, *, preset, seed, rng, force=False, workers=None
     rig = make_rig(**_rig_options(performance.rig_options, preset))
     T, M, C = len(angles), len(body.markers), len(rig)
     effects = realism.settings(preset, seed)
+    distort_rig(rig, effects["lens_distortion"], realism.draws(seed, "lens"))
     geoms, poses, exposure = _filmed_scene(humanoid, body, angles, poses, effects, preset.fps)
     dropped = rng.random((C, T, M)) < preset.marker_dropout
     noise_seed = np.random.SeedSequence(int(rng.integers(2**63)))
