@@ -25,7 +25,8 @@ def test_levels_set_the_shutter_and_a_field_overrides_its_level():
     assert settings(smoke.replace(realism="lab", shutter_s=0.0))["shutter_s"] == 0.0
     assert settings(smoke.replace(shutter_s=0.01)) == {
         "realism": "studio", "shutter_s": 0.01, "full_well_e": 0.0, "read_noise_e": 0.0,
-        "bitrate_mbps": 0.0}
+        "bitrate_mbps": 0.0, "lit_markers": 0.0, "key_light_k": 0.0, "light_drop": 0.0,
+        "head": 0.0, "lens_distortion": 0.0}
     with pytest.raises(InputError, match="full_well_e=10.0"):
         settings(smoke.replace(full_well_e=10))
     with pytest.raises(InputError, match="realism='office'"):
