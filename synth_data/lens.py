@@ -17,7 +17,7 @@ Photogrammetric Engineering 32(3); the ``distortions = [k1, k2, p1, p2, k3]`` of
   canvas wide enough to hold every ray the distorted image sees, then resamples it:
   each output pixel's ideal position is ``cv2.undistortPoints`` of its own (iterated
   to convergence), and
-  ``cv2.remap`` reads it (colour bilinearly in linear light, depth by the nearest).
+  ``cv2.remap`` reads it (colour bilinearly, depth by the nearest).
 
 This module offers :func:`draw_distortions`, :func:`check_distortions` and
 :class:`LensMap`.
@@ -131,18 +131,19 @@ class LensMap:
         self.pinhole = replace(camera, size=tuple(int(s) for s in end - origin),
                                matrix=matrix, distortions=np.zeros(5))
         self.map_x, self.map_y = (ideal - origin).astype(np.float32).transpose(2, 0, 1)
+        self._fixed = None  # the maps in fixed point, made at the first remap
 
     def remap(self, rgb, depth):
-        """The output image and depth from the canvas's (``rgb`` uint8, ``depth`` metres)."""
-        linear = cv2.remap(_LINEAR[rgb], self.map_x, self.map_y, cv2.INTER_LINEAR)
-        code = np.clip(linear * 65535.0, 0, 65535).astype(np.uint16)
-        return _ENCODE[code], cv2.remap(depth.astype(np.float32), self.map_x, self.map_y,
-                                        cv2.INTER_NEAREST)
+        """The output image and depth from the canvas's (``rgb`` uint8, ``depth`` metres).
 
-
-#: 8-bit code value -> linear light, and 16-bit linear light -> 8-bit code (gamma 2.2).
-_LINEAR = ((np.arange(256) / 255.0) ** 2.2).astype(np.float32)
-_ENCODE = np.round(255.0 * (np.arange(65536) / 65535.0) ** (1 / 2.2)).astype(np.uint8)
+        The colour is read bilinearly on its code values through OpenCV's fixed-point
+        maps (``cv2.convertMaps``); the resampling is near one to one, so this differs
+        from interpolating in linear light only on edge pixels, at a fifth of the cost.
+        """
+        if self._fixed is None:
+            self._fixed = cv2.convertMaps(self.map_x, self.map_y, cv2.CV_16SC2)
+        return (cv2.remap(rgb, *self._fixed, cv2.INTER_LINEAR),
+                cv2.remap(depth.astype(np.float32), self.map_x, self.map_y, cv2.INTER_NEAREST))
 
 
 def distort_rig(rig, strength, rng):

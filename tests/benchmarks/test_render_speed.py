@@ -9,8 +9,9 @@
   the machine's load average when the case ran.
 - ``render-realism``: the same renderer on two seconds of salsa, ``studio`` (instants)
   against ``lab`` (motion blur over a 1/60 s shutter, :mod:`synth_data.realism`); issue
-  13's target: ``lab`` at most twice ``studio``'s CPU per view. Sensor noise and H.264
-  are per-frame costs outside the renderer, not counted here.
+  13's target: ``lab`` at most twice ``studio``'s CPU per view. ``lab-look`` adds the
+  lit markers, the head and a lens's remap. Sensor noise and H.264 are per-frame costs
+  outside the renderer, not counted here.
 - ``render-workers``: six cameras x 90 frames at 640x480 through ``render_views`` with 1
   and 2 worker processes (spawn and scene set-up included), llvmpipe single-threaded
   (``LP_NUM_THREADS=0``) so that one worker is one core; target near-linear scaling.
@@ -22,6 +23,7 @@
 These heavy cases are skipped when benchmarks are disabled (normal test runs).
 """
 
+import dataclasses
 import os
 import resource
 import subprocess
@@ -34,7 +36,7 @@ import numpy as np
 import psutil
 import pytest
 
-from synth_data import realism, scenarios, take
+from synth_data import lens, lighting, realism, scenarios, take
 from synth_data.bodies import default_body_spec
 from synth_data.humanoid import Humanoid
 from synth_data.render import CameraRenderer
@@ -104,12 +106,26 @@ def dance():
 
 
 @pytest.mark.benchmark(group="render-realism")
-@pytest.mark.parametrize("level", ["studio", "lab"])
+@pytest.mark.parametrize("level", ["studio", "lab", "lab-look"])
 def test_views_per_second_lab_blur(benchmark, dance, level):
-    """One renderer at 640x480 on dance motion: instants (studio) or lab's motion blur."""
+    """One renderer at 640x480 on dance motion: instants (studio) or lab's motion blur.
+
+    ``lab-look`` adds lab's lit markers, head, key-light colour and a lens distorting
+    the corner by 2 % (:mod:`synth_data.lighting`, :mod:`synth_data.lens`).
+    """
     _skip_if_disabled(benchmark)
     humanoid, poses, sub_markers, sub_poses, marker_geoms, camera = dance
-    renderer = CameraRenderer(humanoid.geoms(), width=640, height=480, marker_geoms=marker_geoms)
+    geoms, look = humanoid.geoms(), {}
+    if level == "lab-look":
+        names = humanoid.geom_names
+        head = {"head_marker": names.index("marker_head"),
+                "neck_marker": names.index("marker_neck"), "marker_radius_m": 0.035}
+        sub_poses = lighting.add_head(geoms, sub_poses, **head)[1]
+        geoms, poses = lighting.add_head(geoms, poses, **head)
+        camera = dataclasses.replace(camera, distortions=lens.draw_distortions(
+            camera, 0.02, np.random.default_rng(0)))
+        look = {"lit_markers": True, "key_rgb": lighting.kelvin_rgb(5500)}
+    renderer = CameraRenderer(geoms, width=640, height=480, marker_geoms=marker_geoms, **look)
     renderer.set_camera(camera)
     renderer.render(poses[0])
     frame = iter(range(10**9))
