@@ -10,7 +10,8 @@ over the lights and which of two equally near surfaces wins the depth test, woul
 change from one process to the next.
 
 This module offers :func:`import_pyrender`, :func:`ranked_node`, :func:`light_pose`,
-:func:`skin_material` and :func:`composite` (a body pass laid over the backdrop).
+:func:`skin_material`, :func:`composite` (a body pass laid over the backdrop) and
+:func:`linear_mean` (an exposure's samples averaged).
 """
 
 from __future__ import annotations
@@ -125,3 +126,13 @@ def composite(rgba, depth, floor_rgb, floor_depth):
     np.copyto(rgb, floor_rgb, where=under_floor[..., None])
     np.copyto(depth, floor_depth, where=under_floor | (depth == 0))
     return rgb, depth
+
+
+#: 8-bit code value -> linear light, by the shaders' 2.2 output gamma.
+_LINEAR = ((np.arange(256) / 255.0) ** 2.2).astype(np.float32)
+
+
+def linear_mean(images):
+    """The mean of 8-bit images in linear light (an exposure's samples), 8-bit again."""
+    mean = np.mean(_LINEAR[np.stack(images)], axis=0)
+    return np.round(255.0 * mean ** (1 / 2.2)).astype(np.uint8)

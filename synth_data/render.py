@@ -8,7 +8,10 @@ physically based ones). The body and floor are Lambertian (one key and one fill
 directional light from above, ambient light; the diffuse term of pyrender's shader
 without its specular lobe, whose per-pixel cost dominated the frame on llvmpipe).
 Markers are unlit, coloured per vertex with ``(rgb / 255) ** 2.2``, which the shader's
-1/2.2 output gamma turns into exactly the requested RGB, antialiased only at their edges.
+1/2.2 output gamma turns into exactly the requested RGB, antialiased only at their edges;
+or, lit (``lab``, ``field``), shaded per pixel as painted balls (``mesh.frag``).
+A camera with lens distortion is drawn as the ideal view of a wider canvas and remapped
+(:class:`synth_data.lens.LensMap`); crops, boxes and backdrops are the canvas's.
 
 The body is two meshes rebuilt every frame from the geoms' poses
 (:mod:`synth_data.body_mesh`): the skin (capsules and shaded balls, tessellated no finer
@@ -84,6 +87,7 @@ from synth_data.gl_scene import (
     composite,
     import_pyrender,
     light_pose,
+    linear_mean,
     ranked_node,
     skin_material,
 )
@@ -163,16 +167,13 @@ class CameraRenderer:
         self._fan_colours = np.repeat(colours, BALL_FAN_SEGMENTS + 1, axis=0).astype(np.float32)
         self._fan_normals = np.zeros((len(rgb) * (BALL_FAN_SEGMENTS + 1), 3), dtype=np.float32)
         self._ball_radii = np.array([geoms[g]["size"][0] for g in self.marker_geoms], dtype=float)
+        self._fan_radii = np.repeat(np.column_stack([self._ball_radii, 0 * self._ball_radii]),
+                                    BALL_FAN_SEGMENTS + 1, axis=0).astype(np.float32)  # lit
         self._lit_markers = bool(lit_markers)
-        if self._lit_markers:  # mesh.frag shades a fan with texture coordinates as a ball
-            self._fan_radii = np.column_stack([np.repeat(self._ball_radii, BALL_FAN_SEGMENTS + 1),
-                                               np.zeros(len(self._fan_colours))]).astype(np.float32)
         self.body_nodes = []  # the skin and the marker fans, added at the first frame
-        for intensity, elevation, azimuth, rgb in ((2.5, 55, 30, key_rgb),
-                                                   (1.0, 25, 210, (1.0, 1.0, 1.0))):  # key, fill
-            self._add(light=pyrender.DirectionalLight(color=np.asarray(rgb, dtype=float),
-                                                      intensity=intensity),
-                      matrix=light_pose(elevation_deg=elevation, azimuth_deg=azimuth))
+        for power, elevation, azimuth, rgb in ((2.5, 55, 30, key_rgb), (1.0, 25, 210, (1,) * 3)):
+            light = pyrender.DirectionalLight(color=np.asarray(rgb, float), intensity=power)
+            self._add(light=light, matrix=light_pose(elevation_deg=elevation, azimuth_deg=azimuth))
         self.camera_node = self._add(camera=pyrender.IntrinsicsCamera(
             1.0, 1.0, 0.0, 0.0, znear=Z_NEAR_M, zfar=Z_FAR_M))
         self.renderer = pyrender.OffscreenRenderer(width, height)
@@ -220,10 +221,9 @@ class CameraRenderer:
             positions, faces, outside = ball_fans(centres, self._ball_radii,
                                                   eye=self._camera.center, right=self._camera.R[0])
             shown = outside & ~in_skin[self.marker_geoms]
-            ball = {"normals": self._fan_normals}
-            if self._lit_markers:  # each vertex carries its ball: centre and radius
-                ball = {"normals": np.repeat(centres, BALL_FAN_SEGMENTS + 1, axis=0).astype(
-                    np.float32), "texcoord_0": self._fan_radii}
+            ball = {"normals": self._fan_normals} if not self._lit_markers else {  # the ball
+                "normals": np.repeat(centres, BALL_FAN_SEGMENTS + 1, axis=0).astype(np.float32),
+                "texcoord_0": self._fan_radii}
             meshes.append(self._mesh(faces, shown[np.arange(len(faces)) // BALL_FAN_SEGMENTS],
                                      positions=positions, color_0=self._fan_colours,
                                      material=self._marker_material, **ball))
@@ -294,7 +294,7 @@ class CameraRenderer:
             passes = [composite(*self._body_pass(sub, dropped, (x0, y0, w, h)),
                                 floor_rgb[window], floor_depth[window]) for sub in exposure]
             rgb[window] = (passes[0][0] if len(passes) == 1
-                           else _linear_mean([p[0] for p in passes]))
+                           else linear_mean([p[0] for p in passes]))
             depth[window] = passes[len(passes) // 2][1]
         return (rgb, depth) if self._lens is None else self._lens.remap(rgb, depth)
 
@@ -373,16 +373,6 @@ class CameraRenderer:
     def close(self):
         """Release the GL context."""
         self.renderer.delete()
-
-
-#: 8-bit code value -> linear light, by the shaders' 2.2 output gamma.
-_LINEAR = ((np.arange(256) / 255.0) ** 2.2).astype(np.float32)
-
-
-def _linear_mean(images):
-    """The mean of 8-bit images in linear light (an exposure's samples), 8-bit again."""
-    mean = np.mean(_LINEAR[np.stack(images)], axis=0)
-    return np.round(255.0 * mean ** (1 / 2.2)).astype(np.uint8)
 
 
 def marker_visibility(depth, camera, markers, radius_m):

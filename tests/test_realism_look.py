@@ -146,3 +146,29 @@ def test_a_distorted_camera_draws_each_marker_where_its_projection_puts_it(world
         if len(xs) > 5:
             errors.append(np.hypot(xs.mean() - uv[0], ys.mean() - uv[1]))
     assert len(errors) >= 3 and max(errors) < 0.75, errors
+
+
+#: SHA-256 of the rest pose's frames at 160x120 in the first two cameras of the default
+#: rig, rendered by the renderer as it was before lit markers, heads and lenses (main
+#: at acea536, Mesa llvmpipe of this machine's image): studio must not change.
+STUDIO_FRAMES_SHA256 = ["23ae4fac6758bf97c4bee18b02da51419ad03656f0a1c96155e9be4b4c236d5b",
+                        "eece3cf4da0f61ad238cb0fbcef33eac5a35cb7576801bc189bdbdbd878484b7"]
+
+
+def test_studio_frames_are_those_of_the_renderer_before_these_effects(world):
+    import hashlib
+
+    humanoid, pose, marker_geoms = world
+    effects = settings(PRESETS["smoke"], 7)
+    assert not any(effects[k] for k in ("lit_markers", "key_light_k", "light_drop", "head",
+                                        "lens_distortion"))
+    renderer = CameraRenderer(humanoid.geoms(), width=160, height=120, marker_geoms=marker_geoms,
+                              lit_markers=False, key_rgb=kelvin_rgb(effects["key_light_k"]))
+    try:
+        digests = []
+        for camera in make_rig(width=160, height=120, n_cameras=2):
+            renderer.set_camera(camera)
+            digests.append(hashlib.sha256(renderer.render(pose)[0].tobytes()).hexdigest())
+    finally:
+        renderer.close()
+    assert digests == STUDIO_FRAMES_SHA256
