@@ -1,5 +1,7 @@
 """Realism levels (issue 13): lit markers, the key light, a head and lens distortion."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -172,3 +174,21 @@ def test_studio_frames_are_those_of_the_renderer_before_these_effects(world):
     finally:
         renderer.close()
     assert digests == STUDIO_FRAMES_SHA256
+
+
+def test_a_distorted_takes_cameras_toml_reads_back_and_undistorts_its_truth(tmp_path):
+    from dancebench.capture.cameras import CameraGroup
+    from synth_data.scenarios import generate
+
+    take = generate("random", preset="smoke", seed=4, out=tmp_path / "take", duration_s=0.2,
+                    n_cameras=2, lossless=True, lens_distortion=0.04, workers=1, progress=False)
+    cameras = CameraGroup.load(take / "cameras.toml")
+    assert cameras.has_distortion and cameras[0].distortions[0] < 0
+    truth = np.load(take / "truth" / "markers2d.npz")["uv"]
+    markers = np.load(take / "truth" / "markers3d.npy")
+    np.testing.assert_allclose(cameras.project(markers), truth, atol=1e-6)  # distorted pixels
+    ideal = CameraGroup([dataclasses.replace(c, distortions=np.zeros(5)) for c in cameras])
+    undistorted = np.stack([c.undistort(uv) for c, uv in zip(cameras, truth, strict=True)])
+    np.testing.assert_allclose(undistorted, ideal.project(markers), atol=1e-3)
+    # the lens moved them (little: the dancer is near the image centre)
+    assert np.abs(truth - ideal.project(markers)).max() > 0.2
