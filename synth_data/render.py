@@ -8,7 +8,10 @@ physically based ones). The body and floor are Lambertian (one key and one fill
 directional light from above, ambient light; the diffuse term of pyrender's shader
 without its specular lobe, whose per-pixel cost dominated the frame on llvmpipe).
 Markers are unlit, coloured per vertex with ``(rgb / 255) ** 2.2``, which the shader's
-1/2.2 output gamma turns into exactly the requested RGB, antialiased only at their edges.
+1/2.2 output gamma turns into exactly the requested RGB, antialiased only at their edges;
+or, lit (``lab``, ``field``), shaded per pixel as painted balls (``mesh.frag``).
+A camera with lens distortion is drawn as the ideal view of a wider canvas and remapped
+(:class:`synth_data.lens.LensMap`); crops, boxes and backdrops are the canvas's.
 
 The body is two meshes rebuilt every frame from the geoms' poses
 (:mod:`synth_data.body_mesh`): the skin (capsules and shaded balls, tessellated no finer
@@ -84,9 +87,11 @@ from synth_data.gl_scene import (
     composite,
     import_pyrender,
     light_pose,
+    linear_mean,
     ranked_node,
     skin_material,
 )
+from synth_data.lens import LensMap
 from synth_data.rig import gl_intrinsics, gl_pose
 
 BACKGROUND_RGB = (0.80, 0.82, 0.86)
@@ -122,9 +127,15 @@ class CameraRenderer:
     crop : bool
         Rasterise the body pass inside the body's bounding box only (default); with
         False, over the whole frame (the reference the crop is tested against).
+    lit_markers : bool
+        Shade the marker balls under the lights (``mesh.frag``) instead of drawing
+        them in their flat colour.
+    key_rgb : tuple of float
+        Colour of the key light (linear RGB; :func:`synth_data.lighting.kelvin_rgb`).
     """
 
-    def __init__(self, geoms, *, width, height, marker_geoms, crop=True):
+    def __init__(self, geoms, *, width, height, marker_geoms, crop=True, lit_markers=False,
+                 key_rgb=(1.0, 1.0, 1.0)):
         pyrender, trimesh = import_pyrender()
         self._pyrender = pyrender
         self.scene = pyrender.Scene(bg_color=(*BACKGROUND_RGB, 1.0),
@@ -140,10 +151,13 @@ class CameraRenderer:
         body = [g for g, geom in enumerate(geoms) if geom["type"] != "plane"]
         skin = [g for g in body if g not in self.marker_geoms]
         # a body-coloured twin of every marker joins the skin when its drawing is dropped
-        self._skin = Tessellation(trimesh, geoms, skin + self.marker_geoms)
+        # one skin mesh per colour (the body's first, with the marker twins; a head's)
+        colours = list(dict.fromkeys(tuple(geoms[g]["rgba"]) for g in skin)) or [(1.0,) * 4]
+        groups = [[g for g in skin if tuple(geoms[g]["rgba"]) == rgba] for rgba in colours]
+        groups[0] = groups[0] + self.marker_geoms
+        self._skins = [(Tessellation(trimesh, geoms, group), skin_material(pyrender, rgba))
+                       for group, rgba in zip(groups, colours, strict=True)]
         self._skin_geoms = np.isin(np.arange(len(geoms)), skin)
-        skin_rgba = geoms[skin[0]]["rgba"] if skin else (1.0, 1.0, 1.0, 1.0)
-        self._skin_material = skin_material(pyrender, skin_rgba)
         # Markers are unlit and coloured per vertex: mesh.frag applies the 1/2.2 output
         # gamma to a vertex colour, so rgb ** 2.2 renders exactly rgb. It reads no normal,
         # but pyrender's program expects the attribute.
@@ -153,10 +167,13 @@ class CameraRenderer:
         self._fan_colours = np.repeat(colours, BALL_FAN_SEGMENTS + 1, axis=0).astype(np.float32)
         self._fan_normals = np.zeros((len(rgb) * (BALL_FAN_SEGMENTS + 1), 3), dtype=np.float32)
         self._ball_radii = np.array([geoms[g]["size"][0] for g in self.marker_geoms], dtype=float)
+        self._fan_radii = np.repeat(np.column_stack([self._ball_radii, 0 * self._ball_radii]),
+                                    BALL_FAN_SEGMENTS + 1, axis=0).astype(np.float32)  # lit
+        self._lit_markers = bool(lit_markers)
         self.body_nodes = []  # the skin and the marker fans, added at the first frame
-        for intensity, elevation, azimuth in ((2.5, 55, 30), (1.0, 25, 210)):  # key, fill
-            self._add(light=pyrender.DirectionalLight(color=np.ones(3), intensity=intensity),
-                      matrix=light_pose(elevation_deg=elevation, azimuth_deg=azimuth))
+        for power, elevation, azimuth, rgb in ((2.5, 55, 30, key_rgb), (1.0, 25, 210, (1,) * 3)):
+            light = pyrender.DirectionalLight(color=np.asarray(rgb, float), intensity=power)
+            self._add(light=light, matrix=light_pose(elevation_deg=elevation, azimuth_deg=azimuth))
         self.camera_node = self._add(camera=pyrender.IntrinsicsCamera(
             1.0, 1.0, 0.0, 0.0, znear=Z_NEAR_M, zfar=Z_FAR_M))
         self.renderer = pyrender.OffscreenRenderer(width, height)
@@ -193,19 +210,23 @@ class CameraRenderer:
         if dropped is not None:
             in_skin[np.asarray(self.marker_geoms, dtype=int)[np.asarray(dropped, bool)]] = True
         meshes = []
-        if self._skin.faces.size:
-            positions, normals = self._skin.posed(poses)
-            meshes.append(self._mesh(self._skin.faces, in_skin[self._skin.face_owner],
-                                     positions=positions, normals=normals,
-                                     material=self._skin_material))
+        for tessellation, material in self._skins:
+            if tessellation.faces.size:
+                positions, normals = tessellation.posed(poses)
+                meshes.append(self._mesh(tessellation.faces, in_skin[tessellation.face_owner],
+                                         positions=positions, normals=normals,
+                                         material=material))
         if self.marker_geoms:
-            positions, faces, outside = ball_fans(
-                poses[self.marker_geoms, :3, 3], self._ball_radii, eye=self._camera.center,
-                right=self._camera.R[0])
+            centres = poses[self.marker_geoms, :3, 3]
+            positions, faces, outside = ball_fans(centres, self._ball_radii,
+                                                  eye=self._camera.center, right=self._camera.R[0])
             shown = outside & ~in_skin[self.marker_geoms]
+            ball = {"normals": self._fan_normals} if not self._lit_markers else {  # the ball
+                "normals": np.repeat(centres, BALL_FAN_SEGMENTS + 1, axis=0).astype(np.float32),
+                "texcoord_0": self._fan_radii}
             meshes.append(self._mesh(faces, shown[np.arange(len(faces)) // BALL_FAN_SEGMENTS],
-                                     positions=positions, normals=self._fan_normals,
-                                     color_0=self._fan_colours, material=self._marker_material))
+                                     positions=positions, color_0=self._fan_colours,
+                                     material=self._marker_material, **ball))
         return meshes
 
     def _mesh(self, faces, keep, **arrays):
@@ -218,12 +239,15 @@ class CameraRenderer:
         if tuple(camera.size) != self.size:
             raise InputError(f"camera {camera.name}: size {camera.size} differs from the "
                              f"renderer's {self.size}")
+        self._lens = LensMap(camera) if np.any(camera.distortions) else None
+        camera = camera if self._lens is None else self._lens.pinhole  # its ideal canvas
         cam = self.camera_node.camera
         cam.fx, cam.fy, cam.cx, cam.cy = gl_intrinsics(camera)
         self._camera = camera
+        self._canvas = tuple(camera.size)
         self._principal = (cam.cx, cam.cy)
         self.scene.set_pose(self.camera_node, gl_pose(camera))
-        self.renderer.viewport_width, self.renderer.viewport_height = self.size
+        self.renderer.viewport_width, self.renderer.viewport_height = self._canvas
         self._backdrop = self._render_backdrop()
 
     def _render_backdrop(self):
@@ -263,16 +287,16 @@ class CameraRenderer:
         exposure = exposure.reshape(-1, *exposure.shape[-3:])
         floor_rgb, floor_depth = self._backdrop
         rgb, depth = floor_rgb.copy(), floor_depth.copy()
-        box = self.body_box(exposure) if self.crop else (0, 0, *self.size)
-        if box is None:
-            return rgb, depth  # the body is wholly outside this camera's view
-        x0, y0, w, h = self._crop(box)
-        window = np.s_[y0:y0 + h, x0:x0 + w]
-        passes = [composite(*self._body_pass(sub, dropped, (x0, y0, w, h)),
-                            floor_rgb[window], floor_depth[window]) for sub in exposure]
-        rgb[window] = passes[0][0] if len(passes) == 1 else _linear_mean([p[0] for p in passes])
-        depth[window] = passes[len(passes) // 2][1]
-        return rgb, depth
+        box = self.body_box(exposure) if self.crop else (0, 0, *self._canvas)
+        if box is not None:  # else the body is wholly outside this camera's view
+            x0, y0, w, h = self._crop(box)
+            window = np.s_[y0:y0 + h, x0:x0 + w]
+            passes = [composite(*self._body_pass(sub, dropped, (x0, y0, w, h)),
+                                floor_rgb[window], floor_depth[window]) for sub in exposure]
+            rgb[window] = (passes[0][0] if len(passes) == 1
+                           else linear_mean([p[0] for p in passes]))
+            depth[window] = passes[len(passes) // 2][1]
+        return (rgb, depth) if self._lens is None else self._lens.remap(rgb, depth)
 
     def _body_pass(self, poses, dropped, crop):
         """The body alone over a transparent background, rendered in ``crop``."""
@@ -319,7 +343,7 @@ class CameraRenderer:
         x, y, z = np.moveaxis(centres @ camera.R.T + camera.tvec, -1, 0)
         radius = np.broadcast_to(radius, z.shape)
         if np.any((z - radius <= Z_NEAR_M) & (z + radius >= Z_NEAR_M)):
-            return (0, 0, *self.size)  # the near plane cuts a sphere: no finite bound
+            return (0, 0, *self._canvas)  # the near plane cuts a sphere: no finite bound
         front = z - radius > Z_NEAR_M
         if not np.any(front):
             return None
@@ -331,7 +355,7 @@ class CameraRenderer:
         x0, y0 = np.floor(np.array([u[0].min(), v[0].min()]) + 0.5).astype(int) - CROP_MARGIN_PX
         x1, y1 = np.floor(np.array([u[1].max(), v[1].max()]) + 0.5).astype(int) + (
             1 + CROP_MARGIN_PX)
-        width, height = self.size
+        width, height = self._canvas
         x0, x1 = max(int(x0), 0), min(int(x1), width)
         y0, y1 = max(int(y0), 0), min(int(y1), height)
         if x0 >= x1 or y0 >= y1:
@@ -341,7 +365,7 @@ class CameraRenderer:
     def _crop(self, box):
         """Origin and size ``(x0, y0, w, h)`` of the rendered crop holding ``box``."""
         x0, y0, x1, y1 = box
-        width, height = self.size
+        width, height = self._canvas
         w = min(width, -(-(x1 - x0) // CROP_STEP_PX) * CROP_STEP_PX)
         h = min(height, -(-(y1 - y0) // CROP_STEP_PX) * CROP_STEP_PX)
         return min(x0, width - w), min(y0, height - h), w, h
@@ -349,16 +373,6 @@ class CameraRenderer:
     def close(self):
         """Release the GL context."""
         self.renderer.delete()
-
-
-#: 8-bit code value -> linear light, by the shaders' 2.2 output gamma.
-_LINEAR = ((np.arange(256) / 255.0) ** 2.2).astype(np.float32)
-
-
-def _linear_mean(images):
-    """The mean of 8-bit images in linear light (an exposure's samples), 8-bit again."""
-    mean = np.mean(_LINEAR[np.stack(images)], axis=0)
-    return np.round(255.0 * mean ** (1 / 2.2)).astype(np.uint8)
 
 
 def marker_visibility(depth, camera, markers, radius_m):

@@ -89,6 +89,16 @@ class Preset:
         Also film a ChArUco calibration session into ``calib/`` (:mod:`synth_data.calibration`).
     calibration_frames : int
         Frames of that session.
+    lit_markers, head : float
+        Markers shaded as painted balls, a head on the humanoid: 1 on, 0 off; negative:
+        the level's.
+    key_light_k : float
+        Colour temperature (K) of the key light, 0 for white; negative: drawn from the
+        level's range by the take's seed (as are the next two).
+    light_drop : float
+        Fraction of the lights' brightness lost, steadily, by the take's end.
+    lens_distortion : float
+        Barrel distortion at the image corner, a fraction of its radius; 0 for none.
     """
 
     name: str
@@ -109,6 +119,11 @@ class Preset:
     bitrate_mbps: float = -1.0
     calibration: bool = False
     calibration_frames: int = 90
+    lit_markers: float = -1.0
+    key_light_k: float = -1.0
+    light_drop: float = -1.0
+    head: float = -1.0
+    lens_distortion: float = -1.0
 
     def __post_init__(self):
         if self.music_realism not in music.REALISMS:
