@@ -9,7 +9,9 @@ own report seed, :mod:`dancebench.bench.seeds`) and whether the paper's own worl
 
     [world]                   # synth_data preset overrides (n_cameras, marker_dropout,
     n_cameras = 4             # noise_sigma, width, height, lossless, music_realism,
-                              # realism, shutter_s, full_well_e, read_noise_e, bitrate_mbps)
+                              # realism and its effects: shutter_s, full_well_e, read_noise_e,
+                              # bitrate_mbps, lit_markers, head, key_light_k, light_drop,
+                              # lens_distortion; synth_data/realism.py)
 
     [capture]                 # dancebench.capture.config (tracker, cameras, [apf], ...)
     [capture.apf]
@@ -184,7 +186,8 @@ RULES = {
                           "'studio', 'lab' or 'field' (the world's cameras)"),
               # each camera effect on its own; negative: the realism level's value
               "shutter_s": _ANY, "full_well_e": _ANY, "read_noise_e": _ANY,
-              "bitrate_mbps": _ANY},
+              "bitrate_mbps": _ANY, "lit_markers": _ANY, "head": _ANY, "key_light_k": _ANY,
+              "light_drop": _ANY, "lens_distortion": _ANY},
     "audio": {"n_states": _whole(1), "n_iter": _whole(1),
               "window_s": _real(lambda v: v > 0, "a finite number > 0 (s)"),
               "hop_s": _real(lambda v: v > 0, "a finite number > 0 (s)"),
