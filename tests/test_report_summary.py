@@ -21,6 +21,7 @@ def _doc(mpjpe=(3.0, 4.0, 12.0), states=(0.0, 3.0), preset="smoke"):
             "tracking.salsa-test.apf.mpjpe_mm": mm,
             "tracking.salsa-test.triangulate.mpjpe_mm": mm / 2,
             "audio.mixed.f_measure": 0.95, "audio.mixed.librosa.f_measure": 0.80,
+            "audio.mixed.essentia.f_measure": 0.10,  # a plugin's row is not ours
             "motion.salsa.state_count_error_lower": states[0],
             "motion.salsa.state_count_error_upper": states[1],
         }

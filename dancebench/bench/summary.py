@@ -71,7 +71,7 @@ class Headline:
     label: str
     metric: str  # fnmatch pattern of the metric names averaged in a world
     unit: str  # a name whose unit formats the row (dancebench.bench.formats)
-    exclude: str = ""  # pattern of names left out (the peer's, under the same stem)
+    exclude: str = ""  # pattern of names left out (the peers' rows, under the same stem)
     peer: str = ""  # pattern of the best peer's metric names
     peer_name: str = ""
     share_within: float | None = None  # a share of |value| <= this instead of the mean
@@ -88,10 +88,10 @@ HEADLINES = (
              peer="tracking.*.triangulate.mpjpe_mm", peer_name="triangulation",
              target="mpjpe"),
     Headline("beats/tempo", "beat F-measure", "audio.*.f_measure", "x.f_measure",
-             exclude="audio.*.librosa.*", peer="audio.*.librosa.f_measure",
+             exclude="audio.*.*.*", peer="audio.*.librosa.f_measure",
              peer_name="librosa", target="beat_f"),
     Headline("beats/tempo", "tempo Acc1", "audio.*.acc1", "x.acc1",
-             exclude="audio.*.librosa.*", peer="audio.*.librosa.acc1", peer_name="librosa",
+             exclude="audio.*.*.*", peer="audio.*.librosa.acc1", peer_name="librosa",
              target="acc1"),
     Headline("genre", "window accuracy", "genre.*.window_accuracy", "x.accuracy",
              target="genre"),
