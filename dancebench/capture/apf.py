@@ -173,6 +173,7 @@ class AnnealedParticleFilter:
             self.stages = [[root], limbs] if limbs else [[root]]
         else:
             self.stages = [[(np.arange(body.n_dof), np.arange(len(body.markers)))]]
+        self.plans = [self._plan(parts) for parts in self.stages]
         self.reset(None)
 
     def reset(self, pose):
@@ -279,8 +280,8 @@ class AnnealedParticleFilter:
             self.previous, self.pose = pred, pred
             return pred.copy(), float("nan"), True
         pose, lik = self.propose(uv, pred, lik, triangulated)
-        for parts in self.stages:
-            pose = self._anneal(lik, pose, parts)
+        for plan in self.plans:
+            pose = self._anneal(lik, pose, plan)
         self.previous, self.pose = self.pose, pose
         return pose.copy(), float(lik.log_likelihood(self.body, pose[None])[0]), False
 
@@ -308,39 +309,52 @@ class AnnealedParticleFilter:
             angles[t], log_l[t], held[t] = self.step(uv[:, t], frame)
         return angles, log_l, held
 
-    def _anneal(self, lik, base, parts):
-        """Anneal the DoF of independent partitions from ``base``; returns the new pose."""
-        s, body, rng = self.settings, self.body, self.rng
-        N, P = s.n_particles, len(parts)
+    def _plan(self, parts):
+        """The index bookkeeping of one stage's partitions, the same every frame.
+
+        ``parts`` is a list of (DoF indices, marker indices); the plan holds their
+        concatenations, the marker block of each part, the DoF's diffusion and limits,
+        and the root rotation's DoF if the stage anneals them (else None).
+        """
+        body, N = self.body, self.settings.n_particles
         active = np.concatenate([d for d, _ in parts])
-        column = np.arange(body.n_dof)[None, :].repeat(N, 0)  # resampling gather per DoF
         part_of = np.full(body.n_dof, -1)
         for p, (d, _) in enumerate(parts):
             part_of[d] = p
-        markers = np.concatenate([m for _, m in parts])
-        owner = np.concatenate([np.full(len(m), p) for p, (_, m) in enumerate(parts)])
-        sigma = self.sigma[active]
-        lo, hi = body.clip_lower[active], body.clip_upper[active]
+        sizes = np.cumsum([0] + [len(m) for _, m in parts])
         rot = body.root_rotation if np.isin(body.root_rotation, active).all() else None
+        return dict(parts=parts, active=active, part_of_active=part_of[active],
+                    markers=np.concatenate([m for _, m in parts]).astype(np.int64),
+                    blocks=[slice(a, b) for a, b in zip(sizes[:-1], sizes[1:], strict=True)],
+                    column=np.arange(body.n_dof)[None, :].repeat(N, 0),
+                    sigma=self.sigma[active], lo=body.clip_lower[active],
+                    hi=body.clip_upper[active], rot=rot)
+
+    def _anneal(self, lik, base, plan):
+        """Anneal the DoF of one stage's partitions (:meth:`_plan`) from ``base``."""
+        s, body, rng = self.settings, self.body, self.rng
+        parts = plan["parts"]
+        N, active, sigma = s.n_particles, plan["active"], plan["sigma"]
+        lo, hi, rot, column = plan["lo"], plan["hi"], plan["rot"], plan["column"]
         x = np.repeat(base[None], N, axis=0)
         if rot is not None:  # the root rotation's particles are increments around base's
             x[:, rot] = 0.0
         x[:, active] = np.clip(x[:, active] + rng.normal(size=(N, len(active))) * sigma, lo, hi)
         for m in range(s.n_layers):
-            cost = lik.pose_costs(body, self._absolute(x, base, rot), markers)  # (N, M')
-            log_l = -0.5 * np.stack([cost[:, owner == p].sum(1) for p in range(P)], axis=1)
+            cost = lik.pose_costs(body, self._absolute(x, base, rot), plan["markers"])
+            log_l = -0.5 * np.stack([cost[:, b].sum(1) for b in plan["blocks"]], axis=1)
             w = _anneal_weights(log_l, s.survival)                     # (N, P)
             if m == s.n_layers - 1:
                 break
             std = sigma * s.survival ** (0.5 * (m + 1))
             if s.adaptive:  # no wider than the weighted spread of the particle set
-                wd = w[:, part_of[active]]                              # (N, A)
+                wd = w[:, plan["part_of_active"]]                       # (N, A)
                 mean = np.sum(wd * x[:, active], axis=0)
                 spread = np.sqrt(np.sum(wd * (x[:, active] - mean) ** 2, axis=0))
                 std = np.minimum(std, np.maximum(spread, MIN_SPREAD * sigma))
             idx = _systematic(w, rng)                                   # (N, P)
             rows = column.copy()
-            rows[:, active] = idx[:, part_of[active]]
+            rows[:, active] = idx[:, plan["part_of_active"]]
             x = x[rows, column]
             x[:, active] = np.clip(x[:, active] + rng.normal(size=(N, len(active))) * std,
                                    lo, hi)

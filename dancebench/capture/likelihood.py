@@ -152,6 +152,7 @@ class FrameLikelihood:
         if reference is not None:
             cand = associate(cand, candidates, reference, gate_px=settings.gate_px)
         self.projection = cameras.projection_matrices
+        self._distorted = cameras.has_distortion
         self.n_seen = int(np.count_nonzero(np.isfinite(uv[..., 0])))
         self.candidates_uv = np.where(np.isfinite(cand), cand, _FAR)
         s = settings
@@ -162,6 +163,9 @@ class FrameLikelihood:
         self._te2 = s.truncation_epipolar_px**2
         M, K = cand.shape[1], cand.shape[2]
         self.lines = np.zeros((C, M, C, K, 3))
+        # (Cb, M, Ca): camera a has a line of marker m to score in camera b; a pair
+        # without one costs the truncation exactly, so the kernel skips it
+        self.has_line = np.zeros((C, M, C), dtype=np.bool_)
         if self._we > 0:
             if fundamental is None:
                 fundamental = cameras.fundamental_matrices()
@@ -174,6 +178,9 @@ class FrameLikelihood:
             bad |= np.eye(C, dtype=bool)[:, :, None, None]
             lines = np.where(bad[..., None], np.array([0.0, 0.0, _FAR]), lines)
             self.lines = np.ascontiguousarray(lines.transpose(1, 2, 0, 3, 4))  # (Cb, M, Ca, K, 3)
+            # a far line's distance (_FAR) is always truncated unless the truncation is wider
+            has = ~bad.all(axis=-1) | (self._te2 > _FAR**2)                   # (Ca, Cb, M)
+            self.has_line = np.ascontiguousarray(has.transpose(1, 2, 0))
 
     def marker_costs(self, uv, markers=None):
         """Robust cost of every marker of projected poses.
@@ -222,14 +229,14 @@ class FrameLikelihood:
         if markers is None:
             markers = np.arange(self.candidates_uv.shape[1])
         markers = np.asarray(markers, dtype=np.int64)
-        if self.cameras.has_distortion:
+        if self._distorted:
             uv = self.cameras.project_batch(body.marker_positions(poses)[:, markers])
             return self.marker_costs(uv, markers)
         kin = _kinematics(body)
         out = np.empty((poses.shape[0], len(markers)))
-        _pose_costs(poses, *kin, markers, self.projection,
-                    self.candidates_uv, self.lines, self._wr, self._we, self._tr2,
-                    self._te2, out)
+        _pose_costs(poses, *kin, _needed_joints(body, markers), markers, self.projection,
+                    self.candidates_uv, self.lines, self.has_line, self._wr, self._we,
+                    self._tr2, self._te2, out)
         return out
 
     def log_likelihood(self, body, poses):
@@ -270,6 +277,25 @@ def _kinematics(body):
     return kin
 
 
+def _needed_joints(body, markers):
+    """Joints whose pose the markers depend on (theirs and their ancestors), shape (J,).
+
+    Cached on the body per marker set: the kernel skips the forward kinematics of the
+    other joints (a root partition scores a handful of markers near the root).
+    """
+    cache = body.__dict__.setdefault("_kernel_needed", {})
+    key = markers.tobytes()
+    need = cache.get(key)
+    if need is None:
+        need = np.zeros(body.n_joints, dtype=np.bool_)
+        for j in np.unique(body.marker_joints[markers]):
+            while j >= 0 and not need[j]:
+                need[j] = True
+                j = body.parents[j]
+        cache[key] = need
+    return need
+
+
 @numba.njit(cache=True)
 def _rodrigues(vx, vy, vz, R):
     """Write the rotation matrix of the exponential map (vx, vy, vz) into R (3, 3)."""
@@ -293,9 +319,9 @@ def _rodrigues(vx, vy, vz, R):
 
 
 @numba.njit(cache=True)
-def _pose_costs(x, parents, kinds, dof_start, offsets, axes, mjoint, moffset, markers, P,
-                cand, lines, wr, we, tr2, te2, out):
-    """Compiled FK + projection + truncated costs; fills out (N, M')."""
+def _pose_costs(x, parents, kinds, dof_start, offsets, axes, mjoint, moffset, needed, markers,
+                P, cand, lines, has_line, wr, we, tr2, te2, out):
+    """Compiled FK (of the ``needed`` joints) + projection + truncated costs; fills out (N, M')."""
     N, J, C, K = x.shape[0], parents.shape[0], P.shape[0], cand.shape[2]
     pos = np.empty((J, 3))
     rot = np.empty((J, 3, 3))
@@ -304,6 +330,8 @@ def _pose_costs(x, parents, kinds, dof_start, offsets, axes, mjoint, moffset, ma
     front = np.empty(C, dtype=np.bool_)
     for n in range(N):
         for j in range(J):
+            if not needed[j]:
+                continue
             s = dof_start[j]
             kind = kinds[j]
             if kind == 0:
@@ -364,6 +392,9 @@ def _pose_costs(x, parents, kinds, dof_start, offsets, axes, mjoint, moffset, ma
                 for b in range(C):
                     for a in range(C):
                         best = te2
+                        if not has_line[b, m, a]:
+                            cost += we * best
+                            continue
                         for k in range(K):
                             e = (lines[b, m, a, k, 0] * y[b, 0] + lines[b, m, a, k, 1]
                                  * y[b, 1] + lines[b, m, a, k, 2])
