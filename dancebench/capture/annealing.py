@@ -98,19 +98,32 @@ def _anneal_weights(log_l, survival, n_iter=24):
     """
     N, P = log_l.shape
     out = np.empty((N, P))
+    d = np.empty(N)
     for p in range(P):
-        d = log_l[:, p] - np.max(log_l[:, p])
+        top = np.max(log_l[:, p])
+        for i in range(N):
+            d[i] = log_l[i, p] - top
         spread = max(-np.median(d), 1e-12)
-        d = d / spread
+        for i in range(N):
+            d[i] = d[i] / spread
         lo, hi = -8.0, 8.0
-        for _ in range(n_iter):
+        for _ in range(n_iter):  # sums in one pass, no temporary arrays
             mid = 0.5 * (lo + hi)
-            w = np.exp(np.exp(mid) * d)
-            alpha = np.sum(w) ** 2 / (N * np.sum(w * w))
-            if alpha < survival:
+            beta = np.exp(mid)
+            s1, s2 = 0.0, 0.0
+            for i in range(N):
+                w = np.exp(beta * d[i])
+                s1 += w
+                s2 += w * w
+            if s1**2 / (N * s2) < survival:
                 hi = mid
             else:
                 lo = mid
-        w = np.exp(np.exp(0.5 * (lo + hi)) * d)
-        out[:, p] = w / np.sum(w)
+        beta = np.exp(0.5 * (lo + hi))
+        s1 = 0.0
+        for i in range(N):
+            out[i, p] = np.exp(beta * d[i])
+            s1 += out[i, p]
+        for i in range(N):
+            out[i, p] = out[i, p] / s1
     return out
