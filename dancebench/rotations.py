@@ -121,8 +121,41 @@ def normalise_expmap(v):
     return v * scale[..., None]
 
 
+def _half_turn(v):
+    """Unit quaternions ``(w, u)`` of exponential maps: ``cos(|v|/2)`` and ``sin(|v|/2) v/|v|``.
+
+    Near zero angle ``sin(t/2)/t`` is its Taylor series ``1/2 - t^2/48``.
+    """
+    theta2 = np.einsum("...i,...i->...", v, v)
+    theta = np.sqrt(theta2)
+    small = theta2 < 1e-12
+    safe = np.where(small, 1.0, theta)
+    s = np.where(small, 0.5 - theta2 / 48.0, np.sin(0.5 * safe) / safe)
+    return np.cos(0.5 * theta), s[..., None] * v
+
+
+def _quaternion_log(w, u):
+    """Exponential maps, angle in ``[0, pi]``, of quaternions ``(w, u)`` (not necessarily unit).
+
+    ``q`` and ``-q`` are one rotation; the one with ``w >= 0`` gives the angle
+    ``2 atan2(|u|, w)`` of at most pi (atan2 stays accurate near 0 and pi, where
+    arccos of the matrix trace does not).
+    """
+    sign = np.where(w < 0, -1.0, 1.0)
+    w, u = sign * w, sign[..., None] * u
+    n = np.sqrt(np.einsum("...i,...i->...", u, u))
+    angle = 2.0 * np.arctan2(n, w)
+    small = n < 1e-12
+    scale = np.where(small, 2.0 / np.where(small, w, 1.0), angle / np.where(small, 1.0, n))
+    return scale[..., None] * u
+
+
 def compose_expmap(base, delta):
     """``log(exp(base) exp(delta))``: a rotation moved by an increment in its own frame.
+
+    Computed in closed form as the product of the unit quaternions of the two
+    rotations (Rodrigues' composition formula: ``w = w_a w_b - u_a . u_b``,
+    ``u = w_a u_b + w_b u_a + u_a x u_b``; Grassia 1998), with no rotation matrices.
 
     Parameters
     ----------
@@ -132,16 +165,32 @@ def compose_expmap(base, delta):
     Returns
     -------
     v : np.ndarray [shape=(..., 3)]
-        Angle in ``[0, pi]``.
+        Angle in ``[0, pi]``; for an angle of pi the sign is arbitrary.
+
+    Examples
+    --------
+    Two quarter turns about z make a half turn:
+
+    >>> import numpy as np
+    >>> v = compose_expmap([0.0, 0.0, np.pi / 2], [0.0, 0.0, np.pi / 2])
+    >>> bool(np.allclose(np.abs(v), [0.0, 0.0, np.pi]))
+    True
     """
-    return matrix_to_expmap(expmap_to_matrix(base) @ expmap_to_matrix(delta))
+    base = np.asarray(base, dtype=float)
+    delta = np.asarray(delta, dtype=float)
+    wa, ua = _half_turn(base)
+    wb, ub = _half_turn(delta)
+    w = wa * wb - np.einsum("...i,...i->...", ua, ub)
+    u = wa[..., None] * ub + wb[..., None] * ua + np.cross(ua, ub)
+    return _quaternion_log(w, u)
 
 
 def relative_expmap(start, end):
     """``log(exp(start)^T exp(end))``: the increment taking ``start`` to ``end``.
 
-    The inverse of :func:`compose_expmap` in its second argument; its angle is the
-    geodesic distance of the two rotations, so a 2 pi wrap of either is no difference.
+    The inverse of :func:`compose_expmap` in its second argument
+    (``exp(start)^T = exp(-start)``); its angle is the geodesic distance of the two
+    rotations, so a 2 pi wrap of either is no difference.
 
     Parameters
     ----------
@@ -159,5 +208,4 @@ def relative_expmap(start, end):
     >>> bool(np.allclose(d, [0.0, 0.0, 2 * np.pi - 6.2]))
     True
     """
-    Rs = expmap_to_matrix(start)
-    return matrix_to_expmap(np.swapaxes(Rs, -1, -2) @ expmap_to_matrix(end))
+    return compose_expmap(-np.asarray(start, dtype=float), end)
