@@ -4,9 +4,15 @@ The rate that matters is particle evaluations per second on one core: the defaul
 (300 particles x 8 layers x 2 partition stages = 4,800 evaluations per frame) needs
 144,000 evaluations/s for 30 frames/s. Report particles/s as
 ``n_particles / mean time`` from the benchmark table.
+
+``apf-frame``'s ``extra_info`` has ``frames_per_cpu_s`` (CPU time of the process, which
+stays meaningful on a shared, loaded machine; issue 16's target is at least 60) and
+``load_1min``, the machine's load average.
 """
 
+import os
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -52,9 +58,25 @@ def test_likelihood_numpy_path_particles_per_second(benchmark, setup):
 
 @pytest.mark.benchmark(group="apf-frame")
 def test_apf_frame(benchmark, setup):
+    """The default APF over 19 frames (one chunk of :meth:`step_frames`), warm-started."""
     body, rig, angles, det, _ = setup
     apf = AnnealedParticleFilter(body, rig, det.candidates(), APFSettings(), rng=0)
-    apf.reset(angles[0])
-    uv = det.uv[:, 1]
-    pose, _, held = benchmark(apf.step, uv)
-    assert not held and pose.shape == (22,)
+    uv = det.uv[:, 1:]
+    frames, clock = uv.shape[1], {"cpu_s": 0.0, "frames": 0}
+
+    def warm():
+        apf.reset(angles[0])
+
+    def chunk():
+        c0 = time.process_time()
+        out = apf.step_frames(uv)
+        clock["cpu_s"] += time.process_time() - c0
+        clock["frames"] += frames
+        return out
+
+    warm()
+    apf.step_frames(uv[:, :2])                            # compile / load outside the clock
+    poses, _, held = benchmark.pedantic(chunk, setup=warm, rounds=5)
+    assert poses.shape == (frames, body.n_dof) and not held.any()
+    benchmark.extra_info["frames_per_cpu_s"] = round(clock["frames"] / clock["cpu_s"], 1)
+    benchmark.extra_info["load_1min"] = round(os.getloadavg()[0], 1)
