@@ -164,6 +164,7 @@ class AnnealedParticleFilter:
         self.rng = np.random.default_rng(rng)
         self.sigma = self.settings.sigmas(body)
         self.fundamental = cameras.fundamental_matrices()
+        self.projection = cameras.projection_matrices
         self.init_inlier_px = inlier_thresholds(cameras, body, self.init)
         self.colour = self.candidates[:, 0]  # a colour's slots share their first candidate
         self.fitter = PoseFitter(body, self.colour, prior_weight=self.init.prior_weight)
@@ -226,7 +227,8 @@ class AnnealedParticleFilter:
         if self.settings.associate:
             reference = self.cameras.project_batch(self.body.marker_positions(pose))
         return FrameLikelihood(self.cameras, uv, self.candidates, self.likelihood,
-                               fundamental=self.fundamental, reference=reference)
+                               fundamental=self.fundamental, reference=reference,
+                               projection=self.projection)
 
     def propose(self, uv, pred, lik, triangulated=None):
         """The start of this frame's annealing and its likelihood (module docstring).

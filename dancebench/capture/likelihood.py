@@ -102,24 +102,41 @@ def associate(cand, candidates, reference, *, gate_px):
     -------
     labelled : np.ndarray [shape=(C, M, 1, 2)]
     """
-    M = cand.shape[1]
     out = cand[:, :, :1].copy()
     g2 = gate_px**2
-    done = np.zeros(M, dtype=bool)
-    for m in range(M):
-        group = np.unique(candidates[m])
-        if done[m] or len(group) < 2:
-            continue
-        done[group] = True
+    for group, perms in _shared_groups(candidates):
         blobs = cand[:, group[0], :len(group)]                  # (C, n, 2): slot order
         ref = reference[:, group]                                # (C, n, 2)
         d2 = np.sum((ref[:, :, None, :] - blobs[:, None, :, :]) ** 2, axis=-1)
         d2 = np.minimum(np.where(np.isfinite(d2), d2, g2), g2)   # (C, n markers, n blobs)
-        perms = np.array(list(permutations(range(len(group)))))  # (P, n)
         cost = d2[:, np.arange(len(group)), perms].sum(-1)       # (C, P)
         best = perms[np.argmin(cost, axis=1)]                     # (C, n)
         out[:, group, 0] = np.take_along_axis(blobs, best[..., None], axis=1)
     return out
+
+
+_GROUPS = {}
+
+
+def _shared_groups(candidates):
+    """The markers sharing a colour, with every assignment of their blobs (cached).
+
+    Returns a list of ``(group, perms)``: the group's marker indices (n,) and the
+    permutations of ``range(n)`` (P, n), for every colour shared by two or more markers.
+    """
+    candidates = np.asarray(candidates, dtype=int)
+    key = (candidates.shape, candidates.tobytes())
+    groups = _GROUPS.get(key)
+    if groups is None:
+        groups, done = [], np.zeros(candidates.shape[0], dtype=bool)
+        for m in range(candidates.shape[0]):
+            group = np.unique(candidates[m])
+            if done[m] or len(group) < 2:
+                continue
+            done[group] = True
+            groups.append((group, np.array(list(permutations(range(len(group)))))))
+        _GROUPS[key] = groups
+    return groups
 
 
 class FrameLikelihood:
@@ -138,10 +155,12 @@ class FrameLikelihood:
     reference : np.ndarray [shape=(C, M, 2)], optional
         Predicted pixels of every marker; when given, the blobs of a shared colour are
         assigned to its markers by :func:`associate` and each marker keeps only its own.
+    projection : np.ndarray [shape=(C, 3, 4)], optional
+        Precomputed :attr:`CameraGroup.projection_matrices`.
     """
 
     def __init__(self, cameras, uv, candidates, settings, *, fundamental=None,
-                 reference=None):
+                 reference=None, projection=None):
         self.cameras = cameras
         self.settings = settings
         uv = np.asarray(uv, dtype=float)
@@ -151,7 +170,7 @@ class FrameLikelihood:
         cand = uv[:, candidates]                                  # (C, M, K, 2)
         if reference is not None:
             cand = associate(cand, candidates, reference, gate_px=settings.gate_px)
-        self.projection = cameras.projection_matrices
+        self.projection = cameras.projection_matrices if projection is None else projection
         self._distorted = cameras.has_distortion
         self.n_seen = int(np.count_nonzero(np.isfinite(uv[..., 0])))
         self.candidates_uv = np.where(np.isfinite(cand), cand, _FAR)
