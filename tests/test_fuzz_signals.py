@@ -2,9 +2,10 @@
 
 A capture is sent SIGINT or SIGTERM after a seeded random delay from its start, wherever
 it then is (importing, loading the take, detecting, tracking, writing). Whatever the
-moment, it exits 130/143 within the limit, or 0 when it finished first, and the target
-folder holds either its previous content or the whole new capture, never a mix, and no
-hidden work folder is left. The signals at chosen moments (mid-tracking, mid-write, mid
+moment, it exits 130/143 within the limit, or 0 when it finished first (or is killed by
+the signal while exiting after it finished), and the target folder holds either its
+previous content or the whole new capture, never a mix, and no hidden work folder is
+left. The signals at chosen moments (mid-tracking, mid-write, mid
 train, a running bench) are in ``test_output_signals.py``.
 """
 
@@ -41,9 +42,12 @@ def test_a_signal_at_a_random_moment_of_capture_keeps_the_folder_whole(take, tmp
     code, seconds = _stop(proc, signum)
     assert seconds < EXIT_S
     after = snapshot(out)
-    if code == 0:  # finished before the signal: the whole new capture
+    if "capture.json" in after:  # finished before the signal: the whole new capture
         assert set(after) == {MARKER, "angles.npy", "markers2d.npz", "capture.json"}
         assert json.loads(after["capture.json"])["status"] == "complete"
+        # 0, or the signal landed while the finished process was exiting (its handlers
+        # already restored): killed by it, or the exit code of a late Ctrl-C
+        assert code in (0, -signum, {signal.SIGINT: 130, signal.SIGTERM: 143}[signum])
     else:
         assert code == {signal.SIGINT: 130, signal.SIGTERM: 143}[signum]
         assert after == {MARKER: b"{}", "keep.txt": b"old"}
