@@ -22,8 +22,6 @@ MAX_FUNCTION_LINES = 80
 LONG_FUNCTIONS = {
     "dancebench/cli.py:_build_parser": "table-driven: one add_argument call a line, read "
                                         "straight through (issue 17 allows it)",
-    "dancebench/audio/levels.py:choose_level": "the level path, its stretches and their "
-                                               "merging in one pass; to split next",
     "dancebench/capture/likelihood_kernel.py:_pose_costs": "a numba kernel, one loop nest "
                                                            "over particles, markers and "
                                                            "cameras read straight through",

@@ -179,48 +179,77 @@ def choose_level(envelope, frame_rate, candidates, *, octave_ratio=0.65,
     curves = np.stack([candidates[m][0] for m in multiples])
     combs = np.stack([candidates[m][1] for m in multiples])
     harmonics = np.stack([candidates[m][2] for m in multiples])
-    rated = _rated(combs, harmonics)
     centres = curves[0, :, 0]
-    competing = combs >= octave_ratio * rated.max(axis=0)
-    choice = np.argmax(rated, axis=0)
-    passed = np.zeros_like(competing)
-    for i in np.flatnonzero(competing.any(axis=1)):
-        passed[i] = competing[i] & (window_presence(envelope, frame_rate, curves[i],
-                                                     window_s / 2) >= min_presence)
-    first_passed = np.argmax(passed, axis=0)
-    choice = np.where(passed.any(axis=0), first_passed, choice)
+    choice, passed = _window_votes(envelope, frame_rate, curves, combs, harmonics,
+                                   octave_ratio=octave_ratio, min_presence=min_presence,
+                                   window_s=window_s)
     hop_s = float(np.median(np.diff(centres))) if len(centres) > 1 else 1.0
     path = _confident_stretches(_level_path(choice, len(multiples), switch_s / hop_s),
                                 combs, passed)
     cuts = np.flatnonzero(np.diff(path)) + 1
     times = _change_times(centres, combs.max(axis=0), cuts, window_s / 2 / hop_s)
+    stretches = _settled_stretches(envelope, frame_rate, multiples, curves, combs, harmonics,
+                                   times, octave_ratio=octave_ratio,
+                                   min_presence=min_presence, window_s=window_s, **options)
+    levels = np.array([level for level, _ in stretches])
+    curve = curves[levels[np.searchsorted(times, centres, side="right")],
+                   np.arange(len(centres))]
+    return curve, _joined_beats(stretches, curves)
+
+
+def _window_votes(envelope, frame_rate, curves, combs, harmonics, *, octave_ratio,
+                  min_presence, window_s):
+    """Each window's level (the fastest competing level sounded there, else the best).
+
+    Returns the chosen level index per window (W,) and whether each level passed both
+    tests in each window (L, W).
+    """
+    rated = _rated(combs, harmonics)
+    competing = combs >= octave_ratio * rated.max(axis=0)
+    passed = np.zeros_like(competing)
+    for i in np.flatnonzero(competing.any(axis=1)):
+        passed[i] = competing[i] & (window_presence(envelope, frame_rate, curves[i],
+                                                     window_s / 2) >= min_presence)
+    choice = np.where(passed.any(axis=0), np.argmax(passed, axis=0), np.argmax(rated, axis=0))
+    return choice, passed
+
+
+def _settled_stretches(envelope, frame_rate, multiples, curves, combs, harmonics, times,
+                       **options):
+    """Level and beats of each stretch between the change ``times`` (edited in place).
+
+    A change between two stretches of one piece heard at two levels
+    (:func:`_same_music`) is dropped and the stretches are settled again, until every
+    remaining change is a change of music.
+    """
+    centres = curves[0, :, 0]
     while True:
         edges = [0.0, *times, len(envelope) / frame_rate]
         stretches = [_stretch_level(envelope, frame_rate, curves, combs, harmonics, start_s,
-                                    end_s,
-                                    octave_ratio=octave_ratio, min_presence=min_presence,
-                                    window_s=window_s, **options)
+                                    end_s, **options)
                      for start_s, end_s in zip(edges[:-1], edges[1:], strict=True)]
-        paths = [np.median(curves[level, (centres >= a) & (centres < b), 1]
-                           if np.any((centres >= a) & (centres < b)) else curves[level, :, 1])
-                 / multiples[level] for (level, _), a, b in zip(stretches, edges[:-1], edges[1:],
-                                                               strict=True)]
+        paths = []
+        for (level, _), a, b in zip(stretches, edges[:-1], edges[1:], strict=True):
+            inside = (centres >= a) & (centres < b)
+            bpm = curves[level, inside, 1] if inside.any() else curves[level, :, 1]
+            paths.append(np.median(bpm) / multiples[level])
         same = [i for i in range(len(times))
                 if _same_music(multiples[stretches[i][0]], multiples[stretches[i + 1][0]],
                                paths[i] / paths[i + 1])]
         if not same:
-            break
+            return stretches
         del times[same[0]]
-    levels = np.array([level for level, _ in stretches])
-    curve = curves[levels[np.searchsorted(times, centres, side="right")],
-                   np.arange(len(centres))]
+
+
+def _joined_beats(stretches, curves):
+    """The stretches' beats in one increasing train (none within half a beat of the last)."""
     beats = []
-    for (_, found), level in zip(stretches, levels, strict=True):
+    for level, found in stretches:
         if beats and len(found):
             period = 60.0 / float(np.interp(found[0], *curves[level].T))
             found = found[found > beats[-1] + 0.5 * period]
         beats += list(found)
-    return curve, np.array(beats)
+    return np.array(beats)
 
 
 def _same_music(level_a, level_b, path_ratio):
