@@ -14,20 +14,12 @@ import time
 from pathlib import Path
 
 import pytest
-import soundfile as sf
-from outdir_fixtures import TINY, dead_pid, folder, hidden, snapshot
+from outdir_fixtures import TINY, dead_pid, folder, hidden, snapshot, song_and_model
 
-from dancebench.body import Body
 from dancebench.cli import main
 from dancebench.errors import OutputError
-from dancebench.motion.figures import fit_figures, save_figures
-from dancebench.motion.repetitions import merge_repetitions, repetitions
-from dancebench.motion.timing import figure_timing
 from dancebench.outdir import MARKER, OutputDir, check_name, raise_if_interrupted, signals_raise
-from synth_data import music
-from synth_data.bodies import default_body_spec
 from synth_data.scenarios import generate
-from synth_data.tempo import tempo_curve
 
 
 # --------------------------------------------------------------------------- OutputDir
@@ -141,26 +133,10 @@ def inputs(tmp_path_factory):
     """A tiny take, a short WAV, a model to synthesize with and two bench configs."""
     root = tmp_path_factory.mktemp("inputs")
     take = generate("random", seed=4, out=root / "take", **TINY)
-    songs = {g: music.render(g, tempo_curve("constant", music.GENRES[g]["bpm"], 3.0),
-                             duration_s=3.0, sample_rate=16000, rng=0)[0]
-             for g in ("salsa", "belly")}
-    sf.write(root / "song.wav", songs["salsa"], 16000, subtype="PCM_16")
-    body = Body(default_body_spec())
-    from motion_fixtures import make_take
-
-    angles, segments, beats = make_take(body, n_reps=2)
-    reps = merge_repetitions([(repetitions(angles, segments), "t")])
-    states = {(f, g): 2 for f in reps for g in ("torso", "upper", "lower")}
-    model = root / "model"
-    save_figures(fit_figures(reps, body, states, figure_timing(beats, segments, 30)), body, model)
-    (model / "body.json").write_text(json.dumps(body.to_dict()))
-    from dancebench.audio.genre import GenreClassifier
-
-    GenreClassifier(n_states=2, n_iter=2, transpose_semitones=[]).fit(
-        list(songs.values()), list(songs)).save(model / "genre")
+    wav, model = song_and_model(root)
     for name in ("a", "b"):
         (root / f"{name}.toml").write_text(f'name = "{name}"\n')
-    return {"take": take, "wav": root / "song.wav", "model": model, "root": root}
+    return {"take": take, "wav": wav, "model": model, "root": root}
 
 
 def _argv(command, inputs, out, tmp_path):

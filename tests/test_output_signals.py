@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import soundfile as sf
-from outdir_fixtures import TINY, env, folder, hidden, snapshot
+from outdir_fixtures import TINY, env, folder, hidden, snapshot, song_and_model
 
 from dancebench.outdir import MARKER, OutputDir
 from synth_data.scenarios import generate
@@ -167,6 +167,30 @@ def test_sigterm_mid_train_keeps_the_previous_model(tmp_path):
     got, seconds = _stop(proc, signal.SIGTERM)
     assert got == 143 and seconds < EXIT_S
     assert snapshot(model) == {MARKER: b"{}", "keep.txt": b"old"} and hidden(tmp_path) == []
+
+
+SLOW_BVH = """
+import time
+import dancebench.animate.bvh as bvh
+real = bvh.write_bvh
+def slow(*args, **kwargs):
+    real(*args, **kwargs)
+    print("WRITING", flush=True)
+    time.sleep(60)
+bvh.write_bvh = slow
+"""
+
+
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_mid_synthesis_keeps_the_previous_motion(signum, code, tmp_path):
+    wav, model = song_and_model(tmp_path)
+    out = folder(tmp_path / "motion")
+    argv = ["synthesize", str(wav), "--model", str(model), "--no-video", "--quiet",
+            "--out", str(out), "--force"]
+    proc = _run_until(argv, "WRITING", preamble=SLOW_BVH)
+    got, seconds = _stop(proc, signum)
+    assert got == code and seconds < EXIT_S
+    assert snapshot(out) == {MARKER: b"{}", "keep.txt": b"old"} and hidden(tmp_path) == []
 
 
 @pytest.mark.smoke
