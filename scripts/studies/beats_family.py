@@ -17,6 +17,12 @@ Printed: Acc1, Acc2, beat F and the "no beat" rate, ours / librosa's, overall an
 meter, chord_every, swing, tempo band, genre and tempo curve; the worst tracks; the
 "no beat" rate on the noise clips; our confidence on music and on noise.
 
+With ``--scenario NAME`` the music tracks are instead the bench's own recordings of that
+scenario (``unknown``, ``mixed``, ``tempo-ramp``, ...; :func:`synth_data.scenarios.build`
+at the ``default`` preset, ``--duration-s`` long, 60 s as in the default bench), one per
+world seed ``first_seed + i``: the family card's draw, the style's own defaults (a
+``style=None`` section plays the genre's native meter, straight unless the genre swings).
+
 With ``--paper SEED ...`` also the world's old music (the paper card) of
 :func:`dancebench.studies.beats.world_tracks` at those seeds: the constant-tempo sweep
 (salsa, belly, rock, waltz at 60-200 BPM) and the scenario tracks, ours only.
@@ -30,6 +36,8 @@ Usage (a few minutes on one core)::
     nice -n 10 python scripts/studies/beats_family.py --n 48 --first-seed 100
     nice -n 10 python scripts/studies/beats_family.py --n 48 --first-seed 300 \
         --draw-bpm 50 230 --bpm-min 60 --bpm-max 200 --no-librosa
+    nice -n 10 python scripts/studies/beats_family.py --n 120 --first-seed 100 \
+        --scenario unknown --noise 0
 """
 
 from __future__ import annotations
@@ -46,7 +54,7 @@ from dancebench.bench.seeds import DEV_SEEDS
 from dancebench.metrics.beats import evaluate
 from dancebench.plugins.beats import librosa_beats
 from dancebench.studies.beats import world_tracks
-from synth_data import music
+from synth_data import music, scenarios
 from synth_data.tempo import DRIFT_DEPTH, tempo_curve
 
 GENRES = ("salsa", "belly", *music.UNKNOWN_STYLES)
@@ -71,6 +79,19 @@ def family_track(first_seed, index, bpm_range=BPM_RANGE):
     info = {"index": index, "genre": genre, "bpm": bpm, "curve": kind, "duration_s": duration,
             **style}
     return audio.astype(np.float32), beats[:, 0], curve, info
+
+
+def scenario_track(name, seed, duration_s):
+    """The bench's recording of scenario ``name`` at world ``seed``, as :func:`family_track`."""
+    track = scenarios.build(name, preset="default", seed=seed, duration_s=duration_s)
+    if track.sample_rate != SAMPLE_RATE:
+        raise SystemExit(f"scenario {name} renders at {track.sample_rate} Hz, not {SAMPLE_RATE}")
+    genre = track.config.get("style") or track.genres[0][2]
+    spec = music.GENRES.get(genre, {"meter": "?"})
+    info = {"index": seed, "genre": genre, "bpm": float(np.median(track.tempo[:, 1])),
+            "curve": name, "duration_s": duration_s, "meter": spec["meter"],
+            "chord_every": "own", "swing": spec.get("swing", 0.0)}
+    return track.audio.astype(np.float32), track.beats[:, 0], track.tempo, info
 
 
 def noise_clip(kind, first_seed, index, duration_s=20.0):
@@ -159,6 +180,10 @@ def main(argv=None):
                         metavar=("LO", "HI"), help="the family's tempo draw (BPM)")
     parser.add_argument("--crop-s", type=float,
                         help="keep only each track's first CROP_S seconds (short takes)")
+    parser.add_argument("--scenario", help="the bench's recordings of this scenario instead "
+                        "of the family's tracks (one per world seed)")
+    parser.add_argument("--duration-s", type=float, default=60.0,
+                        help="length of a --scenario recording (default bench: 60 s)")
     parser.add_argument("--options", default="{}",
                         help="JSON of analyze() keyword options, e.g. "
                              "'{\"onset_options\": {\"n_groups\": 2}}'")
@@ -166,13 +191,18 @@ def main(argv=None):
     limits = {key: value for key, value in (("bpm_min", args.bpm_min),
                                             ("bpm_max", args.bpm_max)) if value is not None}
     limits.update(json.loads(args.options))
-    if any(seed not in DEV_SEEDS for seed in [args.first_seed, *args.paper]):
+    last = args.first_seed + args.n - 1 if args.scenario else args.first_seed
+    if any(seed not in DEV_SEEDS for seed in [args.first_seed, last, *args.paper]):
         parser.error("a report seed was given; studies use "
                      f"development seeds {DEV_SEEDS.start}-{DEV_SEEDS.stop - 1}")
     began = time.perf_counter()
     rows, ours_s, audio_s = [], 0.0, 0.0
     for i in range(args.n):
-        audio, ref_beats, ref_curve, info = family_track(args.first_seed, i, args.draw_bpm)
+        if args.scenario:
+            audio, ref_beats, ref_curve, info = scenario_track(args.scenario, args.first_seed + i,
+                                                               args.duration_s)
+        else:
+            audio, ref_beats, ref_curve, info = family_track(args.first_seed, i, args.draw_bpm)
         if args.crop_s:
             audio = audio[:int(args.crop_s * SAMPLE_RATE)]
             ref_beats = ref_beats[ref_beats < args.crop_s]
@@ -198,9 +228,10 @@ def main(argv=None):
               f"chords {str(info['chord_every']):9s} swing {info['swing']:.2f} "
               f"{info['curve']:8s} {info['bpm']:6.1f} BPM -> {est:>6s}  "
               f"F {ours['f_measure']:.3f}  conf {ours['confidence']:.3f}")
-    print("\nnoise clips (20 s): 'no beat' rate ours / librosa; our confidence")
+    if args.noise:
+        print("\nnoise clips (20 s): 'no beat' rate ours / librosa; our confidence")
     noise_rows = []
-    for kind in ("white", "pink", "silence"):
+    for kind in ("white", "pink", "silence") if args.noise else ():
         ours, lib, conf = [], [], []
         for i in range(args.noise):
             clip = noise_clip(kind, args.first_seed, i)
