@@ -1,7 +1,5 @@
 import os
 import socket
-import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,14 +18,11 @@ def _dies(code):
     os._exit(code)
 
 
-def _after_first(args):
-    """Unit 0 leaves a mark when it ends; the others report whether it already had."""
-    mark, i = args
-    if i == 0:
-        time.sleep(0.3)
-        Path(mark).touch()
-        return True
-    return Path(mark).exists()
+def _lock_installed(_):
+    """The lock file this worker's numba compilations are serialised on, if any."""
+    from dancebench import compile_lock
+
+    return [str(p) for p in compile_lock._INSTALLED]
 
 
 def test_local_pool_matches_serial():
@@ -109,7 +104,8 @@ def test_a_dying_worker_is_a_clear_error():
             ex.map(_dies, [3], desc="capture")
 
 
-def test_first_alone_finishes_the_first_unit_before_the_others_start(tmp_path):
-    mark = str(tmp_path / "first-done")
+def test_pool_workers_share_one_numba_compiler_lock(tmp_path, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     with make_executor("local", workers=2, progress=False) as ex:
-        assert ex.map(_after_first, [(mark, i) for i in range(4)], first_alone=True) == [True] * 4
+        seen = ex.map(_lock_installed, range(4))
+    assert seen == [[str(tmp_path / ".dancebench-compile.lock")]] * 4

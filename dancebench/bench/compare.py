@@ -174,7 +174,7 @@ def run_compare(configs, *, seeds, preset, out, executor, cache_root=".cache/ben
     with target as folder:
         units = [(preset, seed, cfg, str(folder / cfg.name / f"seed{seed}"), str(cache_root),
                   dev, only) for cfg in configs for seed in seeds]
-        flat = executor.map(_bench_unit, units, desc="compare", first_alone=True)
+        flat = executor.map(_bench_unit, units, desc="compare")
         flat += [plugin_view(m, spec.name, spec.stage) for spec in specs
                  for m in flat[:len(seeds)]]
         table = _write_compare(folder, names, flat, len(seeds), preset, seeds, dev)

@@ -13,6 +13,12 @@ own seed; nothing depends on scheduling order).
   non-integer counts are refused), at most the cores of the machine (a larger count is
   clamped to them with a warning: more processes than cores only contend for them).
 
+Every worker process (of the local pool, or of the Dask workers connected when the
+executor starts) shares one numba compiler with the others on its machine
+(:func:`dancebench.compile_lock.install`): numba's on-disk kernel cache is not safe for
+concurrent writers, and the lock lets all units of a stage start at once instead of one
+unit compiling alone first.
+
 Ctrl-C always wins: the local pool's workers start with SIGINT blocked (a terminal sends
 it to the whole process group, and a worker inside numba's compiled code may swallow it), the
 parent waits in short slices and checks :func:`dancebench.outdir.raise_if_interrupted`
@@ -29,14 +35,13 @@ import signal
 import threading
 import warnings
 
+from dancebench import compile_lock
 from dancebench.errors import InputError, WorkerError
 from dancebench.outdir import raise_if_interrupted
 from dancebench.progress import progress_bar
 
 #: How often (seconds) the parent looks for a swallowed Ctrl-C while units run.
 POLL_S = 0.2
-
-
 
 
 def pool_size(workers):
@@ -113,25 +118,22 @@ class Executor:
         self._client = None
         if kind == "local":
             ctx = multiprocessing.get_context("spawn")
-            self._pool = cf.ProcessPoolExecutor(max_workers=pool_size(workers), mp_context=ctx)
+            self._pool = cf.ProcessPoolExecutor(max_workers=pool_size(workers), mp_context=ctx,
+                                                initializer=compile_lock.install)
         elif kind == "dask":
             self._client = _connect(address, timeout_s)
+            self._client.run(compile_lock.install)
         elif kind != "serial":
             raise InputError(f"executor kind {kind!r} not one of 'serial', 'local', 'dask'")
 
-    def map(self, fn, items, *, desc=None, first_alone=False):
+    def map(self, fn, items, *, desc=None):
         """Apply ``fn`` to every item; results in item order.
 
         The first failure is re-raised after the other units have finished or been
         cancelled, so nothing is left running; a worker process that dies raises
-        :class:`~dancebench.errors.WorkerError`. With ``first_alone`` the first item runs
-        before the others start: numba's on-disk cache of compiled kernels is not safe
-        for concurrent writers (two workers compiling the same kernels at once left an
-        index whose next load segfaulted), so one unit compiles what the rest then load.
+        :class:`~dancebench.errors.WorkerError`.
         """
         items = list(items)
-        if first_alone and len(items) > 1 and self.kind != "serial":
-            return self.map(fn, items[:1], desc=desc) + self.map(fn, items[1:], desc=desc)
         bar = progress_bar(total=len(items), desc=desc,
                            disable=not self.progress or not items, leave=False)
         try:

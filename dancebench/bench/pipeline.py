@@ -48,9 +48,6 @@ from dancebench.bench.seeds import check_report_seeds
 from dancebench.errors import InputError
 from dancebench.outdir import OutputDir
 
-#: Stages whose units run numba kernels cached on disk (capture, librosa, the genre HMMs).
-COMPILING_STAGES = {"capture", "train", "audio", "plugins", "synthesize"}
-
 
 @dataclasses.dataclass(frozen=True)
 class World:
@@ -111,11 +108,8 @@ class Pipeline:
     def _map(self, stage, fn, subjects, units, *, waves=None):
         """Run a stage's units; ``subjects`` are ``(world label, subject)`` pairs.
 
-        Returns ``{label: {subject: entry}}``. In a stage that runs compiled kernels the
-        first unit still to build runs alone
-        (:meth:`~dancebench.bench.executor.Executor.map`, ``first_alone``). ``waves`` (a
-        number per unit, default all 0) runs the units wave by wave, for units that read
-        an earlier wave's entries.
+        Returns ``{label: {subject: entry}}``. ``waves`` (a number per unit, default all 0)
+        runs the units wave by wave, for units that read an earlier wave's entries.
         """
         monitor = StageMonitor()
         cache = StageCache(self.cache_root)
@@ -126,8 +120,7 @@ class Pipeline:
             ran = []
             for wave in sorted(set(waves)):
                 batch = [units[i] for i in order if waves[i] == wave]
-                ran += self.executor.map(fn, batch, desc=stage,
-                                         first_alone=stage in COMPILING_STAGES)
+                ran += self.executor.map(fn, batch, desc=stage)
         done = [r for _, r in sorted(zip(order, ran, strict=True), key=lambda p: p[0])]
         self.timings[stage] = monitor
         self.reused[stage] = f"{sum(r for _, r in done)}/{len(done)}"
@@ -363,7 +356,7 @@ def _report(pipe, out, recordings, captures, models, audio, synths, plugins, *, 
                       audio[w], synths[w], plugins[w]))
     monitor = StageMonitor()
     with monitor:
-        scored = pipe.executor.map(stage_units.score_unit, units, desc="score", first_alone=True)
+        scored = pipe.executor.map(stage_units.score_unit, units, desc="score")
     pipe.timings["score"] = monitor
     seeds = [w.seed for w in pipe.worlds if w.label != "paper"]
     env = environment(seed=seeds, config_hash=pipe.config.hash)
