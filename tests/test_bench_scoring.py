@@ -107,7 +107,8 @@ def test_tracker_plugins_are_scored_beside_ours_and_failures_listed(take, tmp_pa
     plugins = {}
     for spec in specs:
         key = stage_key("plugins", plugin=spec.to_dict(), inputs=[str(take)])
-        entry, _ = plugin_unit((str(tmp_path / "cache"), False, key, spec.to_dict(), [job]))
+        [(entry, _)] = plugin_unit((str(tmp_path / "cache"), False, spec.to_dict(),
+                                    [(key, [job])]))
         plugins[spec.name] = ("tracker", entry)
     metrics, speed, section = scoring.score_tracking(
         {"random": take}, {("random", "apf"): cap}, tmp_path, plugins=plugins)

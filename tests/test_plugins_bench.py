@@ -123,3 +123,50 @@ def test_compare_refuses_an_unknown_plugin_before_running(tmp_path):
     with pytest.raises(PluginError, match="plugin 'nope': not installed"):
         compare.run_compare([BenchConfig()], seeds=[10000], preset="smoke", out=tmp_path / "c",
                             executor=None, plugins=["nope"])
+
+
+PID_BEATS = '''import os
+from pathlib import Path
+from dancebench.plugins import BeatTracker, Beats
+class PidBeats(BeatTracker):
+    def warm_up(self):
+        Path(os.environ["WARM_DIR"], f"warm-{os.getpid()}").touch()
+    def beats(self, samples, sr):
+        return Beats([0.5, 1.0], float(1 + os.getpid() % 900))
+'''
+
+
+def test_a_plugin_unit_runs_its_worlds_in_one_warm_child_into_their_own_entries(
+        tmp_path, monkeypatch):
+    import json
+
+    import soundfile
+
+    from dancebench.bench.plugin_units import plugin_unit
+    from dancebench.plugins.registry import PluginSpec
+
+    (tmp_path / "pid_beats.py").write_text(PID_BEATS)
+    monkeypatch.setenv("PYTHONPATH", f"{tmp_path}:{ROOT}")
+    monkeypatch.setenv("WARM_DIR", str(tmp_path))
+    spec = PluginSpec("pids", "beat_tracker", "entry point (test)", "pid_beats:PidBeats")
+    soundfile.write(tmp_path / "clip.wav", np.zeros(16000 * 2, dtype=np.float32), 16000)
+    job = {"audio": str(tmp_path / "clip.wav"), "duration_s": 2.0}
+    worlds = [(key, [dict(job, subject=s) for s in subjects])
+              for key, subjects in (("k1", ["mixed", "unknown"]), ("k2", ["mixed"]))]
+    args = (str(tmp_path / "cache"), False, spec.to_dict(), worlds)
+
+    def tempos(entry):
+        return {s: o["data"]["tempo_bpm"]
+                for s, o in json.loads((entry / "outcomes.json").read_text()).items()}
+
+    (e1, r1), (e2, r2) = plugin_unit(args)
+    assert e1 != e2 and not r1 and not r2
+    assert set(tempos(e1)) == {"mixed", "unknown"} and set(tempos(e2)) == {"mixed"}
+    assert len({*tempos(e1).values(), *tempos(e2).values()}) == 1  # one child for both
+    assert (e1 / "unknown" / "result.json").is_file() and (e2 / "mixed" / "result.json").is_file()
+    assert len(list(tmp_path.glob("warm-*"))) == 1  # warmed once, before the jobs
+    assert [r for _, r in plugin_unit(args)] == [True, True]  # both reused, no child
+    assert len(list(tmp_path.glob("warm-*"))) == 1
+    shutil.rmtree(e2)
+    (f1, r1), (f2, r2) = plugin_unit(args)
+    assert (f1, f2) == (e1, e2) and r1 and not r2  # only the missing world reruns

@@ -42,7 +42,7 @@ from pathlib import Path
 from dancebench.bench import units as stage_units
 from dancebench.bench.cache import StageCache, stage_key
 from dancebench.bench.config import MUSIC, BenchConfig, get_bench_preset
-from dancebench.bench.plugin_units import plan, plugin_jobs, plugin_unit
+from dancebench.bench.plugin_units import WORLDS_PER_UNIT, plan, plugin_jobs, plugin_unit
 from dancebench.bench.report import StageMonitor
 from dancebench.bench.seeds import check_report_seeds
 from dancebench.errors import InputError
@@ -221,18 +221,31 @@ class Pipeline:
         """
         specs, self.skipped_plugins = plan(self.config.plugins, self.only_plugins)
         cache = StageCache(self.cache_root)
-        subjects, units = [], []
-        for world in self.worlds:
-            for spec in specs:
+        subjects, units = [], []  # subjects: (world label, plugin name, cache key)
+        for spec in specs:
+            worlds = []
+            for world in self.worlds:
                 jobs, inputs = plugin_jobs(spec, self.preset, self.keys, world.label,
                                            recordings[world.label], cache)
                 key = stage_key("plugins", plugin=spec.to_dict(), inputs=inputs)
-                subjects.append((world.label, spec.name))
-                units.append((self.cache_root, self.fresh, key, spec.to_dict(), jobs))
+                subjects.append((world.label, spec.name, key))
+                worlds.append((key, jobs))
+            n = -(-len(worlds) // WORLDS_PER_UNIT)  # units of near-equal sizes
+            units += [(self.cache_root, self.fresh, spec.to_dict(), worlds[i::n])
+                      for i in range(n)]
+        monitor = StageMonitor()
+        with monitor:
+            ran = self.executor.map(plugin_unit, units, desc="plugins") if units else []
+        self.timings["plugins"] = monitor
+        done = {(unit[2]["name"], key): result for unit, results in zip(units, ran, strict=True)
+                for (key, _), result in zip(unit[3], results, strict=True)}
+        self.reused["plugins"] = f"{sum(done[n, k][1] for _, n, k in subjects)}/{len(subjects)}"
         stage = {spec.name: spec.stage for spec in specs}
-        entries = self._map("plugins", plugin_unit, subjects, units) if units else {}
-        return {w.label: {name: (stage[name], e) for name, e in entries.get(w.label, {}).items()}
-                for w in self.worlds}
+        out = {w.label: {} for w in self.worlds}
+        for label, name, key in subjects:
+            self.keys["plugins", label, name] = key
+            out[label][name] = (stage[name], Path(done[name, key][0]))
+        return out
 
     def synthesize(self, recordings, models):
         """Dance to every music track; returns ``{label: {scenario: dir}}``."""

@@ -9,15 +9,21 @@ the audio of every recording our beat tracker analyses. The entry holds one fold
 recording and ``outcomes.json`` (each recording's :class:`~dancebench.plugins.base.Outcome`):
 a plugin that fails leaves its error there and costs nothing else. A tracker's folder
 gets the ``capture.json`` the tracking scores read (its CPU frame rate; no held frames).
+
+A unit is one plugin on up to :data:`WORLDS_PER_UNIT` worlds, run in one child process:
+a plugin's imports and warm-up (numba kernels of librosa and aniposelib) cost seconds,
+once per child, against a fraction of a second per recording.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import shutil
+import tempfile
 from pathlib import Path
 
-from dancebench.bench.units import run_unit
+from dancebench.bench.cache import StageCache
 from dancebench.files import atomic_write
 from dancebench.plugins.base import PluginError
 from dancebench.plugins.registry import PluginSpec, availability, discover
@@ -26,6 +32,8 @@ from dancebench.plugins.run import run_beat_trackers, run_trackers
 #: Stages the bench runs plugins of, and names a plugin may not take (ours).
 BENCH_STAGES = ("tracker", "beat_tracker")
 RESERVED = {"apf", "triangulate", "ours"}
+#: Worlds one plugin unit (one child process) runs; a plugin's worlds split evenly.
+WORLDS_PER_UNIT = 5
 
 
 def plan(commands=(), only=None):
@@ -91,24 +99,55 @@ def plugin_jobs(spec, preset, keys, label, rec, cache):
 
 
 def plugin_unit(args):
-    """One plugin on one world's recordings; returns ``(entry, reused)``."""
-    cache_root, fresh, key, spec, jobs = args
+    """One plugin on several worlds' recordings; returns ``[(entry, reused)]`` per world.
+
+    ``args`` is ``(cache_root, fresh, spec dict, [(key, jobs), ...])``, one pair per world.
+    Every world keeps its own cache entry, but the worlds still to build run in one child
+    process (:mod:`dancebench.plugins.run`), which imports and warms the plugin once for
+    all of them; each world's outputs then move into its entry.
+    """
+    cache_root, fresh, spec, worlds = args
     spec = PluginSpec(**spec)
+    cache = StageCache(cache_root, fresh=fresh)
+    done = {}  # world index -> (scratch folder, outcomes) of the shared child run
+    with tempfile.TemporaryDirectory(prefix="plugins-") as scratch:
 
-    def build(d):
-        for job in jobs:
-            job["out"] = str(d / job["subject"])
-        runner = run_trackers if spec.stage == "tracker" else run_beat_trackers
-        outcomes = runner(spec, jobs)
-        doc = {}
-        for job, outcome in zip(jobs, outcomes, strict=True):
-            doc[job["subject"]] = dataclasses.asdict(outcome)
-            if spec.stage == "tracker" and outcome.ok:
-                fps = job["n_frames"] / max(outcome.cpu_s, 1e-9)
-                atomic_write(Path(job["out"]) / "capture.json", json.dumps(
-                    {"status": "complete", "tracker": spec.name, "plugin": spec.to_dict(),
-                     "held_frames": [], "timing": {"track_fps_cpu": fps,
-                                                   "track_cpu_s": outcome.cpu_s}}))
-        atomic_write(d / "outcomes.json", json.dumps(doc, indent=1))
+        def run_pending(first):
+            pending = [i for i in range(first, len(worlds)) if i == first or (
+                i not in done and (fresh or not cache.path("plugins", worlds[i][0]).exists()))]
+            jobs = [dict(job, out=str(Path(scratch, str(i), job["subject"])))
+                    for i in pending for job in worlds[i][1]]
+            runner = run_trackers if spec.stage == "tracker" else run_beat_trackers
+            outcomes = iter(runner(spec, jobs) if jobs else [])
+            for i in pending:
+                done[i] = [next(outcomes) for _ in worlds[i][1]]
 
-    return run_unit(cache_root, fresh, "plugins", key, build)
+        def builder(i):
+            def build(d):
+                if i not in done:
+                    run_pending(i)
+                for job in worlds[i][1]:
+                    shutil.move(Path(scratch, str(i), job["subject"]), d / job["subject"])
+                _write_outcomes(spec, d, worlds[i][1], done[i])
+            return build
+
+        out = []
+        for i, (key, _) in enumerate(worlds):
+            cache.hits.clear()
+            entry = cache.run("plugins", key, builder(i))
+            out.append((entry, bool(cache.hits)))
+    return out
+
+
+def _write_outcomes(spec, d, jobs, outcomes):
+    """A world's ``outcomes.json`` and, per tracked take, the ``capture.json`` scores read."""
+    doc = {}
+    for job, outcome in zip(jobs, outcomes, strict=True):
+        doc[job["subject"]] = dataclasses.asdict(outcome)
+        if spec.stage == "tracker" and outcome.ok:
+            fps = job["n_frames"] / max(outcome.cpu_s, 1e-9)
+            atomic_write(d / job["subject"] / "capture.json", json.dumps(
+                {"status": "complete", "tracker": spec.name, "plugin": spec.to_dict(),
+                 "held_frames": [], "timing": {"track_fps_cpu": fps,
+                                               "track_cpu_s": outcome.cpu_s}}))
+    atomic_write(d / "outcomes.json", json.dumps(doc, indent=1))

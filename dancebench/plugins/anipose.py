@@ -110,6 +110,15 @@ class AniposeDLT(Tracker):
                            "aniposelib==0.7.2 toml pandas)")
         return True, ""
 
+    def warm_up(self):
+        """Import aniposelib and compile its DLT on one point seen by two cameras."""
+        from aniposelib.cameras import Camera, CameraGroup
+
+        matrix = [[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]]
+        group = CameraGroup([Camera(matrix=matrix, size=(640, 480), tvec=(x, 0.0, 3.0))
+                             for x in (-0.5, 0.5)])
+        self.triangulate(group, np.array([[[300.0, 240.0]], [[340.0, 240.0]]]))
+
     def triangulate(self, group, uv):
         """``(C, N, 2)`` raw pixels -> ``(N, 3)`` metres by one DLT per point."""
         _serial_dlt()

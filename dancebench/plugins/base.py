@@ -84,6 +84,14 @@ class Plugin:
         """Whether the plugin can run here: ``(True, "")`` or ``(False, reason)``."""
         return True, ""
 
+    def warm_up(self):
+        """Pay once, untimed, what the first call would: imports, compiled kernels.
+
+        The runner calls it before the timed jobs (:mod:`dancebench.plugins.worker`), so
+        that a plugin's speed is that of its work, whichever job comes first. Default:
+        nothing.
+        """
+
 
 class Tracker(Plugin):
     """A marker tracker: take folder -> ``OUT/angles.npy`` (and optional markers)."""

@@ -70,10 +70,24 @@ def librosa_summary(audio_path):
     return {"beats": [round(float(b), 4) for b in beats], "tempo_bpm": bpm, "seconds": seconds}
 
 
+#: Length (s) and sample rate (Hz) of the noise a beat tracker warms up on.
+WARM_UP_S, WARM_UP_RATE = 4.0, 16000
+
+
+def warm_up_clip():
+    """Seeded quiet noise that a beat tracker's :meth:`warm_up` runs on."""
+    rng = np.random.default_rng(0)
+    return (0.1 * rng.standard_normal(int(WARM_UP_S * WARM_UP_RATE))).astype(np.float32)
+
+
 class LibrosaBeats(BeatTracker):
     """librosa's ``beat_track`` with the settings of :func:`librosa_beats`."""
 
     name = "librosa"
+
+    def warm_up(self):
+        """Import librosa and load its compiled kernels on :func:`warm_up_clip`."""
+        self.beats(warm_up_clip(), WARM_UP_RATE)
 
     def beats(self, samples, sr):
         """Beats of a clip by :func:`librosa_beats`."""
@@ -95,6 +109,10 @@ class EssentiaBeats(BeatTracker):
         except ImportError as err:
             return False, f"essentia is not installed ({err}; pip install essentia)"
         return True, ""
+
+    def warm_up(self):
+        """Import essentia and librosa's resampler on :func:`warm_up_clip`."""
+        self.beats(warm_up_clip(), WARM_UP_RATE)
 
     def beats(self, samples, sr):
         """Beats and BPM of a clip, resampled to 44.1 kHz (``soxr_hq``, as librosa does)."""

@@ -1,7 +1,9 @@
 """The child process of a Python plugin: ``python -m dancebench.plugins.worker JOBS.json``.
 
-Imports the plugin once (:func:`dancebench.plugins.registry.instantiate`) and runs each
-job of the file, writing ``OUT/result.json`` per job: ``ok``, ``error`` (the exception,
+Imports the plugin once (:func:`dancebench.plugins.registry.instantiate`), warms it up
+untimed (:meth:`~dancebench.plugins.base.Plugin.warm_up`; numba compilations share the
+bench's lock, :mod:`dancebench.compile_lock`) and runs each job of the file, writing
+``OUT/result.json`` per job: ``ok``, ``error`` (the exception,
 naming the plugin), ``seconds`` and ``cpu_s`` of the call and, for a beat tracker, its
 ``beats`` and ``tempo_bpm``. The parent (:mod:`dancebench.plugins.run`) checks them.
 """
@@ -15,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dancebench import compile_lock
 from dancebench.files import atomic_write
 from dancebench.plugins.base import Beats, PluginError
 from dancebench.plugins.registry import PluginSpec, instantiate
@@ -49,6 +52,11 @@ def main(argv=None):
     except PluginError as err:
         print(err, file=sys.stderr)
         return 2
+    compile_lock.install()
+    try:
+        plugin.warm_up()
+    except Exception:  # foreign code: the first job meets the same failure and reports it
+        pass
     for job in doc["jobs"]:
         began, cpu = time.perf_counter(), time.process_time()
         try:
