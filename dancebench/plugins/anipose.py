@@ -29,8 +29,8 @@ with ``--no-deps`` (``scripts/setup.sh``): its requirement ``opencv-contrib-pyth
 would replace the headless OpenCV build dancebench uses. Its per-point DLT,
 ``triangulate_simple``, is a numba function compiled with ``parallel=True``, so each
 of its thousands of calls per take starts numba's thread pool. :func:`_serial_dlt`
-recompiles the same Python function serial (not cached on disk: plugin processes run
-side by side, and numba's cache is not safe for concurrent writers); the arithmetic is
+recompiles the same Python function serial, cached on disk (plugin processes that run
+side by side compile under one lock, :mod:`dancebench.compile_lock`); the arithmetic is
 unchanged.
 """
 
@@ -156,7 +156,7 @@ def _serial_dlt():
     from aniposelib import cameras
 
     if not getattr(cameras.triangulate_simple, "_dancebench_serial", False):
-        serial = numba.njit(cameras.triangulate_simple.py_func)
+        serial = numba.njit(cache=True)(cameras.triangulate_simple.py_func)
         serial._dancebench_serial = True
         cameras.triangulate_simple = serial
 
