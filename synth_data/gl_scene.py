@@ -42,7 +42,42 @@ def import_pyrender():
         raise WorldError(f"cannot import pyrender ({err}); set PYOPENGL_PLATFORM=egl "
                          "and install the Debian packages libegl1 libegl-mesa0 libgl1 "
                          "libgl1-mesa-dri libopengl0 (make setup does)") from None
+    _cache_uniform_locations(pyrender.shader_program)
     return pyrender, trimesh
+
+
+@functools.cache
+def _cache_uniform_locations(shader_program):
+    """Look each shader uniform's location up once per program, not once per draw.
+
+    pyrender's ``ShaderProgram.set_uniform`` asks GL for the location of the uniform by
+    name (``glGetUniformLocation``) every time it sets one: dozens of calls per draw, a
+    noticeable share of a small frame's time on llvmpipe. A location is fixed once a
+    program is linked (OpenGL 4.6 core profile, section 7.6), so the module's lookup is
+    memoised per (program, name); the memo is cleared whenever a program is linked or
+    deleted, since GL may give a new program a deleted one's id. The values set, and so
+    the pixels, are unchanged.
+    """
+    lookup = shader_program.glGetUniformLocation
+    memo = {}
+
+    def location(program_id, name):
+        key = (int(program_id), name)
+        if key not in memo:
+            memo[key] = lookup(program_id, name)
+        return memo[key]
+
+    def clearing(method):
+        @functools.wraps(method)
+        def run(self, *args, **kwargs):
+            memo.clear()
+            return method(self, *args, **kwargs)
+        return run
+
+    cls = shader_program.ShaderProgram
+    cls._add_to_context = clearing(cls._add_to_context)
+    cls._remove_from_context = clearing(cls._remove_from_context)
+    shader_program.glGetUniformLocation = location
 
 
 @functools.cache
