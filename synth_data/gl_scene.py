@@ -135,6 +135,61 @@ def light_pose(*, elevation_deg, azimuth_deg):
     return pose
 
 
+#: A primitive's vertex attributes in the order pyrender interleaves them in its buffer.
+_ATTRIBUTES = ("positions", "normals", "tangents", "texcoord_0", "texcoord_1", "color_0")
+
+
+def refill(renderer, mesh, indices, **arrays):
+    """Give the one primitive of a mesh new vertices and faces, in its GL buffers.
+
+    pyrender uploads a mesh new to the scene into a new vertex array object -- buffers
+    generated, attribute pointers set, the last frame's arrays deleted -- which on
+    llvmpipe costs more than the frame's body pass draws. A mesh that keeps its vertex
+    attributes and only changes their values (the posed body, every frame) can instead
+    keep its vertex array and rewrite the contents of its buffers, laid out exactly as
+    pyrender's ``Primitive._add_to_context`` lays them (the attributes of
+    :data:`_ATTRIBUTES` interleaved as float32, the faces as uint32), so the pixels are
+    those of a new mesh.
+
+    Parameters
+    ----------
+    renderer : pyrender.OffscreenRenderer
+        The renderer that drew the mesh.
+    mesh : pyrender.Mesh
+        A mesh of one primitive.
+    indices : np.ndarray [shape=(F, 3)]
+    **arrays
+        New values of the primitive's vertex attributes (every attribute it was made
+        with); ``material`` is ignored (it stays).
+
+    Returns
+    -------
+    pyrender.Mesh
+        ``mesh``.
+    """
+    from OpenGL import GL
+
+    [primitive] = mesh.primitives
+    primitive.positions = arrays["positions"]
+    for name in _ATTRIBUTES[1:]:
+        if name in arrays:
+            setattr(primitive, name, arrays[name])
+    primitive.indices = indices
+    if primitive._vaid is None:  # not drawn yet: pyrender uploads it at the next render
+        return mesh
+    columns = [a for a in (getattr(primitive, n) for n in _ATTRIBUTES) if a is not None]
+    vertices = np.ascontiguousarray(np.hstack(columns).flatten().astype(np.float32))
+    faces = np.ascontiguousarray(primitive.indices.flatten().astype(np.uint32))
+    renderer._platform.make_current()
+    GL.glBindVertexArray(primitive._vaid)
+    GL.glBindBuffer(GL.GL_ARRAY_BUFFER, primitive._buffers[0])
+    GL.glBufferData(GL.GL_ARRAY_BUFFER, vertices.nbytes, vertices, GL.GL_STATIC_DRAW)
+    GL.glBindBuffer(GL.GL_ELEMENT_ARRAY_BUFFER, primitive._buffers[-1])
+    GL.glBufferData(GL.GL_ELEMENT_ARRAY_BUFFER, faces.nbytes, faces, GL.GL_STATIC_DRAW)
+    GL.glBindVertexArray(0)
+    return mesh
+
+
 def composite(rgba, depth, floor_rgb, floor_depth):
     """Lay the body (premultiplied by its coverage) over the backdrop.
 

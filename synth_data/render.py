@@ -13,16 +13,13 @@ or, lit (``lab``, ``field``), shaded per pixel as painted balls (``mesh.frag``).
 A camera with lens distortion is drawn as the ideal view of a wider canvas and remapped
 (:class:`synth_data.lens.LensMap`); crops, boxes and backdrops are the canvas's.
 
-The body is two meshes rebuilt every frame from the geoms' poses
-(:mod:`synth_data.body_mesh`): the skin (capsules and shaded balls, tessellated no finer
-than their image needs) and the markers. A marker ball, being one flat colour, is drawn
-as a fan of triangles facing the camera whose outline is the ball's exact image up to
-its chords (:func:`synth_data.body_mesh.ball_fans`). The picture is that of the ball,
-except where another geom passes through the ball's front half (the world has no
-collisions, so limbs may interpenetrate): the fan lies inside the ball and shows such a
-geom where the ball's surface would have hidden it. Two draws a frame, and triangles no
-smaller than the image needs, keep pyrender's per-draw work and llvmpipe's per-triangle
-shading small.
+The body is two meshes refilled every frame from the geoms' poses
+(:mod:`synth_data.body_mesh`, :func:`synth_data.gl_scene.refill`): the skin (capsules and
+shaded balls, tessellated no finer than their image needs) and the markers. A marker
+ball, being one flat colour, is drawn as a fan of triangles facing the camera whose
+outline is the ball's exact image up to its chords (:func:`~synth_data.body_mesh.ball_fans`);
+where another geom passes through the ball's front half (no collisions: limbs may
+interpenetrate) the fan shows it where the ball's surface would have hidden it.
 
 The floor and background are static, so each camera renders them once (its backdrop);
 every frame then renders the body alone over a transparent background and lays it over
@@ -89,6 +86,7 @@ from synth_data.gl_scene import (
     light_pose,
     linear_mean,
     ranked_node,
+    refill,
     skin_material,
 )
 from synth_data.lens import LensMap
@@ -110,7 +108,7 @@ FLOOR_SIZE_M = 12.0
 class CameraRenderer:
     """One offscreen GL context with the humanoid's scene.
 
-    The body is drawn as two meshes rebuilt every frame from the geoms' poses: the skin
+    The body is drawn as two meshes refilled every frame from the geoms' poses: the skin
     (every capsule and non-marker ball, plus the body-coloured twin of each dropped
     marker; :class:`synth_data.body_mesh.Tessellation`) and the marker fans, coloured
     per vertex. Two draws per frame instead of one per geom keep pyrender's per-draw
@@ -125,11 +123,9 @@ class CameraRenderer:
     marker_geoms : list of int
         Geom index of each marker, in marker order.
     crop : bool
-        Rasterise the body pass inside the body's bounding box only (default); with
-        False, over the whole frame (the reference the crop is tested against).
+        Rasterise the body pass in its bounding box only (default), or the whole frame.
     lit_markers : bool
-        Shade the marker balls under the lights (``mesh.frag``) instead of drawing
-        them in their flat colour.
+        Shade the marker balls under the lights (``mesh.frag``), not in flat colour.
     key_rgb : tuple of float
         Colour of the key light (linear RGB; :func:`synth_data.lighting.kelvin_rgb`).
     """
@@ -150,8 +146,8 @@ class CameraRenderer:
         self.marker_geoms = list(marker_geoms)
         body = [g for g, geom in enumerate(geoms) if geom["type"] != "plane"]
         skin = [g for g in body if g not in self.marker_geoms]
-        # a body-coloured twin of every marker joins the skin when its drawing is dropped
-        # one skin mesh per colour (the body's first, with the marker twins; a head's)
+        # one skin mesh per colour (the body's first, with the marker twins that join the
+        # skin when their drawing is dropped; a head's)
         colours = list(dict.fromkeys(tuple(geoms[g]["rgba"]) for g in skin)) or [(1.0,) * 4]
         groups = [[g for g in skin if tuple(geoms[g]["rgba"]) == rgba] for rgba in colours]
         groups[0] = groups[0] + self.marker_geoms
@@ -213,9 +209,9 @@ class CameraRenderer:
         for tessellation, material in self._skins:
             if tessellation.faces.size:
                 positions, normals = tessellation.posed(poses)
-                meshes.append(self._mesh(tessellation.faces, in_skin[tessellation.face_owner],
-                                         positions=positions, normals=normals,
-                                         material=material))
+                meshes.append(self._mesh(len(meshes), tessellation.faces,
+                                         in_skin[tessellation.face_owner], positions=positions,
+                                         normals=normals, material=material))
         if self.marker_geoms:
             centres = poses[self.marker_geoms, :3, 3]
             positions, faces, outside = ball_fans(centres, self._ball_radii,
@@ -224,15 +220,21 @@ class CameraRenderer:
             ball = {"normals": self._fan_normals} if not self._lit_markers else {  # the ball
                 "normals": np.repeat(centres, BALL_FAN_SEGMENTS + 1, axis=0).astype(np.float32),
                 "texcoord_0": self._fan_radii}
-            meshes.append(self._mesh(faces, shown[np.arange(len(faces)) // BALL_FAN_SEGMENTS],
+            meshes.append(self._mesh(len(meshes), faces,
+                                     shown[np.arange(len(faces)) // BALL_FAN_SEGMENTS],
                                      positions=positions, color_0=self._fan_colours,
                                      material=self._marker_material, **ball))
         return meshes
 
-    def _mesh(self, faces, keep, **arrays):
+    def _mesh(self, slot, faces, keep, **arrays):
+        """Body mesh ``slot`` of this frame: the last frame's, refilled, or a new one."""
         shown = faces[keep]
-        primitive = self._pyrender.Primitive(indices=shown if len(shown) else faces, **arrays)
-        return self._pyrender.Mesh([primitive], is_visible=len(shown) > 0)
+        indices = shown if len(shown) else faces
+        mesh = (refill(self.renderer, self.body_nodes[slot].mesh, indices, **arrays)
+                if slot < len(self.body_nodes) else
+                self._pyrender.Mesh([self._pyrender.Primitive(indices=indices, **arrays)]))
+        mesh.is_visible = len(shown) > 0
+        return mesh
 
     def set_camera(self, camera):
         """Aim the renderer's camera like a :class:`~synth_data.rig.Camera`."""
@@ -301,10 +303,8 @@ class CameraRenderer:
     def _body_pass(self, poses, dropped, crop):
         """The body alone over a transparent background, rendered in ``crop``."""
         meshes = self._body_meshes(poses, dropped)
-        if not self.body_nodes:
+        if not self.body_nodes:  # later frames refill these meshes (:func:`refill`)
             self.body_nodes = [self._add(mesh=mesh) for mesh in meshes]
-        for node, mesh in zip(self.body_nodes, meshes, strict=True):
-            node.mesh = mesh  # pyrender uploads the new one and frees the last
         x0, y0, w, h = crop
         cam = self.camera_node.camera
         cam.cx, cam.cy = self._principal[0] - x0, self._principal[1] - y0
