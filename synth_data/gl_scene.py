@@ -42,7 +42,42 @@ def import_pyrender():
         raise WorldError(f"cannot import pyrender ({err}); set PYOPENGL_PLATFORM=egl "
                          "and install the Debian packages libegl1 libegl-mesa0 libgl1 "
                          "libgl1-mesa-dri libopengl0 (make setup does)") from None
+    _cache_uniform_locations(pyrender.shader_program)
     return pyrender, trimesh
+
+
+@functools.cache
+def _cache_uniform_locations(shader_program):
+    """Look each shader uniform's location up once per program, not once per draw.
+
+    pyrender's ``ShaderProgram.set_uniform`` asks GL for the location of the uniform by
+    name (``glGetUniformLocation``) every time it sets one: dozens of calls per draw, a
+    noticeable share of a small frame's time on llvmpipe. A location is fixed once a
+    program is linked (OpenGL 4.6 core profile, section 7.6), so the module's lookup is
+    memoised per (program, name); the memo is cleared whenever a program is linked or
+    deleted, since GL may give a new program a deleted one's id. The values set, and so
+    the pixels, are unchanged.
+    """
+    lookup = shader_program.glGetUniformLocation
+    memo = {}
+
+    def location(program_id, name):
+        key = (int(program_id), name)
+        if key not in memo:
+            memo[key] = lookup(program_id, name)
+        return memo[key]
+
+    def clearing(method):
+        @functools.wraps(method)
+        def run(self, *args, **kwargs):
+            memo.clear()
+            return method(self, *args, **kwargs)
+        return run
+
+    cls = shader_program.ShaderProgram
+    cls._add_to_context = clearing(cls._add_to_context)
+    cls._remove_from_context = clearing(cls._remove_from_context)
+    shader_program.glGetUniformLocation = location
 
 
 @functools.cache
@@ -98,6 +133,61 @@ def light_pose(*, elevation_deg, azimuth_deg):
     pose = np.eye(4)
     pose[:3, :3] = np.column_stack([x, np.cross(z, x), z])
     return pose
+
+
+#: A primitive's vertex attributes in the order pyrender interleaves them in its buffer.
+_ATTRIBUTES = ("positions", "normals", "tangents", "texcoord_0", "texcoord_1", "color_0")
+
+
+def refill(renderer, mesh, indices, **arrays):
+    """Give the one primitive of a mesh new vertices and faces, in its GL buffers.
+
+    pyrender uploads a mesh new to the scene into a new vertex array object -- buffers
+    generated, attribute pointers set, the last frame's arrays deleted -- which on
+    llvmpipe costs more than the frame's body pass draws. A mesh that keeps its vertex
+    attributes and only changes their values (the posed body, every frame) can instead
+    keep its vertex array and rewrite the contents of its buffers, laid out exactly as
+    pyrender's ``Primitive._add_to_context`` lays them (the attributes of
+    :data:`_ATTRIBUTES` interleaved as float32, the faces as uint32), so the pixels are
+    those of a new mesh.
+
+    Parameters
+    ----------
+    renderer : pyrender.OffscreenRenderer
+        The renderer that drew the mesh.
+    mesh : pyrender.Mesh
+        A mesh of one primitive.
+    indices : np.ndarray [shape=(F, 3)]
+    **arrays
+        New values of the primitive's vertex attributes (every attribute it was made
+        with); ``material`` is ignored (it stays).
+
+    Returns
+    -------
+    pyrender.Mesh
+        ``mesh``.
+    """
+    from OpenGL import GL
+
+    [primitive] = mesh.primitives
+    primitive.positions = arrays["positions"]
+    for name in _ATTRIBUTES[1:]:
+        if name in arrays:
+            setattr(primitive, name, arrays[name])
+    primitive.indices = indices
+    if primitive._vaid is None:  # not drawn yet: pyrender uploads it at the next render
+        return mesh
+    columns = [a for a in (getattr(primitive, n) for n in _ATTRIBUTES) if a is not None]
+    vertices = np.ascontiguousarray(np.hstack(columns).flatten().astype(np.float32))
+    faces = np.ascontiguousarray(primitive.indices.flatten().astype(np.uint32))
+    renderer._platform.make_current()
+    GL.glBindVertexArray(primitive._vaid)
+    GL.glBindBuffer(GL.GL_ARRAY_BUFFER, primitive._buffers[0])
+    GL.glBufferData(GL.GL_ARRAY_BUFFER, vertices.nbytes, vertices, GL.GL_STATIC_DRAW)
+    GL.glBindBuffer(GL.GL_ELEMENT_ARRAY_BUFFER, primitive._buffers[-1])
+    GL.glBufferData(GL.GL_ELEMENT_ARRAY_BUFFER, faces.nbytes, faces, GL.GL_STATIC_DRAW)
+    GL.glBindVertexArray(0)
+    return mesh
 
 
 def composite(rgba, depth, floor_rgb, floor_depth):

@@ -29,8 +29,8 @@ with ``--no-deps`` (``scripts/setup.sh``): its requirement ``opencv-contrib-pyth
 would replace the headless OpenCV build dancebench uses. Its per-point DLT,
 ``triangulate_simple``, is a numba function compiled with ``parallel=True``, so each
 of its thousands of calls per take starts numba's thread pool. :func:`_serial_dlt`
-recompiles the same Python function serial (not cached on disk: plugin processes run
-side by side, and numba's cache is not safe for concurrent writers); the arithmetic is
+recompiles the same Python function serial, cached on disk (plugin processes that run
+side by side compile under one lock, :mod:`dancebench.compile_lock`); the arithmetic is
 unchanged.
 """
 
@@ -110,6 +110,15 @@ class AniposeDLT(Tracker):
                            "aniposelib==0.7.2 toml pandas)")
         return True, ""
 
+    def warm_up(self):
+        """Import aniposelib and compile its DLT on one point seen by two cameras."""
+        from aniposelib.cameras import Camera, CameraGroup
+
+        matrix = [[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]]
+        group = CameraGroup([Camera(matrix=matrix, size=(640, 480), tvec=(x, 0.0, 3.0))
+                             for x in (-0.5, 0.5)])
+        self.triangulate(group, np.array([[[300.0, 240.0]], [[340.0, 240.0]]]))
+
     def triangulate(self, group, uv):
         """``(C, N, 2)`` raw pixels -> ``(N, 3)`` metres by one DLT per point."""
         _serial_dlt()
@@ -147,7 +156,7 @@ def _serial_dlt():
     from aniposelib import cameras
 
     if not getattr(cameras.triangulate_simple, "_dancebench_serial", False):
-        serial = numba.njit(cameras.triangulate_simple.py_func)
+        serial = numba.njit(cache=True)(cameras.triangulate_simple.py_func)
         serial._dancebench_serial = True
         cameras.triangulate_simple = serial
 
