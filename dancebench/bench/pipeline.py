@@ -248,19 +248,23 @@ class Pipeline:
         return out
 
     def synthesize(self, recordings, models):
-        """Dance to every music track; returns ``{label: {scenario: dir}}``."""
+        """Dance to every music track; returns ``{label: {scenario: dir}}``.
+
+        The avatar's video (``animation.mp4``, scored by nothing) is rendered for the
+        first world only, a sample to watch; every world's motion is scored.
+        """
         switch = self.config.motion.get("switch", "beat")
         align = self.config.motion.get("align", True)
         subjects, units = [], []
         for world in self.worlds:
-            label = world.label
+            label, video = world.label, world is self.worlds[0]
             for s in self.preset.tracks:
                 key = stage_key("synthesize", track=self.keys["generate", label, s],
                                 model=self.keys["train", label, "model"], switch=switch,
-                                align=align)
+                                align=align, video=video)
                 subjects.append((label, s))
                 units.append((self.cache_root, self.fresh, key, str(recordings[label][s]),
-                              str(models[label]), switch, align))
+                              str(models[label]), switch, align, video))
         return self._map("synthesize", stage_units.synthesize_unit, subjects, units)
 
 

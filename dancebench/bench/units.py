@@ -85,10 +85,11 @@ def audio_unit(args):
 
 def synthesize_unit(args):
     """One dance to one music track with one world's model."""
-    cache_root, fresh, key, track_dir, model, switch, align = args
+    cache_root, fresh, key, track_dir, model, switch, align, video = args
 
     def build(d):
-        synthesize_audio(Path(track_dir) / "audio.wav", model, d, switch=switch, align=align)
+        synthesize_audio(Path(track_dir) / "audio.wav", model, d, switch=switch, align=align,
+                         video=video)
 
     return run_unit(cache_root, fresh, "synthesize", key, build)
 
