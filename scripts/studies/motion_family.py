@@ -15,10 +15,25 @@ sweeps and is slow), per figure the beats found against the true beats,
 and the hold share estimated from the motion against the world's, broken down by hold
 share band and by beats per figure.
 
+Two further stand-ins make the study predict the bench. ``--cache DIR`` reads, instead
+of building worlds, the bench's cached training takes of the given development seeds
+and their APF captures (``DIR/generate``, ``DIR/capture``; run ``dancebench bench
+--dev --cache DIR`` first): the real capture, with the true beats jittered as above.
+``--measure-noise FILE`` writes, from those cached captures, the power spectrum of the
+capture's error (captured minus true angles, Welch's method) per DoF, and
+``--noise-model FILE`` then replaces the white noise by Gaussian noise with that
+spectrum and each DoF's measured error spread (the capture's errors are temporally
+correlated, which white noise of the same size is not), so that many more worlds than
+are cached can be studied.
+
 Run (a few minutes on one core)::
 
     nice -n 10 python scripts/studies/motion_family.py --seeds 0-59 [--rule holds]
         [--noise-deg 3] [--card paper] [--verbose]
+    nice -n 10 python scripts/studies/motion_family.py --seeds 100-107 --cache DIR
+    nice -n 10 python scripts/studies/motion_family.py --seeds 100-107 --cache DIR \
+        --measure-noise noise.npz
+    nice -n 10 python scripts/studies/motion_family.py --seeds 0-59 --noise-model noise.npz
 
 The script is harness-side: it reads the world's truth, which system code never does.
 """
@@ -27,12 +42,17 @@ from __future__ import annotations
 
 import argparse
 import collections
+import json
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
+from scipy.signal import welch
 
 from dancebench.body import GROUPS, Body
+from dancebench.io import load_take
+from dancebench.metrics.truth import load_truth, load_world
 from dancebench.motion import selection
 from dancebench.motion.features import group_features
 from dancebench.motion.repetitions import hold_share, merge_repetitions, repetitions
@@ -57,11 +77,70 @@ def parse_seeds(text):
     return seeds
 
 
-def captured_like(perf, body, rng, noise_deg, noise_mm):
-    """True angles plus capture-sized Gaussian noise per frame."""
-    scale = np.array([noise_mm / 1000 if d.role == "translation" else np.deg2rad(noise_deg)
-                      for d in body.dofs])
+def captured_like(perf, body, rng, args):
+    """True angles plus capture-sized noise per frame: white, or of the measured spectrum."""
+    if args.noise_model:
+        return perf.angles + shaped_noise(np.load(args.noise_model), len(perf.angles),
+                                          perf.fps, rng)
+    scale = np.array([args.noise_mm / 1000 if d.role == "translation"
+                      else np.deg2rad(args.noise_deg) for d in body.dofs])
     return perf.angles + scale * rng.standard_normal(perf.angles.shape)
+
+
+def shaped_noise(model, n_frames, fps, rng):
+    """Gaussian noise ``(n_frames, D)`` with the power spectrum and spread of ``model``.
+
+    White noise is coloured in the Fourier domain by the square root of the measured
+    power spectral density of each DoF (interpolated to the frame's frequencies), then
+    scaled to the DoF's measured error spread.
+    """
+    white = np.fft.rfft(rng.standard_normal((n_frames, len(model["std"]))), axis=0)
+    freqs = np.fft.rfftfreq(n_frames, 1.0 / fps)
+    shape = np.stack([np.sqrt(np.interp(freqs, model["freqs"], p)) for p in model["psd"]],
+                     axis=1)
+    noise = np.fft.irfft(white * shape, n=n_frames, axis=0)
+    return noise * model["std"] / np.maximum(noise.std(axis=0), 1e-12)
+
+
+def cached_takes(cache, seeds, card):
+    """``(seed, scenario, take, APF capture)`` of the bench cache's training takes at ``seeds``.
+
+    The newest complete APF capture of each take is used.
+    """
+    cache, found = Path(cache), {}
+    records = sorted((cache / "capture").glob("*/capture.json"), key=lambda p: p.stat().st_mtime)
+    for record in records:
+        meta = json.loads(record.read_text())
+        if meta.get("tracker") != "apf" or meta.get("status") != "complete":
+            continue
+        take = cache / "generate" / Path(meta["take"]).parent.name / "data"
+        world = load_world(take)
+        if (world["seed"] in seeds and world["scenario"].endswith("-train")
+                and world["card"] == card):
+            found[world["seed"], world["scenario"]] = (take, record.parent)
+    return [(seed, scenario, *dirs) for (seed, scenario), dirs in sorted(found.items())]
+
+
+def capture_error(take, capture):
+    """Captured minus true angles ``(T, n_dof)`` of one cached take, rotations wrapped."""
+    body = load_take(take).body
+    err = np.load(Path(capture) / "angles.npy") - load_truth(take)["angles"]
+    rotation = np.array([d.role != "translation" for d in body.dofs])
+    err[:, rotation] = np.angle(np.exp(1j * err[:, rotation]))
+    return err[np.isfinite(err).all(axis=1)]
+
+
+def measure_noise(takes, path):
+    """Write the capture error's spectrum (Welch) and spread per DoF over ``takes``."""
+    errors = [capture_error(take, capture) for _, _, take, capture in takes]
+    fps = load_take(takes[0][2]).fps
+    freqs, psd = welch(np.concatenate(errors), fs=fps, nperseg=128, axis=0)
+    std = np.sqrt(np.mean(np.concatenate(errors) ** 2, axis=0))
+    np.savez(path, freqs=freqs, psd=psd.T, std=std, fps=fps)
+    print(f"capture error over {len(errors)} takes written to {path}; RMS per DoF (deg or mm):")
+    body = load_take(takes[0][2]).body
+    print("  " + ", ".join(f"{d.name} {v * (1000 if d.role == 'translation' else 57.3):.1f}"
+                           for d, v in zip(body.dofs, std, strict=True)))
 
 
 def band(hold):
@@ -72,30 +151,51 @@ def band(hold):
     return "other"
 
 
+def study_angles(seed, angles, segments, body, beats, fps, keyposes, args):
+    """Rows ``(seed, figure, group, truth, chosen)`` and figure timings of one take."""
+    finite = [seg for seg in segments if np.isfinite(angles[seg[2]:seg[3]]).all()]
+    reps = merge_repetitions([(repetitions(angles, finite), "study")])
+    chosen, _ = selection.select_states(reps, body, rule=args.rule,
+                                        curves=args.rule == "saturation",
+                                        states=selection.STATE_RANGE)
+    timing = figure_timing(beats, segments, fps)
+    rows, timings = [], []
+    for figure, (_, seqs) in reps.items():
+        truth = keyposes[figure]
+        rest = [hold_share([group_features(s, body, g) for s in seqs]) for g in GROUPS]
+        rows += [(seed, figure, g, truth, chosen[figure, g]) for g in GROUPS]
+        timings.append((seed, figure, truth, timing[figure].beats, len(seqs),
+                        float(np.mean(rest))))
+    return rows, timings
+
+
 def study_world(seed, args):
-    """Rows ``(genre, group, truth dict, chosen, holds)`` and the figure timings of one seed."""
+    """Rows and figure timings of one seed's training performances, built in memory."""
     rng = np.random.default_rng([seed, 7])
     rows, timings = [], []
     for genre in ("salsa", "belly"):
         perf = scenarios.build(f"{genre}-train", preset="default", seed=seed,
                                duration_s=args.duration, card=args.card)
         body = Body(perf.body_spec or default_body_spec(), source="drawn body")
-        truth = perf.keyposes[genre]
-        angles = captured_like(perf, body, rng, args.noise_deg, args.noise_mm)
+        angles = captured_like(perf, body, rng, args)
         beats = np.sort(perf.beats[:, 0] + rng.normal(0, args.jitter_ms / 1000,
                                                       len(perf.beats)))
-        reps = merge_repetitions([(repetitions(angles, perf.segments), genre)])
-        chosen, _ = selection.select_states(reps, body, rule=args.rule,
-                                            curves=args.rule == "saturation",
-                                            states=selection.STATE_RANGE)
-        timing = figure_timing(beats, perf.segments, perf.fps)[genre]
-        seqs = reps[genre][1]
-        rest = [hold_share([group_features(s, body, g) for s in seqs])
-                for g in GROUPS]
-        for g in GROUPS:
-            rows.append((seed, genre, g, truth, chosen[genre, g]))
-        timings.append((seed, genre, truth, timing.beats, len(seqs), float(np.mean(rest))))
+        r, t = study_angles(seed, angles, perf.segments, body, beats, perf.fps,
+                            perf.keyposes, args)
+        rows += r
+        timings += t
     return rows, timings
+
+
+def study_cached(seed, take_dir, capture_dir, args):
+    """Rows and figure timings of one cached training take and its APF capture."""
+    rng = np.random.default_rng([seed, 7])
+    take, truth = load_take(take_dir), load_truth(take_dir)
+    angles = np.load(Path(capture_dir) / "angles.npy")
+    beats = np.sort(truth["beats"][:, 0] + rng.normal(0, args.jitter_ms / 1000,
+                                                      len(truth["beats"])))
+    return study_angles(seed, angles, take.segments, take.body, beats, take.fps,
+                        truth["keyposes"], args)
 
 
 def table(title, groups):
@@ -117,12 +217,28 @@ def main(argv=None):
     p.add_argument("--jitter-ms", type=float, default=10.0)
     p.add_argument("--rule", default=selection.RULES[0], choices=selection.RULES)
     p.add_argument("--card", default="family", choices=("family", "paper"))
+    p.add_argument("--cache", help="study the bench cache's dev takes and APF captures")
+    p.add_argument("--measure-noise", metavar="FILE",
+                   help="with --cache: write the capture error's spectrum to FILE")
+    p.add_argument("--noise-model", metavar="FILE",
+                   help="noise of the spectrum in FILE (--measure-noise), not white")
     p.add_argument("--verbose", action="store_true")
     args = p.parse_args(argv)
     began = time.perf_counter()
     rows, timings = [], []
-    for seed in parse_seeds(args.seeds):
-        r, t = study_world(seed, args)
+    seeds = parse_seeds(args.seeds)
+    if args.cache:
+        takes = cached_takes(args.cache, set(seeds), args.card)
+        if not takes:
+            sys.exit(f"{args.cache}: no cached APF captures of training takes at seeds "
+                     f"{args.seeds} ({args.card} card); run `dancebench bench --dev` first")
+        if args.measure_noise:
+            measure_noise(takes, args.measure_noise)
+            return
+        studies = [study_cached(seed, take, capture, args) for seed, _, take, capture in takes]
+    else:
+        studies = [study_world(seed, args) for seed in seeds]
+    for r, t in studies:
         rows += r
         timings += t
     by_band, by_group, by_beats = (collections.defaultdict(list) for _ in range(3))
@@ -136,8 +252,11 @@ def main(argv=None):
         if not hit[0]:
             misses.append(f"seed {seed} {genre}/{group}: {chosen} for {true} "
                           f"(hold {truth['hold_share']:.2f}, {truth['beats']} beats)")
+    noise = (f"APF captures from {args.cache}" if args.cache else
+             f"noise of {args.noise_model}" if args.noise_model else
+             f"noise {args.noise_deg:g} deg / {args.noise_mm:g} mm")
     print(f"rule {args.rule}, {args.card} card, seeds {args.seeds}, {args.duration:g} s takes, "
-          f"noise {args.noise_deg:g} deg / {args.noise_mm:g} mm, beats +-{args.jitter_ms:g} ms")
+          f"{noise}, beats +-{args.jitter_ms:g} ms")
     total = [h for v in by_group.values() for h in v]
     print(f"state counts within 2 of the key poses: {sum(h for h, _ in total)}/{len(total)} "
           f"({100 * np.mean([h for h, _ in total]):.1f} %), exact {sum(e for _, e in total)}")
