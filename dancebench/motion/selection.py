@@ -14,8 +14,9 @@ Figure 4, plotted by :func:`plot_sweeps` with the selected counts circled. One o
   repetition misses each pose a little and the motion between poses follows: the power
   spectrum of the repetitions' deviations from their mean is that of a spline through
   ``K`` independent pose deviations (flat up to about ``K / 2`` cycles per repetition,
-  steeply falling beyond) over the white floor of the capture noise, and the ``K`` whose
-  model spectrum fits best is taken. The model is synthesis's own model of a figure
+  steeply falling beyond) over the floor of the capture noise (white, or low-pass as a
+  tracker's persisting errors are), and the ``K`` whose model spectrum fits best is
+  taken. The model is synthesis's own model of a figure
   (:mod:`dancebench.motion.synthesis`: a cubic spline path through the poses, timed by
   holds and smoothstep moves); for motion that holds its poses long, the sharp stops
   widen the spectrum and the holds count better.
@@ -44,7 +45,8 @@ poses. The measurements behind the default (hits per rule on the world family at
 development seeds) are in ``docs/decisions/0004-figure-models-on-the-figure-family.md``.
 
 This module offers :func:`sweep` (one curve), :func:`saturation_point`,
-:func:`count_holds`, :func:`variation_spectrum` and :func:`count_poses` (the rules),
+:func:`count_holds`, :func:`variation_spectrum`, :func:`noise_floors` and
+:func:`count_poses` (the rules),
 :func:`select_states` (all figures and groups) and :func:`plot_sweeps` (the six curves).
 """
 
@@ -78,6 +80,10 @@ STILL_SHARE = 0.2
 #: motion flowing through its poses, else the share of each interval held before an
 #: eased move (0: the motion stops at each pose without holding it).
 HOLD_GRID = (None, 0.0, 0.2, 0.4, 0.6, 0.8)
+#: Corners, in cycles per repetition, of the low-pass noise floors :func:`count_poses`
+#: tries besides a white one: half-octave steps from 1 up to the spectrum's last
+#: frequency (a grid resolution, not a tuned value).
+FLOOR_STEP_OCTAVES = 0.5
 #: The state rules :func:`select_states` offers (see the module docstring); the first is
 #: the default.
 RULES = ("poses", "holds", "saturation")
@@ -210,6 +216,30 @@ def variation_spectrum(sequences):
     return np.mean(np.abs(np.fft.rfft(dev, axis=1)) ** 2, axis=(0, 2))
 
 
+def noise_floors(n_freqs):
+    """Shapes of the capture noise's power over ``1 .. n_freqs`` cycles per repetition.
+
+    A white floor, and first-order low-pass floors ``1 / (1 + (k / k_c)^2)`` (the power
+    spectrum of a first-order autoregressive process, Box & Jenkins, *Time Series
+    Analysis*, 1970, ch. 3) with corners ``k_c`` at :data:`FLOOR_STEP_OCTAVES` steps from
+    1 to ``n_freqs``. A tracker that predicts each frame from the last (as the APF
+    does) leaves errors that persist over frames, whose power falls with frequency.
+
+    Parameters
+    ----------
+    n_freqs : int
+        Frequencies of the spectrum (>= 1).
+
+    Returns
+    -------
+    floors : np.ndarray [shape=(F, n_freqs)]
+        The white floor first.
+    """
+    k = np.arange(1, n_freqs + 1, dtype=float)
+    corners = 2.0 ** np.arange(0.0, np.log2(max(n_freqs, 1)) + 1e-9, FLOOR_STEP_OCTAVES)
+    return np.vstack([np.ones_like(k)] + [1.0 / (1.0 + (k / c) ** 2) for c in corners])
+
+
 def count_poses(sequences, *, states=STATE_RANGE, holds=HOLD_GRID):
     """Number of poses per repetition from how the repetitions vary (rule ``poses``).
 
@@ -219,10 +249,11 @@ def count_poses(sequences, *, states=STATE_RANGE, holds=HOLD_GRID):
     through the poses, timed by holds and smoothstep moves), its deviation from the mean
     repetition is such a path through ``K`` independent pose deviations, whose power
     spectrum is that of the spline through one pose (:func:`_pose_response`; flat up to
-    about ``K / 2`` cycles per repetition, falling steeply beyond), over the white floor of
-    the capture noise. The spectrum of the repetitions' deviations
-    (:func:`variation_spectrum`) is fitted as ``A * response + F`` with ``A, F >= 0`` by
-    least squares on the relative error, for every candidate count and hold share, and
+    about ``K / 2`` cycles per repetition, falling steeply beyond), over the floor of the
+    capture noise. The spectrum of the repetitions' deviations
+    (:func:`variation_spectrum`) is fitted as ``A * response + F * floor`` with ``A, F >=
+    0`` by least squares on the relative error, for every candidate count, hold share and
+    noise floor (:func:`noise_floors`: white, or low-pass as a tracker's errors are), and
     the count of the best fit is returned. Unlike the speed minima of
     :func:`count_holds` this needs no stops: it counts the poses of motion that flows
     through them.
@@ -249,15 +280,17 @@ def count_poses(sequences, *, states=STATE_RANGE, holds=HOLD_GRID):
     if not observed.min() > 0:
         return int(min(states))
     candidates = [n for n in states if n <= n_frames // 2] or [int(min(states))]
+    floors = noise_floors(len(observed)) / observed
     best, best_err = candidates[0], np.inf
     for n in candidates:
         for hold in holds:
-            model = _pose_response(int(n), int(n_frames), hold)[1:]
-            A = np.column_stack([model / observed, 1.0 / observed])
-            coef = np.maximum(np.linalg.lstsq(A, np.ones(len(observed)), rcond=None)[0], 0)
-            err = float(np.sum((A @ coef - 1.0) ** 2))
-            if err < best_err:
-                best, best_err = int(n), err
+            model = _pose_response(int(n), int(n_frames), hold)[1:] / observed
+            for floor in floors:
+                A = np.column_stack([model, floor])
+                coef = np.maximum(np.linalg.lstsq(A, np.ones(len(observed)), rcond=None)[0], 0)
+                err = float(np.sum((A @ coef - 1.0) ** 2))
+                if err < best_err:
+                    best, best_err = int(n), err
     return best
 
 
