@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 from motion_fixtures import FIGURES, default_body, make_take
+from scipy.signal import lfilter
 
 from dancebench.bench.config import bench_config_from_dict
 from dancebench.body import GROUPS, Body
@@ -17,6 +18,7 @@ from dancebench.motion.selection import (
     RULES,
     count_holds,
     count_poses,
+    noise_floors,
     plot_sweeps,
     saturation_point,
     select_states,
@@ -252,3 +254,21 @@ def test_poses_count_the_worlds_figures_that_never_stop():
                 total += 1
                 hits += abs(chosen[genre, group] - truth[group]) <= STATE_TOL
     assert hits >= total - 1, f"{hits} of {total} within {STATE_TOL}"
+
+
+@pytest.mark.parametrize("k", [4, 7, 12])
+def test_count_poses_under_noise_that_persists_over_frames(k):
+    # A tracker that predicts each frame from the last leaves errors that persist: here
+    # first-order autoregressive noise (0.04 rad, correlation 0.9 per frame), whose
+    # power falls with frequency. Taken for a white floor it reads as poses.
+    rng = np.random.default_rng(k)
+    keys = rng.uniform(-0.4, 0.4, (k, 6))
+
+    def persisting(n, rho=0.9):
+        white = rng.normal(0, 0.04 * np.sqrt(1 - rho**2), (n + 50, 6))
+        return lfilter([1.0], [1.0, -rho], white, axis=0)[50:]
+
+    reps = [flowing_poses(keys + rng.normal(0, 0.05, keys.shape), n) + persisting(n)
+            for n in (96, 98, 97, 99, 96)]
+    assert abs(count_poses(reps) - k) <= 1
+    assert noise_floors(48)[0].tolist() == [1.0] * 48  # the white floor is among them
