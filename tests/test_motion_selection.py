@@ -139,7 +139,7 @@ def test_count_poses_edge_cases():
     assert count_poses(still, states=(3, 4)) == 3  # nothing varies: the smallest count
     rng = np.random.default_rng(0)
     short = [rng.normal(size=(8, 2)) for _ in range(3)]
-    assert count_poses(short, states=(2, 3, 4, 10)) <= 4  # 8 frames resolve at most 4
+    assert count_poses(short, states=(2, 3, 4, 10)) == 2  # 8 frames resolve at most 2
 
 
 @pytest.mark.parametrize("k", [3, 6, 11])

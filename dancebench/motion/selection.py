@@ -80,10 +80,13 @@ STILL_SHARE = 0.2
 #: motion flowing through its poses, else the share of each interval held before an
 #: eased move (0: the motion stops at each pose without holding it).
 HOLD_GRID = (None, 0.0, 0.2, 0.4, 0.6, 0.8)
-#: Corners, in cycles per repetition, of the low-pass noise floors :func:`count_poses`
-#: tries besides a white one: half-octave steps from 1 up to the spectrum's last
-#: frequency (a grid resolution, not a tuned value).
+#: Steps between the corners of :func:`noise_floors` (a grid resolution, not tuned).
 FLOOR_STEP_OCTAVES = 0.5
+#: :func:`count_poses` counts at most one pose per this many frames of the shortest
+#: repetition, so that the model's steep fall beyond ``K / 2`` cycles and its notch at
+#: ``K`` stay inside the spectrum, where they tell it from a low-pass noise floor. A
+#: setting measured across the world family at development seeds (decision record 0025).
+FRAMES_PER_POSE = 4
 #: The state rules :func:`select_states` offers (see the module docstring); the first is
 #: the default.
 RULES = ("poses", "holds", "saturation")
@@ -263,8 +266,8 @@ def count_poses(sequences, *, states=STATE_RANGE, holds=HOLD_GRID):
     sequences : list of np.ndarray [shape=(T_i, D)]
         At least two repetitions of one figure and group.
     states : sequence of int
-        Candidate counts; those above half the shortest repetition's frames (which the
-        spectrum cannot resolve) are left out, the smallest candidate always stays.
+        Candidate counts; those above the shortest repetition's frames over
+        :data:`FRAMES_PER_POSE` are left out, the smallest candidate always stays.
     holds : sequence of float or None
         Timings the model is tried with: hold shares in ``[0, 1)``, None for flowing
         motion (see :data:`HOLD_GRID`).
@@ -279,7 +282,7 @@ def count_poses(sequences, *, states=STATE_RANGE, holds=HOLD_GRID):
     observed = power[1:]
     if not observed.min() > 0:
         return int(min(states))
-    candidates = [n for n in states if n <= n_frames // 2] or [int(min(states))]
+    candidates = [n for n in states if n <= n_frames // FRAMES_PER_POSE] or [int(min(states))]
     floors = noise_floors(len(observed)) / observed
     best, best_err = candidates[0], np.inf
     for n in candidates:
