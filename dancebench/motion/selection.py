@@ -85,7 +85,7 @@ FLOOR_STEP_OCTAVES = 0.5
 #: :func:`count_poses` counts at most one pose per this many frames of the shortest
 #: repetition, so that the model's steep fall beyond ``K / 2`` cycles and its notch at
 #: ``K`` stay inside the spectrum, where they tell it from a low-pass noise floor. A
-#: setting measured across the world family at development seeds (decision record 0025).
+#: setting measured across the world family at development seeds (decision record 0027).
 FRAMES_PER_POSE = 4
 #: The state rules :func:`select_states` offers (see the module docstring); the first is
 #: the default.
