@@ -1,7 +1,8 @@
 """Signals at random moments (issue 18, requirement 8): the target folder stays whole.
 
-A capture is sent SIGINT or SIGTERM after a seeded random delay from its start, wherever
-it then is (importing, loading the take, detecting, tracking, writing). Whatever the
+A capture, and a synthesis, is sent SIGINT or SIGTERM after a seeded random delay from
+its start, wherever it then is (importing, loading the take or the model, detecting,
+tracking, analysing the music, writing). Whatever the
 moment, it exits 130/143 within the limit, or 0 when it finished first (or is killed by
 the signal while exiting after it finished), and the target folder holds either its
 previous content or the whole new capture, never a mix, and no hidden work folder is
@@ -15,9 +16,10 @@ import time
 
 import numpy as np
 import pytest
-from outdir_fixtures import TINY, folder, hidden, snapshot
+from outdir_fixtures import TINY, folder, hidden, snapshot, song_and_model
 from test_output_signals import EXIT_S, _run_until, _stop
 
+from dancebench.cli import main
 from dancebench.outdir import MARKER
 from synth_data.scenarios import generate
 
@@ -29,6 +31,16 @@ STARTED = "print('STARTED', flush=True)"
 @pytest.fixture(scope="module")
 def take(tmp_path_factory):
     return generate("random", seed=5, out=tmp_path_factory.mktemp("sig") / "take", **TINY)
+
+
+@pytest.fixture(scope="module")
+def song(tmp_path_factory):
+    """A song, a model and the files a finished synthesis of it writes."""
+    root = tmp_path_factory.mktemp("song")
+    wav, model = song_and_model(root)
+    assert main(["synthesize", str(wav), "--model", str(model), "--quiet",
+                 "--out", str(root / "whole")]) == 0
+    return wav, model, set(snapshot(root / "whole"))
 
 
 @pytest.mark.parametrize("seed, signum", MOMENTS)
@@ -47,6 +59,27 @@ def test_a_signal_at_a_random_moment_of_capture_keeps_the_folder_whole(take, tmp
         assert json.loads(after["capture.json"])["status"] == "complete"
         # 0, or the signal landed while the finished process was exiting (its handlers
         # already restored): killed by it, or the exit code of a late Ctrl-C
+        assert code in (0, -signum, {signal.SIGINT: 130, signal.SIGTERM: 143}[signum])
+    else:
+        assert code == {signal.SIGINT: 130, signal.SIGTERM: 143}[signum]
+        assert after == {MARKER: b"{}", "keep.txt": b"old"}
+    assert hidden(tmp_path) == []
+
+
+@pytest.mark.parametrize("seed, signum", MOMENTS)
+def test_a_signal_at_a_random_moment_of_synthesis_keeps_the_folder_whole(song, tmp_path, seed,
+                                                                         signum):
+    wav, model, whole = song
+    out = folder(tmp_path / "motion")
+    argv = ["synthesize", str(wav), "--model", str(model), "--quiet", "--out", str(out),
+            "--force"]
+    proc = _run_until(argv, "STARTED", preamble=STARTED)
+    time.sleep(np.random.default_rng([seed, 1]).uniform(0.0, 6.0))
+    code, seconds = _stop(proc, signum)
+    assert seconds < EXIT_S
+    after = snapshot(out)
+    if "motion.npy" in after:  # finished before the signal: every file of a whole synthesis
+        assert set(after) == whole
         assert code in (0, -signum, {signal.SIGINT: 130, signal.SIGTERM: 143}[signum])
     else:
         assert code == {signal.SIGINT: 130, signal.SIGTERM: 143}[signum]

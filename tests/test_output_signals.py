@@ -121,7 +121,7 @@ def test_a_signal_mid_capture_keeps_the_previous_capture(where, signum, code, ta
 
 
 FAKE_TAKES = """
-import json, sys, time
+import json, sys
 from types import SimpleNamespace
 import dancebench.io
 import dancebench.motion.pipeline as pipeline
@@ -135,12 +135,21 @@ def load_take(path, **options):
     return SimpleNamespace(body=body, segments=[tuple(s) for s in t["segments"]],
                            n_frames=t["n_frames"], fps=t["fps"], audio_path=t["audio"])
 dancebench.io.load_take = load_take
-real = pipeline.plot_sweeps
-def slow(*args, **kwargs):
-    real(*args, **kwargs)
+"""
+
+
+def _hold_after(module, name):
+    """A preamble that prints WRITING once ``module.name`` has returned, then holds 60 s."""
+    return f"""
+import time
+import {module} as _held
+_real = _held.{name}
+def _slow(*args, **kwargs):
+    out = _real(*args, **kwargs)
     print("WRITING", flush=True)
     time.sleep(60)
-pipeline.plot_sweeps = slow
+    return out
+_held.{name} = _slow
 """
 
 
@@ -163,22 +172,11 @@ def test_sigterm_mid_train_keeps_the_previous_model(tmp_path):
     model = folder(tmp_path / "model")
     argv = [str(tmp_path / "takes.json"), *argv, "--max-states", "3", "--out", str(model),
             "--force"]
-    proc = _run_until(argv, "WRITING", preamble=FAKE_TAKES)
+    proc = _run_until(argv, "WRITING", preamble=FAKE_TAKES + _hold_after(
+        "dancebench.motion.pipeline", "plot_sweeps"))
     got, seconds = _stop(proc, signal.SIGTERM)
     assert got == 143 and seconds < EXIT_S
     assert snapshot(model) == {MARKER: b"{}", "keep.txt": b"old"} and hidden(tmp_path) == []
-
-
-SLOW_BVH = """
-import time
-import dancebench.animate.bvh as bvh
-real = bvh.write_bvh
-def slow(*args, **kwargs):
-    real(*args, **kwargs)
-    print("WRITING", flush=True)
-    time.sleep(60)
-bvh.write_bvh = slow
-"""
 
 
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
@@ -187,7 +185,8 @@ def test_a_signal_mid_synthesis_keeps_the_previous_motion(signum, code, tmp_path
     out = folder(tmp_path / "motion")
     argv = ["synthesize", str(wav), "--model", str(model), "--no-video", "--quiet",
             "--out", str(out), "--force"]
-    proc = _run_until(argv, "WRITING", preamble=SLOW_BVH)
+    proc = _run_until(argv, "WRITING",
+                      preamble=_hold_after("dancebench.animate.bvh", "write_bvh"))
     got, seconds = _stop(proc, signum)
     assert got == code and seconds < EXIT_S
     assert snapshot(out) == {MARKER: b"{}", "keep.txt": b"old"} and hidden(tmp_path) == []
