@@ -1,8 +1,13 @@
 import os
 import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
+from outdir_fixtures import env
 
 from dancebench.bench.executor import Executor, make_executor, pool_size
 from dancebench.errors import InputError, WorkerError
@@ -109,3 +114,41 @@ def test_pool_workers_share_one_numba_compiler_lock(tmp_path, monkeypatch):
     with make_executor("local", workers=2, progress=False) as ex:
         seen = ex.map(_lock_installed, range(4))
     assert seen == [[str(tmp_path / ".dancebench-compile.lock")]] * 4
+
+
+#: A parent that starts a pool of two, prints its workers' pids and waits.
+POOL_PARENT = """
+import os, time
+from dancebench.bench.executor import make_executor
+
+def pid(_):
+    return os.getpid()
+
+if __name__ == "__main__":
+    ex = make_executor("local", workers=2, progress=False)
+    print(*ex.map(pid, [0, 1]), flush=True)
+    time.sleep(60)
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="prctl(PR_SET_PDEATHSIG)")
+def test_the_pool_workers_end_when_their_parent_is_killed(tmp_path):
+    (tmp_path / "parent.py").write_text(POOL_PARENT)
+    proc = subprocess.Popen([sys.executable, str(tmp_path / "parent.py")],
+                            stdout=subprocess.PIPE, text=True, env=env())
+    workers = [int(p) for p in proc.stdout.readline().split()]
+    assert workers and proc.pid not in workers and all(_alive(p) for p in workers)
+    proc.kill()
+    proc.wait()
+    deadline = time.monotonic() + 10.0
+    while any(_alive(p) for p in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(_alive(p) for p in workers)
+
+
+def _alive(pid):
+    """Whether process ``pid`` runs (a zombie does not)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False

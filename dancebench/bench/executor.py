@@ -19,6 +19,10 @@ executor starts) shares one numba compiler with the others on its machine
 concurrent writers, and the lock lets all units of a stage start at once instead of one
 unit compiling alone first.
 
+A local pool's workers end with their parent: on Linux each asks the kernel for SIGTERM
+when the process that started it dies (``prctl(PR_SET_PDEATHSIG)``), so a bench killed by
+``kill -9`` or by its caller's death leaves no idle worker behind.
+
 Ctrl-C always wins: the local pool's workers start with SIGINT blocked (a terminal sends
 it to the whole process group, and a worker inside numba's compiled code may swallow it), the
 parent waits in short slices and checks :func:`dancebench.outdir.raise_if_interrupted`
@@ -29,9 +33,11 @@ for their units.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import ctypes
 import multiprocessing
 import os
 import signal
+import sys
 import threading
 import warnings
 
@@ -42,6 +48,17 @@ from dancebench.progress import progress_bar
 
 #: How often (seconds) the parent looks for a swallowed Ctrl-C while units run.
 POLL_S = 0.2
+#: ``prctl`` option: the signal a process gets when its parent dies (Linux, prctl(2)).
+PR_SET_PDEATHSIG = 1
+
+
+def _start_worker(parent_pid):
+    """Start-up of a local pool's worker: end with the parent, share numba's compiler."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM))
+        if os.getppid() != parent_pid:  # the parent died before the request was made
+            os._exit(1)
+    compile_lock.install()
 
 
 def pool_size(workers):
@@ -119,7 +136,8 @@ class Executor:
         if kind == "local":
             ctx = multiprocessing.get_context("spawn")
             self._pool = cf.ProcessPoolExecutor(max_workers=pool_size(workers), mp_context=ctx,
-                                                initializer=compile_lock.install)
+                                                initializer=_start_worker,
+                                                initargs=(os.getpid(),))
         elif kind == "dask":
             self._client = _connect(address, timeout_s)
             self._client.run(compile_lock.install)
