@@ -1,6 +1,6 @@
 """Signals at random moments (issue 18, requirement 8): the target folder stays whole.
 
-A capture, and a synthesis, is sent SIGINT or SIGTERM after a seeded random delay from
+A capture, a training and a synthesis is sent SIGINT or SIGTERM after a seeded random delay from
 its start, wherever it then is (importing, loading the take or the model, detecting,
 tracking, analysing the music, writing). Whatever the
 moment, it exits 130/143 within the limit, or 0 when it finished first (or is killed by
@@ -17,7 +17,7 @@ import time
 import numpy as np
 import pytest
 from outdir_fixtures import TINY, folder, hidden, snapshot, song_and_model
-from test_output_signals import EXIT_S, _run_until, _stop
+from test_output_signals import EXIT_S, FAKE_TAKES, _run_until, _stop, fake_train
 
 from dancebench.cli import main
 from dancebench.outdir import MARKER
@@ -31,6 +31,17 @@ STARTED = "print('STARTED', flush=True)"
 @pytest.fixture(scope="module")
 def take(tmp_path_factory):
     return generate("random", seed=5, out=tmp_path_factory.mktemp("sig") / "take", **TINY)
+
+
+@pytest.fixture(scope="module")
+def training(tmp_path_factory):
+    """Stand-in takes to train on and the files a finished training writes."""
+    root = tmp_path_factory.mktemp("train")
+    argv = fake_train(root)
+    proc = _run_until([*argv, "--quiet", "--out", str(root / "whole")], "STARTED",
+                      preamble=FAKE_TAKES + STARTED)
+    assert proc.wait(timeout=600) == 0
+    return argv, set(snapshot(root / "whole"))
 
 
 @pytest.fixture(scope="module")
@@ -79,6 +90,27 @@ def test_a_signal_at_a_random_moment_of_synthesis_keeps_the_folder_whole(song, t
     assert seconds < EXIT_S
     after = snapshot(out)
     if "motion.npy" in after:  # finished before the signal: every file of a whole synthesis
+        assert set(after) == whole
+        assert code in (0, -signum, {signal.SIGINT: 130, signal.SIGTERM: 143}[signum])
+    else:
+        assert code == {signal.SIGINT: 130, signal.SIGTERM: 143}[signum]
+        assert after == {MARKER: b"{}", "keep.txt": b"old"}
+    assert hidden(tmp_path) == []
+
+
+@pytest.mark.smoke
+@pytest.mark.parametrize("seed, signum", MOMENTS)
+def test_a_signal_at_a_random_moment_of_training_keeps_the_folder_whole(training, tmp_path,
+                                                                        seed, signum):
+    argv, whole = training
+    out = folder(tmp_path / "model")
+    proc = _run_until([*argv, "--quiet", "--out", str(out), "--force"], "STARTED",
+                      preamble=FAKE_TAKES + STARTED)
+    time.sleep(np.random.default_rng([seed, 2]).uniform(0.0, 8.0))
+    code, seconds = _stop(proc, signum)
+    assert seconds < EXIT_S
+    after = snapshot(out)
+    if "keep.txt" not in after:  # finished before the signal: every file of a whole model
         assert set(after) == whole
         assert code in (0, -signum, {signal.SIGINT: 130, signal.SIGTERM: 143}[signum])
     else:

@@ -153,25 +153,33 @@ _held.{name} = _slow
 """
 
 
-@pytest.mark.smoke
-def test_sigterm_mid_train_keeps_the_previous_model(tmp_path):
+def fake_train(root):
+    """Arguments of a ``train`` on two 12 s performances of the world, run with FAKE_TAKES.
+
+    The takes are stand-ins (their true angles as the capture, their music as a WAV), so
+    train runs in seconds; the argument list ends before ``--out``.
+    """
     from synth_data.scenarios import get, get_preset
 
     preset = get_preset("smoke").replace(duration_s=12.0)
     takes, argv = {}, ["train"]
     for genre in ("salsa", "belly"):
         perf = get(f"{genre}-train").factory(preset, np.random.default_rng(0))
-        sf.write(tmp_path / f"{genre}.wav", perf.audio, perf.sample_rate, subtype="PCM_16")
-        (tmp_path / f"{genre}-capture").mkdir()
-        np.save(tmp_path / f"{genre}-capture" / "angles.npy", perf.angles)
+        sf.write(root / f"{genre}.wav", perf.audio, perf.sample_rate, subtype="PCM_16")
+        (root / f"{genre}-capture").mkdir()
+        np.save(root / f"{genre}-capture" / "angles.npy", perf.angles)
         takes[genre] = {"segments": [[f, g, int(a), int(b)] for f, g, a, b in perf.segments],
                         "n_frames": len(perf.angles), "fps": perf.fps,
-                        "audio": str(tmp_path / f"{genre}.wav")}
-        argv += ["--take", genre, "--capture", str(tmp_path / f"{genre}-capture")]
-    (tmp_path / "takes.json").write_text(json.dumps(takes))
+                        "audio": str(root / f"{genre}.wav")}
+        argv += ["--take", genre, "--capture", str(root / f"{genre}-capture")]
+    (root / "takes.json").write_text(json.dumps(takes))
+    return [str(root / "takes.json"), *argv, "--max-states", "3"]
+
+
+@pytest.mark.smoke
+def test_sigterm_mid_train_keeps_the_previous_model(tmp_path):
     model = folder(tmp_path / "model")
-    argv = [str(tmp_path / "takes.json"), *argv, "--max-states", "3", "--out", str(model),
-            "--force"]
+    argv = [*fake_train(tmp_path), "--out", str(model), "--force"]
     proc = _run_until(argv, "WRITING", preamble=FAKE_TAKES + _hold_after(
         "dancebench.motion.pipeline", "plot_sweeps"))
     got, seconds = _stop(proc, signal.SIGTERM)
