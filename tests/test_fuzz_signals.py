@@ -54,27 +54,40 @@ def song(tmp_path_factory):
     return wav, model, set(snapshot(root / "whole"))
 
 
+def _signal_lands(argv, out, signum, delay_s, whole, *, preamble=STARTED):
+    """Signal the command ``delay_s`` after it started; check ``out`` is old or whole.
+
+    Returns the folder's snapshot. A finished command left every file of ``whole`` and
+    exited 0, or the signal landed while the finished process was exiting (its handlers
+    already restored): killed by it, or the exit code of a late Ctrl-C. An interrupted
+    one left the previous content, and no hidden work folder is left beside it.
+    """
+    proc = _run_until(argv, "STARTED", preamble=preamble)
+    time.sleep(delay_s)
+    code, seconds = _stop(proc, signum)
+    assert seconds < EXIT_S
+    after = snapshot(out)
+    interrupted = {signal.SIGINT: 130, signal.SIGTERM: 143}[signum]
+    if "keep.txt" not in after:  # finished before the signal
+        assert set(after) == whole
+        assert code in (0, -signum, interrupted)
+    else:
+        assert code == interrupted
+        assert after == {MARKER: b"{}", "keep.txt": b"old"}
+    assert hidden(out.parent) == []
+    return after
+
+
 @pytest.mark.parametrize("seed, signum", MOMENTS)
 def test_a_signal_at_a_random_moment_of_capture_keeps_the_folder_whole(take, tmp_path, seed,
                                                                        signum):
     out = folder(tmp_path / "capture")
     argv = ["capture", str(take), "--tracker", "triangulate", "--quiet", "--out", str(out),
             "--force"]
-    proc = _run_until(argv, "STARTED", preamble=STARTED)
-    time.sleep(np.random.default_rng(seed).uniform(0.0, 4.0))
-    code, seconds = _stop(proc, signum)
-    assert seconds < EXIT_S
-    after = snapshot(out)
-    if "capture.json" in after:  # finished before the signal: the whole new capture
-        assert set(after) == {MARKER, "angles.npy", "markers2d.npz", "capture.json"}
+    after = _signal_lands(argv, out, signum, np.random.default_rng(seed).uniform(0.0, 4.0),
+                          {MARKER, "angles.npy", "markers2d.npz", "capture.json"})
+    if "capture.json" in after:
         assert json.loads(after["capture.json"])["status"] == "complete"
-        # 0, or the signal landed while the finished process was exiting (its handlers
-        # already restored): killed by it, or the exit code of a late Ctrl-C
-        assert code in (0, -signum, {signal.SIGINT: 130, signal.SIGTERM: 143}[signum])
-    else:
-        assert code == {signal.SIGINT: 130, signal.SIGTERM: 143}[signum]
-        assert after == {MARKER: b"{}", "keep.txt": b"old"}
-    assert hidden(tmp_path) == []
 
 
 @pytest.mark.parametrize("seed, signum", MOMENTS)
@@ -84,18 +97,7 @@ def test_a_signal_at_a_random_moment_of_synthesis_keeps_the_folder_whole(song, t
     out = folder(tmp_path / "motion")
     argv = ["synthesize", str(wav), "--model", str(model), "--quiet", "--out", str(out),
             "--force"]
-    proc = _run_until(argv, "STARTED", preamble=STARTED)
-    time.sleep(np.random.default_rng([seed, 1]).uniform(0.0, 6.0))
-    code, seconds = _stop(proc, signum)
-    assert seconds < EXIT_S
-    after = snapshot(out)
-    if "motion.npy" in after:  # finished before the signal: every file of a whole synthesis
-        assert set(after) == whole
-        assert code in (0, -signum, {signal.SIGINT: 130, signal.SIGTERM: 143}[signum])
-    else:
-        assert code == {signal.SIGINT: 130, signal.SIGTERM: 143}[signum]
-        assert after == {MARKER: b"{}", "keep.txt": b"old"}
-    assert hidden(tmp_path) == []
+    _signal_lands(argv, out, signum, np.random.default_rng([seed, 1]).uniform(0.0, 6.0), whole)
 
 
 @pytest.mark.smoke
@@ -104,16 +106,6 @@ def test_a_signal_at_a_random_moment_of_training_keeps_the_folder_whole(training
                                                                         seed, signum):
     argv, whole = training
     out = folder(tmp_path / "model")
-    proc = _run_until([*argv, "--quiet", "--out", str(out), "--force"], "STARTED",
-                      preamble=FAKE_TAKES + STARTED)
-    time.sleep(np.random.default_rng([seed, 2]).uniform(0.0, 8.0))
-    code, seconds = _stop(proc, signum)
-    assert seconds < EXIT_S
-    after = snapshot(out)
-    if "keep.txt" not in after:  # finished before the signal: every file of a whole model
-        assert set(after) == whole
-        assert code in (0, -signum, {signal.SIGINT: 130, signal.SIGTERM: 143}[signum])
-    else:
-        assert code == {signal.SIGINT: 130, signal.SIGTERM: 143}[signum]
-        assert after == {MARKER: b"{}", "keep.txt": b"old"}
-    assert hidden(tmp_path) == []
+    _signal_lands([*argv, "--quiet", "--out", str(out), "--force"], out, signum,
+                  np.random.default_rng([seed, 2]).uniform(0.0, 8.0), whole,
+                  preamble=FAKE_TAKES + STARTED)
