@@ -5,15 +5,13 @@ import json
 import cv2
 import numpy as np
 import pytest
+from world_fixtures import rest_humanoid
 
-from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError
-from synth_data.humanoid import Humanoid
 from synth_data.realism import MAX_SUBFRAMES, exposure_samples, settings, subframe_angles
 from synth_data.render import BACKGROUND_RGB, CameraRenderer
 from synth_data.rig import make_rig
 from synth_data.scenarios import PRESETS, generate
-from synth_data.skeleton import Skeleton
 
 CENTRE = MAX_SUBFRAMES // 2
 
@@ -66,11 +64,8 @@ def test_the_number_of_samples_follows_the_fastest_markers_image_path():
 
 @pytest.fixture(scope="module")
 def world():
-    body = Skeleton(default_body_spec(), source="default")
-    humanoid = Humanoid(body)
-    _, _, poses = humanoid.kinematics(body.rest_pose()[None])
-    marker_geoms = [humanoid.geom_names.index(f"marker_{m.name}") for m in body.markers]
-    return humanoid.geoms(), poses[0], marker_geoms
+    humanoid, pose, marker_geoms = rest_humanoid()
+    return humanoid.geoms(), pose, marker_geoms
 
 
 def test_a_moving_body_draws_a_streak_over_its_exposure(world):

@@ -4,17 +4,15 @@ import dataclasses
 
 import numpy as np
 import pytest
+from world_fixtures import rest_humanoid
 
-from synth_data.bodies import default_body_spec
 from synth_data.errors import InputError
-from synth_data.humanoid import Humanoid
 from synth_data.lens import LensMap, _corner_radius, check_distortions, draw_distortions
 from synth_data.lighting import add_head, brightness, dim, kelvin_rgb
 from synth_data.realism import settings
 from synth_data.render import CameraRenderer
 from synth_data.rig import make_rig
 from synth_data.scenarios import PRESETS
-from synth_data.skeleton import Skeleton
 
 LUMA = (0.2126, 0.7152, 0.0722)
 
@@ -54,11 +52,8 @@ def test_the_lights_dim_steadily_in_linear_light():
 
 @pytest.fixture(scope="module")
 def world():
-    body = Skeleton(default_body_spec(), source="default")
-    humanoid = Humanoid(body)
-    _, _, poses = humanoid.kinematics(body.rest_pose()[None])
-    marker_geoms = [humanoid.geom_names.index(f"marker_{m.name}") for m in body.markers]
-    return humanoid, poses[0], marker_geoms
+    humanoid, pose, marker_geoms = rest_humanoid()
+    return humanoid, pose, marker_geoms
 
 
 def test_the_head_sits_on_the_neck_under_the_head_marker(world):
